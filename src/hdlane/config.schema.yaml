@@ -1,0 +1,517 @@
+$schema: https://json-schema.org/draft/2020-12/schema
+description: hdlane workflow configuration.
+type: object
+additionalProperties: false
+properties:
+  seed:
+    type: integer
+    description: Global seed (recorded in metadata; domains have their own seeds).
+    default: 0
+    minimum: 0
+  tile_size_m:
+    type: number
+    description: Edge of a square map tile, metres.
+    default: 200.0
+    exclusiveMinimum: 0
+  domains:
+    type: object
+    description: Domains by name; 'source' is the domain the framework learns from.
+    default:
+      source: {}
+    additionalProperties: false
+    required:
+    - source
+    properties:
+      source:
+        type: object
+        description: 'One domain: where its map, poses and camera come from.'
+        default: {}
+        additionalProperties: false
+        properties:
+          seed:
+            type: integer
+            description: Seed of everything random in this domain.
+            default: 1
+            minimum: 0
+          frame_prefix:
+            type: string
+            pattern: ^[A-Za-z0-9_-]{1,32}$
+            description: Prefix of generated frame ids.
+            default: f
+          map:
+            type: object
+            description: HD map input.
+            default: {}
+            additionalProperties: false
+            properties:
+              kind:
+                type: string
+                enum:
+                - synthetic
+                - lanelet2
+                - tiles
+                description: synthetic world, a Lanelet2 .osm file, or a canonical tile folder.
+                default: synthetic
+              path:
+                type:
+                - string
+                - 'null'
+                description: Path of the .osm file or tile folder (lanelet2/tiles).
+                default: null
+              origin:
+                type:
+                - array
+                - 'null'
+                items:
+                  type: number
+                minItems: 3
+                maxItems: 3
+                description: '[lat, lon, h] of the local ENU origin for Lanelet2; null = centre of the map.'
+                default: null
+          road:
+            type: object
+            description: Road convention of the synthetic world (used when map.kind is synthetic).
+            default: {}
+            additionalProperties: false
+            properties:
+              n_roads:
+                type: integer
+                description: Number of independent roads.
+                default: 6
+                minimum: 1
+              road_length_m:
+                type: number
+                description: Length of each road in metres.
+                default: 1200.0
+                minimum: 50
+              road_spacing_m:
+                type: number
+                description: Distance between road start points, metres (keeps roads apart).
+                default: 3000.0
+                minimum: 100
+              lanes_per_direction:
+                type: array
+                description: '[min, max] lanes per travel direction (1..5).'
+                default:
+                - 1
+                - 4
+                items:
+                  type: integer
+                  minimum: 1
+                minItems: 2
+                maxItems: 2
+              one_way_probability:
+                type: number
+                description: Probability that a road is one-way.
+                default: 0.2
+                minimum: 0
+                maximum: 1
+              lane_width_m:
+                type: array
+                description: '[min, max] lane width in metres; one width is drawn per road.'
+                default:
+                - 2.7
+                - 3.9
+                items:
+                  type: number
+                  minimum: 0
+                minItems: 2
+                maxItems: 2
+              min_radius_m:
+                type: number
+                description: Smallest curve radius, metres.
+                default: 120.0
+                minimum: 1
+              max_radius_m:
+                type: number
+                description: Largest curve radius, metres.
+                default: 1500.0
+                minimum: 1
+              straight_length_m:
+                type: array
+                description: '[min, max] length of straight elements, metres.'
+                default:
+                - 40.0
+                - 250.0
+                items:
+                  type: number
+                  minimum: 0
+                minItems: 2
+                maxItems: 2
+              transition_length_m:
+                type: array
+                description: '[min, max] length of clothoid-like transitions, metres.'
+                default:
+                - 20.0
+                - 80.0
+                items:
+                  type: number
+                  minimum: 0
+                minItems: 2
+                maxItems: 2
+              arc_length_m:
+                type: array
+                description: '[min, max] length of constant-curvature arcs, metres.'
+                default:
+                - 40.0
+                - 250.0
+                items:
+                  type: number
+                  minimum: 0
+                minItems: 2
+                maxItems: 2
+              max_grade:
+                type: number
+                description: Largest road grade (rise over run) of the hill profile.
+                default: 0.06
+                minimum: 0
+                maximum: 0.3
+              section_length_m:
+                type: array
+                description: '[min, max] length between lane-count changes, metres.'
+                default:
+                - 200.0
+                - 600.0
+                items:
+                  type: number
+                  minimum: 0
+                minItems: 2
+                maxItems: 2
+              taper_length_m:
+                type: number
+                description: Length over which an added or dropped lane opens or closes, metres.
+                default: 60.0
+                minimum: 1
+              dash_length_m:
+                type: number
+                description: Painted length of a dash, metres.
+                default: 3.0
+                exclusiveMinimum: 0
+              gap_length_m:
+                type: number
+                description: Gap between dashes, metres.
+                default: 6.0
+                exclusiveMinimum: 0
+              marking_width_m:
+                type: number
+                description: Painted width of markings, metres.
+                default: 0.15
+                exclusiveMinimum: 0
+              center_line_styles:
+                type: object
+                description: Relative weights of centre-line styles (colour_pattern) on two-way roads.
+                default:
+                  yellow_solid_solid: 0.4
+                  yellow_dashed: 0.2
+                  yellow_solid: 0.2
+                  white_dashed: 0.2
+                additionalProperties: false
+                properties:
+                  yellow_solid_solid:
+                    type: number
+                    description: Weight of a yellow solid solid centre line.
+                    default: 0.4
+                    minimum: 0
+                  yellow_dashed:
+                    type: number
+                    description: Weight of a yellow dashed centre line.
+                    default: 0.2
+                    minimum: 0
+                  yellow_solid:
+                    type: number
+                    description: Weight of a yellow solid centre line.
+                    default: 0.2
+                    minimum: 0
+                  white_dashed:
+                    type: number
+                    description: Weight of a white dashed centre line.
+                    default: 0.2
+                    minimum: 0
+                  white_solid:
+                    type: number
+                    description: Weight of a white solid centre line.
+                    default: 0.0
+                    minimum: 0
+                  white_solid_solid:
+                    type: number
+                    description: Weight of a white solid solid centre line.
+                    default: 0.0
+                    minimum: 0
+              solid_lane_line_probability:
+                type: number
+                description: Probability that a lane line is solid instead of dashed.
+                default: 0.15
+                minimum: 0
+                maximum: 1
+              edge_line_probability:
+                type: number
+                description: Probability that a road side has a painted edge line.
+                default: 0.85
+                minimum: 0
+                maximum: 1
+              missing_marking_probability:
+                type: number
+                description: Probability that a marking has an unpainted (missing) stretch.
+                default: 0.1
+                minimum: 0
+                maximum: 1
+              missing_stretch_m:
+                type: array
+                description: '[min, max] length of a missing stretch, metres.'
+                default:
+                - 30.0
+                - 120.0
+                items:
+                  type: number
+                  minimum: 0
+                minItems: 2
+                maxItems: 2
+              shoulder_m:
+                type: array
+                description: '[min, max] asphalt beyond the edge line, metres.'
+                default:
+                - 0.3
+                - 2.5
+                items:
+                  type: number
+                  minimum: 0
+                minItems: 2
+                maxItems: 2
+          poses:
+            type: object
+            description: Vehicle poses.
+            default: {}
+            additionalProperties: false
+            properties:
+              kind:
+                type: string
+                enum:
+                - synthetic
+                - table
+                description: Sample along the map's drivable lanes, or read a poses table.
+                default: synthetic
+              path:
+                type:
+                - string
+                - 'null'
+                description: Poses table (Parquet or CSV) when kind is table.
+                default: null
+              n_frames:
+                type: integer
+                description: Number of frames to sample.
+                default: 600
+                minimum: 1
+              spacing_m:
+                type: number
+                description: Spacing of candidate poses along each lane, metres.
+                default: 8.0
+                exclusiveMinimum: 0
+              lateral_jitter_m:
+                type: number
+                description: Uniform lateral offset from the lane centre, +- metres.
+                default: 0.25
+                minimum: 0
+              yaw_jitter_deg:
+                type: number
+                description: Std. dev. of heading noise, degrees.
+                default: 1.0
+                minimum: 0
+              pitch_jitter_deg:
+                type: number
+                description: Std. dev. of pitch noise (suspension), degrees.
+                default: 0.4
+                minimum: 0
+              roll_jitter_deg:
+                type: number
+                description: Std. dev. of roll noise, degrees.
+                default: 0.3
+                minimum: 0
+              min_lane_length_m:
+                type: number
+                description: Lanes shorter than this get no poses, metres.
+                default: 20.0
+                minimum: 0
+          camera:
+            type: object
+            description: Camera calibration.
+            default: {}
+            additionalProperties: false
+            properties:
+              kind:
+                type: string
+                enum:
+                - synthetic
+                - file
+                description: Build from the convention below, or read a calibration file.
+                default: synthetic
+              path:
+                type:
+                - string
+                - 'null'
+                description: Calibration YAML/JSON when kind is file (see hdlane.camera).
+                default: null
+              synthetic:
+                type: object
+                description: Camera convention used when camera.kind is synthetic.
+                default: {}
+                additionalProperties: false
+                properties:
+                  width:
+                    type: integer
+                    description: Image width, pixels.
+                    default: 1920
+                    minimum: 1
+                  height:
+                    type: integer
+                    description: Image height, pixels.
+                    default: 640
+                    minimum: 1
+                  hfov_deg:
+                    type: number
+                    description: Horizontal field of view, degrees.
+                    default: 80.0
+                    minimum: 1
+                    maximum: 170
+                  height_m:
+                    type: number
+                    description: Camera height above the ground, metres.
+                    default: 1.6
+                    exclusiveMinimum: 0
+                  pitch_deg:
+                    type: number
+                    description: Downward pitch of the camera, degrees.
+                    default: 3.0
+                    minimum: -30
+                    maximum: 30
+                  forward_m:
+                    type: number
+                    description: Camera position ahead of the vehicle origin, metres.
+                    default: 1.5
+                  k1:
+                    type: number
+                    description: Radial distortion coefficient k1 (0 = pinhole).
+                    default: 0.0
+                  principal_row:
+                    type: number
+                    description: Principal point row as a fraction of the image height.
+                    default: 0.5
+                    exclusiveMinimum: 0
+                    maximum: 0.99
+  masks:
+    type: object
+    description: Lane masks and lane tables.
+    default: {}
+    additionalProperties: false
+    properties:
+      n_chunks:
+        type: integer
+        description: Number of shards the frames are split into (fixed, so the DAG is known).
+        default: 2
+        minimum: 1
+      width:
+        type: integer
+        description: Mask (training) width, pixels.
+        default: 384
+        minimum: 8
+      height:
+        type: integer
+        description: Mask (training) height, pixels.
+        default: 128
+        minimum: 8
+      line_width_px:
+        type: integer
+        description: Thickness of a lane in the mask, pixels.
+        default: 4
+        minimum: 1
+      lookahead_m:
+        type: number
+        description: Distance ahead at which lateral offsets rank the lanes, metres.
+        default: 12.0
+        exclusiveMinimum: 0
+      max_left:
+        type: integer
+        description: Lanes kept left of the vehicle.
+        default: 2
+        minimum: 0
+        maximum: 4
+      max_right:
+        type: integer
+        description: Lanes kept right of the vehicle.
+        default: 2
+        minimum: 0
+        maximum: 4
+      near_m:
+        type: number
+        description: Near clipping distance in front of the camera, metres.
+        default: 1.0
+        exclusiveMinimum: 0
+      max_range_m:
+        type: number
+        description: Far clipping distance, metres.
+        default: 80.0
+        exclusiveMinimum: 0
+      kinds:
+        type: array
+        items:
+          type: string
+          enum:
+          - lane_line
+          - center_line
+          - edge_line
+          - virtual
+          - guide_line
+          - curb
+          - road_border
+          - other
+        description: Marking kinds that count as lanes.
+        default:
+        - lane_line
+        - center_line
+        - edge_line
+      include_unpainted:
+        type: boolean
+        description: Also label markings whose pattern is 'none' (missing paint).
+        default: false
+      max_heading_deg:
+        type: number
+        description: Markings more oblique than this to the vehicle are not lanes, degrees.
+        default: 30.0
+        exclusiveMinimum: 0
+        maximum: 90
+      max_lateral_m:
+        type: number
+        description: Markings farther to the side than this (at the look-ahead) are not lanes, metres.
+        default: 10.0
+        exclusiveMinimum: 0
+      merge_distance_m:
+        type: number
+        description: Marking stretches closer than this laterally form one lane, metres.
+        default: 0.8
+        minimum: 0
+      n_rows:
+        type: integer
+        description: Number of fixed rows at which lanes.parquet samples each lane.
+        default: 50
+        minimum: 2
+      row_top:
+        type: number
+        description: Top sample row as a fraction of the mask height.
+        default: 0.3
+        minimum: 0
+        maximum: 0.99
+      culane_row_step:
+        type: integer
+        description: Row step of the .lines.txt points, camera pixels.
+        default: 10
+        minimum: 1
+  report:
+    type: object
+    description: Report plots.
+    default: {}
+    additionalProperties: false
+    properties:
+      curvature_bins:
+        type: integer
+        description: Number of bins of the curvature histogram.
+        default: 30
+        minimum: 2

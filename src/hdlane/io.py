@@ -1,0 +1,154 @@
+"""Atomic, deterministic file writing and checked reading.
+
+Every output of hdlane is written to a temporary sibling first and renamed into
+place, so an interrupted job never leaves a half-written file that a later rule
+could read. Tables are written with fixed row order and no timestamps so that
+the same inputs give byte-identical files.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import shutil
+import tempfile
+from pathlib import Path
+from typing import Any, Iterator
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from .errors import InputError
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | Path) -> Iterator[Path]:
+    """Yield a temporary path next to ``path``; rename it onto ``path`` on success.
+
+    On any exception the temporary file is removed and ``path`` is untouched.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    tmp_path = Path(tmp)
+    try:
+        yield tmp_path
+        os.replace(tmp_path, path)
+    except BaseException:
+        tmp_path.unlink(missing_ok=True)
+        raise
+
+
+@contextlib.contextmanager
+def atomic_dir(path: str | Path) -> Iterator[Path]:
+    """Yield a temporary directory; it replaces ``path`` (whole) on success."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))
+    try:
+        yield tmp
+        if path.exists():
+            shutil.rmtree(path)
+        os.replace(tmp, path)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
+def write_text(path: str | Path, text: str) -> None:
+    with atomic_path(path) as tmp:
+        tmp.write_text(text)
+
+
+def _json_default(obj: Any) -> Any:
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, np.floating):
+        return float(obj)
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, Path):
+        return str(obj)
+    raise TypeError(f"not JSON serialisable: {type(obj)!r}")
+
+
+def dumps_json(obj: Any) -> str:
+    return json.dumps(obj, indent=2, sort_keys=True, default=_json_default, allow_nan=True) + "\n"
+
+
+def write_json(path: str | Path, obj: Any) -> None:
+    write_text(path, dumps_json(obj))
+
+
+def read_json(path: str | Path) -> Any:
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(path, "file does not exist")
+    try:
+        return json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise InputError(path, f"not valid JSON (line {exc.lineno}: {exc.msg})") from None
+
+
+def write_table(path: str | Path, table: pa.Table, metadata: dict[str, Any] | None = None) -> None:
+    """Write a Parquet table atomically; ``metadata`` values are stored as JSON."""
+    if metadata:
+        meta = dict(table.schema.metadata or {})
+        for key, value in sorted(metadata.items()):
+            meta[key.encode()] = (value if isinstance(value, str) else json.dumps(value, sort_keys=True, default=_json_default)).encode()
+        table = table.replace_schema_metadata(meta)
+    with atomic_path(path) as tmp:
+        pq.write_table(table, tmp, compression="zstd")
+
+
+def read_table(path: str | Path, required: dict[str, str] | None = None) -> pa.Table:
+    """Read a Parquet table, failing with a clear message if it is missing, corrupt,
+    or lacks a required column (``required`` maps column name to a description)."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(path, "file does not exist")
+    try:
+        table = pq.read_table(path)
+    except (pa.ArrowInvalid, OSError) as exc:
+        raise InputError(path, f"not a readable Parquet file ({exc})") from None
+    for column, what in (required or {}).items():
+        if column not in table.column_names:
+            raise InputError(path, f"missing column '{column}' ({what})")
+    return table
+
+
+def table_metadata(table: pa.Table, key: str) -> Any:
+    raw = (table.schema.metadata or {}).get(key.encode())
+    if raw is None:
+        return None
+    try:
+        return json.loads(raw)
+    except json.JSONDecodeError:
+        return raw.decode()
+
+
+def write_png(path: str | Path, image: np.ndarray) -> None:
+    import cv2
+
+    with atomic_path(path) as tmp:
+        ok, buf = cv2.imencode(".png", image)
+        if not ok:
+            raise RuntimeError(f"could not encode PNG for {path}")
+        tmp.write_bytes(buf.tobytes())
+
+
+def read_image(path: str | Path, flags: int | None = None) -> np.ndarray:
+    """Read an image; a missing or undecodable file is an InputError naming it."""
+    import cv2
+
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(path, "image file does not exist")
+    data = np.frombuffer(path.read_bytes(), dtype=np.uint8)
+    image = cv2.imdecode(data, cv2.IMREAD_UNCHANGED if flags is None else flags)
+    if image is None:
+        raise InputError(path, "not a decodable image (corrupt or unsupported format)")
+    return image

@@ -1,0 +1,94 @@
+"""Workflow tests: the DAG, config validation at dry-run time, a smoke run, the Lanelet2 path, reruns."""
+
+import json
+import shutil
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+import yaml
+
+from conftest import ROOT, run_snakemake
+
+
+def _smoke_args():
+    return ["--configfile", str(ROOT / "config" / "smoke.yaml")]
+
+
+def test_dry_run_shows_the_dag_so_far(tmp_path):
+    proc = run_snakemake(tmp_path, "-n", "results/metrics.json", *_smoke_args())
+    for rule in ("world", "masks_chunk", "masks_merge", "lane_statistics", "metrics"):
+        assert rule in proc.stdout
+
+
+def test_unknown_config_key_fails_the_dry_run_naming_it(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump({"masks": {"line_widht_px": 3}}))
+    proc = run_snakemake(tmp_path, "-n", "--configfile", str(bad), check=False)
+    assert proc.returncode != 0
+    assert "line_widht_px" in proc.stdout + proc.stderr
+
+
+def test_lint_is_clean(tmp_path):
+    proc = run_snakemake(tmp_path, "--lint", *_smoke_args(), check=False)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "Lints for" not in proc.stdout + proc.stderr
+
+
+@pytest.fixture(scope="module")
+def smoke_run(tmp_path_factory):
+    workdir = tmp_path_factory.mktemp("smoke")
+    run_snakemake(workdir, "--cores", "2", "results/metrics.json", *_smoke_args())
+    return workdir
+
+
+def test_smoke_run_writes_masks_tables_plots_and_metrics(smoke_run):
+    masks = smoke_run / "results" / "masks" / "source"
+    lanes = pq.read_table(masks / "lanes.parquet").to_pandas()
+    frames = pq.read_table(masks / "frames.parquet").to_pandas()
+    assert len(frames) == 40 and len(lanes) > 60
+    assert set(lanes["slot"]) <= {1, 2, 3, 4}
+    for rel in frames["mask"]:
+        assert (masks / rel).is_file()
+    assert (smoke_run / "results" / "report" / "source_lane_statistics.png").stat().st_size > 5000
+    metrics = json.loads((smoke_run / "results" / "metrics.json").read_text())
+    assert metrics["data"]["source"]["frames"] == 40
+    assert metrics["run"]["config_hash"]
+
+
+def test_rerun_with_nothing_changed_does_nothing(smoke_run):
+    proc = run_snakemake(smoke_run, "-n", "results/metrics.json", *_smoke_args())
+    assert "Nothing to be done" in proc.stdout + proc.stderr
+
+
+def test_changing_a_mask_parameter_reruns_masks_but_not_the_world(smoke_run, tmp_path):
+    changed = tmp_path / "changed.yaml"
+    changed.write_text(yaml.safe_dump({"masks": {"line_width_px": 3}}))
+    proc = run_snakemake(smoke_run, "-n", "results/metrics.json", *_smoke_args(), str(changed))
+    out = proc.stdout
+    assert "masks_chunk" in out and "lane_statistics" in out
+    assert "rule world:" not in out
+
+
+def test_lanelet2_map_gives_plausible_masks(tmp_path, lanelet2_map):
+    config = yaml.safe_load((ROOT / "config" / "lanelet2_example.yaml").read_text())
+    config["domains"]["source"]["map"]["path"] = str(lanelet2_map)
+    config["domains"]["source"]["poses"]["n_frames"] = 60
+    path = tmp_path / "ll2.yaml"
+    path.write_text(yaml.safe_dump(config))
+    run_snakemake(tmp_path, "--cores", "2", "masks", "--configfile", str(path))
+    frames = pq.read_table(tmp_path / "results" / "masks" / "source" / "frames.parquet").to_pandas()
+    lanes = pq.read_table(tmp_path / "results" / "masks" / "source" / "lanes.parquet").to_pandas()
+    assert len(frames) == 60
+    assert (frames["n_lanes"] > 0).mean() > 0.6
+    # Plausible: lanes reach the lower half of the image and ego lanes straddle the image centre.
+    rows_visible = np.array([np.isfinite(np.asarray(x)).sum() for x in lanes["lane_x"]])
+    assert np.median(rows_visible) >= 10
+    width = pq.read_schema(tmp_path / "results" / "masks" / "source" / "lanes.parquet").metadata[b"hdlane:mask_width"]
+    bottom = {s: [] for s in (2, 3)}
+    for slot, xs in zip(lanes["slot"], lanes["lane_x"]):
+        xs = np.asarray(xs)
+        if slot in bottom and np.isfinite(xs[-1]):
+            bottom[slot].append(xs[-1])
+    centre = int(width) / 2
+    assert np.median(bottom[2]) < centre < np.median(bottom[3])

@@ -1,0 +1,50 @@
+# Stage "masks": lane label masks, lanes.parquet and CULane .lines.txt per frame, in fixed shards.
+
+
+rule masks_chunk:
+    input:
+        tiles="results/world/{domain}/tiles",
+        poses="results/world/{domain}/poses.parquet",
+        camera="results/world/{domain}/camera.yaml",
+    output:
+        chunk=directory("results/masks/{domain}/chunk{chunk}"),
+    params:
+        spec=mask_spec(),
+        n_chunks=N_MASK_CHUNKS,
+        lib=lib_hash("hdlane.masks"),
+    log:
+        "results/logs/masks_chunk/{domain}_{chunk}.log",
+    benchmark:
+        "results/benchmarks/masks_chunk/{domain}_{chunk}.tsv"
+    threads: 1
+    resources:
+        mem_mb=2000,
+    conda:
+        "../../envs/hdlane.yaml"
+    script:
+        "../scripts/masks_chunk.py"
+
+
+rule masks_merge:
+    input:
+        chunks=mask_chunks,
+    output:
+        lanes="results/masks/{domain}/lanes.parquet",
+        frames="results/masks/{domain}/frames.parquet",
+    params:
+        lib=lib_hash("hdlane.masks"),
+    log:
+        "results/logs/masks_merge/{domain}.log",
+    threads: 1
+    resources:
+        mem_mb=1000,
+    conda:
+        "../../envs/hdlane.yaml"
+    script:
+        "../scripts/masks_merge.py"
+
+
+rule masks:
+    input:
+        expand("results/masks/{domain}/lanes.parquet", domain=DOMAINS),
+        expand("results/report/{domain}_lane_statistics.png", domain=DOMAINS),

@@ -1,0 +1,1 @@
+../../src/hdlane/config.schema.yaml

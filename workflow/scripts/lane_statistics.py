@@ -1,0 +1,10 @@
+import sys
+
+sys.stderr = open(snakemake.log[0], "w", buffering=1)
+
+from hdlane.io import write_json
+from hdlane.report import lane_statistics, plot_lane_statistics
+
+plot_lane_statistics(snakemake.input.lanes, snakemake.input.frames, snakemake.output.plot,
+                     title=f"{snakemake.wildcards.domain} masks", curvature_bins=snakemake.params.bins)
+write_json(snakemake.output.stats, lane_statistics(snakemake.input.lanes, snakemake.input.frames))

@@ -1,0 +1,7 @@
+import sys
+
+sys.stderr = open(snakemake.log[0], "w", buffering=1)
+
+from hdlane.masks import merge_chunks
+
+merge_chunks(list(snakemake.input.chunks), snakemake.output.lanes, snakemake.output.frames)

@@ -1,0 +1,10 @@
+import sys
+
+sys.stderr = open(snakemake.log[0], "w", buffering=1)
+
+from hdlane.io import read_json
+from hdlane.report import run_metadata, write_metrics
+
+statistics = {d: read_json(p) for d, p in zip(snakemake.params.domains, snakemake.input.stats)}
+write_metrics(snakemake.output.metrics, statistics, experiments={},
+              metadata=run_metadata(snakemake.params.config_hash, snakemake.params.seed))
