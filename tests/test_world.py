@@ -101,3 +101,30 @@ def test_bad_pose_table_leaves_no_world(tmp_path):
     with pytest.raises(InputError, match="x is not finite"):
         build_world(domain, 200.0, tmp_path / "w" / "tiles", tmp_path / "w" / "poses.parquet", tmp_path / "w" / "cam.yaml")
     assert not (tmp_path / "w").exists()
+
+
+@pytest.mark.parametrize("broken", ["osm", "calibration", "poses"])
+def test_each_bad_input_stops_with_one_error_and_no_output(tmp_path, broken):
+    import yaml
+
+    domain = _domain()
+    if broken == "osm":
+        (tmp_path / "m.osm").write_text("<osm><node id='1' lat='49' lon='8'/><way id='2'><nd ref='9'/></way></osm>")
+        domain["map"] = {"kind": "lanelet2", "path": str(tmp_path / "m.osm"), "origin": None}
+        bad = tmp_path / "m.osm"
+    elif broken == "calibration":
+        data = {"image_width": 100, "image_height": 50, "fx": 0.0, "fy": 10.0, "cx": 50.0, "cy": 25.0,
+                "camera_to_vehicle": {"translation_m": [0, 0, 1.5], "rotation_deg": {"roll": 0, "pitch": 0, "yaw": 0}}}
+        (tmp_path / "cam.yaml").write_text(yaml.safe_dump(data))
+        domain["camera"] = {"kind": "file", "path": str(tmp_path / "cam.yaml"), "synthetic": {}}
+        bad = tmp_path / "cam.yaml"
+    else:
+        pd.DataFrame({"frame_id": ["a"], "x": [0.0], "y": 0.0, "z": 0.0, "qw": 2.0, "qx": 0.0, "qy": 0.0,
+                      "qz": 0.0}).to_parquet(tmp_path / "p.parquet")
+        domain["poses"] = {"kind": "table", "path": str(tmp_path / "p.parquet")}
+        bad = tmp_path / "p.parquet"
+    out = tmp_path / "out"
+    with pytest.raises(InputError) as info:
+        build_world(domain, 200.0, out / "tiles", out / "poses.parquet", out / "camera.yaml")
+    assert str(bad) in str(info.value)
+    assert not out.exists()
