@@ -10,8 +10,8 @@ dependencies:
   - defusedxml =0.7.1
   - jsonschema =4.26.0
   - matplotlib =3.11.2
-  - numpy =2.4.6
-  - opencv-python-headless =5.1.0.95
+  - numpy =2.2.6
+  - opencv-python-headless =4.12.0.88
   - pandas =3.1.2
   - pyarrow =26.0.1
   - pyproj =3.7.2

@@ -49,6 +49,28 @@ def _masks(args: argparse.Namespace) -> None:
     print(json.dumps({"chunks": n, "out": str(out)}))
 
 
+def _eval_culane(args: argparse.Namespace) -> None:
+    from .metrics.culane import evaluate_culane, evaluate_culane_lists
+
+    kwargs = dict(iou=args.iou, lane_width=args.width, width=args.img_width, height=args.img_height,
+                  sweep=args.sweep, workers=args.workers)
+    if len(args.list) == 1 and Path(args.list[0]).is_file():
+        result = evaluate_culane(args.list[0], args.anno_dir, args.detect_dir, **kwargs)
+    else:
+        result = evaluate_culane_lists(args.list, args.anno_dir, args.detect_dir, **kwargs)
+    if result.get("parse_issues"):
+        print(f"hdlane: warning: {result['parse_issues']} lane-file line(s) read leniently as the official tool "
+              "does (non-numeric tokens, odd coordinates or lanes with < 2 points)", file=sys.stderr)
+    print(json.dumps(result, indent=None if args.compact else 2))
+
+
+def _eval_tusimple(args: argparse.Namespace) -> None:
+    from .metrics.tusimple import evaluate_tusimple
+
+    print(json.dumps(evaluate_tusimple(args.pred, args.gt, derived_f1=not args.no_f1),
+                     indent=None if args.compact else 2))
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="hdlane", description=__doc__.split("\n\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -64,6 +86,28 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--world", required=True, help="folder written by 'hdlane world'")
     p.add_argument("--out", required=True)
     p.set_defaults(func=_masks)
+
+    ev = sub.add_parser("eval", help="benchmark metrics (official CULane / TuSimple rules)")
+    ev_sub = ev.add_subparsers(dest="benchmark", required=True)
+    p = ev_sub.add_parser("culane", help="CULane F1: prints tp, fp, fn, precision, recall, f1 as JSON")
+    p.add_argument("--anno-dir", required=True, help="root the list entries are appended to for GT .lines.txt")
+    p.add_argument("--detect-dir", required=True, help="root of the predicted .lines.txt files")
+    p.add_argument("--list", required=True, nargs="+",
+                   help="a list file, several, or a folder of category lists (list/test_split)")
+    p.add_argument("--width", type=int, default=30, help="lane width in pixels (official: 30)")
+    p.add_argument("--iou", type=float, default=0.5, help="IoU threshold; TP if IoU > threshold")
+    p.add_argument("--img-width", type=int, default=1640)
+    p.add_argument("--img-height", type=int, default=590)
+    p.add_argument("--sweep", action="store_true", help="also F1 at IoU 0.50:0.05:0.95 and their mean")
+    p.add_argument("--workers", type=int, default=None, help="processes (default: all CPUs)")
+    p.add_argument("--compact", action="store_true", help="one-line JSON")
+    p.set_defaults(func=_eval_culane)
+    p = ev_sub.add_parser("tusimple", help="TuSimple accuracy, FP, FN as JSON")
+    p.add_argument("--pred", required=True, help="prediction json lines")
+    p.add_argument("--gt", required=True, help="label json lines (test_label.json)")
+    p.add_argument("--no-f1", action="store_true", help="omit the derived (non-official) F1")
+    p.add_argument("--compact", action="store_true", help="one-line JSON")
+    p.set_defaults(func=_eval_tusimple)
     return parser
 
 

@@ -142,8 +142,11 @@ def read_lanelet2(path: str | Path, origin: list[float] | None = None) -> MapFea
         origin = [float(lat_a.mean()), float(lon_a.mean()), 0.0]
     if len(origin) != 3:
         raise InputError("origin", "must be [lat, lon, h]")
-    east, north, up = enu_transformer(*origin).transform(lon_a, lat_a, ele_a)
-    xyz = np.stack([east, north, up], axis=1)
+    # pyproj treats length-1 arrays as scalars (deprecated in numpy), so transform at least two.
+    pad = 1 if len(lon_a) == 1 else 0
+    east, north, up = enu_transformer(*origin).transform(np.r_[lon_a, lon_a[:pad]], np.r_[lat_a, lat_a[:pad]],
+                                                         np.r_[ele_a, ele_a[:pad]])
+    xyz = np.stack([east, north, up], axis=1)[: len(lon_a)]
     index = {nid: i for i, nid in enumerate(node_ids)}
 
     ways: dict[int, tuple[list[int], dict[str, str]]] = {}

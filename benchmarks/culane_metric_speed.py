@@ -1,0 +1,74 @@
+"""Speed of the CULane metric on synthetic frames (4 GT and 4 predicted lanes each).
+
+    python benchmarks/culane_metric_speed.py [--frames 5000] [--workers 2] [--out DIR]
+
+Writes a CULane-layout fixture (list file, GT and prediction .lines.txt trees) of random smooth
+lanes and perturbed predictions, then times hdlane's metric with 1 process and with ``--workers``
+processes. Also prints the counts, so runs can be compared with the official tool.
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from hdlane.datasets.culane import format_lines
+from hdlane.metrics.culane import evaluate_culane
+
+
+def random_lane(rng: np.random.Generator, slot: int) -> np.ndarray:
+    ys = np.arange(590, 260, -10.0)
+    bottom = 300 + 350 * slot + rng.normal(0, 60)
+    vanish = 820 + rng.normal(0, 40)
+    t = (590 - ys) / 330.0
+    xs = bottom + (vanish - bottom) * t + rng.normal(0, 80) * t ** 2
+    top = rng.integers(10, len(ys))
+    return np.stack([xs[:top], ys[:top]], 1)
+
+
+def write_fixture(root: Path, frames: int, seed: int = 0) -> Path:
+    rng = np.random.default_rng(seed)
+    entries = []
+    for i in range(frames):
+        entry = f"/driver_{i // 1000:02d}/{i:05d}.jpg"
+        entries.append(entry)
+        gt = [random_lane(rng, s) for s in range(4)]
+        pred = []
+        for lane in gt:
+            shift = rng.choice([0.0, 5.0, 15.0, 40.0], p=[0.4, 0.3, 0.2, 0.1])
+            p = lane + [rng.normal(0, shift), 0]
+            pred.append(p[::2] if rng.random() < 0.5 else p)
+        for name, lanes in (("gt", gt), ("pred", pred)):
+            path = root / name / entry.lstrip("/")
+            path = path.with_name(path.stem + ".lines.txt")
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(format_lines(lanes))
+    (root / "list").mkdir(exist_ok=True)
+    (root / "list" / "test.txt").write_text("".join(e + "\n" for e in entries))
+    return root
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--frames", type=int, default=5000)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--out", default=None, help="keep the fixture here")
+    args = parser.parse_args()
+    root = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="culane_bench_"))
+    write_fixture(root, args.frames)
+    print(f"{args.frames} frames, 4 GT + 4 predicted lanes each, fixture in {root}\n")
+    print("| processes | seconds | frames/s | tp | fp | fn | F1 |")
+    print("|---|---|---|---|---|---|---|")
+    for workers in sorted({1, args.workers}):
+        start = time.perf_counter()
+        r = evaluate_culane(root / "list" / "test.txt", root / "gt", root / "pred", workers=workers)
+        s = time.perf_counter() - start
+        print(f"| {workers} | {s:.1f} | {args.frames / s:,.0f} | {r['tp']} | {r['fp']} | {r['fn']} | {r['f1']:.6f} |")
+
+
+if __name__ == "__main__":
+    main()

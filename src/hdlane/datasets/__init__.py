@@ -1,0 +1,1 @@
+"""Readers and writers of the benchmark dataset layouts (CULane, TuSimple)."""

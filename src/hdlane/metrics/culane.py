@@ -1,0 +1,341 @@
+"""The CULane metric, reimplemented to give the official tool's counts, and faster.
+
+Rules (see docs/metrics-spec.md of the design): each lane with >= 3 points becomes a natural cubic
+spline through its points in file order (parameter = chord length, x and y separately), sampled
+50 times per piece plus the last point; a 2-point lane stays a segment. Samples are float32,
+rounded half-to-even to pixels and joined by 8-connected OpenCV lines of width 30 on a 590x1640
+canvas. IoU is counted in pixels; a lane with < 2 points has IoU 0 with everything. Per frame, the
+official Kuhn-Munkres (with its 0.01 tightness tolerance) assigns GT to predictions maximising the
+summed IoU, and an assigned GT lane is a TP if its IoU is strictly greater than the threshold.
+
+Exactness depends on OpenCV's thick-line rasterizer: OpenCV 4.6-4.12 draw the pixels the official
+build draws; 4.13+ moved a few pixels of lines that leave the canvas, which changes IoUs near a
+threshold. hdlane therefore requires opencv-python-headless < 4.13 and records the version it used.
+
+Speed without changing a count: each lane is drawn once per frame (not once per pair), on a crop
+around itself (OpenCV's polygon filling is exact under integer translation, and the crop keeps the
+canvas edges where the lane is clipped), pairwise intersections are counted on the crops' overlap,
+the assignment is computed once for all thresholds, and frames are spread over processes.
+"""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Iterable, Sequence
+
+import cv2
+import numpy as np
+
+from ..datasets.culane import ParseIssue, category_lists, join_root, lines_name, read_list, read_lines_file
+from ..errors import InputError
+
+SAMPLES_PER_PIECE = 50
+SWEEP = tuple(round(0.5 + 0.05 * i, 2) for i in range(10))  # 0.50:0.05:0.95
+
+
+def spline_points(lane: np.ndarray, times: int = SAMPLES_PER_PIECE) -> np.ndarray:
+    """Interpolated float32 points of a lane, as the official tool draws it."""
+    pts = np.asarray(lane, dtype=np.float32)
+    n = len(pts)
+    if n <= 2:
+        return pts
+    # Differences in float32, as in the C++ (float minus float), then double arithmetic.
+    dx = (pts[1:, 0] - pts[:-1, 0]).astype(np.float64)
+    dy = (pts[1:, 1] - pts[:-1, 1]).astype(np.float64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        h = np.sqrt(dx ** 2 + dy ** 2)
+        a = h[:-1]
+        b = 2 * (h[:-1] + h[1:])
+        c = h[1:].copy()
+        rx = 6 * (dx[1:] / h[1:] - dx[:-1] / h[:-1])
+        ry = 6 * (dy[1:] / h[1:] - dy[:-1] / h[:-1])
+        # Tridiagonal (Thomas) solve for the second derivatives; natural ends (M = 0).
+        c[0] /= b[0]
+        rx[0] /= b[0]
+        ry[0] /= b[0]
+        for i in range(1, n - 2):
+            tmp = b[i] - a[i] * c[i - 1]
+            c[i] /= tmp
+            rx[i] = (rx[i] - a[i] * rx[i - 1]) / tmp
+            ry[i] = (ry[i] - a[i] * ry[i - 1]) / tmp
+        mx = np.zeros(n)
+        my = np.zeros(n)
+        mx[n - 2], my[n - 2] = rx[n - 3], ry[n - 3]
+        for i in range(n - 4, -1, -1):
+            mx[i + 1] = rx[i] - c[i] * mx[i + 2]
+            my[i + 1] = ry[i] - c[i] * my[i + 2]
+        mx[0] = mx[n - 1] = my[0] = my[n - 1] = 0.0
+        x0 = pts[:-1, 0].astype(np.float64)
+        y0 = pts[:-1, 1].astype(np.float64)
+        bx = dx / h - (2 * h * mx[:-1] + h * mx[1:]) / 6
+        by = dy / h - (2 * h * my[:-1] + h * my[1:]) / 6
+        cx, cy = mx[:-1] / 2, my[:-1] / 2
+        ddx = (mx[1:] - mx[:-1]) / (6 * h)
+        ddy = (my[1:] - my[:-1]) / (6 * h)
+        t = (h / times)[:, None] * np.arange(times)[None, :]
+        xs = x0[:, None] + bx[:, None] * t + cx[:, None] * t ** 2 + ddx[:, None] * t ** 3
+        ys = y0[:, None] + by[:, None] * t + cy[:, None] * t ** 2 + ddy[:, None] * t ** 3
+    out = np.empty(((n - 1) * times + 1, 2), dtype=np.float32)
+    out[:-1, 0] = xs.reshape(-1)
+    out[:-1, 1] = ys.reshape(-1)
+    out[-1] = pts[-1]
+    return out
+
+
+@dataclass
+class LaneRaster:
+    """A lane drawn on a crop of the canvas: pixels set in ``mask`` at offset (x0, y0)."""
+
+    x0: int = 0
+    y0: int = 0
+    mask: np.ndarray | None = None
+    area: int = 0
+
+
+def rasterize_lane(lane: np.ndarray, width: int, height: int, lane_width: int) -> LaneRaster:
+    if len(lane) < 2:
+        return LaneRaster()
+    pts = spline_points(lane)
+    with np.errstate(invalid="ignore"):
+        finite = np.isfinite(pts).all()
+    if not finite:  # e.g. repeated points make the official spline divide by zero
+        return LaneRaster()
+    ipts = np.rint(pts).astype(np.int64)  # cvRound: nearest, ties to even
+    margin = lane_width // 2 + 2
+    x0 = int(max(ipts[:, 0].min() - margin, 0))
+    y0 = int(max(ipts[:, 1].min() - margin, 0))
+    x1 = int(min(ipts[:, 0].max() + margin, width - 1))
+    y1 = int(min(ipts[:, 1].max() + margin, height - 1))
+    if x1 < x0 or y1 < y0:
+        return LaneRaster()
+    # Draw on a crop that keeps the canvas edges wherever the lane reaches them.
+    crop = np.zeros((y1 - y0 + 1, x1 - x0 + 1), dtype=np.uint8)
+    shifted = (ipts - [x0, y0]).astype(np.int32).reshape(-1, 1, 2)
+    if np.abs(shifted).max() > 2 ** 20:
+        return _rasterize_full(ipts, width, height, lane_width)
+    cv2.polylines(crop, [shifted], False, 1, thickness=lane_width, lineType=cv2.LINE_8)
+    area = int(crop.sum())
+    return LaneRaster(x0, y0, crop, area)
+
+
+def _rasterize_full(ipts: np.ndarray, width: int, height: int, lane_width: int) -> LaneRaster:
+    canvas = np.zeros((height, width), dtype=np.uint8)
+    clipped = np.clip(ipts, -(2 ** 20), 2 ** 20).astype(np.int32).reshape(-1, 1, 2)
+    cv2.polylines(canvas, [clipped], False, 1, thickness=lane_width, lineType=cv2.LINE_8)
+    return LaneRaster(0, 0, canvas, int(canvas.sum()))
+
+
+def lane_iou(a: LaneRaster, b: LaneRaster) -> float:
+    if a.mask is None or b.mask is None:
+        return 0.0
+    xa, ya = max(a.x0, b.x0), max(a.y0, b.y0)
+    xb = min(a.x0 + a.mask.shape[1], b.x0 + b.mask.shape[1])
+    yb = min(a.y0 + a.mask.shape[0], b.y0 + b.mask.shape[0])
+    inter = 0
+    if xb > xa and yb > ya:
+        pa = a.mask[ya - a.y0:yb - a.y0, xa - a.x0:xb - a.x0]
+        pb = b.mask[ya - b.y0:yb - b.y0, xa - b.x0:xb - b.x0]
+        inter = int(np.count_nonzero(pa & pb))
+    union = a.area + b.area - inter
+    return inter / union if union > 0 else 0.0
+
+
+def official_assignment(similarity: np.ndarray) -> np.ndarray:
+    """GT -> prediction assignment (-1 = none) by the official Kuhn-Munkres, tolerance included.
+
+    The smaller side is the left side; left labels start at each row's maximum, right labels at 0;
+    rows are matched in order by depth-first search over columns in index order along edges with
+    |l_u + r_v - w_uv| < 0.01; a failed search lowers the visited rows' labels and raises the
+    visited columns' labels by the smallest slack, then retries the row. If no slack exists the
+    official code stops matching altogether, and so does this.
+    """
+    m, n = similarity.shape
+    exchange = m > n
+    mat = (similarity.T if exchange else similarity).astype(np.float64)
+    left_n, right_n = mat.shape
+    left_match = [-1] * left_n
+    right_match = [-1] * right_n
+    right_w = [0.0] * right_n
+    left_w = [max(-1e5, float(mat[i].max())) if right_n else -1e5 for i in range(left_n)]
+    w = mat.tolist()
+
+    def dfs(u: int, left_used: list[bool], right_used: list[bool]) -> bool:
+        left_used[u] = True
+        for v in range(right_n):
+            if not right_used[v] and abs(left_w[u] + right_w[v] - w[u][v]) < 1e-2:
+                right_used[v] = True
+                if right_match[v] == -1 or dfs(right_match[v], left_used, right_used):
+                    right_match[v] = u
+                    left_match[u] = v
+                    return True
+        return False
+
+    for u in range(left_n):
+        while True:
+            left_used = [False] * left_n
+            right_used = [False] * right_n
+            if dfs(u, left_used, right_used):
+                break
+            d = 1e10
+            for i in range(left_n):
+                if left_used[i]:
+                    for j in range(right_n):
+                        if not right_used[j]:
+                            d = min(d, left_w[i] + right_w[j] - w[i][j])
+            if d == 1e10:
+                return _finish(left_match, right_match, exchange)
+            for i in range(left_n):
+                if left_used[i]:
+                    left_w[i] -= d
+            for j in range(right_n):
+                if right_used[j]:
+                    right_w[j] += d
+    return _finish(left_match, right_match, exchange)
+
+
+def _finish(left_match: list[int], right_match: list[int], exchange: bool) -> np.ndarray:
+    return np.array(right_match if exchange else left_match, dtype=np.int64)
+
+
+@dataclass
+class FrameResult:
+    n_gt: int
+    n_pred: int
+    matched_iou: np.ndarray  # IoU of each assigned GT lane (unassigned: -1)
+
+
+def match_frame(gt: Sequence[np.ndarray], pred: Sequence[np.ndarray], width: int = 1640, height: int = 590,
+                lane_width: int = 30) -> FrameResult:
+    if not gt or not pred:
+        return FrameResult(len(gt), len(pred), np.full(len(gt), -1.0))
+    g = [rasterize_lane(l, width, height, lane_width) for l in gt]
+    p = [rasterize_lane(l, width, height, lane_width) for l in pred]
+    sim = np.array([[lane_iou(a, b) for b in p] for a in g])
+    assign = official_assignment(sim)
+    ious = np.array([sim[i, j] if j >= 0 else -1.0 for i, j in enumerate(assign)])
+    return FrameResult(len(gt), len(pred), ious)
+
+
+@dataclass
+class CulaneCounts:
+    """Summed counts over frames at one IoU threshold, and the official derived rates."""
+
+    tp: int = 0
+    fp: int = 0
+    fn: int = 0
+    frames: int = 0
+
+    @property
+    def precision(self) -> float:
+        return self.tp / (self.tp + self.fp) if self.tp + self.fp else -1.0
+
+    @property
+    def recall(self) -> float:
+        return self.tp / (self.tp + self.fn) if self.tp + self.fn else -1.0
+
+    @property
+    def f1(self) -> float:
+        p, r = self.precision, self.recall
+        return 2 * p * r / (p + r) if p + r else 0.0
+
+    def add(self, other: "CulaneCounts") -> "CulaneCounts":
+        return CulaneCounts(self.tp + other.tp, self.fp + other.fp, self.fn + other.fn, self.frames + other.frames)
+
+    def as_dict(self) -> dict:
+        return {"tp": self.tp, "fp": self.fp, "fn": self.fn, "precision": self.precision, "recall": self.recall,
+                "f1": self.f1, "frames": self.frames}
+
+
+def counts_at(results: Iterable[FrameResult], threshold: float) -> CulaneCounts:
+    total = CulaneCounts()
+    for r in results:
+        tp = int((r.matched_iou > threshold).sum())
+        total.tp += tp
+        total.fp += r.n_pred - tp
+        total.fn += r.n_gt - tp
+        total.frames += 1
+    return total
+
+
+def _score_entries(args: tuple[list[str], str, str, int, int, int]) -> tuple[list[FrameResult], list[ParseIssue]]:
+    entries, anno_dir, detect_dir, width, height, lane_width = args
+    results, issues = [], []
+    for entry in entries:
+        name = lines_name(entry)
+        gt = read_lines_file(join_root(anno_dir, name), issues=issues)
+        pred = read_lines_file(join_root(detect_dir, name), issues=issues)
+        results.append(match_frame(gt, pred, width, height, lane_width))
+    return results, issues
+
+
+def score_frames(entries: Sequence[str], anno_dir: str | Path, detect_dir: str | Path, width: int = 1640,
+                 height: int = 590, lane_width: int = 30, workers: int | None = None
+                 ) -> tuple[list[FrameResult], list[ParseIssue]]:
+    """Match every listed frame; results keep list order. ``workers`` processes (default: CPUs)."""
+    workers = workers or os.cpu_count() or 1
+    entries = list(entries)
+    if workers <= 1 or len(entries) < 64:
+        return _score_entries((entries, str(anno_dir), str(detect_dir), width, height, lane_width))
+    size = max(16, len(entries) // (workers * 8))
+    chunks = [entries[i:i + size] for i in range(0, len(entries), size)]
+    results, issues = [], []
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        for res, iss in pool.map(_score_entries, [(c, str(anno_dir), str(detect_dir), width, height, lane_width)
+                                                  for c in chunks]):
+            results.extend(res)
+            issues.extend(iss)
+    return results, issues
+
+
+def summarize(results: Sequence[FrameResult], iou: float, sweep: bool) -> dict:
+    out = counts_at(results, iou).as_dict()
+    out["iou_threshold"] = iou
+    if sweep:
+        per = {f"{t:.2f}": counts_at(results, t).f1 for t in SWEEP}
+        out["f1_by_iou"] = per
+        out["mf1_50_95"] = float(np.mean(list(per.values())))
+    return out
+
+
+def evaluate_culane(list_file: str | Path, anno_dir: str | Path, detect_dir: str | Path, iou: float = 0.5,
+                    lane_width: int = 30, width: int = 1640, height: int = 590, sweep: bool = False,
+                    workers: int | None = None) -> dict:
+    """Official CULane counts and rates for one list file."""
+    entries = read_list(list_file)
+    results, issues = score_frames(entries, anno_dir, detect_dir, width, height, lane_width, workers)
+    out = summarize(results, iou, sweep)
+    out["parse_issues"] = len(issues)
+    out["opencv"] = cv2.__version__
+    return out
+
+
+def evaluate_culane_lists(lists: Sequence[str | Path], anno_dir: str | Path, detect_dir: str | Path,
+                          iou: float = 0.5, lane_width: int = 30, width: int = 1640, height: int = 590,
+                          sweep: bool = False, workers: int | None = None) -> dict:
+    """Per-list (category) results plus their total (counts summed over the lists).
+
+    Each element of ``lists`` is a list file or a folder of category lists (``test_split``).
+    The total over the nine official categories equals the result on ``list/test.txt``.
+    """
+    named: dict[str, Path] = {}
+    for item in lists:
+        item = Path(item)
+        if item.is_dir():
+            named.update(category_lists(item))
+        elif item.is_file():
+            named[item.stem] = item
+        else:
+            raise InputError(item, "list file or folder does not exist")
+    all_results: list[FrameResult] = []
+    categories, issues_total = {}, 0
+    for name, path in named.items():
+        entries = read_list(path)
+        results, issues = score_frames(entries, anno_dir, detect_dir, width, height, lane_width, workers)
+        categories[name] = summarize(results, iou, sweep)
+        all_results.extend(results)
+        issues_total += len(issues)
+    total = summarize(all_results, iou, sweep)
+    return {"categories": categories, "total": total, "parse_issues": issues_total, "opencv": cv2.__version__}
