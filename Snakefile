@@ -1,11 +1,15 @@
 # hdlane: HD map -> lane masks -> diverse core set -> GAN surroundings -> lane detector -> metrics.
 # This file only includes the stage rule files; all helpers live in workflow/rules/common.smk.
+import os
+
 from snakemake.utils import min_version
 
 min_version("9.0")
 
 
-configfile: "config/config.yaml"
+# The default config lives next to this file, so a run from another --directory still starts
+# from it; --configfile files are merged on top (nested keys merge, they do not replace).
+configfile: os.path.join(workflow.basedir, "config", "config.yaml")
 
 
 include: "workflow/rules/common.smk"
@@ -18,6 +22,7 @@ wildcard_constraints:
 
 include: "workflow/rules/world.smk"
 include: "workflow/rules/masks.smk"
+include: "workflow/rules/photos.smk"
 include: "workflow/rules/report.smk"
 
 

@@ -38,6 +38,93 @@ domains:
         hfov_deg: 80.0
         height_m: 1.6
         pitch_deg: 3.0
+    render:             # source photos, at the masks' training resolution
+      supersample: 2
+      n_chunks: 2
+      style:            # deliberately narrow: one city, daytime, one camera
+        lighting: {day: 0.7, overcast: 0.3}
+        asphalt: [85.0, 110.0]
+        grounds: [grass, concrete]
+        marking_fade: [0.0, 0.2]
+        vehicles: [0, 2]
+        shadow_probability: 0.2
+        noise: [1.0, 3.0]
+        blur_probability: 0.1
+
+  # Unseen target benchmarks: other worlds, road conventions, cameras and lighting, written in the
+  # real CULane and TuSimple layouts so evaluation follows the real datasets' path.
+  culane:
+    kind: culane
+    seed: 101
+    frame_prefix: cu
+    road:               # urban and suburban roads, tighter curves, more varied paint
+      n_roads: 8
+      road_length_m: 900.0
+      lanes_per_direction: [1, 4]
+      lane_width_m: [3.0, 3.75]
+      min_radius_m: 90.0
+      dash_length_m: 4.0
+      gap_length_m: 6.0
+      center_line_styles: {yellow_solid_solid: 0.3, white_dashed: 0.3, yellow_dashed: 0.2, white_solid: 0.2}
+      edge_line_probability: 0.6
+      missing_marking_probability: 0.15
+    poses:
+      n_frames: 700
+      spacing_m: 6.0
+    camera:
+      synthetic: {width: 1640, height: 590, hfov_deg: 70.0, height_m: 1.45, pitch_deg: 2.0}
+    render:
+      n_chunks: 2
+      style:
+        lighting: {day: 0.45, overcast: 0.25, dusk: 0.1, night: 0.2}
+        asphalt: [60.0, 130.0]
+        marking_fade: [0.0, 0.5]
+        vehicles: [0, 6]
+        shadow_probability: 0.3
+        glare_probability: 0.05
+        arrow_probability: 0.1
+        noise: [2.0, 7.0]
+        blur_probability: 0.3
+    benchmark:
+      n_test: 180
+      n_val: 40
+      n_train: 200
+  tusimple:
+    kind: tusimple
+    seed: 202
+    frame_prefix: ts
+    road:               # highways: wide lanes, gentle curves, long sections
+      n_roads: 6
+      road_length_m: 1500.0
+      lanes_per_direction: [2, 4]
+      lane_width_m: [3.5, 3.8]
+      min_radius_m: 600.0
+      max_radius_m: 4000.0
+      max_grade: 0.03
+      dash_length_m: 3.05
+      gap_length_m: 9.15
+      one_way_probability: 0.5
+      center_line_styles: {yellow_solid: 0.5, yellow_solid_solid: 0.5}
+      edge_line_probability: 0.95
+      missing_marking_probability: 0.05
+      section_length_m: [400.0, 1000.0]
+    poses:
+      n_frames: 500
+      spacing_m: 10.0
+    camera:
+      synthetic: {width: 1280, height: 720, hfov_deg: 60.0, height_m: 1.8, pitch_deg: 1.0, principal_row: 0.4}
+    render:
+      n_chunks: 2
+      style:
+        lighting: {day: 0.8, overcast: 0.2}
+        asphalt: [80.0, 140.0]
+        grounds: [dirt, grass]
+        vehicles: [0, 4]
+        noise: [1.0, 4.0]
+    benchmark:
+      n_test: 120
+      n_val: 30
+      n_train: 200
 
 masks:
   n_chunks: 2           # shards of frames (fixed count => the DAG is known before the run)

@@ -11,6 +11,26 @@ domains:
       synthetic:
         width: 960
         height: 320
+  culane:
+    poses:
+      n_frames: 80
+    road:
+      n_roads: 3
+      road_length_m: 500.0
+    benchmark:
+      n_test: 18
+      n_val: 4
+      n_train: 6
+  tusimple:
+    poses:
+      n_frames: 40
+    road:
+      n_roads: 2
+      road_length_m: 700.0
+    benchmark:
+      n_test: 6
+      n_val: 2
+      n_train: 4
 masks:
   n_chunks: 2
   width: 192

@@ -11,6 +11,8 @@ def _walk(schema, path="config"):
     yield path, schema
     for name, sub in schema.get("properties", {}).items():
         yield from _walk(sub, f"{path}.{name}")
+    if isinstance(schema.get("additionalProperties"), dict):  # named entries (target domains)
+        yield from _walk(schema["additionalProperties"], f"{path}.<name>")
 
 
 def test_every_schema_key_has_description_and_default_and_objects_are_closed():
@@ -21,7 +23,9 @@ def test_every_schema_key_has_description_and_default_and_objects_are_closed():
         assert node.get("description"), f"{path} has no description"
         assert "default" in node, f"{path} has no default"
         if node.get("type") == "object":
-            assert node.get("additionalProperties") is False, f"{path} accepts unknown keys"
+            extra = node.get("additionalProperties")
+            closed = extra is False or (isinstance(extra, dict) and extra.get("additionalProperties") is False)
+            assert closed, f"{path} accepts unknown keys"
 
 
 def test_workflow_schema_is_the_package_schema():
@@ -31,6 +35,11 @@ def test_workflow_schema_is_the_package_schema():
 def test_shipped_configs_validate():
     for path in (ROOT / "config").glob("*.yaml"):
         load_config(path)
+
+
+def test_target_domains_are_validated_like_the_source():
+    with pytest.raises(InputError, match="domains/culane/render"):
+        validate_config({"domains": {"source": {}, "culane": {"kind": "culane", "render": {"colour": 1}}}})
 
 
 def test_empty_config_gets_every_default():

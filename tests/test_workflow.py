@@ -68,6 +68,8 @@ def test_changing_a_mask_parameter_reruns_masks_but_not_the_world(smoke_run, tmp
     out = proc.stdout
     assert "masks_chunk" in out and "lane_statistics" in out
     assert "rule world:" not in out
+    assert "rule photos_chunk:" not in out  # target photos and labels do not depend on mask drawing
+    assert "rule target_benchmark:" not in out
 
 
 def test_lanelet2_map_gives_plausible_masks(tmp_path, lanelet2_map):
@@ -92,3 +94,47 @@ def test_lanelet2_map_gives_plausible_masks(tmp_path, lanelet2_map):
             bottom[slot].append(xs[-1])
     centre = int(width) / 2
     assert np.median(bottom[2]) < centre < np.median(bottom[3])
+
+
+def test_target_benchmarks_are_real_layouts_that_score_perfectly_against_themselves(smoke_run):
+    import cv2
+
+    from hdlane.datasets.culane import CATEGORY_FILES, lines_name, read_lines_file, read_list, read_train_list
+    from hdlane.datasets.tusimple import TuSimpleFrame, read_labels, write_predictions
+    from hdlane.metrics.culane import evaluate_culane
+    from hdlane.metrics.tusimple import evaluate_tusimple
+
+    root = smoke_run / "results" / "targets" / "culane"
+    test = read_list(root / "list" / "test.txt")
+    assert len(test) == 18
+    split = {f: read_list(root / "list" / "test_split" / f) for f in CATEGORY_FILES}
+    assert sum(len(v) for v in split.values()) == 18 and all(split.values())  # every category present
+    for entry in split["test7_cross.txt"]:
+        assert read_lines_file(str(root) + lines_name(entry), strict=True) == []  # crossroad: no GT lanes
+    image = cv2.imread(str(root) + test[0])
+    assert image.shape == (590, 1640, 3)
+    result = evaluate_culane(root / "list" / "test.txt", root, root, workers=1)
+    assert result["fp"] == 0 and result["fn"] == 0 and result["tp"] > 30
+    train = read_train_list(root / "list" / "train_gt.txt")
+    assert len(train) == 6
+    seg = cv2.imread(str(root) + train[0].label, cv2.IMREAD_UNCHANGED)
+    assert seg.shape == (590, 1640) and set(np.unique(seg)) - {0} == {i + 1 for i, e in enumerate(train[0].exists) if e}
+
+    ts = smoke_run / "results" / "targets" / "tusimple"
+    labels = read_labels(ts / "test_label.json")
+    assert len(labels) == 6 and labels[0].h_samples == list(range(160, 720, 10))
+    assert cv2.imread(str(ts / labels[0].raw_file)).shape == (720, 1280, 3)
+    write_predictions(smoke_run / "ts_pred.json", [TuSimpleFrame(l.raw_file, l.lanes, run_time=1.0) for l in labels])
+    assert evaluate_tusimple(smoke_run / "ts_pred.json", ts / "test_label.json")["accuracy"] == 1.0
+
+
+def test_contact_sheets_and_domain_gap_report(smoke_run):
+    sheets = smoke_run / "results" / "report" / "contact_sheets"
+    names = {p.name for p in sheets.iterdir()}
+    assert {"source.png", "source_labels.png", "culane_night.png", "culane_cross.png", "tusimple.png"} <= names
+    gap = json.loads((smoke_run / "results" / "report" / "domain_gap.json").read_text())
+    assert set(gap) == {"source", "culane", "tusimple"}
+    assert gap["culane"]["pca_distance_to_source"] > 0
+    photos = pq.read_table(smoke_run / "results" / "photos" / "source" / "photos.parquet").to_pandas()
+    assert len(photos) == 40 and {"photo", "mask", "style_lighting", "style_seed"} <= set(photos.columns)
+    assert set(photos["style_lighting"]) <= {"day", "overcast"}  # the source's narrow range

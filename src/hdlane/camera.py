@@ -147,6 +147,22 @@ class Camera:
         r = self.rotation_camera_to_vehicle
         return (np.asarray(points_vehicle) - np.asarray(self.translation)) @ r
 
+    def scaled(self, width: int, height: int) -> "Camera":
+        """The same camera at another resolution (intrinsics scaled; distortion is in normalised units)."""
+        sx, sy = width / self.width, height / self.height
+        return Camera(width, height, self.fx * sx, self.fy * sy, self.cx * sx, self.cy * sy, self.distortion,
+                      self.translation, self.rotation_deg)
+
+    def pixel_rays_vehicle(self) -> np.ndarray:
+        """(H, W, 3) unit-free ray directions of every pixel centre, in the vehicle frame (pinhole part;
+        distortion is ignored, which only matters for effects such as lighting)."""
+        key = ("rays",)
+        if key not in self._cache:
+            u, v = np.meshgrid(np.arange(self.width) + 0.5, np.arange(self.height) + 0.5)
+            d = np.stack([(u - self.cx) / self.fx, (v - self.cy) / self.fy, np.ones_like(u)], axis=-1)
+            self._cache[key] = d @ self.rotation_camera_to_vehicle.T
+        return self._cache[key]
+
     def world_to_camera_transform(self, pose_rotation: np.ndarray, pose_translation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(R, t) with p_cam = R p_world + t for a vehicle pose (vehicle-to-world R, t)."""
         r_vc = self.rotation_camera_to_vehicle
@@ -208,6 +224,30 @@ class Camera:
         else:
             norm = np.stack([(border[:, 0] - self.cx) / self.fx, (border[:, 1] - self.cy) / self.fy], 1)
         return float(norm[:, 0].min()), float(norm[:, 0].max()), float(norm[:, 1].min()), float(norm[:, 1].max())
+
+
+def clip_polygon(points: np.ndarray, planes: np.ndarray) -> np.ndarray:
+    """Clip a closed (n, 3) polygon (no repeated last vertex) to the half-spaces ``a.p + d >= 0``
+    (Sutherland-Hodgman). Returns the clipped polygon, with fewer than 3 vertices when nothing is left."""
+    poly = np.asarray(points, dtype=np.float64)
+    for plane in planes:
+        if len(poly) < 3:
+            break
+        f = poly @ plane[:3] + plane[3]
+        inside = f >= 0
+        if inside.all():
+            continue
+        if not inside.any():
+            return poly[:0]
+        nxt = np.roll(np.arange(len(poly)), -1)
+        cross = inside != inside[nxt]
+        t = np.where(cross, f / np.where(cross, f - f[nxt], 1.0), 0.0)
+        hits = poly + t[:, None] * (poly[nxt] - poly)
+        # Vertex i (if inside) then the crossing on edge i -> i+1 (if any), in order.
+        keys = np.concatenate([2 * np.nonzero(inside)[0], 2 * np.nonzero(cross)[0] + 1])
+        pts = np.concatenate([poly[inside], hits[cross]])
+        poly = pts[np.argsort(keys, kind="stable")]
+    return poly
 
 
 def clip_polyline(points: np.ndarray, planes: np.ndarray) -> list[np.ndarray]:

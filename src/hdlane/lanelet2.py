@@ -197,7 +197,8 @@ def read_lanelet2(path: str | Path, origin: list[float] | None = None) -> MapFea
         else:
             centre = _centerline(coords_of(lr), coords_of(rr))
         lanelets.append({"id": lane_id, "subtype": tags.get("subtype", "road"), "start": (lr[0], rr[0]),
-                         "end": (lr[-1], rr[-1]), "centre": centre, "tags": tags})
+                         "end": (lr[-1], rr[-1]), "centre": centre, "tags": tags,
+                         "outline": np.concatenate([coords_of(lr), coords_of(rr)[::-1], coords_of(lr)[:1]])})
 
     by_start: dict[tuple[int, int], list[str]] = {}
     by_end: dict[tuple[int, int], list[str]] = {}
@@ -222,6 +223,9 @@ def read_lanelet2(path: str | Path, origin: list[float] | None = None) -> MapFea
                      lane_id=ll["id"], successor_ids=sorted(by_start.get(ll["end"], [])),
                      predecessor_ids=sorted(by_end.get(ll["start"], [])),
                      source_tags=json.dumps(ll["tags"], sort_keys=True))
+        if ll["subtype"] in DRIVABLE_SUBTYPES:
+            features.add(ll["outline"], feature_id=f"{ll['id']}/surface", layer="road_surface", kind="surface",
+                         pattern="none", color="other", lane_id=ll["id"])
     return features
 
 

@@ -236,6 +236,19 @@ class MaskProjector:
                 out.append((self.camera.project(piece), piece[:, 2]))
         return out
 
+    def camera_lanes(self, rotation: np.ndarray, translation: np.ndarray, rows: np.ndarray
+                     ) -> list[tuple[int, np.ndarray, float]]:
+        """Lanes in the camera's own pixels: (slot, x at ``rows`` (NaN = not visible), curvature)."""
+        out = []
+        for slot, runs in self.select_lanes(rotation, translation):
+            pieces = self.project_runs(runs)
+            if not pieces:
+                continue
+            xs = _x_at_rows(pieces, np.asarray(rows, float), self.camera.width)
+            if np.isfinite(xs).sum() >= 2:
+                out.append((slot, xs, lane_curvature(runs, self.spec.near_m)))
+        return out
+
     def frame(self, frame_id: str, rotation: np.ndarray, translation: np.ndarray) -> FrameLanes:
         import cv2
 

@@ -76,3 +76,242 @@ def write_metrics(out: str | Path, statistics: dict[str, dict[str, Any]], experi
     """``results/metrics.json``: run metadata, the data each domain produced, and one entry per
     experiment x target (filled by the evaluation stage once detectors exist)."""
     write_json(out, {"run": metadata, "data": statistics, "experiments": experiments})
+
+
+SLOT_COLOURS = {1: (60, 60, 255), 2: (60, 220, 60), 3: (255, 160, 60), 4: (60, 230, 230), 5: (230, 60, 230)}
+
+
+def _photo_entries(kind: str, plan_path: str | Path, source_index: str | Path | None, target_root: str | Path | None):
+    """(frame id, image path, category, [(slot, points (n, 2))] or a mask path) of a domain's photos."""
+    import json
+
+    from .photos import TUSIMPLE_H_SAMPLES, culane_entry, tusimple_raw_file
+
+    plan = read_table(plan_path).to_pandas()
+    out = []
+    if kind == "source":
+        index = read_table(source_index).to_pandas().set_index("frame_id")
+        base = Path(source_index).parent
+        for row in plan.to_dict("records"):
+            item = index.loc[row["frame_id"]]
+            out.append((row["frame_id"], base / item["photo"], "", base / item["mask"]))
+        return out
+    for row in plan.to_dict("records"):
+        slots = json.loads(row.get("slots", "[]") or "[]")
+        gt = json.loads(row["gt"])
+        if kind == "culane":
+            image = Path(target_root) / culane_entry(row).lstrip("/")
+            lanes = [np.asarray(l, float).reshape(-1, 2) for l in gt]
+        else:
+            image = Path(target_root) / tusimple_raw_file(row)
+            lanes = [np.array([[x, y] for x, y in zip(l, TUSIMPLE_H_SAMPLES) if x >= 0], float) for l in gt]
+        out.append((row["frame_id"], image, row["category"] if row["split"] == "test" else f"{row['split']}",
+                    list(zip(slots or range(1, len(lanes) + 1), lanes))))
+    return out
+
+
+def _overlay(image: np.ndarray, labels) -> np.ndarray:
+    import cv2
+
+    out = image.copy()
+    if isinstance(labels, Path):
+        from .io import read_image
+
+        mask = read_image(labels)
+        mask = cv2.resize(mask, (image.shape[1], image.shape[0]), interpolation=cv2.INTER_NEAREST)
+        for slot, colour in SLOT_COLOURS.items():
+            out[mask == slot] = colour
+        return out
+    thickness = max(1, image.shape[1] // 400)
+    for slot, pts in labels:
+        if len(pts) >= 2:
+            cv2.polylines(out, [np.round(pts).astype(np.int32).reshape(-1, 1, 2)], False,
+                          SLOT_COLOURS.get(slot, (255, 255, 255)), thickness, cv2.LINE_AA)
+    return out
+
+
+def _sheet(entries, out_png: Path, title: str, n: int = 12, cols: int = 4, overlay: bool = False) -> None:
+    import cv2
+
+    from .io import read_image, write_png
+
+    pick = entries[:: max(1, len(entries) // n)][:n]
+    tiles = []
+    for fid, path, category, labels in pick:
+        img = read_image(path, cv2.IMREAD_COLOR)
+        if overlay:
+            img = _overlay(img, labels)
+        img = cv2.resize(img, (360, int(360 * img.shape[0] / img.shape[1])), interpolation=cv2.INTER_AREA)
+        cv2.putText(img, f"{fid} {category}".strip(), (5, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (255, 255, 255), 1,
+                    cv2.LINE_AA)
+        tiles.append(img)
+    if not tiles:
+        return
+    hmax = max(t.shape[0] for t in tiles)
+    tiles = [cv2.copyMakeBorder(t, 0, hmax - t.shape[0] + 2, 0, 2, cv2.BORDER_CONSTANT, value=(40, 40, 40)) for t in tiles]
+    while len(tiles) % cols:
+        tiles.append(np.zeros_like(tiles[0]))
+    grid = np.vstack([np.hstack(tiles[i:i + cols]) for i in range(0, len(tiles), cols)])
+    band = np.full((24, grid.shape[1], 3), 30, np.uint8)
+    cv2.putText(band, title, (6, 17), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 255, 255), 1, cv2.LINE_AA)
+    write_png(out_png, np.vstack([band, grid]))
+
+
+def contact_sheets(domains, kinds, plans, source_index, target_roots, out_dir: str | Path) -> list[str]:
+    """Per domain: photos, and photos with their labels drawn on; per CULane category likewise."""
+    from .datasets.culane import CATEGORIES
+    from .io import atomic_dir
+
+    sources = iter(source_index)
+    targets = iter(target_roots)
+    written = []
+    with atomic_dir(out_dir) as tmp:
+        for domain, kind, plan in zip(domains, kinds, plans):
+            entries = _photo_entries(kind, plan, next(sources) if kind == "source" else None,
+                                     next(targets) if kind != "source" else None)
+            _sheet(entries, tmp / f"{domain}.png", f"{domain} ({kind}): photos")
+            _sheet(entries, tmp / f"{domain}_labels.png", f"{domain} ({kind}): labels drawn on the photos", overlay=True)
+            written += [f"{domain}.png", f"{domain}_labels.png"]
+            if kind == "culane":
+                for category in CATEGORIES:
+                    sub = [e for e in entries if e[2] == category]
+                    _sheet(sub, tmp / f"{domain}_{category}.png", f"{domain}: {category} (labels drawn)", n=8,
+                           overlay=True)
+                    written.append(f"{domain}_{category}.png")
+    return written
+
+
+def _image_features(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    import cv2
+
+    from .io import read_image
+
+    img = read_image(path, cv2.IMREAD_COLOR)
+    small = cv2.resize(img, (96, 32), interpolation=cv2.INTER_AREA).astype(np.float32) / 255.0
+    grey = small.mean(axis=2)
+    hsv = cv2.cvtColor((small * 255).astype(np.uint8), cv2.COLOR_BGR2HSV).astype(np.float32) / 255.0
+    tiny = cv2.resize(grey, (24, 8), interpolation=cv2.INTER_AREA).ravel()
+    stats = np.concatenate([small.reshape(-1, 3).mean(0), small.reshape(-1, 3).std(0), hsv.reshape(-1, 3).mean(0),
+                            [np.abs(np.diff(grey, axis=1)).mean(), np.abs(np.diff(grey, axis=0)).mean()]])
+    hist = np.histogram(grey, bins=32, range=(0, 1))[0] / grey.size
+    return np.concatenate([tiny, stats]), hist, small.reshape(-1, 3).mean(0)
+
+
+def domain_gap(domains, kinds, plans, source_index, target_roots, cameras, out_png: str | Path,
+               out_json: str | Path, max_images: int = 120) -> dict[str, Any]:
+    """Image and lane statistics of every domain, side by side (the paper's Fig. 2b)."""
+    import json
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .camera import Camera
+
+    sources = iter(source_index)
+    targets = iter(target_roots)
+    feats, labels, summary = [], [], {}
+    hist_by_domain = {}
+    for domain, kind, plan, camera_path in zip(domains, kinds, plans, cameras):
+        src = next(sources) if kind == "source" else None
+        entries = _photo_entries(kind, plan, src, next(targets) if kind != "source" else None)
+        pick = entries[:: max(1, len(entries) // max_images)][:max_images]
+        f, h, c = zip(*[_image_features(p) for _, p, _, _ in pick])
+        feats.append(np.array(f))
+        labels += [domain] * len(pick)
+        hist_by_domain[domain] = np.mean(h, axis=0)
+        table = read_table(plan).to_pandas()
+        if kind == "source":
+            frames = read_table(Path(src).parent.parent.parent / "masks" / domain / "frames.parquet").to_pandas()
+            lanes = read_table(Path(src).parent.parent.parent / "masks" / domain / "lanes.parquet").to_pandas()
+            n_lanes = frames["n_lanes"].to_numpy()
+            kappa = lanes["curvature_per_m"].to_numpy(float)
+            width = _ego_width_masks(lanes, int(read_table(Path(src).parent.parent.parent / "masks" / domain /
+                                                           "lanes.parquet").schema.metadata[b"hdlane:mask_width"]))
+        else:
+            camera = Camera.load(camera_path)
+            test = table[table["category"] != "cross"] if kind == "culane" else table
+            n_lanes = np.array([len(json.loads(g)) for g in test["gt"]])
+            kappa = test["curvature_per_m"].to_numpy(float)
+            width = _ego_width_plan(test, kind, camera.width)
+        kappa = kappa[np.isfinite(kappa)]
+        summary[domain] = {
+            "kind": kind, "images_analysed": len(pick),
+            "mean_brightness": float(np.mean([cc.mean() for cc in c])),
+            "brightness_std": float(np.std([cc.mean() for cc in c])),
+            "mean_bgr": [float(v) for v in np.mean(c, axis=0)],
+            "lanes_per_frame": float(n_lanes.mean()) if len(n_lanes) else float("nan"),
+            "median_abs_curvature_per_km": float(np.median(np.abs(kappa)) * 1000) if len(kappa) else float("nan"),
+            "ego_lane_width_share": float(np.median(width)) if len(width) else float("nan"),
+        }
+    x = np.concatenate(feats)
+    x = (x - x.mean(0)) / (x.std(0) + 1e-6)
+    u, s, vt = np.linalg.svd(x - x.mean(0), full_matrices=False)
+    pcs = x @ vt[:2].T
+    labels = np.array(labels)
+    centre = {d: pcs[labels == d].mean(0) for d in domains}
+    for d in domains:
+        summary[d]["pca_distance_to_source"] = float(np.linalg.norm(centre[d] - centre[domains[kinds.index("source")]]))
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4))
+    for d in domains:
+        axes[0].plot(np.linspace(0, 1, 32), hist_by_domain[d], label=d)
+        axes[1].scatter(pcs[labels == d, 0], pcs[labels == d, 1], s=8, label=d, alpha=0.7)
+    axes[0].set_xlabel("grey level")
+    axes[0].set_ylabel("share of pixels")
+    axes[0].set_title("brightness histogram")
+    axes[1].set_title("PCA of image features")
+    axes[1].set_xlabel("PC 1")
+    axes[1].set_ylabel("PC 2")
+    names = list(domains)
+    metrics = ["lanes_per_frame", "median_abs_curvature_per_km", "ego_lane_width_share"]
+    pos = np.arange(len(metrics))
+    for k, d in enumerate(names):
+        vals = [summary[d][m] for m in metrics]
+        norm = [v / max(max(summary[n][m] for n in names), 1e-9) for v, m in zip(vals, metrics)]
+        axes[2].bar(pos + k * 0.8 / len(names), norm, width=0.8 / len(names), label=d)
+    axes[2].set_xticks(pos + 0.4 - 0.4 / len(names))
+    axes[2].set_xticklabels(["lanes/frame", "|curvature|", "ego width / W"])
+    axes[2].set_title("lane statistics (relative to the largest)")
+    for ax in axes:
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    with atomic_path(out_png) as tmp:
+        fig.savefig(tmp, format="png", dpi=100)
+    plt.close(fig)
+    write_json(out_json, summary)
+    return summary
+
+
+def _ego_width_masks(lanes, width: int) -> np.ndarray:
+    out = []
+    for _, group in lanes.groupby("frame_id"):
+        by_slot = {int(s): np.asarray(x, float) for s, x in zip(group["slot"], group["lane_x"])}
+        if 2 in by_slot and 3 in by_slot:
+            both = np.isfinite(by_slot[2]) & np.isfinite(by_slot[3])
+            if both.any():
+                j = np.nonzero(both)[0][-1]
+                out.append((by_slot[3][j] - by_slot[2][j]) / width)
+    return np.array(out)
+
+
+def _ego_width_plan(table, kind: str, width: int) -> np.ndarray:
+    import json
+
+    out = []
+    for gt, slots in zip(table["gt"], table["slots"]):
+        gt, slots = json.loads(gt), json.loads(slots)
+        if 2 in slots and 3 in slots:
+            a, b = gt[slots.index(2)], gt[slots.index(3)]
+            if kind == "culane":
+                ya = {round(p[1]): p[0] for p in a}
+                common = [y for y in (round(p[1]) for p in b) if y in ya]
+                if common:
+                    y = max(common)
+                    xb = {round(p[1]): p[0] for p in b}[y]
+                    out.append((xb - ya[y]) / width)
+            else:
+                both = [(xa, xb) for xa, xb in zip(a, b) if xa >= 0 and xb >= 0]
+                if both:
+                    out.append((both[-1][1] - both[-1][0]) / width)
+    return np.array(out)

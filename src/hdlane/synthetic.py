@@ -23,6 +23,7 @@ from .errors import InputError
 from .tiles import MapFeatures
 
 STEP_M = 1.0  # sampling of the reference line; markings inherit it
+SURFACE_STRIP = 25  # stations per road-surface outline
 
 
 @dataclass
@@ -221,6 +222,7 @@ def build_synthetic_map(conv: RoadConvention, seed: int) -> MapFeatures:
         lane_ids = {}
         side_sign = {"right": -1.0, "left": 1.0}
         outer = {}
+        shoulders = {"left": 0.0, "right": 0.0, "left_one_way": rng.uniform(*conv.shoulder_m) if one_way else 0.0}
         for side in ("right", "left"):
             widths = _lane_widths(counts[side], width, taper)
             sign = side_sign[side]
@@ -252,14 +254,28 @@ def build_synthetic_map(conv: RoadConvention, seed: int) -> MapFeatures:
                     _add_marking(writer, sign * bounds[-1], present, patterns, "white", "edge_line", conv,
                                  left_id, right_id)
                 shoulder = rng.uniform(*conv.shoulder_m)
+                shoulders[side] = shoulder
                 writer.add(sign * (bounds[-1] + shoulder), 0, n - 1, layer="road_edge", kind="road_border",
                            pattern="none")
+        # Asphalt: closed outlines between the two road borders, in strips so each stays local.
+        left_border = outer["left"] + shoulders["left"]
+        right_border = outer["right"] - shoulders["right"]
+        if one_way:
+            left_border = np.full(n, shoulders["left_one_way"])
+        for a in range(0, n - 1, SURFACE_STRIP):
+            b = min(a + SURFACE_STRIP, n - 1)
+            left = writer.curve(left_border, a, b)
+            right = writer.curve(right_border, a, b)[::-1]
+            ring = np.concatenate([left, right, left[:1]])
+            writer.count += 1
+            features.add(ring, feature_id=f"{writer.prefix}/{writer.count:04d}", layer="road_surface", kind="surface",
+                         pattern="none", color="other")
         # Centre line (two-way) or the left edge (one-way) at offset 0.
         zero = np.zeros(n)
         if one_way:
             _add_marking(writer, zero, np.ones(n, bool), _pattern_stretches(n, "solid", conv, rng), "white",
                          "edge_line", conv, None, lane_ids.get(("right", 0)))
-            writer.add(zero + rng.uniform(*conv.shoulder_m), 0, n - 1, layer="road_edge", kind="road_border",
+            writer.add(zero + shoulders["left_one_way"], 0, n - 1, layer="road_edge", kind="road_border",
                        pattern="none")
         else:
             styles = list(conv.center_line_styles)

@@ -11,7 +11,8 @@ Each row: ``geometry`` (WKB LineString Z, metres in the map frame), ``layer``, `
 ``successor_ids``, ``predecessor_ids``, ``source_tags`` (see ``TILE_SCHEMA``). A feature is split
 where its segments change grid cell (a segment belongs to the cell of its midpoint), and
 consecutive pieces share their boundary vertex, so readers reassemble features exactly.
-``pattern`` reads left to right looking along the stored polyline.
+``pattern`` reads left to right looking along the stored polyline. A ``road_surface`` feature is the
+closed outline of a piece of drivable asphalt (first vertex repeated last), used by the renderer.
 """
 
 from __future__ import annotations
@@ -31,9 +32,9 @@ from .errors import InputError
 from .io import atomic_dir, dumps_json
 
 SCHEMA_VERSION = "1.0"
-LAYERS = ("marking", "lane_centerline", "road_edge")
+LAYERS = ("marking", "lane_centerline", "road_edge", "road_surface")
 KINDS = ("lane_line", "center_line", "edge_line", "stop_line", "crosswalk", "guide_line", "curb",
-         "road_border", "virtual", "lane", "other")
+         "road_border", "virtual", "lane", "surface", "other")
 PATTERNS = ("solid", "dashed", "solid_solid", "dashed_dashed", "solid_dashed", "dashed_solid", "dotted", "none")
 COLORS = ("white", "yellow", "blue", "other")
 

@@ -10,6 +10,8 @@ from hdlane.config import config_hash
 validate(config, schema="../schemas/config.schema.yaml")
 
 DOMAINS = sorted(config["domains"])
+SOURCE_DOMAINS = [d for d in DOMAINS if config["domains"][d]["kind"] == "source"]
+TARGET_DOMAINS = [d for d in DOMAINS if config["domains"][d]["kind"] != "source"]
 N_MASK_CHUNKS = config["masks"]["n_chunks"]
 
 
@@ -40,6 +42,13 @@ def mask_spec():
     return {k: v for k, v in config["masks"].items() if k != "n_chunks"}
 
 
+def lane_selection_spec():
+    """Only the mask parameters that decide which markings are lanes (target labels are drawn at
+    each camera's own resolution, so mask size and thickness do not touch them)."""
+    drawing = {"n_chunks", "width", "height", "line_width_px", "n_rows", "row_top", "culane_row_step"}
+    return {k: v for k, v in config["masks"].items() if k not in drawing}
+
+
 def mask_chunks(wildcards):
     return expand(
         "results/masks/{domain}/chunk{chunk}",
@@ -50,3 +59,28 @@ def mask_chunks(wildcards):
 
 def run_config_hash():
     return config_hash(config)
+
+
+def photo_chunks(wildcards):
+    n = config["domains"][wildcards.domain]["render"]["n_chunks"]
+    return expand("results/photos/{domain}/chunk{chunk}", domain=wildcards.domain, chunk=range(n))
+
+
+def photo_size(wildcards):
+    """Source photos are rendered at the masks' training resolution, targets at their camera's."""
+    if config["domains"][wildcards.domain]["kind"] == "source":
+        return [config["masks"]["width"], config["masks"]["height"]]
+    return [None, None]
+
+
+def benchmark_outputs():
+    """The assembled target benchmarks, one folder per target domain."""
+    return expand("results/targets/{domain}", domain=TARGET_DOMAINS)
+
+
+def render_chunk_count(wildcards):
+    return config["domains"][wildcards.domain]["render"]["n_chunks"]
+
+
+def domain_kind(wildcards):
+    return config["domains"][wildcards.domain]["kind"]

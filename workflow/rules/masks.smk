@@ -46,5 +46,5 @@ rule masks_merge:
 
 rule masks:
     input:
-        expand("results/masks/{domain}/lanes.parquet", domain=DOMAINS),
-        expand("results/report/{domain}_lane_statistics.png", domain=DOMAINS),
+        expand("results/masks/{domain}/lanes.parquet", domain=SOURCE_DOMAINS),
+        expand("results/report/{domain}_lane_statistics.png", domain=SOURCE_DOMAINS),

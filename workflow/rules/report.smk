@@ -29,11 +29,13 @@ rule lane_statistics:
 
 rule metrics:
     input:
-        stats=expand("results/report/{domain}_lane_statistics.json", domain=DOMAINS),
+        stats=expand("results/report/{domain}_lane_statistics.json", domain=SOURCE_DOMAINS),
+        gap="results/report/domain_gap.json",
+        sheets="results/report/contact_sheets",
     output:
         metrics="results/metrics.json",
     params:
-        domains=DOMAINS,
+        domains=SOURCE_DOMAINS,
         config_hash=run_config_hash(),
         seed=config["seed"],
         lib=lib_hash("hdlane.report"),
@@ -46,3 +48,53 @@ rule metrics:
         "../../envs/hdlane.yaml"
     script:
         "../scripts/metrics.py"
+
+
+rule contact_sheets:
+    input:
+        plans=expand("results/photos/{domain}/plan.parquet", domain=DOMAINS),
+        source_index=expand("results/photos/{domain}/photos.parquet", domain=SOURCE_DOMAINS),
+        targets=benchmark_outputs(),
+    output:
+        sheets=directory("results/report/contact_sheets"),
+    params:
+        domains=DOMAINS,
+        kinds=[config["domains"][d]["kind"] for d in DOMAINS],
+        lib=lib_hash("hdlane.report"),
+    log:
+        "results/logs/contact_sheets/contact_sheets.log",
+    threads: 1
+    resources:
+        mem_mb=2000,
+    conda:
+        "../../envs/hdlane.yaml"
+    script:
+        "../scripts/contact_sheets.py"
+
+
+rule domain_gap:
+    input:
+        plans=expand("results/photos/{domain}/plan.parquet", domain=DOMAINS),
+        source_index=expand("results/photos/{domain}/photos.parquet", domain=SOURCE_DOMAINS),
+        targets=benchmark_outputs(),
+        cameras=expand("results/world/{domain}/camera.yaml", domain=DOMAINS),
+    output:
+        plot=report(
+            "results/report/domain_gap.png",
+            caption="../report/domain_gap.rst",
+            category="Domains",
+        ),
+        stats="results/report/domain_gap.json",
+    params:
+        domains=DOMAINS,
+        kinds=[config["domains"][d]["kind"] for d in DOMAINS],
+        lib=lib_hash("hdlane.report"),
+    log:
+        "results/logs/domain_gap/domain_gap.log",
+    threads: 1
+    resources:
+        mem_mb=3000,
+    conda:
+        "../../envs/hdlane.yaml"
+    script:
+        "../scripts/domain_gap.py"

@@ -6,5 +6,6 @@ from hdlane.io import read_json
 from hdlane.report import run_metadata, write_metrics
 
 statistics = {d: read_json(p) for d, p in zip(snakemake.params.domains, snakemake.input.stats)}
+statistics["domain_gap"] = read_json(snakemake.input.gap)
 write_metrics(snakemake.output.metrics, statistics, experiments={},
               metadata=run_metadata(snakemake.params.config_hash, snakemake.params.seed))

@@ -1,0 +1,105 @@
+# Stage "photos": source photos paired with the masks, and target benchmarks in CULane / TuSimple layout.
+
+
+rule photos_plan:
+    input:
+        tiles="results/world/{domain}/tiles",
+        poses="results/world/{domain}/poses.parquet",
+        camera="results/world/{domain}/camera.yaml",
+    output:
+        plan="results/photos/{domain}/plan.parquet",
+    params:
+        domain=domain_config,
+        mask_spec=lane_selection_spec(),
+        lib=lib_hash("hdlane.photos"),
+    log:
+        "results/logs/photos_plan/{domain}.log",
+    benchmark:
+        "results/benchmarks/photos_plan/{domain}.tsv"
+    threads: 1
+    resources:
+        mem_mb=2000,
+    conda:
+        "../../envs/hdlane.yaml"
+    script:
+        "../scripts/photos_plan.py"
+
+
+rule photos_chunk:
+    input:
+        tiles="results/world/{domain}/tiles",
+        poses="results/world/{domain}/poses.parquet",
+        camera="results/world/{domain}/camera.yaml",
+        plan="results/photos/{domain}/plan.parquet",
+    output:
+        chunk=directory("results/photos/{domain}/chunk{chunk}"),
+    params:
+        domain=domain_config,
+        size=photo_size,
+        n_chunks=render_chunk_count,
+        lib=lib_hash("hdlane.photos"),
+    log:
+        "results/logs/photos_chunk/{domain}_{chunk}.log",
+    benchmark:
+        "results/benchmarks/photos_chunk/{domain}_{chunk}.tsv"
+    threads: 1
+    resources:
+        mem_mb=3000,
+    conda:
+        "../../envs/hdlane.yaml"
+    script:
+        "../scripts/photos_chunk.py"
+
+
+rule source_photos:
+    input:
+        plan="results/photos/{domain}/plan.parquet",
+        chunks=photo_chunks,
+        frames="results/masks/{domain}/frames.parquet",
+    output:
+        index="results/photos/{domain}/photos.parquet",
+    params:
+        lib=lib_hash("hdlane.photos"),
+    log:
+        "results/logs/source_photos/{domain}.log",
+    threads: 1
+    resources:
+        mem_mb=1000,
+    conda:
+        "../../envs/hdlane.yaml"
+    script:
+        "../scripts/source_photos.py"
+
+
+rule target_benchmark:
+    input:
+        plan="results/photos/{domain}/plan.parquet",
+        chunks=photo_chunks,
+        tiles="results/world/{domain}/tiles",
+        poses="results/world/{domain}/poses.parquet",
+        camera="results/world/{domain}/camera.yaml",
+    output:
+        root=directory("results/targets/{domain}"),
+    params:
+        kind=domain_kind,
+        mask_spec=lane_selection_spec(),
+        lib=lib_hash("hdlane.photos"),
+    log:
+        "results/logs/target_benchmark/{domain}.log",
+    benchmark:
+        "results/benchmarks/target_benchmark/{domain}.tsv"
+    threads: 1
+    resources:
+        mem_mb=2000,
+    conda:
+        "../../envs/hdlane.yaml"
+    script:
+        "../scripts/target_benchmark.py"
+
+
+rule photos:
+    input:
+        expand("results/photos/{domain}/photos.parquet", domain=SOURCE_DOMAINS),
+        benchmark_outputs(),
+        "results/report/contact_sheets",
+        "results/report/domain_gap.png",

@@ -1,0 +1,9 @@
+import sys
+
+sys.stderr = open(snakemake.log[0], "w", buffering=1)
+
+from hdlane.report import domain_gap
+
+domain_gap(snakemake.params.domains, snakemake.params.kinds, list(snakemake.input.plans),
+           list(snakemake.input.source_index), list(snakemake.input.targets), list(snakemake.input.cameras),
+           snakemake.output.plot, snakemake.output.stats)

@@ -1,0 +1,9 @@
+import sys
+
+sys.stderr = sys.stdout = open(snakemake.log[0], "w", buffering=1)
+
+from hdlane.photos import plan_photos
+
+counts = plan_photos(snakemake.params.domain, snakemake.input.tiles, snakemake.input.poses, snakemake.input.camera,
+                     snakemake.output.plan, snakemake.params.mask_spec)
+print(f"plan {snakemake.wildcards.domain}: {counts}")

@@ -1,0 +1,13 @@
+import sys
+
+sys.stderr = sys.stdout = open(snakemake.log[0], "w", buffering=1)
+
+from hdlane.photos import assemble_culane, assemble_tusimple
+
+if snakemake.params.kind == "culane":
+    counts = assemble_culane(snakemake.input.plan, list(snakemake.input.chunks), snakemake.input.camera,
+                             snakemake.input.tiles, snakemake.input.poses, snakemake.params.mask_spec,
+                             snakemake.output.root)
+else:
+    counts = assemble_tusimple(snakemake.input.plan, list(snakemake.input.chunks), snakemake.output.root)
+print(f"{snakemake.wildcards.domain}: {counts}")
