@@ -18,11 +18,13 @@ include: "workflow/rules/common.smk"
 wildcard_constraints:
     domain="|".join(DOMAINS),
     chunk=r"\d+",
+    block=r"\d+",
 
 
 include: "workflow/rules/world.smk"
 include: "workflow/rules/masks.smk"
 include: "workflow/rules/photos.smk"
+include: "workflow/rules/structure.smk"
 include: "workflow/rules/report.smk"
 
 

@@ -138,5 +138,13 @@ masks:
   n_rows: 50            # lanes.parquet samples each lane at this many fixed rows
   row_top: 0.3
 
+structure:              # diverse core set of lane structures (eigenlanes + eq. 5 + Algorithm 1)
+  rank: 4               # eigenlanes kept
+  center: false         # Eigenlanes' SVD is uncentered
+  kappa: auto           # missing-lane cost; auto = 95th percentile of lane distances of random mask pairs
+  n_blocks: 2           # row blocks of the distance table
+  K_scene: 60           # masks selected
+  method: greedy_swap   # greedy | greedy_swap | literal | kcenter | random
+
 report:
   curvature_bins: 30

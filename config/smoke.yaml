@@ -36,3 +36,5 @@ masks:
   width: 192
   height: 64
   line_width_px: 2
+structure:
+  K_scene: 8

@@ -138,3 +138,13 @@ def test_contact_sheets_and_domain_gap_report(smoke_run):
     photos = pq.read_table(smoke_run / "results" / "photos" / "source" / "photos.parquet").to_pandas()
     assert len(photos) == 40 and {"photo", "mask", "style_lighting", "style_seed"} <= set(photos.columns)
     assert set(photos["style_lighting"]) <= {"day", "overcast"}  # the source's narrow range
+
+
+def test_changing_k_scene_reruns_only_the_selection_and_what_depends_on_it(smoke_run, tmp_path):
+    changed = tmp_path / "k.yaml"
+    changed.write_text(yaml.safe_dump({"structure": {"K_scene": 5}}))
+    out = run_snakemake(smoke_run, "-n", "results/metrics.json", *_smoke_args(), str(changed)).stdout
+    assert "select_scenes" in out and "structure_report" in out
+    for upstream in ("rule world:", "rule masks_chunk:", "rule eigenlanes:", "rule scene_distance_block:",
+                     "rule photos_chunk:"):
+        assert upstream not in out

@@ -11,6 +11,17 @@ from pathlib import Path
 
 __version__ = "0.1.0"
 
+__all__ = ["select_diverse", "source_hash", "__version__"]
+
+
+def __getattr__(name: str):
+    # ``hdlane.select_diverse`` without importing the selection code (and numpy) at package import.
+    if name == "select_diverse":
+        from .selection import select_diverse
+
+        return select_diverse
+    raise AttributeError(name)
+
 _ROOT = Path(__file__).parent
 
 

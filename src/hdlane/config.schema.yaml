@@ -1411,6 +1411,61 @@ properties:
         description: Row step of the .lines.txt points, camera pixels.
         default: 10
         minimum: 1
+  structure:
+    type: object
+    description: 'Lane-structure diversity: eigenlanes, scene distances, the diverse core set of masks.'
+    default: {}
+    additionalProperties: false
+    properties:
+      rank:
+        type: integer
+        minimum: 1
+        description: 'Number M of eigenlanes kept (Eigenlanes: 4).'
+        default: 4
+      center:
+        type: boolean
+        description: Subtract the mean lane before the SVD (PCA); Eigenlanes does not.
+        default: false
+      min_visible_fraction:
+        type: number
+        minimum: 0
+        maximum: 1
+        description: 'Lanes visible on fewer of the sample rows are rejected (Eigenlanes: H/4).'
+        default: 0.25
+      kappa:
+        oneOf:
+        - type: number
+          minimum: 0
+        - type: string
+          enum:
+          - auto
+        description: Cost of a missing lane in eq. 5; 'auto' = 95th percentile of lane distances between random mask pairs.
+        default: auto
+      n_blocks:
+        type: integer
+        minimum: 1
+        description: Row blocks of the scene distance table (jobs a cluster can run in parallel).
+        default: 2
+      K_scene:
+        type: integer
+        minimum: 1
+        description: Number of masks in the diverse core set.
+        default: 60
+      method:
+        type: string
+        enum:
+        - greedy
+        - greedy_swap
+        - literal
+        - kcenter
+        - random
+        description: Selection algorithm (greedy_swap = consistent Algorithm 1 + 1-swap local search).
+        default: greedy_swap
+      seed:
+        type: integer
+        minimum: 0
+        description: Seed for 'auto' kappa sampling and the random method.
+        default: 0
   report:
     type: object
     description: Report plots.

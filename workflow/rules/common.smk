@@ -84,3 +84,17 @@ def render_chunk_count(wildcards):
 
 def domain_kind(wildcards):
     return config["domains"][wildcards.domain]["kind"]
+
+
+def distance_blocks(wildcards):
+    return expand(
+        "results/structure/{domain}/distance/block{block}.parquet",
+        domain=wildcards.domain,
+        block=range(config["structure"]["n_blocks"]),
+    )
+
+
+def structure_parameters():
+    """What the selection was made from, recorded in the manifest."""
+    keys = ("rank", "center", "min_visible_fraction", "kappa")
+    return {k: config["structure"][k] for k in keys}

@@ -32,6 +32,7 @@ rule metrics:
         stats=expand("results/report/{domain}_lane_statistics.json", domain=SOURCE_DOMAINS),
         gap="results/report/domain_gap.json",
         sheets="results/report/contact_sheets",
+        selection=expand("results/report/{domain}_selection.json", domain=SOURCE_DOMAINS),
     output:
         metrics="results/metrics.json",
     params:

@@ -7,5 +7,7 @@ from hdlane.report import run_metadata, write_metrics
 
 statistics = {d: read_json(p) for d, p in zip(snakemake.params.domains, snakemake.input.stats)}
 statistics["domain_gap"] = read_json(snakemake.input.gap)
+for d, p in zip(snakemake.params.domains, snakemake.input.selection):
+    statistics[d]["selection"] = read_json(p)["objective"]
 write_metrics(snakemake.output.metrics, statistics, experiments={},
               metadata=run_metadata(snakemake.params.config_hash, snakemake.params.seed))

@@ -1,0 +1,165 @@
+"""Diverse core sets: ``select_diverse`` and its ablation variants (Algorithm 1 of the paper).
+
+The consistent reading of Algorithm 1 is greedy max-sum dispersion (Ravi, Rosenkrantz & Tayi
+1994): seed with the most distant pair, then repeatedly add the vertex whose summed distance to the
+chosen set is largest, keeping running sums so each step costs O(N). An optional 1-swap local
+search then exchanges a chosen and an unchosen vertex while that raises the objective (the sum of
+pairwise distances within the set) — it never lowers it. Variants for ablation:
+
+* ``literal`` — the algorithm as printed: scores sum over V \\ Q and k is never added to Q, so the
+  scores never change; read as "take the K vertices with the largest total distance to the
+  unselected rest" (after the seed pair), i.e. outliers.
+* ``kcenter`` — farthest-first traversal (Gonzalez 1985): add the vertex farthest from the set.
+* ``random`` — a seeded random subset.
+
+Ties always go to the lowest index, so results are deterministic. A similarity matrix
+(``kind='similarity'``, e.g. MS-SSIM in [0, 1]) is turned into the distance 1 - s.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Protocol
+
+import numpy as np
+
+from .errors import InputError
+
+METHODS = ("greedy", "greedy_swap", "literal", "kcenter", "random")
+
+
+class RowSource(Protocol):
+    n: int
+
+    def row(self, i: int) -> np.ndarray: ...
+
+    def farthest_pair(self) -> tuple[int, int]: ...
+
+    def row_sums(self) -> np.ndarray: ...
+
+
+class DenseMatrix:
+    """A RowSource over an in-memory square matrix."""
+
+    def __init__(self, matrix: np.ndarray, kind: str = "distance"):
+        m = np.asarray(matrix, dtype=np.float64)
+        if m.ndim != 2 or m.shape[0] != m.shape[1]:
+            raise InputError("matrix", f"must be square, got shape {m.shape}")
+        if kind not in ("distance", "similarity"):
+            raise InputError("kind", f"must be 'distance' or 'similarity', got {kind!r}")
+        self.m = 1.0 - m if kind == "similarity" else m
+        self.n = len(m)
+
+    def row(self, i: int) -> np.ndarray:
+        return self.m[i]
+
+    def farthest_pair(self) -> tuple[int, int]:
+        masked = self.m.copy()
+        np.fill_diagonal(masked, -np.inf)
+        i, j = np.unravel_index(int(np.argmax(masked)), masked.shape)
+        return tuple(sorted((int(i), int(j))))
+
+    def row_sums(self) -> np.ndarray:
+        return self.m.sum(axis=1) - np.diag(self.m)
+
+
+def _check_k(k: int, n: int) -> None:
+    if not isinstance(k, (int, np.integer)) or k < 1:
+        raise InputError("K", f"must be a positive integer, got {k!r}")
+    if k > n:
+        raise InputError("K", f"{k} is larger than the number of candidates ({n})")
+
+
+def objective(source: RowSource, chosen: list[int]) -> float:
+    """Sum of pairwise distances within ``chosen`` (each pair once)."""
+    idx = np.asarray(chosen)
+    return float(sum(source.row(i)[idx].sum() for i in idx) / 2.0)
+
+
+def _greedy(source: RowSource, k: int) -> tuple[list[int], list[float]]:
+    n = source.n
+    if k == 1:
+        return [source.farthest_pair()[0] if n > 1 else 0], [0.0]
+    a, b = source.farthest_pair()
+    chosen, gains = [a, b], [0.0, float(source.row(a)[b])]
+    sums = source.row(a) + source.row(b)
+    taken = np.zeros(n, bool)
+    taken[[a, b]] = True
+    while len(chosen) < k:
+        scores = np.where(taken, -np.inf, sums)
+        v = int(np.argmax(scores))
+        chosen.append(v)
+        gains.append(float(sums[v]))
+        taken[v] = True
+        sums = sums + source.row(v)
+    return chosen, gains
+
+
+def _swap(source: RowSource, chosen: list[int], max_passes: int, tol: float = 1e-9) -> list[int]:
+    n = source.n
+    chosen = list(chosen)
+    rows = np.stack([source.row(q) for q in chosen])  # (K, n)
+    sums = rows.sum(axis=0)  # S(x) = sum over the set of d(x, q)
+    for _ in range(max_passes):
+        in_set = np.zeros(n, bool)
+        in_set[chosen] = True
+        s_u = sums[chosen]  # includes d(u, u) = 0
+        # Swapping u out and v in changes the objective by S(v) - d(u, v) - S(u).
+        delta = sums[None, :] - rows - s_u[:, None]
+        delta[:, in_set] = -np.inf
+        u_pos, v = np.unravel_index(int(np.argmax(delta)), delta.shape)
+        if delta[u_pos, v] <= tol:
+            break
+        new_row = source.row(int(v))
+        sums = sums - rows[u_pos] + new_row
+        rows[u_pos] = new_row
+        chosen[u_pos] = int(v)
+    return chosen
+
+
+def select_diverse(matrix: Any, k: int, kind: str = "distance", method: str = "greedy_swap", seed: int = 0,
+                   max_swap_passes: int = 1000, return_gains: bool = False):
+    """Pick ``k`` diverse items from a distance (or similarity) matrix; indices in selection order.
+
+    ``matrix`` is a square array or a row source (e.g. :class:`hdlane.structure.BlockedMatrix`).
+    With ``return_gains`` the marginal gain of each pick (its summed distance to the earlier picks;
+    for ``greedy_swap`` recomputed on the final order) is returned too.
+    """
+    source = matrix if hasattr(matrix, "row") else DenseMatrix(matrix, kind)
+    if method not in METHODS:
+        raise InputError("method", f"must be one of {', '.join(METHODS)}, got {method!r}")
+    _check_k(k, source.n)
+    if method == "random":
+        chosen = np.random.default_rng(seed).choice(source.n, size=k, replace=False).tolist()
+    elif method in ("greedy", "greedy_swap"):
+        chosen, _ = _greedy(source, k)
+        if method == "greedy_swap" and k > 1:
+            chosen = _swap(source, chosen, max_swap_passes)
+    elif method == "kcenter":
+        a, b = source.farthest_pair() if source.n > 1 else (0, 0)
+        chosen = [a]
+        nearest = source.row(a).copy()
+        taken = np.zeros(source.n, bool)
+        taken[a] = True
+        while len(chosen) < k:
+            v = int(np.argmax(np.where(taken, -np.inf, nearest)))
+            chosen.append(v)
+            taken[v] = True
+            nearest = np.minimum(nearest, source.row(v))
+    else:  # literal
+        if k == 1:
+            chosen = [source.farthest_pair()[0] if source.n > 1 else 0]
+        else:
+            a, b = source.farthest_pair()
+            seedset = [a, b]
+            totals = source.row_sums() - source.row(a) - source.row(b)  # sum over V \ Q of the seed Q
+            totals[seedset] = -np.inf
+            order = np.argsort(-totals, kind="stable")
+            chosen = seedset + [int(v) for v in order[: k - 2]]
+    chosen = [int(c) for c in chosen]
+    if not return_gains:
+        return chosen
+    gains, running = [], np.zeros(source.n)
+    for c in chosen:
+        gains.append(float(running[c]))
+        running += source.row(c)
+    return chosen, gains

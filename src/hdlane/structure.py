@@ -1,0 +1,413 @@
+"""Lane-structure diversity: eigenlanes, the scene distance of eq. 5, and diverse core sets.
+
+* **Lane vector.** A lane is its x at the N fixed mask rows of ``lanes.parquet``; rows it does not
+  reach are filled as Eigenlanes does (gaps linearly, beyond the ends by a straight-line fit to the
+  5 nearest known rows), then divided by (W - 1) so the image width maps to 0..1.
+* **Eigenlanes.** The lane matrix A (N x L, one column per source lane) is decomposed by SVD;
+  U_M (first M columns) is the basis and c = U_M^T (x - mu) a lane's coefficients. Eigenlanes uses
+  the *uncentered* matrix (mu = 0); ``center=True`` subtracts the mean lane first (PCA).
+* **Scene distance (eq. 5).** For masks with m >= n lanes: the sum over the n lanes of the smaller
+  mask of the distance (in coefficient space) to the nearest lane of the larger one, plus
+  |m - n| * kappa. When m = n the two directions can differ, so the mean of both is used, which
+  makes the distance symmetric. ``kappa='auto'`` is the 95th percentile of the distances between
+  lanes of randomly paired masks (seeded), stored with the table.
+* **Blocks.** The N x N table is computed and written in row blocks (Parquet, one fixed-size
+  float32 row per mask, uncompressed so it can be memory-mapped); the selection reads the rows it
+  needs from the blocks and never rebuilds the table.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from .errors import InputError
+from .io import read_table, table_metadata, write_table
+
+MAX_LANES = 4
+EXTRAPOLATION_WINDOW = 5
+
+
+def fill_lane(x: np.ndarray, min_visible: int) -> tuple[np.ndarray | None, str]:
+    """Fill a lane's missing rows (gaps by interpolation, ends by a 5-row linear fit).
+
+    Returns (filled x, "") or (None, reason) for a lane that cannot be used.
+    """
+    x = np.asarray(x, dtype=np.float64)
+    known = np.isfinite(x)
+    if known.sum() < max(min_visible, 2):
+        return None, f"too short ({int(known.sum())} visible rows < {max(min_visible, 2)})"
+    idx = np.arange(len(x))
+    k = idx[known]
+    out = x.copy()
+    inner = (idx > k[0]) & (idx < k[-1]) & ~known
+    out[inner] = np.interp(idx[inner], k, x[known])
+    for side, rows in (("top", idx[idx < k[0]]), ("bottom", idx[idx > k[-1]])):
+        if len(rows) == 0:
+            continue
+        near = k[:EXTRAPOLATION_WINDOW] if side == "top" else k[-EXTRAPOLATION_WINDOW:]
+        slope, intercept = np.polyfit(near.astype(float), x[near], 1)
+        out[rows] = slope * rows + intercept
+    if not np.isfinite(out).all():
+        return None, "not finite after filling"
+    return out, ""
+
+
+@dataclass
+class EigenlaneBasis:
+    basis: np.ndarray  # (N, M)
+    singular_values: np.ndarray  # all of them
+    mean: np.ndarray  # (N,) zeros when uncentered
+    rows: np.ndarray  # the N mask rows
+    width: int  # mask width; vectors are x / (width - 1)
+    centered: bool
+
+    @property
+    def rank(self) -> int:
+        return self.basis.shape[1]
+
+    def coefficients(self, vectors: np.ndarray) -> np.ndarray:
+        return (np.asarray(vectors) - self.mean) @ self.basis
+
+    def reconstruct(self, coefficients: np.ndarray) -> np.ndarray:
+        return np.asarray(coefficients) @ self.basis.T + self.mean
+
+    def metadata(self) -> dict[str, Any]:
+        return {"hdlane:basis": self.basis.tolist(), "hdlane:singular_values": self.singular_values.tolist(),
+                "hdlane:mean": self.mean.tolist(), "hdlane:rows": self.rows.tolist(), "hdlane:width": self.width,
+                "hdlane:centered": self.centered, "hdlane:rank": self.rank,
+                "hdlane:normalisation": "x / (width - 1)"}
+
+    @classmethod
+    def from_table(cls, table: pa.Table) -> "EigenlaneBasis":
+        return cls(np.array(table_metadata(table, "hdlane:basis")), np.array(table_metadata(table, "hdlane:singular_values")),
+                   np.array(table_metadata(table, "hdlane:mean")), np.array(table_metadata(table, "hdlane:rows")),
+                   int(table_metadata(table, "hdlane:width")), bool(table_metadata(table, "hdlane:centered")))
+
+
+def fit_eigenlanes(vectors: np.ndarray, rank: int, center: bool, rows: np.ndarray, width: int) -> EigenlaneBasis:
+    vectors = np.asarray(vectors, dtype=np.float64)
+    if len(vectors) < rank:
+        raise InputError("structure.rank", f"rank {rank} needs at least {rank} usable lanes, have {len(vectors)}")
+    mean = vectors.mean(axis=0) if center else np.zeros(vectors.shape[1])
+    # A = [x_1 ... x_L] (N x L); its left singular vectors are the eigenlanes.
+    u, s, _ = np.linalg.svd((vectors - mean).T, full_matrices=False)
+    return EigenlaneBasis(u[:, :rank], s, mean, np.asarray(rows, float), int(width), center)
+
+
+def build_eigenlanes(lanes_path: str | Path, out_path: str | Path, rank: int = 4, center: bool = False,
+                     min_visible_fraction: float = 0.25) -> dict[str, int]:
+    """Fit the basis on the source lanes and write one row per lane (coefficients or a rejection)."""
+    table = read_table(lanes_path, {"frame_id": "frame", "slot": "lane slot", "lane_x": "x at rows"})
+    rows = np.array(table_metadata(table, "hdlane:rows"), float)
+    width = int(table_metadata(table, "hdlane:mask_width"))
+    df = table.to_pandas()
+    if len(df) == 0:
+        raise InputError(lanes_path, "has no lanes: every mask is empty")
+    min_visible = int(np.ceil(min_visible_fraction * len(rows)))
+    filled, status = [], []
+    for xs in df["lane_x"]:
+        vec, reason = fill_lane(np.asarray(xs, float), min_visible)
+        filled.append(None if vec is None else vec / (width - 1))
+        status.append(reason)
+    ok = np.array([v is not None for v in filled])
+    basis = fit_eigenlanes(np.stack([v for v in filled if v is not None]), rank, center, rows, width)
+    coeffs = np.full((len(df), rank), np.nan)
+    error = np.full(len(df), np.nan)
+    vectors = np.stack([v for v in filled if v is not None])
+    coeffs[ok] = basis.coefficients(vectors)
+    recon = basis.reconstruct(coeffs[ok])
+    error[ok] = np.sqrt(np.mean((recon - vectors) ** 2, axis=1)) * (width - 1)  # RMS in pixels
+    out = pa.table({
+        "frame_id": pa.array(df["frame_id"], pa.string()),
+        "slot": pa.array(df["slot"], pa.int8()),
+        "usable": pa.array(ok),
+        "rejected_reason": pa.array(status, pa.string()),
+        "coefficients": pa.array([c.astype(np.float32).tolist() if u else None for c, u in zip(coeffs, ok)],
+                                 pa.list_(pa.float32(), rank)),
+        "reconstruction_error_px": pa.array(error),
+    })
+    write_table(out_path, out, basis.metadata())
+    return {"lanes": len(df), "usable": int(ok.sum()), "rejected": int((~ok).sum())}
+
+
+@dataclass
+class SceneLanes:
+    """Coefficients of every scene (mask), padded to MAX_LANES: (S, 4, M) and a validity mask."""
+
+    frame_ids: list[str]
+    coefficients: np.ndarray
+    valid: np.ndarray
+
+    @property
+    def counts(self) -> np.ndarray:
+        return self.valid.sum(axis=1)
+
+
+def load_scene_lanes(eigenlanes_path: str | Path, frames_path: str | Path) -> tuple[SceneLanes, list[str]]:
+    """Scenes in frame order with their usable lanes; frames with none are left out (returned)."""
+    lanes = read_table(eigenlanes_path).to_pandas()
+    frames = read_table(frames_path, {"frame_id": "frame"}).to_pandas()
+    rank = int(table_metadata(read_table(eigenlanes_path), "hdlane:rank"))
+    usable = lanes[lanes["usable"]]
+    by_frame = {fid: g for fid, g in usable.groupby("frame_id", sort=False)}
+    ids, coeffs, valid, empty = [], [], [], []
+    for fid in frames["frame_id"]:
+        g = by_frame.get(fid)
+        if g is None:
+            empty.append(fid)
+            continue
+        c = np.zeros((MAX_LANES, rank), np.float32)
+        v = np.zeros(MAX_LANES, bool)
+        for k, (slot, coef) in enumerate(sorted(zip(g["slot"], g["coefficients"]))[:MAX_LANES]):
+            c[k] = np.asarray(coef, np.float32)
+            v[k] = True
+        ids.append(fid)
+        coeffs.append(c)
+        valid.append(v)
+    if not ids:
+        raise InputError(eigenlanes_path, "no mask has a usable lane")
+    return SceneLanes(ids, np.stack(coeffs), np.stack(valid)), empty
+
+
+def auto_kappa(scenes: SceneLanes, seed: int = 0, pairs: int = 20000, percentile: float = 95.0) -> float:
+    """The ``percentile`` of distances between a lane of one mask and a lane of another, over
+    seeded random pairs: a missing lane costs as much as a very different one."""
+    rng = np.random.default_rng(seed)
+    lanes = scenes.coefficients[scenes.valid]
+    if len(lanes) < 2:
+        return 1.0
+    a, b = rng.integers(0, len(lanes), pairs), rng.integers(0, len(lanes), pairs)
+    d = np.linalg.norm(lanes[a] - lanes[b], axis=1)
+    return float(np.percentile(d[a != b], percentile))
+
+
+def scene_distance_rows(scenes: SceneLanes, rows: slice, kappa: float, batch: int = 64) -> np.ndarray:
+    """Eq. 5 between scenes ``rows`` and all scenes: (len(rows), S) float32, symmetric overall.
+    Works ``batch`` rows at a time so memory stays at about batch x S x 16 floats."""
+    starts = range(rows.start, rows.stop, batch)
+    parts = [_distance_batch(scenes, slice(a, min(a + batch, rows.stop)), kappa) for a in starts]
+    return np.concatenate(parts) if parts else np.zeros((0, len(scenes.frame_ids)), np.float32)
+
+
+def _augmented(coefficients: np.ndarray, valid: np.ndarray, sentinel: float, rows_side: bool) -> np.ndarray:
+    """Lane vectors augmented so one matrix product gives squared distances:
+    [a, |a|^2, 1] . [-2b, 1, |b|^2] = |a - b|^2. Invalid lanes sit at a far sentinel (opposite signs
+    on the two sides, so two missing lanes are never close)."""
+    c = coefficients.astype(np.float64).copy()
+    c[~valid] = 0.0
+    c[..., 0] = np.where(valid, c[..., 0], sentinel)
+    sq = (c ** 2).sum(-1, keepdims=True)
+    one = np.ones_like(sq)
+    return np.concatenate([c, sq, one], -1) if rows_side else np.concatenate([-2 * c, one, sq], -1)
+
+
+def _distance_batch(scenes: SceneLanes, rows: slice, kappa: float) -> np.ndarray:
+    vi, vj = scenes.valid[rows], scenes.valid
+    a = _augmented(scenes.coefficients[rows], vi, 1e6, True)
+    bm = _augmented(scenes.coefficients, vj, -1e6, False)
+    nb, ns, dim = len(a), len(bm), a.shape[-1]
+    # Squared lane-to-lane distances from one product: (b, 4 lanes of i, s, 4 lanes of j).
+    d2 = (a.reshape(nb * MAX_LANES, dim) @ bm.reshape(ns * MAX_LANES, dim).T).reshape(nb, MAX_LANES, ns, MAX_LANES)
+    near_j = np.sqrt(np.maximum(d2.min(axis=3), 0))  # each lane of i to its nearest lane of j: (b, 4, s)
+    near_i = np.sqrt(np.maximum(d2.min(axis=1), 0))  # each lane of j to its nearest lane of i: (b, s, 4)
+    i_to_j = (near_j * vi[:, :, None]).sum(axis=1)
+    j_to_i = (near_i * vj[None, :, :]).sum(axis=2)
+    mi = vi.sum(1)[:, None]
+    nj_ = vj.sum(1)[None, :]
+    i_to_j = np.where(nj_ == 0, 0, i_to_j)  # nothing to be near: only the kappa term counts
+    j_to_i = np.where(mi == 0, 0, j_to_i)
+    smaller_sum = np.where(mi < nj_, i_to_j, np.where(mi > nj_, j_to_i, 0.5 * (i_to_j + j_to_i)))
+    return (smaller_sum + np.abs(mi - nj_) * kappa).astype(np.float32)
+
+
+DISTANCE_BLOCK_SCHEMA_DOC = "frame_index int32, frame_id string, distance fixed_size_list<float32>[S] (one table row)"
+
+
+def block_ranges(n: int, n_blocks: int) -> list[slice]:
+    return [slice(b * n // n_blocks, (b + 1) * n // n_blocks) for b in range(n_blocks)]
+
+
+def write_distance_block(eigenlanes_path: str | Path, frames_path: str | Path, kappa: float | str, n_blocks: int,
+                         block: int, out_path: str | Path, seed: int = 0) -> dict[str, Any]:
+    scenes, empty = load_scene_lanes(eigenlanes_path, frames_path)
+    k = auto_kappa(scenes, seed) if kappa == "auto" else float(kappa)
+    rows = block_ranges(len(scenes.frame_ids), n_blocks)[block]
+    dist = scene_distance_rows(scenes, rows, k)
+    n = len(scenes.frame_ids)
+    flat = pa.array(dist.reshape(-1), pa.float32())
+    table = pa.table({
+        "frame_index": pa.array(np.arange(rows.start, rows.stop, dtype=np.int32)),
+        "frame_id": pa.array(scenes.frame_ids[rows], pa.string()),
+        "distance": pa.FixedSizeListArray.from_arrays(flat, n),
+    })
+    meta = {"hdlane:kappa": k, "hdlane:kappa_rule": ("auto: 95th percentile of distances between lanes of random "
+                                                      "mask pairs" if kappa == "auto" else "fixed"),
+            "hdlane:n_scenes": n, "hdlane:block": block, "hdlane:n_blocks": n_blocks,
+            "hdlane:excluded_frames": empty, "hdlane:schema": DISTANCE_BLOCK_SCHEMA_DOC}
+    meta = {k_: json.dumps(v) for k_, v in meta.items()}
+    table = table.replace_schema_metadata({k_.encode(): v.encode() for k_, v in meta.items()})
+    from .io import atomic_path
+
+    with atomic_path(out_path) as tmp:
+        pq.write_table(table, tmp, compression="none")  # uncompressed: memory-mappable rows
+    return {"rows": rows.stop - rows.start, "scenes": n, "kappa": k}
+
+
+class BlockedMatrix:
+    """Read-only access to a distance table stored in row blocks (memory-mapped)."""
+
+    def __init__(self, block_paths: Sequence[str | Path]):
+        self.blocks, self.starts = [], []
+        ids: list[str] = []
+        for path in block_paths:
+            path = Path(path)
+            if not path.is_file():
+                raise InputError(path, "distance block does not exist")
+            try:
+                table = pq.read_table(path, memory_map=True)
+            except (pa.ArrowInvalid, OSError) as exc:
+                raise InputError(path, f"not a readable distance block ({exc})") from None
+            n = table.schema.field("distance").type.list_size
+            values = table.column("distance").combine_chunks().values.to_numpy(zero_copy_only=False)
+            self.blocks.append(values.reshape(-1, n))
+            self.starts.append(len(ids))
+            ids += table.column("frame_id").to_pylist()
+            self.kappa = json.loads(table.schema.metadata[b"hdlane:kappa"])
+        self.frame_ids = ids
+        self.n = len(ids)
+        if any(b.shape[1] != self.n for b in self.blocks):
+            raise InputError(block_paths[0], "blocks do not add up to a square table")
+
+    def row(self, i: int) -> np.ndarray:
+        b = int(np.searchsorted(self.starts, i, side="right") - 1)
+        return np.asarray(self.blocks[b][i - self.starts[b]], dtype=np.float64)
+
+    def farthest_pair(self) -> tuple[int, int]:
+        best, pair = -np.inf, (0, 1)
+        for start, block in zip(self.starts, self.blocks):
+            masked = block.astype(np.float64)
+            j = np.argmax(masked, axis=1)
+            v = masked[np.arange(len(block)), j]
+            k = int(np.argmax(v))
+            if v[k] > best:
+                best, pair = v[k], (start + k, int(j[k]))
+        return tuple(sorted(pair))
+
+    def row_sums(self) -> np.ndarray:
+        return np.concatenate([b.astype(np.float64).sum(axis=1) for b in self.blocks])
+
+
+MANIFEST_COLUMNS = "rank, frame_id, frame_index, marginal_gain, objective, method, parameters (JSON)"
+
+
+def select_scenes(block_paths: Sequence[str | Path], k: int, method: str, seed: int, out_parquet: str | Path,
+                  out_csv: str | Path, parameters: dict[str, Any]) -> dict[str, Any]:
+    """The selected-scene manifest: ``rank, frame_id, frame_index, marginal_gain, objective, method,
+    parameters``; objective is the sum of pairwise distances of the first ``rank`` picks."""
+    import pandas as pd
+
+    from .io import write_text
+    from .selection import select_diverse
+
+    matrix = BlockedMatrix(block_paths)
+    if k > matrix.n:
+        raise InputError("structure.K_scene", f"{k} is larger than the number of masks with lanes ({matrix.n})")
+    chosen, gains = select_diverse(matrix, k, method=method, seed=seed, return_gains=True)
+    params = json.dumps({**parameters, "K_scene": k, "method": method, "seed": seed, "kappa": matrix.kappa},
+                        sort_keys=True)
+    df = pd.DataFrame({"rank": np.arange(1, len(chosen) + 1, dtype=np.int32),
+                       "frame_id": [matrix.frame_ids[c] for c in chosen],
+                       "frame_index": np.asarray(chosen, np.int32),
+                       "marginal_gain": gains, "objective": np.cumsum(gains),
+                       "method": method, "parameters": params})
+    write_table(out_parquet, pa.Table.from_pandas(df, preserve_index=False))
+    write_text(out_csv, df.to_csv(index=False, float_format="%.6f"))
+    return {"selected": len(chosen), "objective": float(df["objective"].iloc[-1])}
+
+
+def structure_report(block_paths: Sequence[str | Path], manifest_path: str | Path, lanes_path: str | Path,
+                     frames_path: str | Path, out_objective: str | Path, out_histograms: str | Path,
+                     out_grid: str | Path, out_json: str | Path, random_repeats: int = 10) -> dict[str, Any]:
+    """Objective of each method vs K, selected-vs-all lane statistics, and a grid of selected masks."""
+    import cv2
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .io import atomic_path, read_image, write_json, write_png
+    from .selection import objective, select_diverse
+
+    matrix = BlockedMatrix(block_paths)
+    manifest = read_table(manifest_path).to_pandas()
+    k_sel = len(manifest)
+    ks = sorted({int(v) for v in np.unique(np.geomspace(2, min(max(2 * k_sel, 4), matrix.n), 8).round())})
+    curves: dict[str, Any] = {}
+    for method in ("greedy", "greedy_swap", "literal", "kcenter"):
+        curves[method] = [objective(matrix, select_diverse(matrix, k, method=method)) for k in ks]
+    rand = np.array([[objective(matrix, select_diverse(matrix, k, method="random", seed=s)) for k in ks]
+                     for s in range(random_repeats)])
+    curves["random_mean"], curves["random_sd"] = rand.mean(0).tolist(), rand.std(0).tolist()
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for method in ("greedy", "greedy_swap", "literal", "kcenter"):
+        ax.plot(ks, curves[method], marker="o", label=method)
+    ax.errorbar(ks, curves["random_mean"], yerr=curves["random_sd"], marker="s", label="random (mean ± sd)")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("K (selected masks)")
+    ax.set_ylabel("sum of pairwise scene distances")
+    ax.set_title("Selection objective by method")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    with atomic_path(out_objective) as tmp:
+        fig.savefig(tmp, format="png", dpi=100)
+    plt.close(fig)
+
+    lanes = read_table(lanes_path).to_pandas()
+    frames = read_table(frames_path).to_pandas()
+    selected = set(manifest["frame_id"])
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(9, 3.2))
+    counts_all = frames["n_lanes"].to_numpy()
+    counts_sel = frames[frames["frame_id"].isin(selected)]["n_lanes"].to_numpy()
+    values = np.arange(0, 5)
+    a1.bar(values - 0.2, [(counts_all == v).mean() for v in values], 0.4, label="all masks")
+    a1.bar(values + 0.2, [(counts_sel == v).mean() for v in values], 0.4, label=f"selected (K={k_sel})")
+    a1.set_xlabel("lanes per frame")
+    a1.set_ylabel("share of frames")
+    a1.legend(fontsize=8)
+    k_all = lanes["curvature_per_m"].to_numpy(float) * 1000
+    k_sel_v = lanes[lanes["frame_id"].isin(selected)]["curvature_per_m"].to_numpy(float) * 1000
+    bins = np.linspace(np.nanmin(k_all), np.nanmax(k_all), 25) if np.isfinite(k_all).any() else 10
+    a2.hist(k_all[np.isfinite(k_all)], bins=bins, density=True, alpha=0.6, label="all masks")
+    a2.hist(k_sel_v[np.isfinite(k_sel_v)], bins=bins, density=True, alpha=0.6, label="selected")
+    a2.set_xlabel("lane curvature (1/km)")
+    a2.legend(fontsize=8)
+    fig.tight_layout()
+    with atomic_path(out_histograms) as tmp:
+        fig.savefig(tmp, format="png", dpi=100)
+    plt.close(fig)
+
+    base = Path(frames_path).parent
+    paths = frames.set_index("frame_id")["mask"]
+    colours = np.array([[0, 0, 0], [60, 60, 255], [60, 220, 60], [255, 160, 60], [60, 230, 230]], np.uint8)
+    tiles = []
+    for fid in manifest["frame_id"][:24]:
+        m = read_image(base / paths[fid])
+        tile = cv2.resize(colours[np.clip(m, 0, 4)], (192, 64), interpolation=cv2.INTER_NEAREST)
+        tiles.append(cv2.copyMakeBorder(tile, 1, 1, 1, 1, cv2.BORDER_CONSTANT, value=(90, 90, 90)))
+    while len(tiles) % 6:
+        tiles.append(np.zeros_like(tiles[0]))
+    write_png(out_grid, np.vstack([np.hstack(tiles[i:i + 6]) for i in range(0, len(tiles), 6)]))
+    summary = {"K": ks, "objective": curves, "lane_count_share_all": [float((counts_all == v).mean()) for v in values],
+               "lane_count_share_selected": [float((counts_sel == v).mean()) for v in values],
+               "abs_curvature_per_km_median_all": float(np.nanmedian(np.abs(k_all))),
+               "abs_curvature_per_km_median_selected": float(np.nanmedian(np.abs(k_sel_v)))}
+    write_json(out_json, summary)
+    return summary

@@ -1,0 +1,107 @@
+# Stage "structure": eigenlane basis, scene-distance blocks (eq. 5), diverse core set of masks.
+
+
+rule eigenlanes:
+    input:
+        lanes="results/masks/{domain}/lanes.parquet",
+    output:
+        eigenlanes="results/structure/{domain}/eigenlanes.parquet",
+    params:
+        rank=config["structure"]["rank"],
+        center=config["structure"]["center"],
+        min_visible_fraction=config["structure"]["min_visible_fraction"],
+        lib=lib_hash("hdlane.structure"),
+    log:
+        "results/logs/eigenlanes/{domain}.log",
+    threads: 1
+    resources:
+        mem_mb=1000,
+    conda:
+        "../../envs/hdlane.yaml"
+    script:
+        "../scripts/eigenlanes.py"
+
+
+rule scene_distance_block:
+    input:
+        eigenlanes="results/structure/{domain}/eigenlanes.parquet",
+        frames="results/masks/{domain}/frames.parquet",
+    output:
+        block="results/structure/{domain}/distance/block{block}.parquet",
+    params:
+        kappa=config["structure"]["kappa"],
+        n_blocks=config["structure"]["n_blocks"],
+        seed=config["structure"]["seed"],
+        lib=lib_hash("hdlane.structure"),
+    log:
+        "results/logs/scene_distance_block/{domain}_{block}.log",
+    benchmark:
+        "results/benchmarks/scene_distance_block/{domain}_{block}.tsv"
+    threads: 1
+    resources:
+        mem_mb=4000,
+    conda:
+        "../../envs/hdlane.yaml"
+    script:
+        "../scripts/scene_distance_block.py"
+
+
+rule select_scenes:
+    input:
+        blocks=distance_blocks,
+    output:
+        manifest="results/structure/{domain}/selected_scenes.parquet",
+        csv="results/structure/{domain}/selected_scenes.csv",
+    params:
+        k=config["structure"]["K_scene"],
+        method=config["structure"]["method"],
+        seed=config["structure"]["seed"],
+        parameters=structure_parameters(),
+        lib=lib_hash("hdlane.structure"),
+    log:
+        "results/logs/select_scenes/{domain}.log",
+    threads: 1
+    resources:
+        mem_mb=4000,
+    conda:
+        "../../envs/hdlane.yaml"
+    script:
+        "../scripts/select_scenes.py"
+
+
+rule structure_report:
+    input:
+        blocks=distance_blocks,
+        manifest="results/structure/{domain}/selected_scenes.parquet",
+        lanes="results/masks/{domain}/lanes.parquet",
+        frames="results/masks/{domain}/frames.parquet",
+    output:
+        objective=report(
+            "results/report/{domain}_selection_objective.png",
+            caption="../report/selection.rst",
+            category="Lane structures",
+        ),
+        histograms=report(
+            "results/report/{domain}_selected_lane_statistics.png",
+            caption="../report/selection.rst",
+            category="Lane structures",
+        ),
+        grid="results/report/{domain}_selected_masks.png",
+        stats="results/report/{domain}_selection.json",
+    params:
+        lib=lib_hash("hdlane.structure"),
+    log:
+        "results/logs/structure_report/{domain}.log",
+    threads: 1
+    resources:
+        mem_mb=4000,
+    conda:
+        "../../envs/hdlane.yaml"
+    script:
+        "../scripts/structure_report.py"
+
+
+rule structure:
+    input:
+        expand("results/structure/{domain}/selected_scenes.parquet", domain=SOURCE_DOMAINS),
+        expand("results/report/{domain}_selection_objective.png", domain=SOURCE_DOMAINS),

@@ -1,0 +1,8 @@
+import sys
+
+sys.stderr = sys.stdout = open(snakemake.log[0], "w", buffering=1)
+
+from hdlane.structure import build_eigenlanes
+
+print(build_eigenlanes(snakemake.input.lanes, snakemake.output.eigenlanes, snakemake.params.rank,
+                       snakemake.params.center, snakemake.params.min_visible_fraction))

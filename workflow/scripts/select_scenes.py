@@ -1,0 +1,8 @@
+import sys
+
+sys.stderr = sys.stdout = open(snakemake.log[0], "w", buffering=1)
+
+from hdlane.structure import select_scenes
+
+print(select_scenes(list(snakemake.input.blocks), snakemake.params.k, snakemake.params.method, snakemake.params.seed,
+                    snakemake.output.manifest, snakemake.output.csv, snakemake.params.parameters))

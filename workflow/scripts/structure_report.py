@@ -1,0 +1,8 @@
+import sys
+
+sys.stderr = open(snakemake.log[0], "w", buffering=1)
+
+from hdlane.structure import structure_report
+
+structure_report(list(snakemake.input.blocks), snakemake.input.manifest, snakemake.input.lanes, snakemake.input.frames,
+                 snakemake.output.objective, snakemake.output.histograms, snakemake.output.grid, snakemake.output.stats)
