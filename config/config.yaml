@@ -146,5 +146,22 @@ structure:              # diverse core set of lane structures (eigenlanes + eq. 
   K_scene: 60           # masks selected
   method: greedy_swap   # greedy | greedy_swap | literal | kcenter | random
 
+detector:               # ERFNet (background + 4 lane slots + existence head), CPU-sized
+  name: erfnet
+  width: 0.5            # channel multiplier; 1.0 = the paper's network
+  input_width: 384      # the paper: 768 x 256
+  input_height: 128
+  epochs: 10
+  batch_size: 8
+  optimizer: adam      # the reference SGD (lr 0.01) assumes ImageNet weights; from scratch Adam converges on CPU
+  lr: 0.003
+  threads: 1
+  blur: 3               # the reference 9 x 9 blur is for 976-px-wide maps
+  lane_probability: argmax
+
+experiments:            # each trains through the same rule; target_only is the upper bound
+  source_only: {train: source, seeds: [0], epochs: 6}     # 600 source photos
+  target_only: {train: target, seeds: [0], epochs: 16}    # 200 frames of each target's train split
+
 report:
   curvature_bins: 30

@@ -38,3 +38,11 @@ masks:
   line_width_px: 2
 structure:
   K_scene: 8
+detector:
+  epochs: 1
+  input_width: 192
+  input_height: 64
+  width: 0.25
+experiments:
+  source_only: {epochs: 1}
+  target_only: {epochs: 1}

@@ -14,6 +14,7 @@ dependencies:
   - opencv-python-headless =4.12.0.88
   - pandas =3.1.2
   - pyarrow =26.0.1
+  - pytorch =2.13.0
   - pyproj =3.7.2
   - pyyaml =6.0.4
   - scipy =1.17.1

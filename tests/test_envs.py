@@ -26,6 +26,8 @@ def test_conda_env_matches_constraints():
             name, version = re.split(r"\s*=\s*", dep, maxsplit=1)
             conda[name.lower()] = version
     conda.pop("python")
+    if "pytorch" in conda:  # conda-forge's name for torch
+        conda["torch"] = conda.pop("pytorch")
     for name, version in conda.items():
         assert pins.get(name) == version, f"envs/hdlane.yaml pins {name}={version}, constraints {pins.get(name)}"
 

@@ -17,7 +17,8 @@ def _smoke_args():
 
 def test_dry_run_shows_the_dag_so_far(tmp_path):
     proc = run_snakemake(tmp_path, "-n", "results/metrics.json", *_smoke_args())
-    for rule in ("world", "masks_chunk", "masks_merge", "lane_statistics", "metrics"):
+    for rule in ("world", "masks_chunk", "masks_merge", "lane_statistics", "photos_chunk", "target_benchmark",
+                 "eigenlanes", "select_scenes", "training_set", "train_detector", "predict", "evaluate", "metrics"):
         assert rule in proc.stdout
 
 
@@ -54,6 +55,16 @@ def test_smoke_run_writes_masks_tables_plots_and_metrics(smoke_run):
     metrics = json.loads((smoke_run / "results" / "metrics.json").read_text())
     assert metrics["data"]["source"]["frames"] == 40
     assert metrics["run"]["config_hash"]
+    experiments = metrics["experiments"]
+    assert set(experiments) == {"source_only", "target_only"}
+    assert set(experiments["source_only"]) == {"culane", "tusimple"} == set(experiments["target_only"])
+    culane = experiments["source_only"]["culane"]
+    result = next(iter(culane["runs"].values()))["result"]
+    assert set(result["categories"]) == {"normal", "crowd", "hlight", "shadow", "noline", "arrow", "curve", "cross",
+                                         "night"}
+    assert {"accuracy", "fp", "fn"} <= set(experiments["target_only"]["tusimple"]["summary"])
+    tables = (smoke_run / "results" / "report" / "tables.md").read_text()
+    assert "Table I" in tables and "Table II" in tables and "source_only" in tables
 
 
 def test_rerun_with_nothing_changed_does_nothing(smoke_run):

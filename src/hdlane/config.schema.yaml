@@ -1466,6 +1466,179 @@ properties:
         minimum: 0
         description: Seed for 'auto' kappa sampling and the random method.
         default: 0
+  detector:
+    type: object
+    description: 'Lane detector: architecture, training and post-processing.'
+    default: {}
+    additionalProperties: false
+    properties:
+      name:
+        type: string
+        enum:
+        - erfnet
+        description: Detector from the registry.
+        default: erfnet
+      width:
+        type: number
+        description: Channel-width multiplier (1.0 = the paper's ERFNet, 2.6M parameters).
+        default: 0.5
+        exclusiveMinimum: 0
+      input_width:
+        type: integer
+        description: 'Network input width (multiple of 16; the paper: 768).'
+        default: 384
+        minimum: 16
+      input_height:
+        type: integer
+        description: 'Network input height (multiple of 16; the paper: 256).'
+        default: 128
+        minimum: 16
+      epochs:
+        type: integer
+        description: Training epochs.
+        default: 10
+        minimum: 1
+      batch_size:
+        type: integer
+        description: Images per step.
+        default: 8
+        minimum: 1
+      optimizer:
+        type: string
+        enum:
+        - sgd
+        - adam
+        description: '''sgd'' (momentum, the reference setup from pretrained weights) or ''adam'' (from scratch on CPU budgets).'
+        default: adam
+      lr:
+        type: number
+        description: Initial learning rate (poly schedule).
+        default: 0.003
+        exclusiveMinimum: 0
+      momentum:
+        type: number
+        description: SGD momentum.
+        default: 0.9
+        minimum: 0
+        maximum: 1
+      weight_decay:
+        type: number
+        description: SGD weight decay.
+        default: 0.0001
+        minimum: 0
+      poly_power:
+        type: number
+        description: Exponent of the poly learning-rate schedule.
+        default: 0.9
+        minimum: 0
+      background_weight:
+        type: number
+        description: Cross-entropy weight of the background class.
+        default: 0.4
+        minimum: 0
+      existence_weight:
+        type: number
+        description: Weight of the lane-existence BCE.
+        default: 0.1
+        minimum: 0
+      rotation_deg:
+        type: number
+        description: Random rotation augmentation, +- degrees.
+        default: 1.0
+        minimum: 0
+      device:
+        type: string
+        description: '''auto'' (CUDA if available), ''cpu'' or a torch device string.'
+        default: auto
+      threads:
+        type: integer
+        description: CPU threads per training/inference job.
+        default: 1
+        minimum: 1
+      existence_threshold:
+        type: number
+        description: A lane slot is output when its existence probability exceeds this.
+        default: 0.5
+        minimum: 0
+        maximum: 1
+      point_threshold:
+        type: number
+        description: A row's arg-max is kept when its blurred probability exceeds this.
+        default: 0.3
+        minimum: 0
+        maximum: 1
+      blur:
+        type: integer
+        description: 'Box-blur size applied to probability maps before sampling rows (the reference: 9 at 976x208; scale with
+          the input width).'
+        default: 3
+        minimum: 1
+      lane_probability:
+        type: string
+        enum:
+        - slot
+        - argmax
+        description: 'Per-slot map: the slot''s own probability (reference) or 1 - p(background) assigned to the most likely
+          slot.'
+        default: argmax
+      point_search:
+        type: string
+        enum:
+        - row
+        - track
+        description: Per row arg-max over the whole row (reference) or tracked from the bottom within a window of the previous
+          point.
+        default: track
+      track_window:
+        type: number
+        exclusiveMinimum: 0
+        maximum: 1
+        description: Tracking window as a share of the map width.
+        default: 0.06
+  experiments:
+    type: object
+    description: 'Experiments by name: what each detector is trained on, with which seeds.'
+    default:
+      source_only:
+        train: source
+        seeds:
+        - 0
+        epochs: 6
+      target_only:
+        train: target
+        seeds:
+        - 0
+        epochs: 16
+    additionalProperties:
+      type: object
+      description: One experiment.
+      default: {}
+      additionalProperties: false
+      properties:
+        train:
+          type: string
+          enum:
+          - source
+          - target
+          description: '''source'': the source photos (evaluated on every target); ''target'': each target''s own training
+            split (evaluated on that target: an upper bound).'
+          default: source
+        seeds:
+          type: array
+          items:
+            type: integer
+            minimum: 0
+          minItems: 1
+          description: "Training seeds; results are reported as mean \xB1 sd."
+          default:
+          - 0
+        epochs:
+          type:
+          - integer
+          - 'null'
+          minimum: 1
+          description: Training epochs of this experiment's runs (null = detector.epochs); small training sets need more.
+          default: null
   report:
     type: object
     description: Report plots.

@@ -276,17 +276,41 @@ def tusimple_raw_file(row: dict[str, Any]) -> str:
     return f"clips/{row['split']}/{row['frame_id']}/20.jpg"
 
 
-def assemble_tusimple(plan_path: str | Path, chunk_dirs: list[str | Path], out_root: str | Path) -> dict:
+def assemble_tusimple(plan_path: str | Path, chunk_dirs: list[str | Path], out_root: str | Path,
+                      seg_width: int = 16) -> dict:
     """Write the TuSimple layout: ``clips/.../20.jpg``, ``test_label.json`` (h_samples 160..710),
-    ``test_tasks.json`` and ``label_data_train.json`` / ``label_data_val.json``."""
+    ``test_tasks.json``, ``label_data_train.json`` / ``label_data_val.json``, and for the train and
+    val frames segmentation labels ``seg_label/...png`` (slots 1..4, ``seg_width`` px) listed in
+    ``train_gt.txt`` / ``val_gt.txt`` as ``image label e1 e2 e3 e4`` (the layout lanedet generates)."""
+    import cv2
+
     plan = read_table(plan_path).to_pandas()
     chunks = [Path(c) for c in chunk_dirs]
     frames: dict[str, list[TuSimpleFrame]] = {"test": [], "val": [], "train": []}
+    seg_lists: dict[str, list[culane_ds.TrainEntry]] = {"val": [], "train": []}
     with atomic_dir(out_root) as tmp:
         for row in plan.to_dict("records"):
             raw = tusimple_raw_file(row)
-            _link(_chunk_file(chunks, row["frame_id"], ".jpg"), tmp / raw)
-            frames[row["split"]].append(TuSimpleFrame(raw, json.loads(row["gt"]), TUSIMPLE_H_SAMPLES))
+            src = _chunk_file(chunks, row["frame_id"], ".jpg")
+            _link(src, tmp / raw)
+            lanes = json.loads(row["gt"])
+            frames[row["split"]].append(TuSimpleFrame(raw, lanes, TUSIMPLE_H_SAMPLES))
+            if row["split"] != "test":
+                h, w = cv2.imread(str(src), cv2.IMREAD_REDUCED_GRAYSCALE_8).shape[:2]
+                seg = np.zeros((h * 8, w * 8), np.uint8)
+                slots = json.loads(row["slots"])
+                for slot, xs in zip(slots, lanes):
+                    pts = [(x, y) for x, y in zip(xs, TUSIMPLE_H_SAMPLES) if x >= 0]
+                    if slot <= 4 and len(pts) >= 2:
+                        cv2.polylines(seg, [np.round(np.array(pts)).astype(np.int32).reshape(-1, 1, 2)], False,
+                                      int(slot), seg_width)
+                label = f"seg_label/{row['split']}/{row['frame_id']}.png"
+                (tmp / label).parent.mkdir(parents=True, exist_ok=True)
+                cv2.imwrite(str(tmp / label), seg)
+                exists = tuple(int(s in slots) for s in (1, 2, 3, 4))
+                seg_lists[row["split"]].append(culane_ds.TrainEntry("/" + raw, "/" + label, exists))
+        culane_ds.write_train_list(tmp / "train_gt.txt", seg_lists["train"])
+        culane_ds.write_train_list(tmp / "val_gt.txt", seg_lists["val"])
         write_labels(tmp / "test_label.json", frames["test"])
         (tmp / "test_tasks.json").write_text("".join(json.dumps({"raw_file": f.raw_file, "lanes": [],
                                                                  "h_samples": TUSIMPLE_H_SAMPLES, "run_time": 0}) + "\n"

@@ -98,3 +98,74 @@ def structure_parameters():
     """What the selection was made from, recorded in the manifest."""
     keys = ("rank", "center", "min_visible_fraction", "kappa")
     return {k: config["structure"][k] for k in keys}
+
+
+def _runs():
+    """Every detector to train: one per experiment, training domain and seed."""
+    runs = []
+    for name in sorted(config["experiments"]):
+        exp = config["experiments"][name]
+        domains = SOURCE_DOMAINS if exp["train"] == "source" else TARGET_DOMAINS
+        for domain in domains:
+            for seed in exp["seeds"]:
+                runs.append({"id": f"{name}-{domain}-s{seed}", "experiment": name, "train_domain": domain,
+                             "seed": seed, "train": exp["train"],
+                             "epochs": exp["epochs"] or config["detector"]["epochs"]})
+    return runs
+
+
+RUNS = _runs()
+RUN_BY_ID = {r["id"]: r for r in RUNS}
+# (run, target) pairs scored: source-trained runs on every target, target-trained runs on their own.
+EVALUATIONS = [
+    {**r, "target": t} for r in RUNS for t in TARGET_DOMAINS if r["train"] == "source" or r["train_domain"] == t
+]
+
+
+def training_set_inputs(wildcards):
+    run = RUN_BY_ID[wildcards.run]
+    d = run["train_domain"]
+    if run["train"] == "source":
+        return {"photos": f"results/photos/{d}/photos.parquet", "frames": f"results/masks/{d}/frames.parquet"}
+    return {"root": f"results/targets/{d}"}
+
+
+def training_set_params(wildcards):
+    run = RUN_BY_ID[wildcards.run]
+    return {"train": run["train"], "kind": config["domains"][run["train_domain"]]["kind"]}
+
+
+def run_seed(wildcards):
+    return RUN_BY_ID[wildcards.run]["seed"]
+
+
+def detector_config(wildcards):
+    """The training config of a run (the experiment may set its own epochs)."""
+    cfg = {k: v for k, v in config["detector"].items() if k not in POSTPROCESS_KEYS + ("threads",)}
+    cfg["epochs"] = RUN_BY_ID[wildcards.run]["epochs"]
+    return cfg
+
+
+POSTPROCESS_KEYS = ("existence_threshold", "point_threshold", "blur", "lane_probability", "point_search",
+                    "track_window")
+
+
+def postprocess_config():
+    return {k: config["detector"][k] for k in POSTPROCESS_KEYS}
+
+
+def evaluation_files():
+    return [f"results/evaluation/{e['id']}/{e['target']}.json" for e in EVALUATIONS]
+
+
+def train_logs():
+    return [f"results/detector/{r['id']}/train.json" for r in RUNS]
+
+
+def target_kind(wildcards):
+    return config["domains"][wildcards.target]["kind"]
+
+
+def evaluation_runs():
+    """Run records, in the order of evaluation_files(), passed to the report."""
+    return [{k: e[k] for k in ("id", "experiment", "train_domain", "seed", "target")} for e in EVALUATIONS]

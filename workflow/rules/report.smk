@@ -33,13 +33,18 @@ rule metrics:
         gap="results/report/domain_gap.json",
         sheets="results/report/contact_sheets",
         selection=expand("results/report/{domain}_selection.json", domain=SOURCE_DOMAINS),
+        evaluations=evaluation_files(),
+        train_logs=train_logs(),
     output:
         metrics="results/metrics.json",
+        tables=report("results/report/tables.md", caption="../report/tables.rst", category="Results"),
     params:
         domains=SOURCE_DOMAINS,
         config_hash=run_config_hash(),
         seed=config["seed"],
-        lib=lib_hash("hdlane.report"),
+        runs=evaluation_runs(),
+        run_ids=[r["id"] for r in RUNS],
+        lib=lib_hash("hdlane.report", "hdlane.evaluate"),
     log:
         "results/logs/metrics/metrics.log",
     threads: 1

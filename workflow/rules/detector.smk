@@ -1,0 +1,68 @@
+# Stage "detector": training sets, detector training, inference in each benchmark's own format.
+
+
+rule training_set:
+    input:
+        unpack(training_set_inputs),
+    output:
+        manifest="results/detector/{run}/train.parquet",
+    params:
+        spec=training_set_params,
+        lib=lib_hash("hdlane.detector.data"),
+    log:
+        "results/logs/training_set/{run}.log",
+    threads: 1
+    resources:
+        mem_mb=1000,
+    conda:
+        "../../envs/hdlane.yaml"
+    script:
+        "../scripts/training_set.py"
+
+
+rule train_detector:
+    input:
+        manifest="results/detector/{run}/train.parquet",
+    output:
+        model="results/detector/{run}/model.pt",
+        summary="results/detector/{run}/train.json",
+    params:
+        cfg=detector_config,
+        seed=run_seed,
+        checkpoints="results/detector/{run}/checkpoints",
+        lib=lib_hash("hdlane.detector.train"),
+    log:
+        "results/logs/train_detector/{run}.log",
+    benchmark:
+        "results/benchmarks/train_detector/{run}.tsv"
+    threads: config["detector"]["threads"]
+    resources:
+        mem_mb=4000,
+        gpu=0,
+    conda:
+        "../../envs/hdlane.yaml"
+    script:
+        "../scripts/train_detector.py"
+
+
+rule predict:
+    input:
+        model="results/detector/{run}/model.pt",
+        target="results/targets/{target}",
+    output:
+        predictions=directory("results/predictions/{run}/{target}"),
+    params:
+        kind=target_kind,
+        post=postprocess_config(),
+        lib=lib_hash("hdlane.detector.infer"),
+    log:
+        "results/logs/predict/{run}_{target}.log",
+    benchmark:
+        "results/benchmarks/predict/{run}_{target}.tsv"
+    threads: config["detector"]["threads"]
+    resources:
+        mem_mb=3000,
+    conda:
+        "../../envs/hdlane.yaml"
+    script:
+        "../scripts/predict.py"

@@ -1,0 +1,9 @@
+import sys
+
+sys.stderr = open(snakemake.log[0], "w", buffering=1)
+
+from hdlane.evaluate import evaluate_target
+from hdlane.io import write_json
+
+write_json(snakemake.output.result, evaluate_target(snakemake.params.kind, snakemake.input.target,
+                                                    snakemake.input.predictions))
