@@ -76,6 +76,18 @@ def deep_update(base: dict[str, Any], update: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def from_mapping(cls, data: dict[str, Any] | None, where: str):
+    """Build a parameter dataclass from a config mapping: unknown keys are an InputError naming
+    ``where``, YAML lists become tuples (the dataclasses' range fields)."""
+    from dataclasses import fields
+
+    data = dict(data or {})
+    unknown = sorted(set(data) - {f.name for f in fields(cls)})
+    if unknown:
+        raise InputError(where, f"unknown key(s): {', '.join(unknown)}")
+    return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in data.items()})
+
+
 def config_hash(config: Any) -> str:
     """A short, order-independent hash of a (sub)config, recorded in outputs' metadata."""
     return hashlib.sha256(json.dumps(config, sort_keys=True, default=str).encode()).hexdigest()[:16]

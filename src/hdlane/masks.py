@@ -15,7 +15,7 @@ clipped to the camera frustum, projected (with distortion), and written as
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable
 
@@ -24,6 +24,7 @@ import pyarrow as pa
 from scipy.spatial import cKDTree
 
 from .camera import Camera, clip_polyline
+from .config import from_mapping
 from .errors import InputError
 from .geometry import resample_polyline
 from .io import atomic_dir, read_table, write_table
@@ -54,12 +55,7 @@ class MaskSpec:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> "MaskSpec":
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise InputError("masks", f"unknown key(s): {', '.join(unknown)}")
-        data = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
-        spec = cls(**data)
+        spec = from_mapping(cls, data, "masks")
         if spec.width <= 0 or spec.height <= 0:
             raise InputError("masks.width/height", "must be positive")
         if spec.line_width_px <= 0:

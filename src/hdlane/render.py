@@ -21,7 +21,7 @@ and returned as a flat record, so each photo says how it was made.
 from __future__ import annotations
 
 import zlib
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import cv2
@@ -29,6 +29,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .camera import Camera, clip_polygon
+from .config import from_mapping
 from .errors import InputError
 from .geometry import polyline_lengths, resample_polyline
 from .tiles import MapFeatures
@@ -89,15 +90,7 @@ class StyleSpace:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any] | None) -> "StyleSpace":
-        data = dict(data or {})
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise InputError("render style", f"unknown key(s): {', '.join(unknown)}")
-        for key, value in list(data.items()):
-            if isinstance(value, list):
-                data[key] = tuple(value)
-        space = cls(**data)
+        space = from_mapping(cls, data, "render style")
         if space.lighting is None:
             object.__setattr__(space, "lighting", {"day": 1.0})
         bad = sorted(set(space.lighting) - set(LIGHTINGS))

@@ -14,11 +14,12 @@ lane widths, dash patterns and marking styles are the same code with other param
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from .config import from_mapping
 from .errors import InputError
 from .tiles import MapFeatures
 
@@ -55,15 +56,7 @@ class RoadConvention:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any] | None) -> "RoadConvention":
-        data = dict(data or {})
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise InputError("world road convention", f"unknown key(s): {', '.join(unknown)}")
-        for key, value in list(data.items()):
-            if isinstance(value, list):
-                data[key] = tuple(value)
-        conv = cls(**data)
+        conv = from_mapping(cls, data, "world road convention")
         lo, hi = conv.lanes_per_direction
         if not (1 <= lo <= hi <= 5):
             raise InputError("lanes_per_direction", f"must satisfy 1 <= min <= max <= 5, got {conv.lanes_per_direction}")

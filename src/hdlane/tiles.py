@@ -29,7 +29,7 @@ import pyarrow.parquet as pq
 import shapely
 
 from .errors import InputError
-from .io import atomic_dir, dumps_json
+from .io import atomic_dir, dumps_json, read_json
 
 SCHEMA_VERSION = "1.0"
 LAYERS = ("marking", "lane_centerline", "road_edge", "road_surface")
@@ -192,10 +192,7 @@ def read_manifest(tiles_dir: str | Path) -> dict[str, Any]:
     path = tiles_dir / "manifest.json"
     if not path.is_file():
         raise InputError(tiles_dir, "not a tile folder (manifest.json missing)")
-    try:
-        manifest = json.loads(path.read_text())
-    except json.JSONDecodeError as exc:
-        raise InputError(path, f"not valid JSON (line {exc.lineno}: {exc.msg})") from None
+    manifest = read_json(path)
     for key in ("schema_version", "frame", "tile_size_m", "tiles"):
         if key not in manifest:
             raise InputError(path, f"missing key '{key}'")
