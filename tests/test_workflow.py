@@ -159,3 +159,13 @@ def test_changing_k_scene_reruns_only_the_selection_and_what_depends_on_it(smoke
     for upstream in ("rule world:", "rule masks_chunk:", "rule eigenlanes:", "rule scene_distance_block:",
                      "rule photos_chunk:"):
         assert upstream not in out
+
+
+def test_slurm_profile_gives_gpus_to_training_and_scales_memory_with_attempts(tmp_path):
+    proc = run_snakemake(tmp_path, "--profile", str(ROOT / "profiles" / "slurm"), "-n", "results/metrics.json",
+                         *_smoke_args())
+    out = proc.stdout
+    train = out[out.index("rule train_detector:"):]
+    train = train[: train.index("\n\n")] if "\n\n" in train else train
+    assert "gpu=1" in train and "slurm_partition=gpu" in train and "mem_mb=16000" in train
+    assert "slurm_partition=cpu" in out  # everything else on the CPU partition
