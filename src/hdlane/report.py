@@ -197,8 +197,8 @@ def _image_features(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return np.concatenate([tiny, stats]), hist, small.reshape(-1, 3).mean(0)
 
 
-def domain_gap(domains, kinds, plans, source_index, target_roots, cameras, out_png: str | Path,
-               out_json: str | Path, max_images: int = 120) -> dict[str, Any]:
+def domain_gap(domains, kinds, plans, source_index, target_roots, cameras, source_lanes, source_frames,
+               out_png: str | Path, out_json: str | Path, max_images: int = 120) -> dict[str, Any]:
     """Image and lane statistics of every domain, side by side (the paper's Fig. 2b)."""
     import json
 
@@ -209,12 +209,12 @@ def domain_gap(domains, kinds, plans, source_index, target_roots, cameras, out_p
 
     from .camera import Camera
 
-    sources = iter(source_index)
+    sources = iter(zip(source_index, source_lanes, source_frames))
     targets = iter(target_roots)
     feats, labels, summary = [], [], {}
     hist_by_domain = {}
     for domain, kind, plan, camera_path in zip(domains, kinds, plans, cameras):
-        src = next(sources) if kind == "source" else None
+        src, lanes_path, frames_path = next(sources) if kind == "source" else (None, None, None)
         entries = _photo_entries(kind, plan, src, next(targets) if kind != "source" else None)
         pick = entries[:: max(1, len(entries) // max_images)][:max_images]
         f, h, c = zip(*[_image_features(p) for _, p, _, _ in pick])
@@ -223,12 +223,12 @@ def domain_gap(domains, kinds, plans, source_index, target_roots, cameras, out_p
         hist_by_domain[domain] = np.mean(h, axis=0)
         table = read_table(plan).to_pandas()
         if kind == "source":
-            frames = read_table(Path(src).parent.parent.parent / "masks" / domain / "frames.parquet").to_pandas()
-            lanes = read_table(Path(src).parent.parent.parent / "masks" / domain / "lanes.parquet").to_pandas()
+            lanes_table = read_table(lanes_path)
+            frames = read_table(frames_path).to_pandas()
+            lanes = lanes_table.to_pandas()
             n_lanes = frames["n_lanes"].to_numpy()
             kappa = lanes["curvature_per_m"].to_numpy(float)
-            width = _ego_width_masks(lanes, int(read_table(Path(src).parent.parent.parent / "masks" / domain /
-                                                           "lanes.parquet").schema.metadata[b"hdlane:mask_width"]))
+            width = _ego_width_masks(lanes, int(lanes_table.schema.metadata[b"hdlane:mask_width"]))
         else:
             camera = Camera.load(camera_path)
             test = table[table["category"] != "cross"] if kind == "culane" else table

@@ -84,6 +84,8 @@ rule domain_gap:
         source_index=expand("results/photos/{domain}/photos.parquet", domain=SOURCE_DOMAINS),
         targets=benchmark_outputs(),
         cameras=expand("results/world/{domain}/camera.yaml", domain=DOMAINS),
+        lanes=expand("results/masks/{domain}/lanes.parquet", domain=SOURCE_DOMAINS),
+        frames=expand("results/masks/{domain}/frames.parquet", domain=SOURCE_DOMAINS),
     output:
         plot=report(
             "results/report/domain_gap.png",

@@ -6,4 +6,4 @@ from hdlane.report import domain_gap
 
 domain_gap(snakemake.params.domains, snakemake.params.kinds, list(snakemake.input.plans),
            list(snakemake.input.source_index), list(snakemake.input.targets), list(snakemake.input.cameras),
-           snakemake.output.plot, snakemake.output.stats)
+           list(snakemake.input.lanes), list(snakemake.input.frames), snakemake.output.plot, snakemake.output.stats)
