@@ -68,15 +68,17 @@ def test_resume_continues_the_epoch_count_and_checkpoints_load_weights_only(tmp_
     manifest = _toy_set(tmp_path)
     first = train_detector(manifest, CFG, 0, tmp_path / "m.pt", tmp_path / "ck", stop_after_epochs=1)
     assert first["interrupted_after_epoch"] == 1 and not (tmp_path / "m.pt").exists()
-    state = torch.load(tmp_path / "ck" / "latest.pt", weights_only=True)
+    (latest,) = (tmp_path / "ck").glob("*/latest.pt")
+    state = torch.load(latest, weights_only=True)
     assert state["epoch"] == 1 and "optimizer" in state and json.loads(state["config"])["seed"] == 0
     second = train_detector(manifest, CFG, 0, tmp_path / "m.pt", tmp_path / "ck")
     assert [h["epoch"] for h in second["history"]] == [1, 2]
     assert second["history"][0] == first["history"][0]
     model, cfg = load_detector(tmp_path / "m.pt")
     assert cfg["width"] == 0.25
-    with pytest.raises(InputError, match="another training config"):
-        train_detector(manifest, {**CFG, "lr": 0.01}, 0, tmp_path / "m2.pt", tmp_path / "ck")
+    # Another config gets its own checkpoint folder and starts afresh instead of resuming.
+    other = train_detector(manifest, {**CFG, "lr": 0.01}, 0, tmp_path / "m2.pt", tmp_path / "ck", stop_after_epochs=1)
+    assert other["interrupted_after_epoch"] == 1 and len(list((tmp_path / "ck").glob("*/latest.pt"))) == 2
 
 
 def test_checkpoint_from_an_incompatible_config_is_a_clear_error(tmp_path):

@@ -169,3 +169,34 @@ def test_slurm_profile_gives_gpus_to_training_and_scales_memory_with_attempts(tm
     train = train[: train.index("\n\n")] if "\n\n" in train else train
     assert "gpu=1" in train and "slurm_partition=gpu" in train and "mem_mb=16000" in train
     assert "slurm_partition=cpu" in out  # everything else on the CPU partition
+
+
+def test_killed_training_resumes_and_leaves_no_partial_model(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    slow = tmp_path / "slow.yaml"
+    slow.write_text(yaml.safe_dump({"experiments": {"source_only": {"epochs": 60}}}))
+    target = "results/detector/source_only-source-s0/model.pt"
+    args = [sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"), "--directory", str(tmp_path),
+            "--cores", "2", target, "--configfile", str(ROOT / "config" / "smoke.yaml"), str(slow)]
+    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    log = tmp_path / "results" / "logs" / "train_detector" / "source_only-source-s0.log"
+    deadline = time.time() + 300
+    while time.time() < deadline and not (log.is_file() and "epoch 2/60" in log.read_text()):
+        time.sleep(0.5)
+    os.killpg(proc.pid, signal.SIGKILL)  # as a killed cluster job: no chance to clean up
+    proc.wait()
+    assert "epoch 2/60" in log.read_text()
+    assert not (tmp_path / target).exists()
+    # A hard kill leaves Snakemake's lock behind (as after a power loss): unlock, then rerun the same
+    # config; only the incomplete job is redone, resuming from its last finished epoch.
+    run_snakemake(tmp_path, "--unlock", target, "--configfile", str(ROOT / "config" / "smoke.yaml"), str(slow))
+    run_snakemake(tmp_path, "--cores", "2", target, "--rerun-incomplete", "--configfile",
+                  str(ROOT / "config" / "smoke.yaml"), str(slow))
+    text = log.read_text()
+    assert "resuming from" in text
+    assert (tmp_path / target).exists()

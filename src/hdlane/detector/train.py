@@ -2,7 +2,7 @@
 
 Seeded (torch, numpy, order of samples, augmentation); progress is printed; a checkpoint with the
 model, optimizer state, epoch and the training config text is written after every epoch to
-``checkpoint_dir/latest.pt`` and training resumes from it. The final weights are written to the
+``checkpoint_dir/<config hash>/latest.pt`` and training with the same config resumes from it. The final weights are written to the
 output (state dict + config), loadable with ``weights_only=True``.
 """
 
@@ -53,7 +53,11 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
     steps_per_epoch = int(np.ceil(len(data) / batch))
     total_steps = epochs * steps_per_epoch
     config_text = json.dumps({**cfg, "seed": seed}, sort_keys=True)
-    checkpoint_dir = Path(checkpoint_dir)
+    # One checkpoint folder per training config: a changed config starts afresh, the same config
+    # resumes where an interrupted job stopped.
+    from ..config import config_hash
+
+    checkpoint_dir = Path(checkpoint_dir) / config_hash(config_text)
     latest = checkpoint_dir / "latest.pt"
     start_epoch, history = 0, []
     if latest.is_file():
