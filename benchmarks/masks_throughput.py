@@ -35,8 +35,8 @@ def main() -> None:
         ("1640x590 (camera 1640x590)", Camera.from_convention(1640, 590, 80.0, 1.6, 3.0, k1=-0.05), MaskSpec(width=1640, height=590, line_width_px=10)),
     ]
     print(f"{len(poses)} poses, {len(features)} map features, 1 core\n")
-    print(f"| mask resolution | frames/s (project + rasterize) | frames/s (+ PNG encode) | lanes/frame |")
-    print(f"|---|---|---|---|")
+    print("| mask resolution | frames/s (project + rasterize) | frames/s (+ PNG encode) | lanes/frame |")
+    print("|---|---|---|---|")
     for name, camera, spec in cases:
         projector = MaskProjector(features, camera, spec)
         project_s = encode_s = 0.0

@@ -1,6 +1,5 @@
 """Bad input: one clear error naming the file (or key) and the problem, and nothing half-written."""
 
-import numpy as np
 import pandas as pd
 import pytest
 

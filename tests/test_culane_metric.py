@@ -12,7 +12,7 @@ from scipy.optimize import linear_sum_assignment
 
 from hdlane.datasets.culane import format_lines, parse_lines_text, read_lines_file
 from hdlane.errors import InputError
-from hdlane.metrics.culane import (evaluate_culane, evaluate_culane_lists, lane_iou, match_frame,
+from hdlane.metrics.culane import (evaluate_culane, evaluate_culane_lists, match_frame,
                                    official_assignment, rasterize_lane, spline_points)
 
 ROWS = np.arange(590, 250, -10.0)

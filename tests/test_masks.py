@@ -3,7 +3,6 @@ import pyarrow.parquet as pq
 import pytest
 
 from hdlane.camera import Camera
-from hdlane.geometry import matrix_to_quat
 from hdlane.io import read_image
 from hdlane.masks import MaskProjector, MaskSpec, render_mask_chunk
 from hdlane.poses import Poses

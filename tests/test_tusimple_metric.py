@@ -4,7 +4,6 @@ import json
 import subprocess
 import sys
 
-import numpy as np
 import pytest
 
 from hdlane.datasets.tusimple import TuSimpleFrame, read_labels, read_predictions, write_labels, write_predictions

@@ -1,7 +1,6 @@
 """Workflow tests: the DAG, config validation at dry-run time, a smoke run, the Lanelet2 path, reruns."""
 
 import json
-import shutil
 
 import numpy as np
 import pyarrow.parquet as pq

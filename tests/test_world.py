@@ -1,4 +1,3 @@
-import copy
 import hashlib
 
 import numpy as np

@@ -14,7 +14,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from .datasets.culane import CATEGORIES, CATEGORY_TITLES
-from .io import read_json, write_json, write_text
+from .io import read_json, write_text
 from .metrics.culane import evaluate_culane_lists
 from .metrics.tusimple import evaluate_tusimple
 

@@ -79,6 +79,18 @@ def rpy_to_matrix(roll: np.ndarray, pitch: np.ndarray, yaw: np.ndarray) -> np.nd
     return r
 
 
+def vertex_runs(tree, owner: np.ndarray, xy: np.ndarray, radius: float) -> list[np.ndarray]:
+    """Indices of the vertices within ``radius`` of ``xy`` (a k-d tree over concatenated polylines,
+    ``owner`` = polyline of each vertex), split into runs of consecutive vertices of one polyline."""
+    if tree is None:
+        return []
+    idx = np.array(sorted(tree.query_ball_point(xy, radius)), dtype=np.int64)
+    if len(idx) == 0:
+        return []
+    breaks = np.nonzero((np.diff(idx) != 1) | (np.diff(owner[idx]) != 0))[0] + 1
+    return np.split(idx, breaks)
+
+
 def polyline_lengths(points: np.ndarray) -> np.ndarray:
     """Cumulative arc length along an (n, d) polyline, starting at 0."""
     seg = np.linalg.norm(np.diff(points, axis=0), axis=1)

@@ -26,7 +26,7 @@ from scipy.spatial import cKDTree
 from .camera import Camera, clip_polyline
 from .config import from_mapping
 from .errors import InputError
-from .geometry import resample_polyline
+from .geometry import resample_polyline, vertex_runs
 from .io import atomic_dir, read_table, write_table
 from .poses import Poses
 from .tiles import MapFeatures
@@ -103,13 +103,8 @@ class MarkingIndex:
 
     def nearby_runs(self, xy: np.ndarray, radius: float) -> list[tuple[int, np.ndarray]]:
         """(feature index, vertex indices) runs of consecutive vertices within ``radius``."""
-        if self.tree is None:
-            return []
-        idx = np.array(sorted(self.tree.query_ball_point(xy, radius)), dtype=np.int64)
-        if len(idx) == 0:
-            return []
-        breaks = np.nonzero((np.diff(idx) != 1) | (np.diff(self.owner[idx]) != 0))[0] + 1
-        return [(int(self.owner[run[0]]), run) for run in np.split(idx, breaks) if len(run) >= 2]
+        return [(int(self.owner[run[0]]), run) for run in vertex_runs(self.tree, self.owner, xy, radius)
+                if len(run) >= 2]
 
 
 def _lane_run(pts: np.ndarray, spec: MaskSpec) -> tuple[float, bool, np.ndarray] | None:

@@ -32,7 +32,7 @@ from .camera import Camera
 from .datasets import culane as culane_ds
 from .datasets.tusimple import TuSimpleFrame, write_labels
 from .errors import InputError
-from .io import atomic_dir, read_table, write_json, write_png, write_table
+from .io import atomic_dir, read_table, write_png, write_table
 from .masks import MaskProjector, MaskSpec, chunk_slice
 from .poses import load_poses
 from .render import SceneRenderer, Style, StyleSpace, sample_style

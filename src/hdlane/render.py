@@ -31,7 +31,7 @@ from scipy.spatial import cKDTree
 from .camera import Camera, clip_polygon
 from .config import from_mapping
 from .errors import InputError
-from .geometry import polyline_lengths, resample_polyline
+from .geometry import polyline_lengths, resample_polyline, vertex_runs
 from .tiles import MapFeatures
 
 LIGHTINGS = ("day", "overcast", "dusk", "night")
@@ -429,14 +429,9 @@ class SceneRenderer:
             self._scale_region(img, self._vehicle_to_world(quad), rng.uniform(0.75, 1.2))
 
     def _markings(self, img: np.ndarray, style: Style) -> None:
-        idx = self.mark_tree.query_ball_point(self.pose_t[:2], self.max_range + 10) if self.mark_tree is not None else []
-        if not len(idx):
-            return
-        idx = np.array(sorted(idx))
-        breaks = np.nonzero((np.diff(idx) != 1) | (np.diff(self.mark_owner[idx]) != 0))[0] + 1
         starts = np.concatenate([[0], np.cumsum([len(m[1]) for m in self.marks])])
         polys = []
-        for run in np.split(idx, breaks):
+        for run in vertex_runs(self.mark_tree, self.mark_owner, self.pose_t[:2], self.max_range + 10):
             if len(run) < 2:
                 continue
             m = int(self.mark_owner[run[0]])

@@ -30,7 +30,7 @@ def load_map(map_cfg: dict[str, Any], road: dict[str, Any], seed: int) -> MapFea
         return build_synthetic_map(RoadConvention.from_dict(road), seed)
     path = map_cfg.get("path")
     if not path:
-        raise InputError(f"map.path", f"is required when map.kind is '{kind}'")
+        raise InputError("map.path", f"is required when map.kind is '{kind}'")
     if kind == "lanelet2":
         return read_lanelet2(path, map_cfg.get("origin"))
     if kind == "tiles":

@@ -11,7 +11,6 @@ TuSimple rows are the label file's h_samples, with -2 where a lane has no point.
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 from typing import Any, Sequence
