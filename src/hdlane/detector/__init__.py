@@ -2,30 +2,21 @@
 
 from __future__ import annotations
 
-from typing import Any, Callable
+from typing import Any
 
-from ..errors import InputError
+from ..registry import Registry
 
-_REGISTRY: dict[str, Callable[..., Any]] = {}
-
-
-def register(name: str):
-    def wrap(builder):
-        _REGISTRY[name] = builder
-        return builder
-
-    return wrap
+DETECTORS = Registry("detector.name")
+register = DETECTORS.register
 
 
 def build_detector(name: str, **kwargs: Any):
     from . import erfnet  # noqa: F401  (registers "erfnet")
 
-    if name not in _REGISTRY:
-        raise InputError("detector.name", f"unknown detector '{name}' (known: {', '.join(sorted(_REGISTRY))})")
-    return _REGISTRY[name](**kwargs)
+    return DETECTORS.build(name, **kwargs)
 
 
 def known_detectors() -> list[str]:
     from . import erfnet  # noqa: F401
 
-    return sorted(_REGISTRY)
+    return DETECTORS.names()

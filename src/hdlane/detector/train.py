@@ -17,16 +17,9 @@ import numpy as np
 
 from ..errors import InputError
 from ..io import atomic_path, write_json
+from ..registry import pick_device
 from . import build_detector
 from .data import LaneDataset
-
-
-def pick_device(name: str):
-    import torch
-
-    if name == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    return torch.device(name)
 
 
 def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_model: str | Path,

@@ -1,0 +1,311 @@
+"""Training the surroundings generator on source photos + their lane masks (OASIS recipe).
+
+One G step then one D step per iteration; Adam(0, 0.999) with lr_D = 4 lr_G (from config); an EMA
+copy of G whose batch-norm statistics are recomputed before it samples or is saved. Seeded;
+progress printed; ``latest.pt`` (G, D, EMA, both optimizers, iteration, config text) every
+``checkpoint_every`` iterations plus a kept ``iter_<n>.pt`` snapshot; a sample grid of fixed
+labels and seeds every ``sample_every`` iterations. Training with the same config resumes from the
+latest checkpoint; the final EMA generator is written with its config, loadable with
+``weights_only=True``.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import shutil
+import time
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+from ..config import config_hash
+from ..errors import InputError
+from ..io import atomic_dir, atomic_path, read_image, read_table, write_json, write_png
+from ..registry import pick_device
+from . import build_generator
+
+N_SLOTS = 4
+N_CLASSES = N_SLOTS + 1           # background + lane slots 1..4
+FLIP_SLOTS = np.array([0, 4, 3, 2, 1])  # a horizontal flip mirrors the slots left <-> right
+
+
+def generator_kwargs(cfg: dict[str, Any]) -> dict[str, Any]:
+    keys = ("channels", "n_blocks", "z_dim", "spade_hidden", "spatial_noise", "d_channels")
+    return {"n_classes": N_CLASSES, "width": cfg["width"], "height": cfg["height"], **{k: cfg[k] for k in keys}}
+
+
+def load_label(path: str | Path, width: int, height: int) -> np.ndarray:
+    label = read_image(path, cv2.IMREAD_UNCHANGED)
+    if label.ndim != 2:
+        raise InputError(path, "lane mask must be single-channel")
+    if label.max() > N_SLOTS:
+        raise InputError(path, f"lane mask has value {int(label.max())}; slots are 0..{N_SLOTS}")
+    # Area-resize the one-hot planes and take the argmax, so thin lanes survive downscaling.
+    if label.shape != (height, width):
+        planes = np.stack([(label == c).astype(np.float32) for c in range(N_CLASSES)], -1)
+        planes = cv2.resize(planes, (width, height), interpolation=cv2.INTER_AREA)
+        planes[..., 1:] *= 4.0  # a lane covering a quarter of a pixel still claims it
+        label = planes.argmax(-1).astype(np.uint8)
+    return label
+
+
+def load_training_pairs(photos_index: str | Path, width: int, height: int):
+    """(images uint8 N x H x W x 3 RGB, labels uint8 N x H x W) of every source photo + mask."""
+    table = read_table(photos_index, {"photo": "photo path", "mask": "mask path"}).to_pandas()
+    if table.empty:
+        raise InputError(photos_index, "no source photos to train the generator on")
+    base = Path(photos_index).parent
+    images, labels = [], []
+    for r in table.itertuples():
+        bgr = read_image(base / r.photo, cv2.IMREAD_COLOR)
+        images.append(cv2.cvtColor(cv2.resize(bgr, (width, height), interpolation=cv2.INTER_AREA), cv2.COLOR_BGR2RGB))
+        labels.append(load_label(base / r.mask, width, height))
+    return np.stack(images), np.stack(labels), list(table["frame_id"])
+
+
+def one_hot(labels, n_classes: int = N_CLASSES):
+    import torch
+
+    return torch.nn.functional.one_hot(labels.long(), n_classes).permute(0, 3, 1, 2).float()
+
+
+def to_tensor_images(images: np.ndarray):
+    import torch
+
+    return torch.from_numpy(images).permute(0, 3, 1, 2).float() / 127.5 - 1.0
+
+
+def to_uint8(images) -> np.ndarray:
+    """N x 3 x H x W in [-1, 1] -> N x H x W x 3 uint8 RGB."""
+    return ((images.clamp(-1, 1) + 1) * 127.5).round().byte().permute(0, 2, 3, 1).cpu().numpy()
+
+
+def class_balanced_ce(logits, labels):
+    """OASIS's real/generator loss: cross-entropy to class label + 1, each pixel weighted by
+    numel / (#present classes x count of its class) over the batch (lanes are ~2 % of pixels)."""
+    import torch
+    from torch.nn import functional as F
+
+    counts = torch.bincount(labels.flatten(), minlength=N_CLASSES).float()
+    present = (counts > 0).sum()
+    coeff = torch.where(counts > 0, labels.numel() / (present * counts.clamp(min=1)), torch.zeros_like(counts))
+    loss = F.cross_entropy(logits, labels + 1, reduction="none")
+    return (loss * coeff[labels]).mean()
+
+
+def fake_ce(logits):
+    import torch
+    from torch.nn import functional as F
+
+    target = torch.zeros(logits.shape[0], *logits.shape[2:], dtype=torch.long, device=logits.device)
+    return F.cross_entropy(logits, target)
+
+
+def labelmix_mask(labels, generator):
+    """Each present class is real or fake at random: 1 where the mixed image takes the real one."""
+    import torch
+
+    mask = torch.zeros_like(labels, dtype=torch.float32)
+    for b in range(labels.shape[0]):
+        classes = torch.unique(labels[b])
+        pick = torch.randint(0, 2, (len(classes),), generator=generator).float()
+        for c, p in zip(classes, pick):
+            mask[b][labels[b] == c] = p
+    return mask[:, None]
+
+
+def refresh_batch_norm(ema, labels_onehot_batches) -> None:
+    """Recompute the EMA generator's BN statistics as plain averages over a few forwards (the EMA
+    of running statistics lags the EMA weights)."""
+    import torch
+
+    norms = [m for m in ema.modules() if isinstance(m, torch.nn.BatchNorm2d)]
+    saved = [m.momentum for m in norms]
+    for m in norms:
+        m.reset_running_stats()
+        m.momentum = None  # cumulative average
+    ema.train()
+    noise = torch.Generator().manual_seed(0)  # fixed, so the statistics do not depend on the global RNG
+    with torch.no_grad():
+        for batch in labels_onehot_batches:
+            z = torch.randn(batch.shape[0], *ema.noise_shape(), generator=noise).to(batch.device)
+            ema(batch, z)
+    for m, momentum in zip(norms, saved):
+        m.momentum = momentum
+    ema.eval()
+
+
+def sample_grid(ema, labels: np.ndarray, seeds: list[int], device) -> np.ndarray:
+    """Rows = labels, columns = seeds; the label itself drawn as the first column."""
+    import torch
+
+    from .synthesize import noise_for_seed
+
+    rows = []
+    palette = np.array([[40, 40, 40], [255, 80, 80], [255, 220, 0], [0, 220, 255], [80, 120, 255]], np.uint8)
+    with torch.no_grad():
+        for label in labels:
+            onehot = one_hot(torch.from_numpy(label)[None]).to(device)
+            tiles = [palette[label]]
+            for s in seeds:
+                z = noise_for_seed(s, ema.noise_shape())[None].to(device)
+                tiles.append(to_uint8(ema(onehot, z))[0])
+            rows.append(np.concatenate(tiles, axis=1))
+    return np.concatenate(rows, axis=0)
+
+
+def train_generator(photos_index: str | Path, cfg: dict[str, Any], seed: int, out_model: str | Path,
+                    checkpoint_dir: str | Path, out_log: str | Path | None = None,
+                    out_samples: str | Path | None = None, threads: int = 1,
+                    stop_after_iterations: int | None = None) -> dict:
+    """Train (or resume) the generator. ``stop_after_iterations`` ends this call after that many
+    iterations with a checkpoint and no final model, as a preempted job would."""
+    import torch
+
+    torch.manual_seed(seed)
+    torch.set_num_threads(max(1, threads))
+    device = pick_device(cfg["device"])
+    width, height = cfg["width"], cfg["height"]
+    images, labels, _ = load_training_pairs(photos_index, width, height)
+    g, d = build_generator(cfg["name"], **generator_kwargs(cfg))
+    g, d = g.to(device), d.to(device)
+    ema = copy.deepcopy(g).eval()
+    opt_g = torch.optim.Adam(g.parameters(), lr=cfg["lr_g"], betas=(0.0, 0.999))
+    opt_d = torch.optim.Adam(d.parameters(), lr=cfg["lr_d_factor"] * cfg["lr_g"], betas=(0.0, 0.999))
+    config_text = json.dumps({**cfg, "seed": seed}, sort_keys=True)
+    checkpoint_dir = Path(checkpoint_dir) / config_hash(config_text)
+    latest = checkpoint_dir / "latest.pt"
+    start, history = 0, []
+    if latest.is_file():
+        state = torch.load(latest, map_location=device, weights_only=True)
+        if state["config"] != config_text:
+            raise InputError(latest, "checkpoint was made with another generator config; delete it to start over")
+        g.load_state_dict(state["g"])
+        d.load_state_dict(state["d"])
+        ema.load_state_dict(state["ema"])
+        opt_g.load_state_dict(state["opt_g"])
+        opt_d.load_state_dict(state["opt_d"])
+        start, history = int(state["iteration"]), json.loads(state["history"])
+        print(f"resuming from {latest} after iteration {start}", flush=True)
+    checkpoint_dir.mkdir(parents=True, exist_ok=True)
+    samples_dir = checkpoint_dir / "samples"
+    samples_dir.mkdir(exist_ok=True)
+    # Fixed labels (spread over the training set) and seeds for the progress grids.
+    grid_labels = labels[np.linspace(0, len(labels) - 1, min(4, len(labels))).astype(int)]
+    grid_seeds = [1000 + i for i in range(4)]
+
+    def bn_batches():
+        picks = np.random.default_rng(seed).choice(len(labels), size=min(len(labels), cfg["bn_refresh_batches"]
+                                                                         * cfg["batch_size"]), replace=False)
+        for chunk in np.array_split(picks, max(1, len(picks) // cfg["batch_size"])):
+            yield one_hot(torch.from_numpy(labels[chunk])).to(device)
+
+    def save_checkpoint(iteration: int):
+        state = {"g": g.state_dict(), "d": d.state_dict(), "ema": ema.state_dict(), "opt_g": opt_g.state_dict(),
+                 "opt_d": opt_d.state_dict(), "iteration": iteration, "config": config_text,
+                 "history": json.dumps(history)}
+        with atomic_path(latest) as tmp:
+            torch.save(state, tmp)
+        if cfg["keep_every"] and iteration % cfg["keep_every"] == 0:
+            shutil.copyfile(latest, checkpoint_dir / f"iter_{iteration:06d}.pt")
+
+    total = cfg["iterations"]
+    batch = cfg["batch_size"]
+    t0 = time.perf_counter()
+    for it in range(start, total):
+        if stop_after_iterations is not None and it - start >= stop_after_iterations:
+            save_checkpoint(it)
+            return {"interrupted_after_iteration": it, "history": history}
+        rng = np.random.default_rng([seed, it])
+        idx = rng.choice(len(images), size=min(batch, len(images)), replace=False)
+        img, lab = images[idx], labels[idx]
+        flip = rng.random(len(idx)) < 0.5
+        img = np.where(flip[:, None, None, None], img[:, :, ::-1], img)
+        lab = np.where(flip[:, None, None], FLIP_SLOTS[lab[:, :, ::-1]], lab)
+        real = to_tensor_images(np.ascontiguousarray(img)).to(device)
+        lab_t = torch.from_numpy(np.ascontiguousarray(lab)).long().to(device)
+        onehot = one_hot(lab_t)
+        gen = torch.Generator().manual_seed(int(rng.integers(2**62)))
+        z = torch.randn(len(idx), *g.noise_shape(), generator=gen).to(device)
+
+        # Generator step: fool the segmenter into seeing the right lane classes.
+        g.train()
+        opt_g.zero_grad(set_to_none=True)
+        fake = g(onehot, z)
+        loss_g = class_balanced_ce(d(fake), lab_t)
+        loss_g.backward()
+        opt_g.step()
+
+        # Discriminator step: real pixels -> their class, fake pixels -> class 0, LabelMix.
+        opt_d.zero_grad(set_to_none=True)
+        with torch.no_grad():
+            fake = g(onehot, z)
+        out_fake, out_real = d(fake), d(real)
+        loss_d_fake, loss_d_real = fake_ce(out_fake), class_balanced_ce(out_real, lab_t)
+        loss_d = loss_d_fake + loss_d_real
+        if cfg["lambda_labelmix"] > 0:
+            mask = labelmix_mask(lab_t.cpu(), gen).to(device)
+            mixed = mask * real + (1 - mask) * fake
+            target = mask * out_real + (1 - mask) * out_fake
+            loss_lm = cfg["lambda_labelmix"] * torch.nn.functional.mse_loss(d(mixed), target)
+            loss_d = loss_d + loss_lm
+        loss_d.backward()
+        opt_d.step()
+
+        # EMA with a warm-up, so a short CPU run does not sample from near-initial weights.
+        decay = min(cfg["ema_decay"], (1 + it) / (10 + it))
+        with torch.no_grad():
+            for pe, p in zip(ema.parameters(), g.parameters()):
+                pe.lerp_(p, 1 - decay)
+            for be, b in zip(ema.buffers(), g.buffers()):
+                be.copy_(b)
+        done = it + 1
+        if done % cfg["log_every"] == 0 or done == total:
+            rate = (done - start) / (time.perf_counter() - t0)
+            history.append({"iteration": done, "loss_g": loss_g.item(), "loss_d_real": loss_d_real.item(),
+                            "loss_d_fake": loss_d_fake.item(), "iterations_per_s": rate})
+            print(f"iteration {done}/{total}  G {loss_g.item():.3f}  D real {loss_d_real.item():.3f} "
+                  f"fake {loss_d_fake.item():.3f}  {rate:.2f} it/s", flush=True)
+        if cfg["sample_every"] and (done % cfg["sample_every"] == 0 or done == total):
+            # Sample from a refreshed copy: the training EMA keeps its own statistics.
+            sampler = copy.deepcopy(ema)
+            refresh_batch_norm(sampler, bn_batches())
+            write_png(samples_dir / f"iter_{done:06d}.png",
+                      cv2.cvtColor(sample_grid(sampler, grid_labels, grid_seeds, device), cv2.COLOR_RGB2BGR))
+        if done % cfg["checkpoint_every"] == 0 or done == total:
+            save_checkpoint(done)
+
+    sampler = copy.deepcopy(ema)
+    refresh_batch_norm(sampler, bn_batches())
+    final = {"ema": sampler.state_dict(), "config": config_text, "name": cfg["name"],
+             "kwargs": json.dumps(generator_kwargs(cfg)), "iterations": total}
+    with atomic_path(out_model) as tmp:
+        torch.save(final, tmp)
+    summary = {"iterations": total, "seed": seed, "config": json.loads(config_text), "history": history,
+               "n_training_pairs": int(len(images)), "device": str(device)}
+    if out_samples is not None:
+        with atomic_dir(out_samples) as tmp:
+            for p in sorted(samples_dir.glob("iter_*.png")):
+                shutil.copyfile(p, Path(tmp) / p.name)
+    if out_log is not None:
+        write_json(out_log, summary)
+    return summary
+
+
+def load_generator(path: str | Path, device: str = "cpu"):
+    """The trained EMA generator, in eval mode."""
+    import torch
+
+    state = torch.load(path, map_location=device, weights_only=True)
+    for key in ("ema", "config", "name", "kwargs"):
+        if key not in state:
+            raise InputError(path, f"not a generator checkpoint (no {key!r})")
+    g, _ = build_generator(state["name"], **json.loads(state["kwargs"]))
+    try:
+        g.load_state_dict(state["ema"])
+    except RuntimeError as exc:
+        raise InputError(path, f"checkpoint does not fit its recorded generator config: {exc}") from None
+    return g.to(device).eval(), json.loads(state["config"])

@@ -1,0 +1,218 @@
+"""The surroundings generator: shapes, learning, determinism of synthesis, resumable training."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pytest
+import torch
+
+from hdlane.errors import InputError
+from hdlane.generator import build_generator, known_generators
+from hdlane.generator.synthesize import candidate_seed, synthesize_chunk, synthesize_images
+from hdlane.generator.train import (FLIP_SLOTS, class_balanced_ce, labelmix_mask, load_generator, load_label,
+                                    train_generator)
+from hdlane.io import write_png, write_table
+
+TINY = dict(name="oasis", width=64, height=32, channels=2, n_blocks=3, z_dim=8, spade_hidden=8, spatial_noise=False,
+            d_channels=[8, 8, 16], device="cpu", lr_g=4e-4, lr_d_factor=4.0, batch_size=2, iterations=4,
+            lambda_labelmix=5.0, ema_decay=0.999, bn_refresh_batches=2, log_every=1, sample_every=2,
+            checkpoint_every=2, keep_every=2)
+
+
+def _label(h, w, shift=0):
+    label = np.zeros((h, w), np.uint8)
+    for slot, x0 in zip((1, 2, 3, 4), (0.15, 0.4, 0.6, 0.85)):
+        for row in range(h // 3, h):
+            x = int((x0 + (x0 - 0.5) * (row - h / 3) / h) * w) + shift
+            label[row, max(0, x - 1):x + 1] = slot
+    return label
+
+
+@pytest.fixture()
+def source_pairs(tmp_path):
+    """Six photo/mask pairs in the source photo index layout."""
+    rng = np.random.default_rng(0)
+    rows = []
+    for i in range(6):
+        label = _label(64, 128, shift=i)
+        photo = np.full((64, 128, 3), 90, np.uint8)
+        photo[: 20] = (200, 160, 120)
+        photo[label > 0] = 230
+        photo = np.clip(photo + rng.normal(0, 3, photo.shape), 0, 255).astype(np.uint8)
+        write_png(tmp_path / f"p{i}.png", photo)
+        write_png(tmp_path / f"m{i}.png", label)
+        rows.append({"frame_id": f"src{i:06d}", "photo": f"p{i}.png", "mask": f"m{i}.png"})
+    write_table(tmp_path / "photos.parquet", pa.Table.from_pandas(pd.DataFrame(rows)))
+    return tmp_path / "photos.parquet"
+
+
+@pytest.mark.parametrize("size,blocks", [((64, 32), 3), ((192, 64), 4), ((384, 128), 5), ((768, 256), 6)])
+def test_generator_and_discriminator_shapes(size, blocks):
+    w, h = size
+    g, d = build_generator("oasis", n_classes=5, width=w, height=h, channels=1, n_blocks=blocks, z_dim=4,
+                           spade_hidden=4, d_channels=[4, 4, 8])
+    labels = torch.nn.functional.one_hot(torch.from_numpy(_label(h, w)).long(), 5).permute(2, 0, 1)[None].float()
+    with torch.no_grad():
+        img = g(labels.expand(2, -1, -1, -1))
+        logits = d(img)
+    assert img.shape == (2, 3, h, w) and img.abs().max() <= 1
+    assert logits.shape == (2, 6, h, w)
+
+
+def test_registry_and_bad_sizes():
+    assert "oasis" in known_generators()
+    with pytest.raises(InputError, match="unknown model .nope."):
+        build_generator("nope", n_classes=5, width=64, height=32)
+    with pytest.raises(ValueError, match="multiples"):
+        build_generator("oasis", n_classes=5, width=100, height=32, n_blocks=4)
+
+
+def test_spatial_noise_has_a_field_per_image():
+    g, _ = build_generator("oasis", n_classes=5, width=64, height=32, channels=1, n_blocks=3, z_dim=4,
+                           spade_hidden=4, spatial_noise=True)
+    assert g.noise_shape() == (4, 8, 16)
+
+
+def test_class_balanced_ce_weights_rare_lanes_up():
+    """A wrong lane pixel costs as much as all wrong background pixels together."""
+    labels = torch.zeros(1, 4, 4, dtype=torch.long)
+    labels[0, 0, 0] = 1
+    logits = torch.zeros(1, 6, 4, 4)
+    logits[:, 1] = 5.0  # predicts "background" (class index 1) everywhere
+    loss = class_balanced_ce(logits, labels)
+    per_pixel = torch.nn.functional.cross_entropy(logits, labels + 1, reduction="none")[0]
+    # weights: background 16 / (2 * 15), lane 16 / (2 * 1)
+    expected = (per_pixel[labels[0] == 0].sum() * 16 / 30 + per_pixel[0, 0] * 8) / 16
+    assert loss.item() == pytest.approx(expected.item(), rel=1e-6)
+
+
+def test_labelmix_mask_is_constant_per_class():
+    labels = torch.from_numpy(np.stack([_label(32, 64), _label(32, 64, 3)])).long()
+    mask = labelmix_mask(labels, torch.Generator().manual_seed(0))
+    for b in range(2):
+        for c in torch.unique(labels[b]):
+            values = torch.unique(mask[b, 0][labels[b] == c])
+            assert len(values) == 1 and values.item() in (0.0, 1.0)
+
+
+def test_flip_mirrors_slots():
+    assert list(FLIP_SLOTS) == [0, 4, 3, 2, 1]
+
+
+def test_training_steps_update_both_networks_and_lower_the_loss():
+    """On one fixed tiny batch, a few steps change G and D and lower D's real-image loss."""
+    torch.manual_seed(0)
+    g, d = build_generator("oasis", n_classes=5, width=64, height=32, channels=2, n_blocks=3, z_dim=4,
+                           spade_hidden=8, d_channels=[8, 8, 16])
+    labels = torch.from_numpy(np.stack([_label(32, 64), _label(32, 64, 2)])).long()
+    onehot = torch.nn.functional.one_hot(labels, 5).permute(0, 3, 1, 2).float()
+    real = torch.where(labels[:, None] > 0, 0.9, -0.3).float().expand(-1, 3, -1, -1).contiguous()
+    opt_g = torch.optim.Adam(g.parameters(), lr=1e-3, betas=(0.0, 0.999))
+    opt_d = torch.optim.Adam(d.parameters(), lr=4e-3, betas=(0.0, 0.999))
+    g0 = [p.detach().clone() for p in g.parameters()]
+    d0 = [p.detach().clone() for p in d.parameters()]
+    first = None
+    for _ in range(8):
+        opt_g.zero_grad()
+        class_balanced_ce(d(g(onehot)), labels).backward()
+        opt_g.step()
+        opt_d.zero_grad()
+        loss_real = class_balanced_ce(d(real), labels)
+        (loss_real + torch.nn.functional.cross_entropy(d(g(onehot).detach()),
+                                                       torch.zeros_like(labels))).backward()
+        opt_d.step()
+        first = loss_real.item() if first is None else first
+    assert any(not torch.equal(a, b) for a, b in zip(g0, g.parameters()))
+    assert any(not torch.equal(a, b) for a, b in zip(d0, d.parameters()))
+    assert class_balanced_ce(d(real), labels).item() < first
+
+
+def test_train_resume_restores_optimizer_state(source_pairs, tmp_path):
+    ck = tmp_path / "ck"
+    out = train_generator(source_pairs, TINY, 0, tmp_path / "a.pt", ck, stop_after_iterations=2)
+    assert out["interrupted_after_iteration"] == 2 and not (tmp_path / "a.pt").exists()
+    latest = next(ck.glob("*/latest.pt"))
+    saved = torch.load(latest, weights_only=True)
+    assert saved["iteration"] == 2 and saved["opt_g"]["state"] and saved["opt_d"]["state"]
+    # Resuming loads that optimizer state: a resumed run equals an uninterrupted one.
+    train_generator(source_pairs, TINY, 0, tmp_path / "a.pt", ck)
+    train_generator(source_pairs, TINY, 0, tmp_path / "b.pt", tmp_path / "ck_b")
+    a = torch.load(tmp_path / "a.pt", weights_only=True)["ema"]
+    b = torch.load(tmp_path / "b.pt", weights_only=True)["ema"]
+    assert all(torch.allclose(a[k].float(), b[k].float(), atol=1e-5) for k in a)
+    assert any(p.name.startswith("iter_") for p in latest.parent.iterdir())
+    assert list((latest.parent / "samples").glob("iter_*.png"))
+
+
+def test_checkpoint_from_another_config_is_refused(source_pairs, tmp_path):
+    ck = tmp_path / "ck"
+    train_generator(source_pairs, TINY, 0, tmp_path / "a.pt", ck, stop_after_iterations=1)
+    latest = next(ck.glob("*/latest.pt"))
+    state = torch.load(latest, weights_only=True)
+    state["config"] = json.dumps({"other": 1})
+    torch.save(state, latest)
+    with pytest.raises(InputError, match="another generator config"):
+        train_generator(source_pairs, TINY, 0, tmp_path / "a.pt", ck)
+
+
+def test_synthesis_same_seed_same_image(source_pairs, tmp_path):
+    train_generator(source_pairs, TINY, 0, tmp_path / "g.pt", tmp_path / "ck")
+    g, cfg = load_generator(tmp_path / "g.pt")  # weights_only=True inside
+    label = load_label(source_pairs.parent / "m0.png", cfg["width"], cfg["height"])
+    a = synthesize_images(g, label, [1, 2, 3])
+    b = synthesize_images(g, label, [3, 1])
+    assert np.array_equal(a[0], b[1]) and np.array_equal(a[2], b[0])
+    assert np.abs(a[0].astype(int) - a[1].astype(int)).mean() > 0.5
+    assert candidate_seed(0, "src000001", 3) == candidate_seed(0, "src000001", 3)
+    assert len({candidate_seed(0, "src000001", i) for i in range(50)} | {candidate_seed(1, "src000001", 0)}) == 51
+
+
+def test_synthesize_chunk_writes_index(source_pairs, tmp_path):
+    train_generator(source_pairs, TINY, 0, tmp_path / "g.pt", tmp_path / "ck")
+    scenes = pd.DataFrame({"frame_id": ["src000000", "src000001", "src000002"],
+                           "mask": ["m0.png", "m1.png", "m2.png"], "chunk": [0, 1, 0]})
+    write_table(source_pairs.parent / "scenes.parquet", pa.Table.from_pandas(scenes))
+    n = synthesize_chunk(tmp_path / "g.pt", source_pairs.parent / "scenes.parquet", 0, 3, 7, tmp_path / "out")
+    index = pd.read_parquet(tmp_path / "out" / "index.parquet")
+    assert n == 6 and sorted(set(index["scene_id"])) == ["src000000", "src000002"]
+    assert all((tmp_path / "out" / p).is_file() for p in index["path"])
+    assert list(index["seed"]) == [candidate_seed(7, s, c) for s, c in zip(index["scene_id"], index["candidate"])]
+
+
+def test_generator_checkpoint_that_does_not_fit_is_refused(source_pairs, tmp_path):
+    train_generator(source_pairs, TINY, 0, tmp_path / "g.pt", tmp_path / "ck")
+    state = torch.load(tmp_path / "g.pt", weights_only=True)
+    state["kwargs"] = json.dumps({**json.loads(state["kwargs"]), "channels": 4})
+    torch.save(state, tmp_path / "bad.pt")
+    with pytest.raises(InputError, match="does not fit"):
+        load_generator(tmp_path / "bad.pt")
+    torch.save({"weights": 1}, tmp_path / "none.pt")
+    with pytest.raises(InputError, match="not a generator checkpoint"):
+        load_generator(tmp_path / "none.pt")
+
+
+def test_synthesis_killed_mid_chunk_leaves_no_output(source_pairs, tmp_path, monkeypatch):
+    """A chunk is written to a temporary sibling and renamed: a crash after some images leaves
+    neither the chunk folder nor a stray temporary folder for a later rule to read."""
+    import hdlane.generator.synthesize as synth
+
+    train_generator(source_pairs, TINY, 0, tmp_path / "g.pt", tmp_path / "ck")
+    scenes = pd.DataFrame({"frame_id": ["src000000", "src000001"], "mask": ["m0.png", "m1.png"], "chunk": [0, 0]})
+    write_table(source_pairs.parent / "scenes.parquet", pa.Table.from_pandas(scenes))
+    calls = {"n": 0}
+    real_write = synth.write_png
+
+    def dying_write(path, image):
+        calls["n"] += 1
+        if calls["n"] == 5:
+            raise KeyboardInterrupt("killed")
+        real_write(path, image)
+
+    monkeypatch.setattr(synth, "write_png", dying_write)
+    out = tmp_path / "synth" / "chunk0"
+    with pytest.raises(KeyboardInterrupt):
+        synthesize_chunk(tmp_path / "g.pt", source_pairs.parent / "scenes.parquet", 0, 3, 0, out)
+    assert not out.exists()
+    assert list((tmp_path / "synth").iterdir()) == []
