@@ -19,6 +19,7 @@ wildcard_constraints:
     domain="|".join(DOMAINS),
     chunk=r"\d+",
     block=r"\d+",
+    k=r"\d+",
     run="|".join(RUN_BY_ID) or "none",
     target="|".join(TARGET_DOMAINS) or "none",
 
@@ -27,6 +28,8 @@ include: "workflow/rules/world.smk"
 include: "workflow/rules/masks.smk"
 include: "workflow/rules/photos.smk"
 include: "workflow/rules/structure.smk"
+include: "workflow/rules/generator.smk"
+include: "workflow/rules/surroundings.smk"
 include: "workflow/rules/detector.smk"
 include: "workflow/rules/evaluate.smk"
 include: "workflow/rules/report.smk"

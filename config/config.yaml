@@ -159,9 +159,41 @@ detector:               # ERFNet (background + 4 lane slots + existence head), C
   blur: 3               # the reference 9 x 9 blur is for 976-px-wide maps
   lane_probability: argmax
 
+generator:              # OASIS-style SIS from lane labels only; the paper: 768 x 256, channels 64, 6 blocks
+  name: oasis
+  width: 192            # painted at half the mask resolution on CPU; the detector resizes to its input
+  height: 64
+  channels: 8
+  n_blocks: 4
+  z_dim: 16
+  spade_hidden: 16
+  d_channels: [16, 32, 32, 64]
+  lr_g: 0.0004
+  lr_d_factor: 4.0
+  batch_size: 4
+  iterations: 600       # ~7 minutes on 2 cores
+  lambda_labelmix: 5.0
+  sample_every: 200
+  threads: 2
+
+surroundings:           # candidates per scene and their diverse core set (1 - MS-SSIM, Algorithm 1)
+  n_candidates: 20      # the paper: 100
+  n_chunks: 2
+  K_image: 5
+  method: greedy_swap
+
 experiments:            # each trains through the same rule; target_only is the upper bound
   source_only: {train: source, seeds: [0], epochs: 6}     # 600 source photos
   target_only: {train: target, seeds: [0], epochs: 16}    # 200 frames of each target's train split
+  # Painted images of K_scene scenes x K_image candidates (Table III):
+  random:      {train: synthetic, scenes: random,  images: random,  seeds: [0], epochs: 6}
+  scenes_only: {train: synthetic, scenes: diverse, images: random,  seeds: [0], epochs: 6}
+  images_only: {train: synthetic, scenes: random,  images: diverse, seeds: [0], epochs: 6}
+  ours:        {train: synthetic, scenes: diverse, images: diverse, seeds: [0], epochs: 6}
+  # Fig. 4: random 10 of the candidates vs diverse 2 / 5 (= ours) / 10, on the diverse scenes
+  fig4_random10:  {train: synthetic, scenes: diverse, images: random,  K_image: 10, seeds: [0], epochs: 6}
+  fig4_diverse2:  {train: synthetic, scenes: diverse, images: diverse, K_image: 2,  seeds: [0], epochs: 6}
+  fig4_diverse10: {train: synthetic, scenes: diverse, images: diverse, K_image: 10, seeds: [0], epochs: 6}
 
 report:
   curvature_bins: 30

@@ -43,6 +43,30 @@ detector:
   input_width: 192
   input_height: 64
   width: 0.25
+generator:
+  width: 96
+  height: 32
+  channels: 2
+  n_blocks: 3
+  z_dim: 4
+  spade_hidden: 4
+  d_channels: [4, 8, 8]
+  batch_size: 2
+  iterations: 3
+  bn_refresh_batches: 2
+  sample_every: 2
+  checkpoint_every: 2
+  threads: 1
+surroundings:
+  n_candidates: 4
+  K_image: 3
 experiments:
   source_only: {epochs: 1}
   target_only: {epochs: 1}
+  random: {epochs: 1, seeds: [0, 1]}
+  scenes_only: {epochs: 1}
+  images_only: {epochs: 1}
+  ours: {epochs: 1, seeds: [0, 1]}
+  fig4_random10: {epochs: 1, K_image: 4}
+  fig4_diverse2: {epochs: 1}
+  fig4_diverse10: {epochs: 1, K_image: 4}

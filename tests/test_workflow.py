@@ -55,15 +55,55 @@ def test_smoke_run_writes_masks_tables_plots_and_metrics(smoke_run):
     assert metrics["data"]["source"]["frames"] == 40
     assert metrics["run"]["config_hash"]
     experiments = metrics["experiments"]
-    assert set(experiments) == {"source_only", "target_only"}
-    assert set(experiments["source_only"]) == {"culane", "tusimple"} == set(experiments["target_only"])
-    culane = experiments["source_only"]["culane"]
-    result = next(iter(culane["runs"].values()))["result"]
-    assert set(result["categories"]) == {"normal", "crowd", "hlight", "shadow", "noline", "arrow", "curve", "cross",
-                                         "night"}
-    assert {"accuracy", "fp", "fn"} <= set(experiments["target_only"]["tusimple"]["summary"])
+    declared = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())["experiments"]
+    assert set(experiments) == set(declared)
+    categories = {"normal", "crowd", "hlight", "shadow", "noline", "arrow", "curve", "cross", "night"}
+    for name, targets in experiments.items():
+        assert set(targets) == {"culane", "tusimple"}, name
+        for target, entry in targets.items():
+            for run in entry["runs"].values():
+                if target == "culane":
+                    assert set(run["result"]["categories"]) == categories
+                    assert {f"{c}_{'fp' if c == 'cross' else 'f1'}" for c in categories} <= set(entry["summary"])
+                else:
+                    assert {"accuracy", "fp", "fn"} <= set(entry["summary"])
+    # Several seeds are summarised as mean and sd over the seeds.
+    assert experiments["ours"]["culane"]["summary"]["total_f1"]["n"] == 2
+    assert len(experiments["ours"]["tusimple"]["runs"]) == 2
     tables = (smoke_run / "results" / "report" / "tables.md").read_text()
-    assert "Table I" in tables and "Table II" in tables and "source_only" in tables
+    for title in ("Table I", "Table II", "Table III", "Fig. 4", "claims hold"):
+        assert title in tables
+    assert (smoke_run / "results" / "report" / "fig4_selection_size.png").stat().st_size > 5000
+    assert "generator" in metrics["data"]["source"]
+
+
+def test_synthesis_selection_and_training_sets_of_the_experiments(smoke_run):
+    import pandas as pd
+
+    res = smoke_run / "results"
+    scenes = pd.read_parquet(res / "surroundings" / "source" / "scenes.parquet")
+    diverse = pd.read_parquet(res / "structure" / "source" / "selected_scenes.parquet")
+    random = pd.read_parquet(res / "structure" / "source" / "random_scenes.parquet")
+    assert set(scenes["frame_id"]) == set(diverse["frame_id"]) | set(random["frame_id"])
+    assert set(scenes.loc[scenes["diverse"], "frame_id"]) == set(diverse["frame_id"])
+    index = pd.concat([pd.read_parquet(res / "surroundings" / "source" / "candidates" / f"chunk{c}" / "index.parquet")
+                       for c in (0, 1)])
+    assert len(index) == 4 * len(scenes) and index["seed"].nunique() == len(index)
+    for k in (2, 3, 4):
+        selected = pd.read_parquet(res / "surroundings" / "source" / f"selected_images_K{k}.parquet")
+        assert set(selected["K"]) == {k} and set(selected["scene_id"]) == set(scenes["frame_id"])
+        for scene, group in selected.groupby("scene_id"):
+            assert group["candidate"].nunique() == k
+    ours = pd.read_parquet(res / "detector" / "ours-source-s0" / "train.parquet")
+    assert len(ours) == 8 * 3  # K_scene x K_image
+    assert {f.split("_")[0] for f in ours["frame_id"]} == set(diverse["frame_id"])
+    rand = pd.read_parquet(res / "detector" / "random-source-s0" / "train.parquet")
+    assert {f.split("_")[0] for f in rand["frame_id"]} == set(random["frame_id"])
+    rand1 = pd.read_parquet(res / "detector" / "random-source-s1" / "train.parquet")
+    assert list(rand["frame_id"]) != list(rand1["frame_id"])  # the random images follow the run's seed
+    assert (res / "report" / "source_generated_samples.png").stat().st_size > 2000
+    quality = json.loads((res / "report" / "source_surroundings.json").read_text())
+    assert 0 < quality["ms_ssim_within_scene_mean"] <= 1
 
 
 def test_rerun_with_nothing_changed_does_nothing(smoke_run):
@@ -158,6 +198,79 @@ def test_changing_k_scene_reruns_only_the_selection_and_what_depends_on_it(smoke
     for upstream in ("rule world:", "rule masks_chunk:", "rule eigenlanes:", "rule scene_distance_block:",
                      "rule photos_chunk:"):
         assert upstream not in out
+
+
+def test_changing_k_image_reruns_image_selection_and_downstream_only(smoke_run, tmp_path):
+    changed = tmp_path / "k.yaml"
+    changed.write_text(yaml.safe_dump({"surroundings": {"K_image": 1}}))
+    out = run_snakemake(smoke_run, "-n", "results/metrics.json", *_smoke_args(), str(changed)).stdout
+    for rule in ("select_images", "selected_images", "training_set", "train_detector", "predict", "evaluate", "metrics"):
+        assert f"rule {rule}:" in out, rule
+    for upstream in ("masks_chunk", "photos_chunk", "train_generator", "synthesize", "image_similarity",
+                     "select_scenes", "surroundings_scenes"):
+        assert f"rule {upstream}:" not in out, upstream
+    # Only K = 1 is newly selected, and only the experiments using the default K_image retrain
+    # (random images too: their count is K_image); those with their own K_image do not.
+    selections = [j.split("\n\n")[0] for j in out.split("rule select_images:")[1:]]
+    assert selections and all("/K1/" in j for j in selections)
+    trained = out.split("rule train_detector:")[1:]
+    assert any("ours-source-s0" in t.split("\n\n")[0] for t in trained)
+    assert not any("fig4_diverse2" in t.split("\n\n")[0] for t in trained)
+    assert any("random-source-s0" in t.split("\n\n")[0] for t in trained)
+    assert not any("fig4_random10" in t.split("\n\n")[0] or "fig4_diverse10" in t.split("\n\n")[0]
+                   for t in trained)
+
+
+def test_a_lost_synthesis_chunk_is_redone_alone(smoke_run):
+    """As after a synthesis job killed before it finished (its atomic output never appeared, nor
+    anything downstream of it): only that chunk and what reads it are redone."""
+    import shutil
+
+    res = smoke_run / "results" / "surroundings" / "source"
+    moved = {res / "candidates" / "chunk1": smoke_run / "chunk1.bak",
+             res / "similarity" / "chunk1.parquet": smoke_run / "similarity1.bak"}
+    for src, dst in moved.items():
+        shutil.move(src, dst)
+    try:
+        out = run_snakemake(smoke_run, "-n", "results/surroundings/source/similarity/chunk1.parquet",
+                            *_smoke_args()).stdout
+        jobs = out.split("rule synthesize:")[1:]
+        assert len(jobs) == 1 and "chunk1" in jobs[0].split("\n\n")[0]
+        assert "rule image_similarity:" in out
+        assert "rule train_generator:" not in out and "rule masks_chunk:" not in out
+    finally:
+        for src, dst in moved.items():
+            shutil.move(dst, src)
+
+
+def test_a_real_benchmark_root_replaces_the_rendered_target(smoke_run, tmp_path):
+    """Point a target at a dataset root (here a copy of the rendered CULane-layout set, standing in
+    for a real CULane download): nothing of that domain is rendered and the scores are read from
+    the root, equal to those of the rendered original."""
+    import shutil
+
+    root = tmp_path / "CULane"
+    shutil.copytree(smoke_run / "results" / "targets" / "culane", root)
+    cfg = tmp_path / "real.yaml"
+    cfg.write_text(yaml.safe_dump({"domains": {"culane": {"benchmark": {"root": str(root)}}}}))
+    work = tmp_path / "work"
+    shutil.copytree(smoke_run / "results", work / "results", ignore=shutil.ignore_patterns("evaluation", "predictions"))
+    target = "results/evaluation/source_only-source-s0/culane.json"
+    proc = run_snakemake(work, "-n", target, "results/detector/target_only-culane-s0/train.parquet",
+                         *_smoke_args(), str(cfg))
+    out = proc.stdout + proc.stderr
+    predict = [j.split("\n\n")[0] for j in out.split("rule predict:")[1:]]
+    assert any(str(root) in j for j in predict)  # predict reads the given root
+    assert "results/targets/culane" not in out  # neither rendered nor read
+    assert "rule photos_chunk:" not in out and "rule target_benchmark:" not in out
+    run_snakemake(work, "--cores", "2", target, *_smoke_args(), str(cfg))
+    ours = json.loads((work / target).read_text())
+    original = json.loads((smoke_run / target).read_text())
+    assert ours["total"] == original["total"] and ours["categories"] == original["categories"]
+    missing = tmp_path / "missing.yaml"
+    missing.write_text(yaml.safe_dump({"domains": {"culane": {"benchmark": {"root": str(tmp_path / "nope")}}}}))
+    proc = run_snakemake(work, "-n", "results/metrics.json", *_smoke_args(), str(missing), check=False)
+    assert proc.returncode != 0 and "nope" in proc.stdout + proc.stderr
 
 
 def test_slurm_profile_gives_gpus_to_training_and_scales_memory_with_attempts(tmp_path):

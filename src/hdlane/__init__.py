@@ -11,7 +11,7 @@ from pathlib import Path
 
 __version__ = "0.1.0"
 
-__all__ = ["select_diverse", "source_hash", "__version__"]
+__all__ = ["pairwise_ms_ssim", "select_diverse", "source_hash", "__version__"]
 
 
 def __getattr__(name: str):
@@ -20,6 +20,10 @@ def __getattr__(name: str):
         from .selection import select_diverse
 
         return select_diverse
+    if name == "pairwise_ms_ssim":
+        from .similarity import pairwise_ms_ssim
+
+        return pairwise_ms_ssim
     raise AttributeError(name)
 
 _ROOT = Path(__file__).parent

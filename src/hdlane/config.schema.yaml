@@ -594,6 +594,14 @@ properties:
           default: {}
           additionalProperties: false
           properties:
+            root:
+              type:
+              - string
+              - 'null'
+              description: A real dataset root in this domain's layout (CULane with list/test.txt,
+                list/test_split/, list/train_gt.txt; TuSimple with test_label.json and train_gt.txt). Set, it replaces
+                the rendered benchmark and the world/photo rules of this domain do not run; null = render it.
+              default: null
             n_test:
               type: integer
               description: Test frames.
@@ -1237,6 +1245,14 @@ properties:
             default: {}
             additionalProperties: false
             properties:
+              root:
+                type:
+                - string
+                - 'null'
+                description: A real dataset root in this domain's layout (CULane with list/test.txt,
+                  list/test_split/, list/train_gt.txt; TuSimple with test_label.json and train_gt.txt). Set, it replaces
+                  the rendered benchmark and the world/photo rules of this domain do not run; null = render it.
+                default: null
               n_test:
                 type: integer
                 description: Test frames.
@@ -1595,6 +1611,182 @@ properties:
         maximum: 1
         description: Tracking window as a share of the map width.
         default: 0.06
+  generator:
+    type: object
+    description: 'Surroundings generator (OASIS-style semantic image synthesis from lane labels only): size and training.
+      The default is sized for 2 CPU cores; the paper''s scale is width 768, height 256, channels 64, n_blocks 6.'
+    default: {}
+    additionalProperties: false
+    properties:
+      name:
+        type: string
+        enum:
+        - oasis
+        description: Generator from the registry.
+        default: oasis
+      width:
+        type: integer
+        description: Width of the painted images (a multiple of 2^(n_blocks-1); the paper 768).
+        default: 192
+        minimum: 8
+      height:
+        type: integer
+        description: Height of the painted images (a multiple of 2^(n_blocks-1); the paper 256).
+        default: 64
+        minimum: 8
+      channels:
+        type: integer
+        description: Base channel width ch of the generator (OASIS 64); block widths are 16/16/16/8/4/2/1 x ch.
+        default: 8
+        minimum: 1
+      n_blocks:
+        type: integer
+        description: SPADE residual blocks (OASIS 6); the latent grid is the image size / 2^(n_blocks-1).
+        default: 4
+        minimum: 2
+        maximum: 6
+      z_dim:
+        type: integer
+        description: Noise channels fed to every SPADE layer with the labels (OASIS 64).
+        default: 16
+        minimum: 1
+      spade_hidden:
+        type: integer
+        description: Hidden channels of each SPADE's label+noise network (OASIS 128).
+        default: 16
+        minimum: 1
+      spatial_noise:
+        type: boolean
+        description: false = one noise vector per image broadcast over space (OASIS 3D noise); true = a noise field
+          on the latent grid (local variation).
+        default: false
+      d_channels:
+        type: array
+        items:
+          type: integer
+          minimum: 1
+        minItems: 2
+        description: Widths of the U-Net discriminator's encoder blocks (OASIS 128,128,256,256,512,512).
+        default:
+        - 16
+        - 32
+        - 32
+        - 64
+      device:
+        type: string
+        description: '''auto'' (CUDA when available), ''cpu'' or a torch device string.'
+        default: auto
+      lr_g:
+        type: number
+        description: Generator learning rate (Adam, betas 0 and 0.999; OASIS Cityscapes 4e-4).
+        default: 0.0004
+        exclusiveMinimum: 0
+      lr_d_factor:
+        type: number
+        description: Discriminator learning rate as a multiple of lr_g (OASIS 4).
+        default: 4.0
+        exclusiveMinimum: 0
+      batch_size:
+        type: integer
+        description: Image/label pairs per iteration.
+        default: 4
+        minimum: 1
+      iterations:
+        type: integer
+        description: Training iterations (one G step and one D step each).
+        default: 800
+        minimum: 1
+      lambda_labelmix:
+        type: number
+        description: Weight of the LabelMix consistency loss (OASIS 5 on Cityscapes; 0 turns it off).
+        default: 5.0
+        minimum: 0
+      ema_decay:
+        type: number
+        description: Decay of the EMA generator used for sampling (with a warm-up min(decay, (1+t)/(10+t))).
+        default: 0.999
+        minimum: 0
+        maximum: 1
+      bn_refresh_batches:
+        type: integer
+        description: Batches of labels run through the EMA generator to recompute its batch-norm statistics before
+          it samples or is saved.
+        default: 10
+        minimum: 1
+      log_every:
+        type: integer
+        description: Iterations between progress lines.
+        default: 50
+        minimum: 1
+      sample_every:
+        type: integer
+        description: Iterations between sample grids of fixed labels and seeds (0 = only at the end).
+        default: 200
+        minimum: 0
+      checkpoint_every:
+        type: integer
+        description: Iterations between writes of the resumable latest checkpoint.
+        default: 100
+        minimum: 1
+      keep_every:
+        type: integer
+        description: Iterations between kept snapshots iter_<n>.pt (0 = keep none).
+        default: 400
+        minimum: 0
+      seed:
+        type: integer
+        description: Training seed.
+        default: 0
+        minimum: 0
+      threads:
+        type: integer
+        description: CPU threads of the training and synthesis jobs.
+        default: 2
+        minimum: 1
+  surroundings:
+    type: object
+    description: Candidate images per selected scene and the diverse selection among them (pairwise MS-SSIM).
+    default: {}
+    additionalProperties: false
+    properties:
+      n_candidates:
+        type: integer
+        description: Images painted per scene, each with its own seed (the paper 100).
+        default: 20
+        minimum: 2
+      n_chunks:
+        type: integer
+        description: Shards of the scenes for synthesis and image selection (fixed, so the DAG is known).
+        default: 2
+        minimum: 1
+      seed:
+        type: integer
+        description: Global seed of the per-image seeds, sha256(seed/scene/index).
+        default: 0
+        minimum: 0
+      K_image:
+        type: integer
+        description: Images kept per scene (the paper 5); experiments may set their own.
+        default: 5
+        minimum: 1
+      method:
+        type: string
+        enum:
+        - greedy
+        - greedy_swap
+        - literal
+        - kcenter
+        - random
+        description: Selection among a scene's candidates on 1 - MS-SSIM (see structure.method).
+        default: greedy_swap
+      analysis_height:
+        type:
+        - integer
+        - 'null'
+        description: Height the candidates are resized to for MS-SSIM (null = as painted). MS-SSIM needs a shorter
+          side above 160 px for its 5 scales; smaller images use fewer scales with renormalized weights.
+        default: null
+        minimum: 11
   experiments:
     type: object
     description: 'Experiments by name: what each detector is trained on, with which seeds.'
@@ -1620,9 +1812,34 @@ properties:
           enum:
           - source
           - target
+          - synthetic
           description: '''source'': the source photos (evaluated on every target); ''target'': each target''s own training
-            split (evaluated on that target: an upper bound).'
+            split (evaluated on that target: an upper bound); ''synthetic'': painted images of a scene set (below),
+            evaluated on every target.'
           default: source
+        scenes:
+          type: string
+          enum:
+          - diverse
+          - random
+          description: 'Synthetic only: the scene set, ''diverse'' (structure.method on eq. 5) or ''random'' (K_scene
+            masks drawn at random with structure.seed).'
+          default: diverse
+        images:
+          type: string
+          enum:
+          - diverse
+          - random
+          description: 'Synthetic only: which candidates of each scene to keep, ''diverse'' (surroundings.method on
+            1 - MS-SSIM) or ''random'' (drawn with the run''s seed).'
+          default: diverse
+        K_image:
+          type:
+          - integer
+          - 'null'
+          minimum: 1
+          description: 'Synthetic only: images kept per scene (null = surroundings.K_image).'
+          default: null
         seeds:
           type: array
           items:
@@ -1650,3 +1867,44 @@ properties:
         description: Number of bins of the curvature histogram.
         default: 30
         minimum: 2
+      table3:
+        type: array
+        items:
+          type: string
+        description: Experiments in the selection-ablation table (Table III), in order; names not run are skipped.
+        default:
+        - source_only
+        - random
+        - scenes_only
+        - images_only
+        - ours
+      fig4:
+        type: object
+        description: 'The K_image ablation (Fig. 4): which experiment is each bar (null = leave the bar out).'
+        default: {}
+        additionalProperties: false
+        properties:
+          random_10:
+            type:
+            - string
+            - 'null'
+            description: Experiment with random 10 of each scene's candidates.
+            default: fig4_random10
+          diverse_2:
+            type:
+            - string
+            - 'null'
+            description: Experiment with the diverse 2.
+            default: fig4_diverse2
+          diverse_5:
+            type:
+            - string
+            - 'null'
+            description: Experiment with the diverse 5 (the paper's choice).
+            default: ours
+          diverse_10:
+            type:
+            - string
+            - 'null'
+            description: Experiment with the diverse 10.
+            default: fig4_diverse10

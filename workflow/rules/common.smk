@@ -12,7 +12,12 @@ validate(config, schema="../schemas/config.schema.yaml")
 DOMAINS = sorted(config["domains"])
 SOURCE_DOMAINS = [d for d in DOMAINS if config["domains"][d]["kind"] == "source"]
 TARGET_DOMAINS = [d for d in DOMAINS if config["domains"][d]["kind"] != "source"]
+# Targets given as a real dataset root are read, not rendered.
+REAL_TARGETS = [d for d in TARGET_DOMAINS if config["domains"][d]["benchmark"]["root"]]
+RENDERED_DOMAINS = [d for d in DOMAINS if d not in REAL_TARGETS]
+RENDERED_TARGETS = [d for d in TARGET_DOMAINS if d not in REAL_TARGETS]
 N_MASK_CHUNKS = config["masks"]["n_chunks"]
+N_SCENE_CHUNKS = config["surroundings"]["n_chunks"]
 
 
 def lib_hash(*modules):
@@ -74,8 +79,17 @@ def photo_size(wildcards):
 
 
 def benchmark_outputs():
-    """The assembled target benchmarks, one folder per target domain."""
-    return expand("results/targets/{domain}", domain=TARGET_DOMAINS)
+    """The assembled (rendered) target benchmarks, one folder per rendered target domain."""
+    return expand("results/targets/{domain}", domain=RENDERED_TARGETS)
+
+
+def target_root_of(domain):
+    """A target's benchmark root: the user's dataset, or the rendered one."""
+    return config["domains"][domain]["benchmark"]["root"] or f"results/targets/{domain}"
+
+
+def target_root(wildcards):
+    return target_root_of(wildcards.target)
 
 
 def render_chunk_count(wildcards):
@@ -100,25 +114,55 @@ def structure_parameters():
     return {k: config["structure"][k] for k in keys}
 
 
+def generator_config():
+    """The generator's training config (threads and seed are passed on their own)."""
+    return {k: v for k, v in config["generator"].items() if k not in ("threads", "seed")}
+
+
+def scene_chunk_files(pattern):
+    """Input function: one file per scene chunk of the wildcard's domain."""
+
+    def files(wildcards):
+        return expand(pattern, domain=wildcards.domain, chunk=range(N_SCENE_CHUNKS))
+
+    return files
+
+
+def selection_chunk_files(wildcards):
+    return expand("results/surroundings/{domain}/selected/K{k}/chunk{chunk}.parquet", domain=wildcards.domain,
+                  k=wildcards.k, chunk=range(N_SCENE_CHUNKS))
+
+
+def _image_k(exp):
+    return exp["K_image"] or config["surroundings"]["K_image"]
+
+
+def image_selection_sizes():
+    """Every K_image a synthetic experiment with diverse images asks for (selected once per chunk)."""
+    ks = {_image_k(e) for e in config["experiments"].values() if e["train"] == "synthetic" and e["images"] == "diverse"}
+    return sorted(ks | {config["surroundings"]["K_image"]})
+
+
 def _runs():
     """Every detector to train: one per experiment, training domain and seed."""
     runs = []
     for name in sorted(config["experiments"]):
         exp = config["experiments"][name]
-        domains = SOURCE_DOMAINS if exp["train"] == "source" else TARGET_DOMAINS
+        domains = TARGET_DOMAINS if exp["train"] == "target" else SOURCE_DOMAINS
         for domain in domains:
             for seed in exp["seeds"]:
                 runs.append({"id": f"{name}-{domain}-s{seed}", "experiment": name, "train_domain": domain,
-                             "seed": seed, "train": exp["train"],
-                             "epochs": exp["epochs"] or config["detector"]["epochs"]})
+                             "seed": seed, "train": exp["train"], "scenes": exp["scenes"], "images": exp["images"],
+                             "K_image": _image_k(exp), "epochs": exp["epochs"] or config["detector"]["epochs"]})
     return runs
 
 
 RUNS = _runs()
 RUN_BY_ID = {r["id"]: r for r in RUNS}
-# (run, target) pairs scored: source-trained runs on every target, target-trained runs on their own.
+# (run, target) pairs scored: source- and synthetic-trained runs on every target, target-trained
+# runs on their own.
 EVALUATIONS = [
-    {**r, "target": t} for r in RUNS for t in TARGET_DOMAINS if r["train"] == "source" or r["train_domain"] == t
+    {**r, "target": t} for r in RUNS for t in TARGET_DOMAINS if r["train"] != "target" or r["train_domain"] == t
 ]
 
 
@@ -127,12 +171,22 @@ def training_set_inputs(wildcards):
     d = run["train_domain"]
     if run["train"] == "source":
         return {"photos": f"results/photos/{d}/photos.parquet", "frames": f"results/masks/{d}/frames.parquet"}
-    return {"root": f"results/targets/{d}"}
+    if run["train"] == "synthetic":
+        inputs = {"scenes": f"results/surroundings/{d}/scenes.parquet",
+                  "candidates": expand("results/surroundings/{d}/candidates/chunk{c}", d=d, c=range(N_SCENE_CHUNKS)),
+                  "frames": f"results/masks/{d}/frames.parquet"}
+        if run["images"] == "diverse":  # random images need no selection (and do not rerun with it)
+            inputs["selected"] = f"results/surroundings/{d}/selected_images_K{run['K_image']}.parquet"
+        return inputs
+    return {"root": target_root_of(d)}
 
 
 def training_set_params(wildcards):
     run = RUN_BY_ID[wildcards.run]
-    return {"train": run["train"], "kind": config["domains"][run["train_domain"]]["kind"]}
+    spec = {"train": run["train"], "kind": config["domains"][run["train_domain"]]["kind"]}
+    if run["train"] == "synthetic":
+        spec.update(scenes=run["scenes"], images=run["images"], K_image=run["K_image"], seed=run["seed"])
+    return spec
 
 
 def run_seed(wildcards):
@@ -168,4 +222,15 @@ def target_kind(wildcards):
 
 def evaluation_runs():
     """Run records, in the order of evaluation_files(), passed to the report."""
-    return [{k: e[k] for k in ("id", "experiment", "train_domain", "seed", "target")} for e in EVALUATIONS]
+    return [{k: e[k] for k in ("id", "experiment", "train", "train_domain", "seed", "target")} for e in EVALUATIONS]
+
+
+def surroundings_domains():
+    """Source domains that paint surroundings: only when an experiment trains on synthetic images."""
+    if any(e["train"] == "synthetic" for e in config["experiments"].values()):
+        return SOURCE_DOMAINS
+    return []
+
+
+def generator_summaries():
+    return expand("results/generator/{domain}/train.json", domain=surroundings_domains())

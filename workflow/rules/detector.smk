@@ -48,7 +48,7 @@ rule train_detector:
 rule predict:
     input:
         model="results/detector/{run}/model.pt",
-        target="results/targets/{target}",
+        target=target_root,
     output:
         predictions=directory("results/predictions/{run}/{target}"),
     params:

@@ -4,7 +4,7 @@
 rule evaluate:
     input:
         predictions="results/predictions/{run}/{target}",
-        target="results/targets/{target}",
+        target=target_root,
     output:
         result="results/evaluation/{run}/{target}.json",
     params:

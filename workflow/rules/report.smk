@@ -35,16 +35,22 @@ rule metrics:
         selection=expand("results/report/{domain}_selection.json", domain=SOURCE_DOMAINS),
         evaluations=evaluation_files(),
         train_logs=train_logs(),
+        generator=generator_summaries(),
+        surroundings=expand("results/report/{domain}_surroundings.json", domain=surroundings_domains()),
     output:
         metrics="results/metrics.json",
         tables=report("results/report/tables.md", caption="../report/tables.rst", category="Results"),
+        fig4=report("results/report/fig4_selection_size.png", caption="../report/fig4.rst", category="Results"),
     params:
         domains=SOURCE_DOMAINS,
         config_hash=run_config_hash(),
         seed=config["seed"],
         runs=evaluation_runs(),
         run_ids=[r["id"] for r in RUNS],
-        lib=lib_hash("hdlane.report", "hdlane.evaluate"),
+        table3=config["report"]["table3"],
+        fig4=config["report"]["fig4"],
+        surroundings_domains=surroundings_domains(),
+        lib=lib_hash("hdlane.report", "hdlane.results"),
     log:
         "results/logs/metrics/metrics.log",
     threads: 1
@@ -58,14 +64,14 @@ rule metrics:
 
 rule contact_sheets:
     input:
-        plans=expand("results/photos/{domain}/plan.parquet", domain=DOMAINS),
+        plans=expand("results/photos/{domain}/plan.parquet", domain=RENDERED_DOMAINS),
         source_index=expand("results/photos/{domain}/photos.parquet", domain=SOURCE_DOMAINS),
         targets=benchmark_outputs(),
     output:
         sheets=directory("results/report/contact_sheets"),
     params:
-        domains=DOMAINS,
-        kinds=[config["domains"][d]["kind"] for d in DOMAINS],
+        domains=RENDERED_DOMAINS,
+        kinds=[config["domains"][d]["kind"] for d in RENDERED_DOMAINS],
         lib=lib_hash("hdlane.report"),
     log:
         "results/logs/contact_sheets/contact_sheets.log",
@@ -80,10 +86,10 @@ rule contact_sheets:
 
 rule domain_gap:
     input:
-        plans=expand("results/photos/{domain}/plan.parquet", domain=DOMAINS),
+        plans=expand("results/photos/{domain}/plan.parquet", domain=RENDERED_DOMAINS),
         source_index=expand("results/photos/{domain}/photos.parquet", domain=SOURCE_DOMAINS),
         targets=benchmark_outputs(),
-        cameras=expand("results/world/{domain}/camera.yaml", domain=DOMAINS),
+        cameras=expand("results/world/{domain}/camera.yaml", domain=RENDERED_DOMAINS),
         lanes=expand("results/masks/{domain}/lanes.parquet", domain=SOURCE_DOMAINS),
         frames=expand("results/masks/{domain}/frames.parquet", domain=SOURCE_DOMAINS),
     output:
@@ -94,8 +100,8 @@ rule domain_gap:
         ),
         stats="results/report/domain_gap.json",
     params:
-        domains=DOMAINS,
-        kinds=[config["domains"][d]["kind"] for d in DOMAINS],
+        domains=RENDERED_DOMAINS,
+        kinds=[config["domains"][d]["kind"] for d in RENDERED_DOMAINS],
         lib=lib_hash("hdlane.report"),
     log:
         "results/logs/domain_gap/domain_gap.log",

@@ -2,7 +2,7 @@ import sys
 
 sys.stderr = open(snakemake.log[0], "w", buffering=1)
 
-from hdlane.evaluate import write_report
+from hdlane.results import write_report
 from hdlane.io import read_json
 from hdlane.report import run_metadata, write_metrics
 
@@ -10,7 +10,12 @@ statistics = {d: read_json(p) for d, p in zip(snakemake.params.domains, snakemak
 statistics["domain_gap"] = read_json(snakemake.input.gap)
 for d, p in zip(snakemake.params.domains, snakemake.input.selection):
     statistics[d]["selection"] = read_json(p)["objective"]
+for d, g, s in zip(snakemake.params.surroundings_domains, snakemake.input.generator, snakemake.input.surroundings):
+    summary = read_json(g)
+    statistics[d]["generator"] = {"iterations": summary["iterations"], "history": summary["history"][-1:],
+                                  "quality": read_json(s)}
 logs = dict(zip(snakemake.params.run_ids, snakemake.input.train_logs))
-experiments = write_report(snakemake.params.runs, list(snakemake.input.evaluations), logs, snakemake.output.tables)
+experiments = write_report(snakemake.params.runs, list(snakemake.input.evaluations), logs, snakemake.output.tables,
+                           snakemake.params.table3, snakemake.params.fig4, snakemake.output.fig4)
 write_metrics(snakemake.output.metrics, statistics, experiments=experiments,
               metadata=run_metadata(snakemake.params.config_hash, snakemake.params.seed))

@@ -48,6 +48,25 @@ def manifest_from_culane_list(root: str | Path, train_list: str | Path, out: str
     return _write(rows, out)
 
 
+def manifest_from_synthetic(scenes: str | Path, candidate_dirs: list[str | Path], selected: str | Path | None,
+                            frames_path: str | Path, scene_set: str, images: str, k: int, seed: int,
+                            out: str | Path) -> int:
+    """Painted candidates of a scene set (diverse or random scenes; diverse or random K images each),
+    labelled with their scene's lane mask."""
+    from ..surroundings import synthetic_training_rows
+
+    frames = read_table(frames_path, {"slots": "lane slots"}).to_pandas().set_index("frame_id")
+    base_out = Path(out).parent.resolve()
+    rows = []
+    for r in synthetic_training_rows(scenes, candidate_dirs, selected, scene_set, images, k, seed):
+        slots = set(frames.loc[r["scene_id"], "slots"])
+        rows.append({"frame_id": r["frame_id"],
+                     "image": os.path.relpath(Path(r["image"]).resolve(), base_out),
+                     "label": os.path.relpath(Path(r["label"]).resolve(), base_out),
+                     "exists": [int(s in slots) for s in (1, 2, 3, 4)]})
+    return _write(rows, out)
+
+
 def _write(rows: list[dict], out: str | Path) -> int:
     if not rows:
         raise InputError(out, "training set would be empty")

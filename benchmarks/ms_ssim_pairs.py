@@ -1,0 +1,70 @@
+"""All-pairs MS-SSIM of one scene's candidates: hdlane.pairwise_ms_ssim vs pytorch_msssim.
+
+    python benchmarks/ms_ssim_pairs.py [--n 100] [--height 256] [--width 768] [--threads 2]
+                                       [--reference-pairs 0]
+
+The reference is the natural use: ``pytorch_msssim.ms_ssim`` called pair-batch by pair-batch
+(image a against all later images b at once), i.e. all N(N-1)/2 pairs. ``--reference-pairs M``
+times only the first M pairs' batches and extrapolates (stated in the output); 0 = all pairs.
+Images are smooth random fields with road-like structure so values are in a realistic range.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import torch
+from pytorch_msssim import ms_ssim
+
+from hdlane import pairwise_ms_ssim
+
+
+def images(n: int, h: int, w: int) -> torch.Tensor:
+    g = torch.Generator().manual_seed(0)
+    x = torch.rand(n, 3, h // 8, w // 8, generator=g)
+    x = torch.nn.functional.interpolate(x, size=(h, w), mode="bilinear", align_corners=False)
+    return (0.8 * x + 0.2 * torch.rand(n, 3, h, w, generator=g)).clamp(0, 1)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--n", type=int, default=100)
+    parser.add_argument("--height", type=int, default=256)
+    parser.add_argument("--width", type=int, default=768)
+    parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--reference-pairs", type=int, default=0)
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+    x = images(args.n, args.height, args.width)
+    n_pairs = args.n * (args.n - 1) // 2
+
+    start = time.perf_counter()
+    ours = pairwise_ms_ssim(x)
+    t_ours = time.perf_counter() - start
+
+    ref = torch.ones(args.n, args.n)
+    done, diff = 0, 0.0
+    start = time.perf_counter()
+    with torch.no_grad():
+        for a in range(args.n - 1):
+            b = torch.arange(a + 1, args.n)
+            ref[a, a + 1:] = ms_ssim(x[a:a + 1].expand(len(b), -1, -1, -1), x[b], data_range=1, size_average=False)
+            ref[a + 1:, a] = ref[a, a + 1:]
+            done += len(b)
+            diff = max(diff, (ours[a, a + 1:] - ref[a, a + 1:]).abs().max().item())
+            if args.reference_pairs and done >= args.reference_pairs:
+                break
+    t_ref = (time.perf_counter() - start) * n_pairs / done
+    extrapolated = "" if done == n_pairs else f" (timed {done} pairs, extrapolated)"
+    print(f"{args.n} images of {args.width} x {args.height}, {n_pairs} pairs, {args.threads} threads, "
+          f"torch {torch.__version__}\n")
+    print("| method | seconds for all pairs | ms per pair |")
+    print("|---|---|---|")
+    print(f"| pytorch_msssim, pair-batch by pair-batch{extrapolated} | {t_ref:.1f} | {1000 * t_ref / n_pairs:.1f} |")
+    print(f"| hdlane.pairwise_ms_ssim | {t_ours:.1f} | {1000 * t_ours / n_pairs:.2f} |")
+    print(f"\nspeed-up {t_ref / t_ours:.1f}x; max |difference| over the compared pairs {diff:.2e}")
+
+
+if __name__ == "__main__":
+    main()

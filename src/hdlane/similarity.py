@@ -1,0 +1,133 @@
+"""All-pairs MS-SSIM between the images of one set, by pytorch_msssim's definition.
+
+``pairwise_ms_ssim(images)`` returns the N x N matrix whose (i, j) entry equals
+``pytorch_msssim.ms_ssim(images[i:i+1], images[j:j+1], data_range=1, size_average=False)``:
+5 scales with weights 0.0448/0.2856/0.3001/0.2363/0.1333, an 11-tap Gaussian (sigma 1.5) applied
+separably with *valid* filtering, K = (0.01, 0.03), statistics per channel, ReLU on every scale's
+contrast-structure term and on the final SSIM, product of powers, mean over channels.
+
+Why it is fast: of the five filtered maps a pair needs (mu_x, mu_y, E[x^2], E[y^2], E[xy]), four
+belong to one image each. They (and the 2x average-pooled pyramid) are computed once per image;
+only the cross term E[xy] is filtered per pair, in batches of pairs that share their first image.
+
+Small images: MS-SSIM needs a shorter side > (win - 1) * 2^(scales - 1) (160 px for 5 scales).
+Smaller images use the largest number of scales that fits, with the leading weights renormalized
+to sum to 1 (a 384 x 128 image gets 4 scales, weights 0.0448/0.2856/0.3001/0.2363 / 0.8668);
+``scales_for`` says which. An axis shorter than the window is left unfiltered, as pytorch_msssim does.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+MS_SSIM_WEIGHTS = (0.0448, 0.2856, 0.3001, 0.2363, 0.1333)
+
+
+def scales_for(height: int, width: int, win_size: int = 11, max_scales: int = 5) -> int:
+    side = min(height, width)
+    for n in range(max_scales, 0, -1):
+        if side > (win_size - 1) * 2 ** (n - 1):
+            return n
+    return 1
+
+
+def scale_weights(height: int, width: int, win_size: int = 11,
+                  weights: Sequence[float] = MS_SSIM_WEIGHTS) -> list[float]:
+    n = scales_for(height, width, win_size, len(weights))
+    if n == len(weights):
+        return list(weights)
+    total = sum(weights[:n])
+    return [w / total for w in weights[:n]]
+
+
+def _gauss_1d(size: int, sigma: float):
+    import torch
+
+    coords = torch.arange(size, dtype=torch.float) - size // 2
+    g = torch.exp(-(coords ** 2) / (2 * sigma ** 2))
+    return g / g.sum()
+
+
+class _Filter:
+    """Valid separable Gaussian on N x C x H x W, as pytorch_msssim applies it (H pass, then W).
+
+    The depthwise convolutions run on channels-last tensors: on CPU that path is about 5x faster
+    than the NCHW grouped convolution and gives the same numbers."""
+
+    def __init__(self, win, channels: int):
+        self.channels = channels
+        self.size = win.numel()
+        self.w_h = win.view(1, 1, -1, 1).repeat(channels, 1, 1, 1)
+        self.w_w = win.view(1, 1, 1, -1).repeat(channels, 1, 1, 1)
+
+    def __call__(self, x):
+        import torch
+        from torch.nn import functional as F
+
+        x = x.contiguous(memory_format=torch.channels_last)
+        if x.shape[2] >= self.size:
+            x = F.conv2d(x, self.w_h.to(x.dtype), groups=self.channels)
+        if x.shape[3] >= self.size:
+            x = F.conv2d(x, self.w_w.to(x.dtype), groups=self.channels)
+        return x
+
+
+def pairwise_ms_ssim(images, win_size: int = 11, win_sigma: float = 1.5, k: tuple[float, float] = (0.01, 0.03),
+                     weights: Sequence[float] | None = None, batch_size: int = 4):
+    """N x N MS-SSIM of every pair of ``images`` (float tensor N x C x H x W in [0, 1]).
+
+    Symmetric with ones on the diagonal. ``weights`` default to the standard five, cut and
+    renormalized for small images (module docstring). Work in float32, like the reference.
+    """
+    import torch
+    from torch.nn import functional as F
+
+    if images.dim() != 4:
+        raise ValueError(f"images must be N x C x H x W, got shape {tuple(images.shape)}")
+    x = images.float()
+    n, c, h, w = x.shape
+    if weights is None:
+        weights = scale_weights(h, w, win_size)
+    levels = len(weights)
+    c1, c2 = k[0] ** 2, k[1] ** 2
+    filt = _Filter(_gauss_1d(win_size, win_sigma), c)
+
+    # Per-image work, once: pyramid, filtered means, and the parts of the SSIM fractions that
+    # belong to one image (2 mu, mu^2 + C1/2, sigma^2 + C2/2), so a pair costs one filtered
+    # product and a few fused element-wise passes.
+    pyramid, mus, mus2, lum_den, cs_den = [], [], [], [], []
+    with torch.no_grad():
+        level = x
+        for i in range(levels):
+            mu = filt(level)
+            mu_sq = mu.pow(2)
+            sigma_sq = filt(level * level) - mu_sq
+            pyramid.append(level.contiguous(memory_format=torch.channels_last))
+            mus.append(mu)
+            mus2.append(2 * mu)
+            lum_den.append(mu_sq + c1 / 2)
+            cs_den.append(sigma_sq + c2 / 2)
+            if i < levels - 1:
+                level = F.avg_pool2d(level, kernel_size=2, padding=[s % 2 for s in level.shape[2:]])
+
+        w_t = torch.tensor(weights, dtype=torch.float32).view(-1, 1, 1)
+        result = torch.ones(n, n, dtype=torch.float32)
+        for a in range(n - 1):
+            for start in range(a + 1, n, batch_size):
+                stop = min(n, start + batch_size)
+                terms = []
+                for i in range(levels):
+                    mu_b = mus[i][start:stop]
+                    two_mu_ab = mus2[i][a:a + 1] * mu_b
+                    # 2 sigma_xy + C2 = 2 E[xy] - 2 mu_x mu_y + C2
+                    cs_map = filt(pyramid[i][a:a + 1] * pyramid[i][start:stop]).mul_(2).sub_(two_mu_ab).add_(c2)
+                    cs_map.div_(cs_den[i][a:a + 1] + cs_den[i][start:stop])
+                    if i < levels - 1:
+                        terms.append(torch.relu(cs_map.mean((2, 3))))
+                    else:
+                        lum = (two_mu_ab + c1).div_(lum_den[i][a:a + 1] + lum_den[i][start:stop])
+                        terms.append(torch.relu(cs_map.mul_(lum).mean((2, 3))))
+                values = torch.prod(torch.stack(terms, 0) ** w_t, dim=0).mean(1)
+                result[a, start:stop] = values
+                result[start:stop, a] = values
+    return result

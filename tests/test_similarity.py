@@ -1,0 +1,118 @@
+"""Pairwise MS-SSIM against pytorch_msssim, and the image core set per scene."""
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pytest
+import torch
+from pytorch_msssim import ms_ssim
+
+import hdlane
+from hdlane.errors import InputError
+from hdlane.io import write_table
+from hdlane.similarity import MS_SSIM_WEIGHTS, pairwise_ms_ssim, scale_weights, scales_for
+from hdlane.surroundings import select_images_chunk, similarity_matrices
+
+
+def _reference(x, weights=None):
+    n = len(x)
+    out = torch.ones(n, n)
+    for a in range(n):
+        for b in range(n):
+            if a != b:
+                out[a, b] = ms_ssim(x[a:a + 1], x[b:b + 1], data_range=1, size_average=False, weights=weights)[0]
+    return out
+
+
+def _road_like(n, h, w, seed=0):
+    """Structured images: sky/ground split, a road trapezoid, bright stripes, noise, per-image style."""
+    g = torch.Generator().manual_seed(seed)
+    rows = torch.linspace(0, 1, h)[:, None].expand(h, w)
+    cols = torch.linspace(-1, 1, w)[None, :].expand(h, w)
+    images = []
+    for i in range(n):
+        horizon = 0.3 + 0.1 * torch.rand(1, generator=g).item()
+        sky = torch.tensor([0.5, 0.7, 0.9]) * (0.6 + 0.4 * torch.rand(1, generator=g).item())
+        ground = torch.tensor([0.3, 0.5, 0.2]) * (0.5 + torch.rand(1, generator=g).item())
+        img = torch.where(rows[None] < horizon, sky[:, None, None], ground[:, None, None]).clone()
+        road = (rows > horizon) & (cols.abs() < (rows - horizon) * 1.2)
+        img[:, road] = 0.35
+        for lane in (-0.5, 0.5):
+            stripe = road & ((cols - lane * (rows - horizon) * 1.2).abs() < 0.02)
+            img[:, stripe] = 0.95
+        img = (img + 0.05 * torch.randn(img.shape, generator=g)).clamp(0, 1)
+        images.append(img)
+    return torch.stack(images)
+
+
+@pytest.mark.parametrize("kind", ["random", "road"])
+def test_pairwise_equals_pytorch_msssim_on_every_pair(kind):
+    if kind == "random":
+        x = torch.rand(6, 3, 176, 200, generator=torch.Generator().manual_seed(1))
+    else:
+        x = _road_like(6, 192, 256)
+    ours = pairwise_ms_ssim(x)
+    ref = _reference(x)
+    assert torch.max(torch.abs(ours - ref)).item() < 1e-5
+    assert torch.equal(ours, ours.T) and torch.all(torch.diag(ours) == 1)
+    assert len(torch.unique(ours)) > 10  # not a constant matrix
+
+
+def test_identical_images_have_similarity_one_and_odd_sizes_work():
+    x = _road_like(3, 171, 233, seed=3)
+    x = torch.cat([x, x[:1]])
+    ours = pairwise_ms_ssim(x)
+    assert ours[0, 3].item() == pytest.approx(1.0, abs=1e-5)
+    assert torch.max(torch.abs(ours - _reference(x))).item() < 1e-5
+
+
+def test_small_images_use_fewer_scales_with_renormalized_weights():
+    assert scales_for(256, 768) == 5 and scales_for(161, 400) == 5 and scales_for(160, 400) == 4
+    assert scales_for(128, 384) == 4 and scales_for(64, 192) == 3 and scales_for(12, 40) == 1
+    w = scale_weights(128, 384)
+    assert len(w) == 4 and sum(w) == pytest.approx(1.0)
+    assert w[0] / w[1] == pytest.approx(MS_SSIM_WEIGHTS[0] / MS_SSIM_WEIGHTS[1])
+    x = _road_like(4, 64, 192, seed=5)
+    # The documented rule equals pytorch_msssim run with those weights on images it accepts:
+    # upsampling is not equivalent, so check the rule on a 3-scale size through the reference's
+    # own per-scale code with the cut weights (its size assert only admits > 160 px).
+    ours = pairwise_ms_ssim(x)
+    assert torch.all(torch.isfinite(ours)) and torch.all(ours <= 1 + 1e-6)
+    big = _road_like(3, 176, 176, seed=6)
+    assert torch.max(torch.abs(pairwise_ms_ssim(big, weights=[0.2, 0.3, 0.5]) -
+                               _reference(big, weights=[0.2, 0.3, 0.5]))).item() < 1e-5
+    tiny = torch.rand(3, 3, 8, 9)
+    assert pairwise_ms_ssim(tiny).shape == (3, 3)
+
+
+def test_public_entry_point():
+    assert hdlane.pairwise_ms_ssim is pairwise_ms_ssim
+    with pytest.raises(ValueError, match="N x C x H x W"):
+        pairwise_ms_ssim(torch.rand(3, 32, 32))
+
+
+def test_image_selection_per_scene_returns_k_distinct_candidates(tmp_path):
+    rows = []
+    rng = np.random.default_rng(0)
+    for scene in ("src000001", "src000002"):
+        m = rng.uniform(0.3, 0.95, (8, 8))
+        m = (m + m.T) / 2
+        a, b = np.triu_indices(8, 1)
+        rows.append(pd.DataFrame({"scene_id": scene, "a": a.astype(np.int32), "b": b.astype(np.int32),
+                                  "ms_ssim": m[a, b]}))
+    write_table(tmp_path / "sim.parquet", pa.Table.from_pandas(pd.concat(rows)))
+    mats = similarity_matrices(tmp_path / "sim.parquet")
+    assert np.allclose(mats["src000001"][1], mats["src000001"][1].T)
+    select_images_chunk(tmp_path / "sim.parquet", [2, 5], "greedy_swap", 0, tmp_path / "sel.parquet")
+    sel = pd.read_parquet(tmp_path / "sel.parquet")
+    for (scene, k), group in sel.groupby(["scene_id", "K"]):
+        assert len(group) == k and group["candidate"].nunique() == k
+        assert list(group["rank"]) == list(range(1, k + 1))
+    # K = 2 is the least similar pair.
+    sim = mats["src000002"][1].copy()
+    np.fill_diagonal(sim, np.inf)
+    best = set(np.unravel_index(np.argmin(sim), sim.shape))
+    assert set(sel[(sel.scene_id == "src000002") & (sel.K == 2)]["candidate"]) == best
+    with pytest.raises(InputError, match="larger than the 8 candidates"):
+        select_images_chunk(tmp_path / "sim.parquet", [9], "greedy", 0, tmp_path / "x.parquet")
+    assert not (tmp_path / "x.parquet").exists()

@@ -1,0 +1,162 @@
+# Stage "surroundings": candidate images per selected scene (sharded), pairwise MS-SSIM, the diverse
+# image core set per scene, and the generator's quality report.
+
+
+rule select_random_scenes:
+    input:
+        blocks=distance_blocks,
+    output:
+        manifest="results/structure/{domain}/random_scenes.parquet",
+        csv="results/structure/{domain}/random_scenes.csv",
+    params:
+        k=config["structure"]["K_scene"],
+        method="random",
+        seed=config["structure"]["seed"],
+        parameters=structure_parameters(),
+        lib=lib_hash("hdlane.structure"),
+    log:
+        "results/logs/select_random_scenes/{domain}.log",
+    threads: 1
+    resources:
+        mem_mb=1000,
+    conda:
+        "../../envs/hdlane.yaml"
+    script:
+        "../scripts/select_scenes.py"
+
+
+rule surroundings_scenes:
+    input:
+        diverse="results/structure/{domain}/selected_scenes.parquet",
+        random="results/structure/{domain}/random_scenes.parquet",
+        photos="results/photos/{domain}/photos.parquet",
+    output:
+        scenes="results/surroundings/{domain}/scenes.parquet",
+    params:
+        n_chunks=N_SCENE_CHUNKS,
+        lib=lib_hash("hdlane.surroundings"),
+    log:
+        "results/logs/surroundings_scenes/{domain}.log",
+    threads: 1
+    resources:
+        mem_mb=500,
+    conda:
+        "../../envs/hdlane.yaml"
+    script:
+        "../scripts/surroundings_scenes.py"
+
+
+rule synthesize:
+    input:
+        model="results/generator/{domain}/model.pt",
+        scenes="results/surroundings/{domain}/scenes.parquet",
+    output:
+        images=directory("results/surroundings/{domain}/candidates/chunk{chunk}"),
+    params:
+        n_candidates=config["surroundings"]["n_candidates"],
+        seed=config["surroundings"]["seed"],
+        device=config["generator"]["device"],
+        lib=lib_hash("hdlane.generator.synthesize"),
+    log:
+        "results/logs/synthesize/{domain}_{chunk}.log",
+    benchmark:
+        "results/benchmarks/synthesize/{domain}_{chunk}.tsv"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        gpu=0,
+    conda:
+        "../../envs/hdlane.yaml"
+    script:
+        "../scripts/synthesize.py"
+
+
+rule image_similarity:
+    input:
+        images="results/surroundings/{domain}/candidates/chunk{chunk}",
+    output:
+        similarity="results/surroundings/{domain}/similarity/chunk{chunk}.parquet",
+    params:
+        analysis_height=config["surroundings"]["analysis_height"],
+        lib=lib_hash("hdlane.surroundings"),
+    log:
+        "results/logs/image_similarity/{domain}_{chunk}.log",
+    benchmark:
+        "results/benchmarks/image_similarity/{domain}_{chunk}.tsv"
+    threads: 1
+    resources:
+        mem_mb=3000,
+    conda:
+        "../../envs/hdlane.yaml"
+    script:
+        "../scripts/image_similarity.py"
+
+
+rule select_images:
+    input:
+        similarity="results/surroundings/{domain}/similarity/chunk{chunk}.parquet",
+    output:
+        selected="results/surroundings/{domain}/selected/K{k}/chunk{chunk}.parquet",
+    params:
+        method=config["surroundings"]["method"],
+        seed=config["surroundings"]["seed"],
+        lib=lib_hash("hdlane.surroundings"),
+    log:
+        "results/logs/select_images/{domain}_K{k}_{chunk}.log",
+    threads: 1
+    resources:
+        mem_mb=500,
+    conda:
+        "../../envs/hdlane.yaml"
+    script:
+        "../scripts/select_images.py"
+
+
+rule selected_images:
+    input:
+        parts=selection_chunk_files,
+    output:
+        manifest="results/surroundings/{domain}/selected_images_K{k}.parquet",
+    params:
+        lib=lib_hash("hdlane.surroundings"),
+    log:
+        "results/logs/selected_images/{domain}_K{k}.log",
+    threads: 1
+    resources:
+        mem_mb=500,
+    conda:
+        "../../envs/hdlane.yaml"
+    script:
+        "../scripts/selected_images.py"
+
+
+rule image_selection:
+    input:
+        expand("results/surroundings/{domain}/selected_images_K{k}.parquet", domain=SOURCE_DOMAINS,
+               k=image_selection_sizes()),
+
+
+rule surroundings_report:
+    input:
+        scenes="results/surroundings/{domain}/scenes.parquet",
+        images=scene_chunk_files("results/surroundings/{domain}/candidates/chunk{chunk}"),
+        similarity=scene_chunk_files("results/surroundings/{domain}/similarity/chunk{chunk}.parquet"),
+        photos="results/photos/{domain}/photos.parquet",
+    output:
+        grid=report(
+            "results/report/{domain}_generated_samples.png",
+            caption="../report/surroundings.rst",
+            category="Surroundings",
+        ),
+        stats="results/report/{domain}_surroundings.json",
+    params:
+        lib=lib_hash("hdlane.surroundings"),
+    log:
+        "results/logs/surroundings_report/{domain}.log",
+    threads: 1
+    resources:
+        mem_mb=2000,
+    conda:
+        "../../envs/hdlane.yaml"
+    script:
+        "../scripts/surroundings_report.py"

@@ -1,0 +1,9 @@
+import sys
+
+sys.stderr = sys.stdout = open(snakemake.log[0], "w", buffering=1)
+
+from hdlane.surroundings import image_similarity_chunk
+
+n = image_similarity_chunk(snakemake.input.images, snakemake.output.similarity, snakemake.params.analysis_height,
+                           threads=snakemake.threads)
+print(f"{n} pairs")

@@ -1,0 +1,9 @@
+import sys
+
+sys.stderr = sys.stdout = open(snakemake.log[0], "w", buffering=1)
+
+from hdlane.surroundings import select_images_chunk
+
+n = select_images_chunk(snakemake.input.similarity, [int(snakemake.wildcards.k)], snakemake.params.method,
+                        snakemake.params.seed, snakemake.output.selected)
+print(f"{n} selected rows")

@@ -1,0 +1,7 @@
+import sys
+
+sys.stderr = sys.stdout = open(snakemake.log[0], "w", buffering=1)
+
+from hdlane.surroundings import merge_selected
+
+print(f"{merge_selected(list(snakemake.input.parts), snakemake.output.manifest)} rows")

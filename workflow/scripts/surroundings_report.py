@@ -1,0 +1,8 @@
+import sys
+
+sys.stderr = sys.stdout = open(snakemake.log[0], "w", buffering=1)
+
+from hdlane.surroundings import surroundings_report
+
+print(surroundings_report(snakemake.input.scenes, list(snakemake.input.images), list(snakemake.input.similarity),
+                          snakemake.input.photos, snakemake.output.grid, snakemake.output.stats))
