@@ -17,6 +17,18 @@ set-resources:
     runtime: 60
   scene_distance_block:   # N x N blocks at the paper's scale
     mem_mb: 8000 * attempt
+  train_generator:        # GAN training on the GPU
+    slurm_partition: "gpu"
+    gpu: 1
+    cpus_per_task: 8
+    mem_mb: 16000 * attempt
+    runtime: 480
+  synthesize:             # candidate images, one scene chunk per job
+    slurm_partition: "gpu"
+    gpu: 1
+    mem_mb: 8000 * attempt
+  image_similarity:       # pairwise MS-SSIM of each scene's candidates
+    mem_mb: 8000 * attempt
   train_detector:         # GPU training
     slurm_partition: "gpu"
     gpu: 1
@@ -28,5 +40,6 @@ set-resources:
     gpu: 1
     mem_mb: 8000 * attempt
 set-threads:
+  train_generator: 8
   train_detector: 8
   predict: 4
