@@ -46,7 +46,7 @@ def main() -> None:
         onehot = one_hot(labels)
         real = torch.rand(args.batch, 3, h, w) * 2 - 1
         gen = torch.Generator().manual_seed(0)
-        steps = args.steps if name == "CPU default" else max(1, args.steps // 2)
+        steps = args.steps if name == "CPU default" else 1
         for i in range(steps + 1):
             if i == 1:
                 start = time.perf_counter()

@@ -186,14 +186,14 @@ experiments:            # each trains through the same rule; target_only is the 
   source_only: {train: source, seeds: [0], epochs: 6}     # 600 source photos
   target_only: {train: target, seeds: [0], epochs: 16}    # 200 frames of each target's train split
   # Painted images of K_scene scenes x K_image candidates (Table III):
-  random:      {train: synthetic, scenes: random,  images: random,  seeds: [0], epochs: 6}
-  scenes_only: {train: synthetic, scenes: diverse, images: random,  seeds: [0], epochs: 6}
-  images_only: {train: synthetic, scenes: random,  images: diverse, seeds: [0], epochs: 6}
-  ours:        {train: synthetic, scenes: diverse, images: diverse, seeds: [0], epochs: 6}
+  random:      {train: synthetic, scenes: random,  images: random,  seeds: [0], epochs: 4}
+  scenes_only: {train: synthetic, scenes: diverse, images: random,  seeds: [0], epochs: 4}
+  images_only: {train: synthetic, scenes: random,  images: diverse, seeds: [0], epochs: 4}
+  ours:        {train: synthetic, scenes: diverse, images: diverse, seeds: [0], epochs: 4}
   # Fig. 4: random 10 of the candidates vs diverse 2 / 5 (= ours) / 10, on the diverse scenes
-  fig4_random10:  {train: synthetic, scenes: diverse, images: random,  K_image: 10, seeds: [0], epochs: 6}
-  fig4_diverse2:  {train: synthetic, scenes: diverse, images: diverse, K_image: 2,  seeds: [0], epochs: 6}
-  fig4_diverse10: {train: synthetic, scenes: diverse, images: diverse, K_image: 10, seeds: [0], epochs: 6}
+  fig4_random10:  {train: synthetic, scenes: diverse, images: random,  K_image: 10, seeds: [0], epochs: 4}
+  fig4_diverse2:  {train: synthetic, scenes: diverse, images: diverse, K_image: 2,  seeds: [0], epochs: 4}
+  fig4_diverse10: {train: synthetic, scenes: diverse, images: diverse, K_image: 10, seeds: [0], epochs: 4}
 
 report:
   curvature_bins: 30
