@@ -39,8 +39,8 @@ def main() -> None:
     print("|---|---|---|---|")
     for name, kw in CONFIGS:
         g, d = build_generator("oasis", n_classes=5, **kw)
-        opt_g = torch.optim.Adam(g.parameters(), lr=1e-4, betas=(0, 0.999))
-        opt_d = torch.optim.Adam(d.parameters(), lr=4e-4, betas=(0, 0.999))
+        opt_g = torch.optim.Adam(g.parameters(), lr=1e-4, betas=(0.0, 0.999))
+        opt_d = torch.optim.Adam(d.parameters(), lr=4e-4, betas=(0.0, 0.999))
         h, w = kw["height"], kw["width"]
         labels = torch.randint(0, 5, (args.batch, h, w))
         onehot = one_hot(labels)
