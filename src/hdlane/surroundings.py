@@ -130,6 +130,13 @@ def merge_selected(parts: Sequence[str | Path], out: str | Path) -> int:
     return len(df)
 
 
+def candidate_index(chunk_dirs: Sequence[str | Path]) -> pd.DataFrame:
+    """The index tables of synthesis chunks in one frame, with each row's chunk folder as ``root``."""
+    return pd.concat([read_table(Path(d) / "index.parquet", {"scene_id": "scene", "candidate": "index",
+                                                             "path": "image path"}).to_pandas().assign(root=str(d))
+                      for d in chunk_dirs], ignore_index=True)
+
+
 def synthetic_training_rows(scenes: str | Path, chunk_dirs: Sequence[str | Path], selected: str | Path | None,
                             scene_set: str, images: str, k: int, seed: int) -> list[dict[str, Any]]:
     """(frame id, image path, mask path) rows of one synthetic experiment, paths absolute.
@@ -141,7 +148,7 @@ def synthetic_training_rows(scenes: str | Path, chunk_dirs: Sequence[str | Path]
     table = read_table(scenes, {"frame_id": "scene", "mask": "mask", scene_set: "scene set flag"}).to_pandas()
     table = table[table[scene_set]]
     base = Path(scenes).parent
-    index = pd.concat([read_table(Path(d) / "index.parquet").to_pandas().assign(root=str(d)) for d in chunk_dirs])
+    index = candidate_index(chunk_dirs)
     index = index.set_index(["scene_id", "candidate"]).sort_index()
     if images == "diverse":
         if selected is None:
@@ -194,7 +201,7 @@ def surroundings_report(scenes: str | Path, chunk_dirs: Sequence[str | Path], si
 
     table = read_table(scenes).to_pandas()
     base = Path(scenes).parent
-    index = pd.concat([read_table(Path(d) / "index.parquet").to_pandas().assign(root=str(d)) for d in chunk_dirs])
+    index = candidate_index(chunk_dirs)
     within = pd.concat([read_table(p).to_pandas() for p in similarity])
     per_scene = within.groupby("scene_id")["ms_ssim"].mean()
 
