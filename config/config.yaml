@@ -149,15 +149,18 @@ structure:              # diverse core set of lane structures (eigenlanes + eq. 
 detector:               # ERFNet (background + 4 lane slots + existence head), CPU-sized
   name: erfnet
   width: 0.5            # channel multiplier; 1.0 = the paper's network
-  input_width: 384      # the paper: 768 x 256
-  input_height: 128
-  epochs: 10
-  batch_size: 8
-  optimizer: adam      # the reference SGD (lr 0.01) assumes ImageNet weights; from scratch Adam converges on CPU
-  lr: 0.003
+  input_width: 384      # the image below the horizon cut (domains.<d>.cut_top), resized; the paper: 768 x 256
+  input_height: 96
+  steps: 1000           # equal budget: optimizer steps of batch_size images for every experiment
+  batch_size: 4         # more, smaller steps separate the slots sooner than fewer, larger ones
+  warmup_steps: 100
+  optimizer: adam       # the reference SGD (lr 0.01) assumes ImageNet weights; from scratch Adam converges on CPU
+  lr: 0.006
+  val_every: 100        # checkpoint selection on the training domain's validation split
+  precision: auto       # bf16 autocast where the CPU/GPU has native bf16, else fp32
+  channels_last: true
   threads: 1
   blur: 3               # the reference 9 x 9 blur is for 976-px-wide maps
-  lane_probability: argmax
 
 generator:              # OASIS-style SIS from lane labels only; the paper: 768 x 256, channels 64, 6 blocks
   name: oasis
@@ -174,7 +177,7 @@ generator:              # OASIS-style SIS from lane labels only; the paper: 768 
   iterations: 600       # ~7 minutes on 2 cores
   lambda_labelmix: 5.0
   sample_every: 200
-  threads: 2
+  threads: 1           # one core, so the source and target detectors train beside it on 2 cores
 
 surroundings:           # candidates per scene and their diverse core set (1 - MS-SSIM, Algorithm 1)
   n_candidates: 20      # the paper: 100
@@ -182,18 +185,15 @@ surroundings:           # candidates per scene and their diverse core set (1 - M
   K_image: 5
   method: greedy_swap
 
-experiments:            # each trains through the same rule; target_only is the upper bound
-  source_only: {train: source, seeds: [0], epochs: 6}     # 600 source photos
-  target_only: {train: target, seeds: [0], epochs: 16}    # 200 frames of each target's train split
-  # Painted images of K_scene scenes x K_image candidates (Table III):
-  random:      {train: synthetic, scenes: random,  images: random,  seeds: [0], epochs: 4}
-  scenes_only: {train: synthetic, scenes: diverse, images: random,  seeds: [0], epochs: 4}
-  images_only: {train: synthetic, scenes: random,  images: diverse, seeds: [0], epochs: 4}
-  ours:        {train: synthetic, scenes: diverse, images: diverse, seeds: [0], epochs: 4}
-  # Fig. 4: random 10 of the candidates vs diverse 2 / 5 (= ours) / 10, on the diverse scenes
-  fig4_random10:  {train: synthetic, scenes: diverse, images: random,  K_image: 10, seeds: [0], epochs: 4}
-  fig4_diverse2:  {train: synthetic, scenes: diverse, images: diverse, K_image: 2,  seeds: [0], epochs: 4}
-  fig4_diverse10: {train: synthetic, scenes: diverse, images: diverse, K_image: 10, seeds: [0], epochs: 4}
+experiments:            # each trains through the same rule, with the same budget (detector.steps)
+  source_only: {train: source, seeds: [0]}     # the source photos (minus the held-out validation frames)
+  target_only: {train: target, seeds: [0]}     # each target's own train split: the upper bound
+  # Painted images of K_scene scenes x K_image candidates (Tables I-III):
+  random:      {train: synthetic, scenes: random,  images: random,  seeds: [0]}
+  scenes_only: {train: synthetic, scenes: diverse, images: random,  seeds: [0]}
+  images_only: {train: synthetic, scenes: random,  images: diverse, seeds: [0]}
+  ours:        {train: synthetic, scenes: diverse, images: diverse, seeds: [0]}
+  # Fig. 4's K_image ablation and 3 seeds per experiment: config/paper.yaml
 
 report:
   curvature_bins: 30

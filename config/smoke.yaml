@@ -39,9 +39,10 @@ masks:
 structure:
   K_scene: 8
 detector:
-  epochs: 1
+  steps: 4
+  val_every: 2
   input_width: 192
-  input_height: 64
+  input_height: 48
   width: 0.25
 generator:
   width: 96
@@ -61,12 +62,8 @@ surroundings:
   n_candidates: 4
   K_image: 3
 experiments:
-  source_only: {epochs: 1}
-  target_only: {epochs: 1}
-  random: {epochs: 1, seeds: [0, 1]}
-  scenes_only: {epochs: 1}
-  images_only: {epochs: 1}
-  ours: {epochs: 1, seeds: [0, 1]}
-  fig4_random10: {epochs: 1, K_image: 4}
-  fig4_diverse2: {epochs: 1}
-  fig4_diverse10: {epochs: 1, K_image: 4}
+  random: {train: synthetic, scenes: random, images: random, seeds: [0, 1]}
+  ours: {train: synthetic, scenes: diverse, images: diverse, seeds: [0, 1]}
+  fig4_random10: {train: synthetic, scenes: diverse, images: random, K_image: 4, seeds: [0]}
+  fig4_diverse2: {train: synthetic, scenes: diverse, images: diverse, K_image: 2, seeds: [0]}
+  fig4_diverse10: {train: synthetic, scenes: diverse, images: diverse, K_image: 4, seeds: [0]}

@@ -73,5 +73,5 @@ def test_culane_list_naming_a_missing_image_is_an_error_at_prediction(tmp_path):
     (tmp_path / "list.txt").write_text("/driver/0001.jpg\n")
     with pytest.raises(InputError, match="0001.jpg: image file does not exist"):
         predict_culane(tmp_path / "m.pt", tmp_path, tmp_path / "list.txt", tmp_path / "pred",
-                       {"existence_threshold": 0.5, "point_threshold": 0.3, "blur": 3})
+                       {"existence_threshold": 0.5, "point_threshold": 0.3, "blur": 3}, cut_top=0.4)
     assert not (tmp_path / "pred").exists()

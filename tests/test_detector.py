@@ -1,22 +1,29 @@
-"""ERFNet detector: shapes, learning, post-processing, checkpoints."""
+"""ERFNet detector: shapes, slot learning, budget, selection, precision, cache, post-processing."""
 
 import json
 
 import cv2
 import numpy as np
+import pandas as pd
 import pytest
 import torch
 
 from hdlane.datasets.culane import format_lines
 from hdlane.detector import build_detector, known_detectors
-from hdlane.detector.infer import CULANE_ROWS, probabilities_to_lanes
-from hdlane.detector.train import load_detector, train_detector
+from hdlane.detector.checkpoint import load_detector
+from hdlane.detector.data import FLIP_SLOTS, augment, load_cached, source_val_frames
+from hdlane.detector.infer import CULANE_ROWS, LanePredictor, probabilities_to_lanes, sample_rows
+from hdlane.detector.train import batch_indices, learning_rate, train_detector
 from hdlane.errors import InputError
 from hdlane.metrics.culane import match_frame
 
-CFG = dict(name="erfnet", width=0.25, input_width=96, input_height=32, epochs=2, batch_size=4, optimizer="adam",
-           lr=0.003, momentum=0.9, weight_decay=1e-4, poly_power=0.9, background_weight=0.4, existence_weight=0.1,
-           rotation_deg=1.0, device="cpu")
+CFG = dict(name="erfnet", width=0.25, input_width=96, input_height=32, steps=4, batch_size=4, optimizer="adam",
+           lr=0.006, momentum=0.9, weight_decay=1e-4, poly_power=0.9, warmup_steps=2, background_weight=0.4,
+           existence_weight=0.1, rotation_deg=1.0, flip_probability=0.0, device="cpu", precision="fp32",
+           channels_last=False, val_every=2)
+POST = dict(existence_threshold=0.5, point_threshold=0.3, blur=1, lane_probability="slot", point_search="row",
+            track_window=0.06)
+LANE_X = (10, 34, 62, 86)  # slots 1..4 at the bottom row, left to right
 
 
 @pytest.mark.parametrize("h, w, width", [(32, 96, 0.25), (64, 192, 0.5), (256, 768, 0.25), (208, 976, 0.25)])
@@ -38,47 +45,188 @@ def test_full_width_erfnet_matches_the_reference_size():
         build_detector("lanenet", input_height=32, input_width=96)
 
 
-def _toy_set(tmp_path, n=8):
-    """Images with bright lines and their slot masks; a manifest over them."""
-    import pandas as pd
+def _lane_image(rng, n_slots=4, h=32, w=96):
+    """A road-like image with up to four bright lines converging to a vanishing point, and its
+    slot mask (1..4 left to right)."""
+    img = rng.normal(90, 12, (h, w, 3)).clip(0, 255).astype(np.uint8)
+    mask = np.zeros((h, w), np.uint8)
+    shift = int(rng.integers(-3, 4))
+    slots = sorted(rng.choice(4, size=n_slots, replace=False) + 1)
+    for slot in slots:
+        x0 = LANE_X[slot - 1] + shift
+        cv2.line(img, (x0, h - 1), (w // 2 + shift, 2), (235, 235, 235), 2)
+        cv2.line(mask, (x0, h - 1), (w // 2 + shift, 2), int(slot), 2)
+    return img, mask, [int(s in slots) for s in range(1, 5)]
 
-    rng = np.random.default_rng(0)
-    rows = []
+
+def _lane_set(folder, n=16, seed=0, name="train", n_slots=4):
+    """A training manifest and a validation manifest (lanes as points) over synthetic lane images."""
+    folder.mkdir(parents=True, exist_ok=True)
+    rng = np.random.default_rng(seed)
+    rows, val = [], []
     for i in range(n):
-        img = (rng.normal(90, 10, (32, 96, 3))).clip(0, 255).astype(np.uint8)
-        mask = np.zeros((32, 96), np.uint8)
-        for slot, x0 in enumerate((20 + rng.integers(-3, 3), 70 + rng.integers(-3, 3)), start=2):
-            cv2.line(img, (int(x0), 31), (48, 8), (240, 240, 240), 2)
-            cv2.line(mask, (int(x0), 31), (48, 8), slot, 2)
-        cv2.imwrite(str(tmp_path / f"{i}.png"), img)
-        cv2.imwrite(str(tmp_path / f"{i}_m.png"), mask)
-        rows.append({"frame_id": str(i), "image": f"{i}.png", "label": f"{i}_m.png", "exists": [0, 1, 1, 0]})
-    pd.DataFrame(rows).to_parquet(tmp_path / "train.parquet")
-    return tmp_path / "train.parquet"
+        img, mask, exists = _lane_image(rng, n_slots)
+        cv2.imwrite(str(folder / f"{name}{i}.png"), img)
+        cv2.imwrite(str(folder / f"{name}{i}_m.png"), mask)
+        rows.append({"frame_id": f"{name}{i}", "image": f"{name}{i}.png", "label": f"{name}{i}_m.png",
+                     "exists": exists, "cut_top": 0.0})
+        lanes = []
+        for slot in range(1, 5):
+            ys, xs = np.nonzero(mask == slot)
+            if len(ys):
+                lanes.append([[float(xs[ys == y].mean()), float(y)] for y in sorted(set(ys.tolist()))[::3]])
+        val.append({"frame_id": f"{name}{i}", "image": f"{name}{i}.png", "lanes": json.dumps(lanes),
+                    "gt_width": 96, "gt_height": 32, "cut_top": 0.0})
+    pd.DataFrame(rows).to_parquet(folder / f"{name}.parquet")
+    pd.DataFrame(val).to_parquet(folder / f"{name}_val.parquet")
+    return folder / f"{name}.parquet", folder / f"{name}_val.parquet"
 
 
-def test_loss_decreases_on_a_tiny_overfit_set(tmp_path):
-    manifest = _toy_set(tmp_path)
-    summary = train_detector(manifest, {**CFG, "epochs": 40}, 0, tmp_path / "m.pt", tmp_path / "ck")
-    losses = [h["loss"] for h in summary["history"]]
-    assert losses[-1] < 0.6 * losses[0]
+def test_slot_identity_is_learned_left_to_right(tmp_path):
+    """400 steps on a tiny set: the network tells the four slots apart, in order."""
+    manifest, val = _lane_set(tmp_path, n=24)
+    cfg = {**CFG, "width": 0.5, "steps": 400, "batch_size": 4, "warmup_steps": 30, "val_every": 100, "precision": "auto",
+           "channels_last": True, "rotation_deg": 0.0}
+    summary = train_detector(manifest, cfg, 0, tmp_path / "m.pt", tmp_path / "ck", val, POST)
+    model, saved = load_detector(tmp_path / "m.pt")
+    predictor = LanePredictor(model, saved, device=torch.device("cpu"))
+    rng = np.random.default_rng(99)
+    images = np.stack([_lane_image(rng)[0] for _ in range(4)])
+    prob, _ = predictor.probabilities(images)
+    classes = prob.argmax(axis=1)
+    centres = {s: float(np.nonzero(classes == s)[2].mean()) for s in range(1, 5) if (classes == s).sum() > 10}
+    assert len(centres) >= 3, centres
+    assert list(centres) == sorted(centres, key=centres.get)  # left-to-right order of the slots
+    assert summary["selected_val"]["f1"] > 0.5
 
 
-def test_resume_continues_the_epoch_count_and_checkpoints_load_weights_only(tmp_path):
-    manifest = _toy_set(tmp_path)
-    first = train_detector(manifest, CFG, 0, tmp_path / "m.pt", tmp_path / "ck", stop_after_epochs=1)
-    assert first["interrupted_after_epoch"] == 1 and not (tmp_path / "m.pt").exists()
-    (latest,) = (tmp_path / "ck").glob("*/latest.pt")
+def test_budget_is_steps_whatever_the_training_set_size(tmp_path):
+    small, val = _lane_set(tmp_path / "a", n=6)
+    large, _ = _lane_set(tmp_path / "b", n=20)
+    a = train_detector(small, CFG, 0, tmp_path / "a.pt", tmp_path / "cka", val, POST)
+    b = train_detector(large, CFG, 0, tmp_path / "b.pt", tmp_path / "ckb", val, POST)
+    assert a["steps"] == b["steps"] == CFG["steps"]
+    assert a["images_seen"] == b["images_seen"] == CFG["steps"] * CFG["batch_size"]
+    assert a["images"] == 6 and b["images"] == 20
+    # every image is visited before any repeats, and a step's batch can be recomputed
+    first = np.concatenate([batch_indices(6, 4, s, 0) for s in range(3)])
+    assert sorted(first[:6]) == list(range(6))
+    assert (batch_indices(6, 4, 2, 0) == first[8:]).all()
+
+
+def test_learning_rate_warms_up_then_decays_to_zero():
+    cfg = {"lr": 0.01, "steps": 100, "warmup_steps": 10, "poly_power": 0.9}
+    lrs = [learning_rate(s, cfg) for s in range(100)]
+    assert lrs[0] == pytest.approx(0.001) and lrs[9] == pytest.approx(0.01)
+    assert all(a >= b for a, b in zip(lrs[9:], lrs[10:])) and lrs[-1] < 0.001
+
+
+def test_checkpoint_selection_uses_validation_and_is_recorded(tmp_path):
+    manifest, val = _lane_set(tmp_path, n=8)
+    summary = train_detector(manifest, {**CFG, "steps": 6}, 0, tmp_path / "m.pt", tmp_path / "ck", val, POST)
+    scores = {h["step"]: h["val"]["f1"] for h in summary["history"]}
+    assert sorted(scores) == [2, 4, 6]
+    best = max(scores.values())
+    assert summary["selected_val"]["f1"] == best
+    assert summary["selected_step"] == min(s for s, f in scores.items() if f == best)  # ties keep the earlier
+    assert torch.load(tmp_path / "m.pt", weights_only=True)["step"] == summary["selected_step"]
+
+
+def test_resume_gives_the_same_model_as_an_uninterrupted_run(tmp_path):
+    manifest, val = _lane_set(tmp_path, n=8)
+    whole = train_detector(manifest, CFG, 0, tmp_path / "whole.pt", tmp_path / "ck1", val, POST)
+    first = train_detector(manifest, CFG, 0, tmp_path / "m.pt", tmp_path / "ck2", val, POST, stop_after_steps=2)
+    assert first["interrupted_after_step"] == 2 and not (tmp_path / "m.pt").exists()
+    (latest,) = (tmp_path / "ck2").glob("*/latest.pt")
     state = torch.load(latest, weights_only=True)
-    assert state["epoch"] == 1 and "optimizer" in state and json.loads(state["config"])["seed"] == 0
-    second = train_detector(manifest, CFG, 0, tmp_path / "m.pt", tmp_path / "ck")
-    assert [h["epoch"] for h in second["history"]] == [1, 2]
-    assert second["history"][0] == first["history"][0]
-    model, cfg = load_detector(tmp_path / "m.pt")
-    assert cfg["width"] == 0.25
+    assert state["step"] == 2 and "optimizer" in state and json.loads(state["config"])["seed"] == 0
+    second = train_detector(manifest, CFG, 0, tmp_path / "m.pt", tmp_path / "ck2", val, POST)
+    assert [h["step"] for h in second["history"]] == [2, 4]
+    a = torch.load(tmp_path / "whole.pt", weights_only=True)["model"]
+    b = torch.load(tmp_path / "m.pt", weights_only=True)["model"]
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    assert whole["history"][-1]["val"] == second["history"][-1]["val"]
     # Another config gets its own checkpoint folder and starts afresh instead of resuming.
-    other = train_detector(manifest, {**CFG, "lr": 0.01}, 0, tmp_path / "m2.pt", tmp_path / "ck", stop_after_epochs=1)
-    assert other["interrupted_after_epoch"] == 1 and len(list((tmp_path / "ck").glob("*/latest.pt"))) == 2
+    other = train_detector(manifest, {**CFG, "lr": 0.01}, 0, tmp_path / "m2.pt", tmp_path / "ck2", val, POST,
+                           stop_after_steps=2)
+    assert other["interrupted_after_step"] == 2 and len(list((tmp_path / "ck2").glob("*/latest.pt"))) == 2
+
+
+def test_bf16_path_gives_a_finite_loss_and_the_same_prediction_format(tmp_path):
+    manifest, val = _lane_set(tmp_path, n=8)
+    out = {}
+    for precision, layout in (("fp32", False), ("bf16", True)):
+        cfg = {**CFG, "precision": precision, "channels_last": layout}
+        s = train_detector(manifest, cfg, 0, tmp_path / f"{precision}.pt", tmp_path / f"ck{precision}", val, POST)
+        assert s["precision"] == precision and all(np.isfinite(h["loss"]) for h in s["history"])
+        model, saved = load_detector(tmp_path / f"{precision}.pt")
+        predictor = LanePredictor(model, saved, device=torch.device("cpu"))
+        assert predictor.precision == precision
+        image = cv2.imread(str(tmp_path / "train0.png"))
+        prob, exist = predictor.probabilities(image[None])
+        assert prob.dtype == np.float32 and prob.shape == (1, 5, 32, 96) and exist.shape == (1, 4)
+        assert np.allclose(prob.sum(axis=1), 1.0, atol=1e-4)
+        lanes = predictor.lanes([image], [sample_rows(32, 0.0, 3)], 0.0, {**POST, "existence_threshold": 0.0,
+                                                                           "point_threshold": 0.0})
+        out[precision] = lanes
+        assert all(isinstance(slot, int) and all(len(p) == 2 for p in pts) for slot, pts in lanes[0])
+    assert [s for s, _ in out["fp32"][0]] == [s for s, _ in out["bf16"][0]]
+
+
+def test_cache_is_reused_and_rebuilt_when_the_manifest_or_an_image_changes(tmp_path):
+    manifest, _ = _lane_set(tmp_path, n=5)
+    first = load_cached(manifest, (96, 32), with_labels=True)
+    (cached,) = (tmp_path / "cache").glob("*.npz")
+    assert first["images"].shape == (5, 32, 96, 3) and first["labels"].shape == (5, 32, 96)
+    again = load_cached(manifest, (96, 32), with_labels=True)
+    assert list((tmp_path / "cache").glob("*.npz")) == [cached] and (again["labels"] == first["labels"]).all()
+    table = pd.read_parquet(manifest).iloc[:3]
+    table.to_parquet(manifest)
+    smaller = load_cached(manifest, (96, 32), with_labels=True)
+    assert smaller["images"].shape[0] == 3
+    (rebuilt,) = (tmp_path / "cache").glob("*.npz")  # the stale cache is gone
+    assert rebuilt != cached
+    cv2.imwrite(str(tmp_path / "train0.png"), np.zeros((32, 96, 3), np.uint8))
+    changed = load_cached(manifest, (96, 32), with_labels=True)
+    assert changed["images"][0].max() == 0 and list((tmp_path / "cache").glob("*.npz")) != [rebuilt]
+
+
+def test_cut_and_resize_follow_the_manifest(tmp_path):
+    manifest, _ = _lane_set(tmp_path, n=2)
+    table = pd.read_parquet(manifest)
+    table["cut_top"] = 0.5
+    table.to_parquet(manifest)
+    data = load_cached(manifest, (96, 16), with_labels=True)
+    label = cv2.imread(str(tmp_path / "train0_m.png"), cv2.IMREAD_UNCHANGED)
+    assert (data["labels"][0] == cv2.resize(label[16:], (96, 16), interpolation=cv2.INTER_NEAREST)).all()
+
+
+def test_label_values_above_the_slots_are_an_error_naming_the_file(tmp_path):
+    manifest, _ = _lane_set(tmp_path, n=2)
+    mask = cv2.imread(str(tmp_path / "train1_m.png"), cv2.IMREAD_UNCHANGED)
+    mask[5, 5] = 7
+    cv2.imwrite(str(tmp_path / "train1_m.png"), mask)
+    with pytest.raises(InputError, match=r"train1_m.png: label values must be 0..4.*found 7"):
+        load_cached(manifest, (96, 32), with_labels=True)
+
+
+def test_flip_mirrors_the_slots_so_their_order_stays_left_to_right():
+    rng = np.random.default_rng(0)
+    img, mask, exists = _lane_image(rng)
+    flipped_img, flipped, flipped_exists = augment(img, mask, np.array(exists, np.float32), rng, 0.0, 1.0)
+    assert (flipped == FLIP_SLOTS[mask[:, ::-1]]).all()
+    cols = {s: np.nonzero(flipped == s)[1].mean() for s in range(1, 5)}
+    assert sorted(cols, key=cols.get) == [1, 2, 3, 4]
+
+
+def test_source_validation_frames_are_whole_blocks_and_never_everything():
+    ids = [f"f{i:04d}" for i in range(100)]
+    held = source_val_frames(ids, 0.1, 10, 0)
+    assert len(held) == 10 and held == set(ids[min(int(i[1:]) for i in held):][:10])
+    assert source_val_frames(ids, 0.1, 10, 0) == held  # deterministic
+    assert len(source_val_frames(ids[:30], 0.1, 10, 0)) == 10  # a small set still holds out a block
+    with pytest.raises(InputError, match="source_val_fraction"):
+        source_val_frames(ids[:5], 0.1, 10, 0)
 
 
 def test_checkpoint_from_an_incompatible_config_is_a_clear_error(tmp_path):
@@ -109,6 +257,22 @@ def test_postprocessing_turns_a_probability_map_into_the_expected_points():
     assert min(ys3) >= (20 - 0.5) * 590 / 32 - 20 and len(ys3) >= 2
     # blur spreads a 1-px lane below the point threshold, as the reference 9x9 blur does
     assert probabilities_to_lanes(prob, exist, CULANE_ROWS, 1640, 590, blur=9, point_threshold=0.3) == []
+
+
+def test_rows_map_below_the_cut():
+    """With the top 40 % cut, map row r covers native rows 236 + r * 354 / h; rows above the cut
+    get no points."""
+    h, w = 32, 96
+    prob = np.zeros((5, h, w), np.float32)
+    prob[0] = 1.0
+    prob[2, 10:, 40] = 0.9  # only from map row 10 down
+    prob[0, 10:, 40] = 0.1
+    rows = sample_rows(590, 0.4)
+    assert rows[0] == 589 and min(rows) >= 236 and 236 - min(rows) > -20
+    lanes = probabilities_to_lanes(prob, np.ones(4), rows + [100], 1640, 590, blur=1, cut_top=0.4)
+    ys = [y for _, y in lanes[0][1]]
+    assert 100 not in ys
+    assert min(ys) >= 236 + (10 - 0.5) * 354 / 32 - 0.5 - 1e-6
 
 
 def test_points_from_gt_masks_score_perfectly():

@@ -1,6 +1,7 @@
 """Workflow tests: the DAG, config validation at dry-run time, a smoke run, the Lanelet2 path, reruns."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pyarrow.parquet as pq
@@ -56,6 +57,7 @@ def test_smoke_run_writes_masks_tables_plots_and_metrics(smoke_run):
     assert metrics["run"]["config_hash"]
     experiments = metrics["experiments"]
     declared = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())["experiments"]
+    declared.update(yaml.safe_load((ROOT / "config" / "smoke.yaml").read_text())["experiments"])
     assert set(experiments) == set(declared)
     categories = {"normal", "crowd", "hlight", "shadow", "noline", "arrow", "curve", "cross", "night"}
     for name, targets in experiments.items():
@@ -104,6 +106,39 @@ def test_synthesis_selection_and_training_sets_of_the_experiments(smoke_run):
     assert (res / "report" / "source_generated_samples.png").stat().st_size > 2000
     quality = json.loads((res / "report" / "source_surroundings.json").read_text())
     assert 0 < quality["ms_ssim_within_scene_mean"] <= 1
+
+
+def test_runs_validate_on_their_own_domain_with_equal_budgets_and_error_analysis(smoke_run):
+    import pandas as pd
+
+    res = smoke_run / "results"
+    source_train = pd.read_parquet(res / "detector" / "source_only-source-s0" / "train.parquet")
+    source_val = pd.read_parquet(res / "detector" / "source_only-source-s0" / "val.parquet")
+    assert set(source_train["frame_id"]).isdisjoint(source_val["frame_id"]) and len(source_val) == 10
+    assert len(source_train) + len(source_val) == 40
+    ours_val = pd.read_parquet(res / "detector" / "ours-source-s0" / "val.parquet")
+    assert list(ours_val["frame_id"]) == list(source_val["frame_id"])  # painted runs validate on source frames
+    target_val = pd.read_parquet(res / "detector" / "target_only-culane-s0" / "val.parquet")
+    val_list = (res / "targets" / "culane" / "list" / "val_gt.txt").read_text()
+    assert len(target_val) == 4 and all(Path(p).name in val_list for p in target_val["image"])
+    metrics = json.loads((res / "metrics.json").read_text())
+    steps = set()
+    for name, targets in metrics["experiments"].items():
+        for entry in targets.values():
+            for rid, run in entry["runs"].items():
+                steps.add(run["steps"])
+                assert run["images_seen"] == run["steps"] * run["batch_size"] and run["train_seconds"] > 0
+                assert run["validated_on"] == (run["trained_on"] if name == "target_only" else "source")
+                assert run["precision"] in ("bf16", "fp32") and 1 <= run["selected_step"] <= run["steps"]
+    assert steps == {4}  # the smoke budget, the same for every experiment
+    comparisons = {(c["a"], c["b"], c["target"]) for c in metrics["comparisons"]}
+    assert {("ours", "source_only", "culane"), ("ours", "random", "tusimple")} <= comparisons
+    for c in metrics["comparisons"]:
+        assert c["low"] <= c["diff"] <= c["high"] and c["n_boot"] == 2000
+    errors = json.loads((res / "report" / "errors" / "ours-source-s0" / "culane.json").read_text())
+    assert errors["frames"] == 18 and set(errors["recall_per_slot"]) == {"1", "2", "3", "4", "outer"}
+    assert (res / "report" / "errors" / "ours-source-s0" / "culane_frames.png").stat().st_size > 5000
+    assert "95 % CI" in (res / "report" / "tables.md").read_text()
 
 
 def test_rerun_with_nothing_changed_does_nothing(smoke_run):
@@ -291,21 +326,21 @@ def test_killed_training_resumes_and_leaves_no_partial_model(tmp_path):
     import time
 
     slow = tmp_path / "slow.yaml"
-    slow.write_text(yaml.safe_dump({"experiments": {"source_only": {"epochs": 60}}}))
+    slow.write_text(yaml.safe_dump({"experiments": {"source_only": {"steps": 400}}}))
     target = "results/detector/source_only-source-s0/model.pt"
     args = [sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"), "--directory", str(tmp_path),
             "--cores", "2", target, "--configfile", str(ROOT / "config" / "smoke.yaml"), str(slow)]
     proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     log = tmp_path / "results" / "logs" / "train_detector" / "source_only-source-s0.log"
     deadline = time.time() + 300
-    while time.time() < deadline and not (log.is_file() and "epoch 2/60" in log.read_text()):
+    while time.time() < deadline and not (log.is_file() and "step 4/400" in log.read_text()):
         time.sleep(0.5)
     os.killpg(proc.pid, signal.SIGKILL)  # as a killed cluster job: no chance to clean up
     proc.wait()
-    assert "epoch 2/60" in log.read_text()
+    assert "step 4/400" in log.read_text()
     assert not (tmp_path / target).exists()
     # A hard kill leaves Snakemake's lock behind (as after a power loss): unlock, then rerun the same
-    # config; only the incomplete job is redone, resuming from its last finished epoch.
+    # config; only the incomplete job is redone, resuming from its last validated step.
     run_snakemake(tmp_path, "--unlock", target, "--configfile", str(ROOT / "config" / "smoke.yaml"), str(slow))
     run_snakemake(tmp_path, "--cores", "2", target, "--rerun-incomplete", "--configfile",
                   str(ROOT / "config" / "smoke.yaml"), str(slow))

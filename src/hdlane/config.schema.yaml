@@ -44,6 +44,18 @@ properties:
           pattern: ^[A-Za-z0-9_-]{1,32}$
           description: Prefix of generated frame ids.
           default: f
+        cut_top:
+          type:
+          - number
+          - string
+          description: Share of the image height above the horizon that the detector cuts away before resizing
+            its images of this domain (CULane practice; the reference cuts 240 of 590 rows). 'auto' = the camera's
+            flat-ground horizon minus detector.horizon_margin, or for a dataset root without a camera the benchmark's
+            reference cut (CULane 240/590, TuSimple 160/720); a number in [0, 0.9] is taken as given.
+          default: auto
+          pattern: ^auto$
+          minimum: 0
+          maximum: 0.9
         map:
           type: object
           description: HD map input.
@@ -695,6 +707,18 @@ properties:
             pattern: ^[A-Za-z0-9_-]{1,32}$
             description: Prefix of generated frame ids.
             default: f
+          cut_top:
+            type:
+            - number
+            - string
+            description: Share of the image height above the horizon that the detector cuts away before resizing
+              its images of this domain (CULane practice; the reference cuts 240 of 590 rows). 'auto' = the camera's
+              flat-ground horizon minus detector.horizon_margin, or for a dataset root without a camera the benchmark's
+              reference cut (CULane 240/590, TuSimple 160/720); a number in [0, 0.9] is taken as given.
+            default: auto
+            pattern: ^auto$
+            minimum: 0
+            maximum: 0.9
           map:
             type: object
             description: HD map input.
@@ -1506,18 +1530,69 @@ properties:
         minimum: 16
       input_height:
         type: integer
-        description: 'Network input height (multiple of 16; the paper: 256).'
-        default: 128
+        description: 'Network input height (multiple of 16; the paper: 256), of the image below the cut.'
+        default: 96
         minimum: 16
-      epochs:
+      steps:
         type: integer
-        description: Training epochs.
+        description: 'Training budget: optimizer steps of batch_size images, the same for every experiment (whatever its
+          training-set size) unless the experiment sets its own steps.'
+        default: 1000
+        minimum: 1
+      warmup_steps:
+        type: integer
+        description: Linear learning-rate warm-up before the poly decay.
+        default: 100
+        minimum: 0
+      val_every:
+        type: integer
+        description: Score the model on its training domain's validation split every this many steps (and at the
+          end); model.pt keeps the best-scoring step.
+        default: 100
+        minimum: 1
+      source_val_fraction:
+        type: number
+        description: Share of the source frames held out (in blocks of source_val_block consecutive frames) as the
+          validation split of source and synthetic runs.
+        default: 0.1
+        exclusiveMinimum: 0
+        exclusiveMaximum: 1
+      source_val_block:
+        type: integer
+        description: Consecutive source frames held out together (neighbouring frames of a drive look alike).
         default: 10
         minimum: 1
+      horizon_margin:
+        type: number
+        description: 'cut_top: auto cuts this share of the image height less than the flat-ground horizon (lanes on
+          hills reach above it).'
+        default: 0.06
+        minimum: 0
+        maximum: 0.5
+      precision:
+        type: string
+        enum:
+        - auto
+        - bf16
+        - fp32
+        description: '''auto'' = bf16 autocast where the device computes bf16 natively (CPUs with AVX512-BF16/AMX, most
+          GPUs; weights, loss and batch-norm statistics stay fp32), else fp32. Recorded per run.'
+        default: auto
+      channels_last:
+        type: boolean
+        description: NHWC memory layout for training and inference (faster with oneDNN on CPU).
+        default: true
+      flip_probability:
+        type: number
+        description: Probability of a horizontal flip that also mirrors the slots (1<->4, 2<->3); 0 = off (a flip also
+          mirrors the driving side).
+        default: 0.0
+        minimum: 0
+        maximum: 1
       batch_size:
         type: integer
         description: Images per step.
-        default: 8
+        default: 4
         minimum: 1
       optimizer:
         type: string
@@ -1528,8 +1603,8 @@ properties:
         default: adam
       lr:
         type: number
-        description: Initial learning rate (poly schedule).
-        default: 0.003
+        description: Peak learning rate (after warm-up; poly decay to 0 at the last step).
+        default: 0.006
         exclusiveMinimum: 0
       momentum:
         type: number
@@ -1595,8 +1670,8 @@ properties:
         - slot
         - argmax
         description: 'Per-slot map: the slot''s own probability (reference) or 1 - p(background) assigned to the most likely
-          slot.'
-        default: argmax
+          slot (for a network that finds lanes but does not separate slots; see the README).'
+        default: slot
       point_search:
         type: string
         enum:
@@ -1604,7 +1679,7 @@ properties:
         - track
         description: Per row arg-max over the whole row (reference) or tracked from the bottom within a window of the previous
           point.
-        default: track
+        default: row
       track_window:
         type: number
         exclusiveMinimum: 0
@@ -1795,12 +1870,10 @@ properties:
         train: source
         seeds:
         - 0
-        epochs: 6
       target_only:
         train: target
         seeds:
         - 0
-        epochs: 16
     additionalProperties:
       type: object
       description: One experiment.
@@ -1849,12 +1922,13 @@ properties:
           description: "Training seeds; results are reported as mean \xB1 sd."
           default:
           - 0
-        epochs:
+        steps:
           type:
           - integer
           - 'null'
           minimum: 1
-          description: Training epochs of this experiment's runs (null = detector.epochs); small training sets need more.
+          description: Optimizer steps of this experiment's runs (null = detector.steps); set it only to break the equal
+            budget on purpose.
           default: null
   report:
     type: object

@@ -38,3 +38,27 @@ def pick_device(name: str):
     if name == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
     return torch.device(name)
+
+
+def resolve_precision(name: str, device) -> str:
+    """'auto' = bf16 where the device computes it natively (CUDA with bf16, a CPU with AVX512-BF16 /
+    AMX as oneDNN reports it), else fp32; 'bf16' / 'fp32' are taken as given."""
+    import torch
+
+    if name != "auto":
+        return name
+    if device.type == "cuda":
+        return "bf16" if torch.cuda.is_bf16_supported() else "fp32"
+    try:
+        native = bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())
+    except (AttributeError, RuntimeError):  # a torch build without oneDNN
+        native = False
+    return "bf16" if native else "fp32"
+
+
+def autocast(device, precision: str):
+    """The autocast context of a precision: bf16 autocast (weights, losses and batch-norm
+    statistics stay fp32) or a no-op for fp32."""
+    import torch
+
+    return torch.autocast(device_type=device.type, dtype=torch.bfloat16, enabled=precision == "bf16")

@@ -72,10 +72,11 @@ def run_metadata(config_hash: str, seed: int) -> dict[str, Any]:
 
 
 def write_metrics(out: str | Path, statistics: dict[str, dict[str, Any]], experiments: dict[str, Any],
-                  metadata: dict[str, Any]) -> None:
-    """``results/metrics.json``: run metadata, the data each domain produced, and one entry per
-    experiment x target (filled by the evaluation stage once detectors exist)."""
-    write_json(out, {"run": metadata, "data": statistics, "experiments": experiments})
+                  metadata: dict[str, Any], comparisons: list[dict[str, Any]] | None = None) -> None:
+    """``results/metrics.json``: run metadata, the data each domain produced, one entry per
+    experiment x target, and every stated comparison with its paired-bootstrap interval."""
+    write_json(out, {"run": metadata, "data": statistics, "experiments": experiments,
+                     "comparisons": comparisons or []})
 
 
 SLOT_COLOURS = {1: (60, 60, 255), 2: (60, 220, 60), 3: (255, 160, 60), 4: (60, 230, 230), 5: (230, 60, 230)}

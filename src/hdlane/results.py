@@ -26,15 +26,19 @@ def _mean_sd(values: list[float]) -> dict[str, float]:
 
 def collect_metrics(runs: Sequence[dict[str, Any]], evaluation_paths: Sequence[str | Path],
                     train_logs: dict[str, str | Path]) -> dict[str, Any]:
-    """experiment -> target -> {seeds: {seed: result}, summary: mean/sd of the headline numbers}."""
+    """experiment -> target -> {runs: {run: result + training record}, summary: mean/sd of the
+    headline numbers}. Per-frame records stay in the evaluation files (they feed the bootstrap)."""
     out: dict[str, Any] = {}
     for run, path in zip(runs, evaluation_paths):
-        result = read_json(path)
+        result = {k: v for k, v in read_json(path).items() if k != "frames"}
         log = read_json(train_logs[run["id"]])
         entry = out.setdefault(run["experiment"], {}).setdefault(run["target"], {"runs": {}})
-        entry["runs"][run["id"]] = {"seed": run["seed"], "trained_on": run["train_domain"], "result": result,
-                                    "train_seconds": log["train_seconds"], "train_images": log["images"],
-                                    "device": log["device"]}
+        entry["runs"][run["id"]] = {
+            "seed": run["seed"], "trained_on": run["train_domain"], "validated_on": run.get("val_domain"),
+            "result": result, "train_seconds": log["train_seconds"], "train_images": log["images"],
+            "steps": log["steps"], "batch_size": log["batch_size"], "images_seen": log["images_seen"],
+            "selected_step": log["selected_step"], "selected_val_f1": log["selected_val"]["f1"],
+            "device": log["device"], "precision": log["precision"], "channels_last": log["channels_last"]}
     for experiment in out.values():
         for entry in experiment.values():
             results = [r["result"] for r in entry["runs"].values()]
@@ -46,6 +50,90 @@ def collect_metrics(runs: Sequence[dict[str, Any]], evaluation_paths: Sequence[s
             else:
                 summary = {k: _mean_sd([r[k] for r in results]) for k in ("accuracy", "fp", "fn")}
             entry["summary"] = summary
+    return out
+
+
+# --- paired bootstrap over test frames -------------------------------------------------------------
+
+def _frame_table(result: dict[str, Any]) -> tuple[list[str], np.ndarray]:
+    """Frame names and per-frame numbers: CULane (n_gt, n_pred, tp), TuSimple (accuracy, fp, fn)."""
+    frames = result["frames"]
+    if result["kind"] == "culane":
+        return [f[0] for f in frames], np.array([[f[2], f[3], f[4]] for f in frames], float).reshape(-1, 3)
+    return [f[0] for f in frames], np.array([[f[1], f[2], f[3]] for f in frames], float).reshape(-1, 3)
+
+
+def headline_of_samples(kind: str, table: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """The official headline number recomputed on resampled frames: ``idx`` (B, n) frame indices
+    -> (B,) CULane total F1 from the summed counts, or TuSimple accuracy (mean of frame accuracies)."""
+    if kind == "culane":
+        n_gt, n_pred, tp = (table[:, k][idx].sum(axis=1) for k in range(3))
+        precision = np.divide(tp, n_pred, out=np.zeros_like(tp), where=n_pred > 0)
+        recall = np.divide(tp, n_gt, out=np.zeros_like(tp), where=n_gt > 0)
+        denom = precision + recall
+        return np.divide(2 * precision * recall, denom, out=np.zeros_like(denom), where=denom > 0)
+    return table[:, 0][idx].mean(axis=1)
+
+
+def paired_bootstrap(results_a: Sequence[dict[str, Any]], results_b: Sequence[dict[str, Any]], n_boot: int = 2000,
+                     seed: int = 0, level: float = 0.95) -> dict[str, Any]:
+    """Difference a - b of the headline number (CULane total F1 or TuSimple accuracy), each side the
+    mean over its seeds, with a paired bootstrap interval: the same resampled test frames for every
+    run of both sides, the official totals recomputed on each resample."""
+    if not results_a or not results_b:
+        raise ValueError("paired_bootstrap needs at least one run on each side")
+    kind = results_a[0]["kind"]
+    names, _ = _frame_table(results_a[0])
+    order = {n: i for i, n in enumerate(names)}
+    tables = []
+    for r in list(results_a) + list(results_b):
+        if r["kind"] != kind:
+            raise ValueError("paired_bootstrap compares results of one benchmark kind")
+        n, t = _frame_table(r)
+        if sorted(n) != sorted(names):
+            raise ValueError("paired_bootstrap needs the same test frames on both sides")
+        perm = np.argsort([order[x] for x in n])
+        tables.append(t[perm])
+    rng = np.random.default_rng(seed)
+    idx = rng.integers(0, len(names), size=(n_boot, len(names)))
+    full = np.arange(len(names))[None, :]
+    side = lambda ts, ix: np.mean([headline_of_samples(kind, t, ix) for t in ts], axis=0)  # noqa: E731
+    ta, tb = tables[:len(results_a)], tables[len(results_a):]
+    boot = side(ta, idx) - side(tb, idx)
+    diff = float((side(ta, full) - side(tb, full))[0])
+    low, high = np.quantile(boot, [(1 - level) / 2, 1 - (1 - level) / 2])
+    return {"diff": diff, "low": float(low), "high": float(high), "level": level, "n_boot": n_boot,
+            "frames": len(names), "runs": [len(results_a), len(results_b)],
+            "excludes_zero": bool(low > 0 or high < 0)}
+
+
+# Comparisons the report states, (a, b, claim): a - b > 0 is the paper's claim.
+COMPARISONS = (
+    ("ours", "source_only", "painted diverse scenes beat the source photos"),
+    ("ours", "random", "diverse scenes + images beat random scenes + images"),
+    ("scenes_only", "random", "diverse scenes alone beat random"),
+    ("images_only", "random", "diverse images alone beat random"),
+)
+
+
+def comparisons(runs: Sequence[dict[str, Any]], evaluation_paths: Sequence[str | Path],
+                fig4: dict[str, str] | None = None, n_boot: int = 2000, seed: int = 0) -> list[dict[str, Any]]:
+    """Every stated difference with its paired-bootstrap interval, per target."""
+    by: dict[tuple[str, str], list[dict]] = {}
+    for run, path in zip(runs, evaluation_paths):
+        by.setdefault((run["experiment"], run["target"]), []).append(read_json(path))
+    fig4 = fig4 or {}
+    pairs = list(COMPARISONS)
+    if fig4.get("random_10"):
+        pairs += [(fig4[k], fig4["random_10"], f"diverse {k.split('_')[1]} images per scene beat random 10")
+                  for k in ("diverse_2", "diverse_5", "diverse_10") if fig4.get(k)]
+    targets = sorted({t for _, t in by})
+    out = []
+    for a, b, claim in pairs:
+        for t in targets:
+            if (a, t) in by and (b, t) in by:
+                stat = paired_bootstrap(by[(a, t)], by[(b, t)], n_boot=n_boot, seed=seed)
+                out.append({"a": a, "b": b, "target": t, "kind": by[(a, t)][0]["kind"], "claim": claim, **stat})
     return out
 
 
@@ -158,66 +246,73 @@ def fig4_plot(experiments: dict[str, Any], fig4: dict[str, str], out: str | Path
     plt.close(fig)
 
 
-def _claim(a: dict | None, b: dict | None, text: str) -> str | None:
-    """'holds' / 'does not hold' / 'within seed noise' for 'a > b', from means and seed sds."""
-    if a is None or b is None:
-        return None
-    diff = 100 * (a["mean"] - b["mean"])
-    noise = 100 * float(np.hypot(a["sd"], b["sd"]))
-    several = a["n"] > 1 and b["n"] > 1
-    if several and abs(diff) <= noise:
-        verdict = "within seed noise"
-    elif abs(diff) < 0.05:
-        verdict = "no difference"
-    else:
-        verdict = "holds" if diff > 0 else "does not hold"
-    detail = f"{diff:+.1f} points" + (f", seed sd {noise:.1f}" if several else ", one seed each")
-    return f"- {text}: **{verdict}** ({detail})."
+def _verdict(c: dict[str, Any]) -> str:
+    if not c["excludes_zero"]:
+        return "not shown (the interval includes zero)"
+    return "holds" if c["diff"] > 0 else "does not hold (the opposite holds)"
 
 
-def claims_paragraph(experiments: dict[str, Any], fig4: dict[str, str] | None = None) -> str:
-    """Which of the paper's claims hold here, stated from the numbers only."""
+def claims_paragraph(experiments: dict[str, Any], stated: Sequence[dict[str, Any]], fig4: dict[str, str] | None = None) -> str:
+    """Which of the paper's claims hold here, stated from the numbers only: a claim holds only when
+    the 95 % paired-bootstrap interval of its difference excludes zero."""
     lines = ["## Which of the paper's claims hold on this benchmark", ""]
     fig4 = fig4 or {}
-    r10, d2, d5, d10 = (fig4.get(k) or "" for k in ("random_10", "diverse_2", "diverse_5", "diverse_10"))
-    cu, ts = _target_of_kind(experiments, "culane"), _target_of_kind(experiments, "tusimple")
+    metric = {"culane": "CULane-like total F1", "tusimple": "TuSimple-like accuracy"}
     checks = []
-    for kind, metric in (("culane", "CULane-like total F1"), ("tusimple", "TuSimple-like accuracy")):
-        h = lambda e: headline(experiments, e, kind)  # noqa: E731
-        checks += [
-            _claim(h("ours"), h("source_only"), f"{metric}: painted diverse scenes beat the source photos"),
-            _claim(h("ours"), h("random"), f"{metric}: diverse scenes + images beat random scenes + images"),
-            _claim(h("scenes_only"), h("random"), f"{metric}: diverse scenes alone beat random"),
-            _claim(h("images_only"), h("random"), f"{metric}: diverse images alone beat random"),
-            _claim(h(d10), h(r10), f"{metric}: diverse 10 images per scene beat random 10"),
-        ]
-        k5, k2, k10 = h(d5), h(d2), h(d10)
-        if k5 and k2 and k10:
-            best = max((k2["mean"], "2"), (k5["mean"], "5"), (k10["mean"], "10"))[1]
-            checks.append(f"- {metric}: K_image = 5 is best among 2 / 5 / 10: "
-                          f"**{'holds' if best == '5' else 'does not hold'}** (best here: {best}).")
-        up, ours = h("target_only"), h("ours")
+    for c in stated:
+        checks.append(f"- {metric[c['kind']]} ({c['target']}): {c['claim']} ({c['a']} − {c['b']}): "
+                      f"**{_verdict(c)}**: {100 * c['diff']:+.1f} points, 95 % CI [{100 * c['low']:+.1f}, "
+                      f"{100 * c['high']:+.1f}] ({c['frames']} frames, {c['runs'][0]} + {c['runs'][1]} runs).")
+    for kind in ("culane", "tusimple"):
+        d2, d5, d10 = (headline(experiments, fig4.get(k) or "", kind) for k in ("diverse_2", "diverse_5", "diverse_10"))
+        if d2 and d5 and d10:
+            means = {"2": d2["mean"], "5": d5["mean"], "10": d10["mean"]}
+            top = max(means.values())
+            best = [k for k, v in means.items() if v == top]
+            verdict = "holds" if best == ["5"] else "does not hold" if "5" not in best else "not shown (a tie)"
+            checks.append(f"- {metric[kind]}: K_image = 5 is best among 2 / 5 / 10: **{verdict}** by the means "
+                          f"(best here: {' = '.join(best)}; no interval: this compares three runs at once).")
+        up, ours = headline(experiments, "target_only", kind), headline(experiments, "ours", kind)
         if up and ours:
-            checks.append(f"- {metric}: the target-trained upper bound is {100 * (up['mean'] - ours['mean']):+.1f} "
+            checks.append(f"- {metric[kind]}: the target-trained upper bound is {100 * (up['mean'] - ours['mean']):+.1f} "
                           "points from ours.")
-    checks = [c for c in checks if c]
     if not checks:
         return ""
     lines += checks
-    lines += ["", f"Targets: {cu or '–'} (CULane layout), {ts or '–'} (TuSimple layout). Statements are generated from "
-              "the means above; a difference smaller than the seeds' spread is reported as noise. The embedded "
-              "world is a stylised renderer and the generator a CPU-sized OASIS, so these numbers test the "
-              "framework, not the paper's absolute figures.", ""]
+    lines += ["", "Each difference is the mean over its runs' seeds; its interval comes from a paired bootstrap over "
+              "the test frames (2,000 resamples of the frames, the official totals recomputed on each, the same "
+              "frames for every run of both sides). The embedded world is a stylised renderer and the generator a "
+              "CPU-sized OASIS, so these numbers test the framework, not the paper's absolute figures.", ""]
     return "\n".join(lines)
 
 
 def write_report(runs: Sequence[dict[str, Any]], evaluation_paths: Sequence[str | Path], train_logs: dict[str, str],
                  out_tables: str | Path, table3: Sequence[str] = (), fig4: dict[str, str] | None = None,
-                 out_fig4: str | Path | None = None) -> dict[str, Any]:
+                 out_fig4: str | Path | None = None, seed: int = 0) -> tuple[dict[str, Any], list[dict[str, Any]]]:
     experiments = collect_metrics(runs, evaluation_paths, train_logs)
-    text = tables_markdown(experiments)
-    text += "\n" + ablation_markdown(experiments, table3, fig4 or {}) + "\n" + claims_paragraph(experiments, fig4)
+    stated = comparisons(runs, evaluation_paths, fig4, seed=seed)
+    text = tables_markdown(experiments) + "\n" + training_markdown(experiments)
+    text += "\n" + ablation_markdown(experiments, table3, fig4 or {}) + "\n" + claims_paragraph(experiments, stated, fig4)
     write_text(out_tables, text)
     if out_fig4 is not None:
         fig4_plot(experiments, fig4 or {}, out_fig4)
-    return experiments
+    return experiments, stated
+
+
+def training_markdown(experiments: dict[str, Any]) -> str:
+    """Budget and selection of every run: the same steps for every compared experiment."""
+    lines = ["## Training runs (budget and checkpoint selection)", "",
+             "| run | trained on | validated on | images | steps × batch | images seen | selected step (val F1) | "
+             "precision | train s |", "|---|---|---|---|---|---|---|---|---|"]
+    seen = set()
+    for targets in experiments.values():
+        for entry in targets.values():
+            for rid, r in entry["runs"].items():
+                if rid in seen:
+                    continue
+                seen.add(rid)
+                lines.append(f"| {rid} | {r['trained_on']} | {r['validated_on']} | {r['train_images']} | "
+                             f"{r['steps']} × {r['batch_size']} | {r['images_seen']} | {r['selected_step']} "
+                             f"({r['selected_val_f1']:.3f}) | {r['precision']}{' + NHWC' if r['channels_last'] else ''} | "
+                             f"{r['train_seconds']:.0f} |")
+    return "\n".join(lines) + "\n"

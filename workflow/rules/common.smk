@@ -5,6 +5,7 @@ from snakemake.utils import validate
 
 import hdlane
 from hdlane.config import config_hash
+from hdlane.experiments import check_experiments, evaluations, experiment_runs, image_k
 
 # Validate before anything reads the config; fills every default from the schema.
 validate(config, schema="../schemas/config.schema.yaml")
@@ -25,8 +26,13 @@ def lib_hash(*modules):
     return hdlane.source_hash(*modules)
 
 
+# Domain keys only the detector reads: editing them must not rerun the world, masks or photos.
+DETECTOR_DOMAIN_KEYS = ("cut_top",)
+
+
 def domain_config(wildcards):
-    return config["domains"][wildcards.domain]
+    domain = config["domains"][wildcards.domain]
+    return {k: v for k, v in domain.items() if k not in DETECTOR_DOMAIN_KEYS}
 
 
 def world_user_inputs(wildcards):
@@ -133,57 +139,52 @@ def selection_chunk_files(wildcards):
                   k=wildcards.k, chunk=range(N_SCENE_CHUNKS))
 
 
-def _image_k(exp):
-    return exp["K_image"] or config["surroundings"]["K_image"]
-
-
 def image_selection_sizes():
     """Every K_image a synthetic experiment with diverse images asks for (selected once per chunk)."""
-    ks = {_image_k(e) for e in config["experiments"].values() if e["train"] == "synthetic" and e["images"] == "diverse"}
+    ks = {image_k(config, e) for e in config["experiments"].values() if e["train"] == "synthetic" and e["images"] == "diverse"}
     return sorted(ks | {config["surroundings"]["K_image"]})
 
 
-def _runs():
-    """Every detector to train: one per experiment, training domain and seed."""
-    runs = []
-    for name in sorted(config["experiments"]):
-        exp = config["experiments"][name]
-        domains = TARGET_DOMAINS if exp["train"] == "target" else SOURCE_DOMAINS
-        for domain in domains:
-            for seed in exp["seeds"]:
-                runs.append({"id": f"{name}-{domain}-s{seed}", "experiment": name, "train_domain": domain,
-                             "seed": seed, "train": exp["train"], "scenes": exp["scenes"], "images": exp["images"],
-                             "K_image": _image_k(exp), "epochs": exp["epochs"] or config["detector"]["epochs"]})
-    return runs
-
-
-RUNS = _runs()
+# The experiment matrix lives in the library (hdlane.experiments), so it is tested without Snakemake.
+check_experiments(config)
+RUNS = experiment_runs(config)
 RUN_BY_ID = {r["id"]: r for r in RUNS}
-# (run, target) pairs scored: source- and synthetic-trained runs on every target, target-trained
-# runs on their own.
-EVALUATIONS = [
-    {**r, "target": t} for r in RUNS for t in TARGET_DOMAINS if r["train"] != "target" or r["train_domain"] == t
-]
+EVALUATIONS = evaluations(config, RUNS)
+
+
+def camera_of(domain):
+    """A domain's camera file, or None for a real dataset root (its cut is then the reference one)."""
+    return None if domain in REAL_TARGETS else f"results/world/{domain}/camera.yaml"
 
 
 def training_set_inputs(wildcards):
+    """Training data of a run and the validation split of its own training domain (never a test
+    split, never another domain's validation split)."""
     run = RUN_BY_ID[wildcards.run]
     d = run["train_domain"]
     if run["train"] == "source":
-        return {"photos": f"results/photos/{d}/photos.parquet", "frames": f"results/masks/{d}/frames.parquet"}
-    if run["train"] == "synthetic":
+        inputs = {"photos": f"results/photos/{d}/photos.parquet", "frames": f"results/masks/{d}/frames.parquet"}
+    elif run["train"] == "synthetic":
         inputs = {"scenes": f"results/surroundings/{d}/scenes.parquet",
                   "candidates": expand("results/surroundings/{d}/candidates/chunk{c}", d=d, c=range(N_SCENE_CHUNKS)),
-                  "frames": f"results/masks/{d}/frames.parquet"}
+                  "photos": f"results/photos/{d}/photos.parquet", "frames": f"results/masks/{d}/frames.parquet"}
         if run["images"] == "diverse":  # random images need no selection (and do not rerun with it)
             inputs["selected"] = f"results/surroundings/{d}/selected_images_K{run['K_image']}.parquet"
-        return inputs
-    return {"root": target_root_of(d)}
+    else:
+        inputs = {"root": target_root_of(d)}
+    camera = camera_of(d)
+    if camera:
+        inputs["camera"] = camera
+    return inputs
 
 
 def training_set_params(wildcards):
     run = RUN_BY_ID[wildcards.run]
-    spec = {"train": run["train"], "kind": config["domains"][run["train_domain"]]["kind"]}
+    spec = {"train": run["train"], "kind": config["domains"][run["train_domain"]]["kind"],
+            "cut_top": config["domains"][run["train_domain"]]["cut_top"],
+            "horizon_margin": config["detector"]["horizon_margin"],
+            "val_fraction": config["detector"]["source_val_fraction"],
+            "val_block": config["detector"]["source_val_block"], "val_seed": config["seed"]}
     if run["train"] == "synthetic":
         spec.update(scenes=run["scenes"], images=run["images"], K_image=run["K_image"], seed=run["seed"])
     return spec
@@ -194,22 +195,38 @@ def run_seed(wildcards):
 
 
 def detector_config(wildcards):
-    """The training config of a run (the experiment may set its own epochs)."""
-    cfg = {k: v for k, v in config["detector"].items() if k not in POSTPROCESS_KEYS + ("threads",)}
-    cfg["epochs"] = RUN_BY_ID[wildcards.run]["epochs"]
+    """The training config of a run (the experiment may set its own steps)."""
+    cfg = {k: v for k, v in config["detector"].items() if k not in POSTPROCESS_KEYS + NOT_TRAINING_KEYS}
+    cfg["steps"] = RUN_BY_ID[wildcards.run]["steps"]
     return cfg
 
 
 POSTPROCESS_KEYS = ("existence_threshold", "point_threshold", "blur", "lane_probability", "point_search",
                     "track_window")
+# Keys that shape the data or the job, not the training itself.
+NOT_TRAINING_KEYS = ("threads", "horizon_margin", "source_val_fraction", "source_val_block")
 
 
 def postprocess_config():
     return {k: config["detector"][k] for k in POSTPROCESS_KEYS}
 
 
+def target_cut_spec(wildcards):
+    return {"cut_top": config["domains"][wildcards.target]["cut_top"], "kind": target_kind(wildcards),
+            "horizon_margin": config["detector"]["horizon_margin"]}
+
+
+def target_camera(wildcards):
+    camera = camera_of(wildcards.target)
+    return {"camera": camera} if camera else {}
+
+
 def evaluation_files():
     return [f"results/evaluation/{e['id']}/{e['target']}.json" for e in EVALUATIONS]
+
+
+def error_analysis_files():
+    return [f"results/report/errors/{e['id']}/{e['target']}.json" for e in EVALUATIONS]
 
 
 def train_logs():
@@ -222,7 +239,8 @@ def target_kind(wildcards):
 
 def evaluation_runs():
     """Run records, in the order of evaluation_files(), passed to the report."""
-    return [{k: e[k] for k in ("id", "experiment", "train", "train_domain", "seed", "target")} for e in EVALUATIONS]
+    keys = ("id", "experiment", "train", "train_domain", "val_domain", "seed", "target")
+    return [{k: e[k] for k in keys} for e in EVALUATIONS]
 
 
 def surroundings_domains():

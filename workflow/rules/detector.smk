@@ -6,9 +6,10 @@ rule training_set:
         unpack(training_set_inputs),
     output:
         manifest="results/detector/{run}/train.parquet",
+        val="results/detector/{run}/val.parquet",
     params:
         spec=training_set_params,
-        lib=lib_hash("hdlane.detector.data"),
+        lib=lib_hash("hdlane.detector.sets"),
     log:
         "results/logs/training_set/{run}.log",
     threads: 1
@@ -23,12 +24,14 @@ rule training_set:
 rule train_detector:
     input:
         manifest="results/detector/{run}/train.parquet",
+        val="results/detector/{run}/val.parquet",
     output:
         model="results/detector/{run}/model.pt",
         summary="results/detector/{run}/train.json",
     params:
         cfg=detector_config,
         seed=run_seed,
+        post=postprocess_config(),
         checkpoints="results/detector/{run}/checkpoints",
         lib=lib_hash("hdlane.detector.train"),
     log:
@@ -47,12 +50,14 @@ rule train_detector:
 
 rule predict:
     input:
+        unpack(target_camera),
         model="results/detector/{run}/model.pt",
         target=target_root,
     output:
         predictions=directory("results/predictions/{run}/{target}"),
     params:
         kind=target_kind,
+        cut=target_cut_spec,
         post=postprocess_config(),
         lib=lib_hash("hdlane.detector.infer"),
     log:

@@ -1,4 +1,4 @@
-# Stage "evaluate": each (run, target) scored with the benchmark's own metric.
+# Stage "evaluate": each (run, target) scored with the benchmark's own metric, and its error analysis.
 
 
 rule evaluate:
@@ -19,3 +19,26 @@ rule evaluate:
         "../../envs/hdlane.yaml"
     script:
         "../scripts/evaluate.py"
+
+
+rule error_analysis:
+    input:
+        predictions="results/predictions/{run}/{target}",
+        target=target_root,
+    output:
+        summary="results/report/errors/{run}/{target}.json",
+        plot=report("results/report/errors/{run}/{target}.png", caption="../report/errors.rst", category="Errors"),
+        sheet=report("results/report/errors/{run}/{target}_frames.png", caption="../report/errors.rst",
+                     category="Errors"),
+    params:
+        kind=target_kind,
+        lib=lib_hash("hdlane.error_analysis"),
+    log:
+        "results/logs/error_analysis/{run}_{target}.log",
+    threads: 1
+    resources:
+        mem_mb=1500,
+    conda:
+        "../../envs/hdlane.yaml"
+    script:
+        "../scripts/error_analysis.py"

@@ -34,6 +34,7 @@ rule metrics:
         sheets="results/report/contact_sheets",
         selection=expand("results/report/{domain}_selection.json", domain=SOURCE_DOMAINS),
         evaluations=evaluation_files(),
+        errors=error_analysis_files(),
         train_logs=train_logs(),
         generator=generator_summaries(),
         surroundings=expand("results/report/{domain}_surroundings.json", domain=surroundings_domains()),

@@ -15,7 +15,8 @@ for d, g, s in zip(snakemake.params.surroundings_domains, snakemake.input.genera
     statistics[d]["generator"] = {"iterations": summary["iterations"], "history": summary["history"][-1:],
                                   "quality": read_json(s)}
 logs = dict(zip(snakemake.params.run_ids, snakemake.input.train_logs))
-experiments = write_report(snakemake.params.runs, list(snakemake.input.evaluations), logs, snakemake.output.tables,
-                           snakemake.params.table3, snakemake.params.fig4, snakemake.output.fig4)
-write_metrics(snakemake.output.metrics, statistics, experiments=experiments,
+experiments, stated = write_report(snakemake.params.runs, list(snakemake.input.evaluations), logs,
+                                   snakemake.output.tables, snakemake.params.table3, snakemake.params.fig4,
+                                   snakemake.output.fig4, seed=snakemake.params.seed)
+write_metrics(snakemake.output.metrics, statistics, experiments=experiments, comparisons=stated,
               metadata=run_metadata(snakemake.params.config_hash, snakemake.params.seed))

@@ -1,12 +1,27 @@
-"""Training sets: a manifest of (image, label mask, lane existence) rows, and the torch dataset.
+"""Training and validation sets of the detector, and the decoded-once image cache.
 
-A manifest (Parquet) has ``frame_id, image, label, exists`` with paths relative to the manifest's
-folder, so every experiment — source photos now, selected synthetic images later, a target's own
-training split for the upper bound — trains through the same code.
+A **training manifest** (Parquet) has ``frame_id, image, label, exists, cut_top`` with paths
+relative to the manifest's folder, so every experiment — source photos, selected synthetic images,
+a target's own training split for the upper bound — trains through the same code. ``cut_top`` is
+the fraction of the image height above the horizon that is cut away before resizing to the
+network input (CULane practice: the reference cuts 240 of 590 rows).
+
+A **validation manifest** has ``frame_id, image, lanes, gt_width, gt_height, cut_top``: the
+ground-truth lanes (JSON ``[[[x, y], ...], ...]`` in a ``gt_width`` x ``gt_height`` pixel frame)
+of the validation split *of the domain a run trains on* — held-out source frames for the source
+and every synthetic experiment, a target's ``val`` split for ``target_only``. The builders below
+read only validation files (``val_gt.txt`` / ``label_data_val.json`` / held-out source frames);
+nothing here can open a test list.
+
+Images are decoded, cropped and resized **once per training set** (:func:`load_cached`): a uint8
+array cache beside the manifest, keyed by the manifest's bytes, every image's size and mtime, the
+input size and the cut, so a changed manifest or image rebuilds it.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 import os
 from pathlib import Path
 
@@ -15,97 +30,237 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 
-from ..datasets.culane import read_train_list
+from ..datasets.culane import lines_name, read_lines_file, read_train_list
+from ..datasets.tusimple import read_labels
 from ..errors import InputError
-from ..io import read_image, read_table, write_table
+from ..io import atomic_path, read_image, read_table, write_table
 
 # Caffe-style BGR means of the reference ERFNet setup; inputs are (BGR - mean) / 255.
 BGR_MEAN = np.array([103.939, 116.779, 123.68], np.float32)
+N_SLOTS = 4
+CACHE_VERSION = 1
 
 
-def manifest_from_source(photos_index: str | Path, frames_path: str | Path, out: str | Path) -> int:
+# --- which source frames are held out -------------------------------------------------------------
+
+def source_val_frames(frame_ids: list[str], fraction: float, block: int, seed: int) -> set[str]:
+    """Held-out source frames: every k-th block of ``block`` consecutive frames (frame-id order =
+    drive order), with a seeded offset, so validation frames span the whole drive and a validation
+    frame's near-duplicate neighbours are mostly held out with it."""
+    if not 0.0 < fraction < 1.0:
+        raise InputError("detector.source_val_fraction", f"must be in (0, 1), got {fraction}")
+    ids = sorted(frame_ids)
+    n_blocks = int(np.ceil(len(ids) / block))
+    every = max(2, int(round(1.0 / fraction)))
+    # A small set still holds out one block (the offset wraps to the blocks there are).
+    offset = int(np.random.default_rng(seed).integers(every)) % min(every, n_blocks)
+    held = [b for b in range(n_blocks) if b % every == offset]
+    out = {fid for b in held for fid in ids[b * block:(b + 1) * block]}
+    if not out or len(out) == len(ids):
+        raise InputError("detector.source_val_fraction", f"leaves no frames to validate or train on ({len(ids)} frames)")
+    return out
+
+
+# --- training manifests --------------------------------------------------------------------------
+
+def _rel(path: Path, base_out: Path) -> str:
+    return os.path.relpath(path.resolve(), base_out.resolve())
+
+
+def _exists(slots) -> list[int]:
+    slots = set(int(s) for s in slots)
+    return [int(s in slots) for s in range(1, N_SLOTS + 1)]
+
+
+def manifest_from_source(photos_index: str | Path, frames_path: str | Path, out: str | Path, cut_top: float,
+                         val_fraction: float, val_block: int, val_seed: int) -> int:
+    """The source photos minus the held-out validation frames."""
     photos = read_table(photos_index, {"photo": "photo path", "mask": "mask path"}).to_pandas()
     frames = read_table(frames_path, {"slots": "lane slots"}).to_pandas().set_index("frame_id")
+    held = source_val_frames(list(photos["frame_id"]), val_fraction, val_block, val_seed)
     base_in, base_out = Path(photos_index).parent, Path(out).parent
-    rows = []
-    for r in photos.itertuples():
-        slots = set(frames.loc[r.frame_id, "slots"])
-        rows.append({"frame_id": r.frame_id,
-                     "image": os.path.relpath((base_in / r.photo).resolve(), base_out.resolve()),
-                     "label": os.path.relpath((base_in / r.mask).resolve(), base_out.resolve()),
-                     "exists": [int(s in slots) for s in (1, 2, 3, 4)]})
+    rows = [{"frame_id": r.frame_id, "image": _rel(base_in / r.photo, base_out), "label": _rel(base_in / r.mask, base_out),
+             "exists": _exists(frames.loc[r.frame_id, "slots"]), "cut_top": cut_top}
+            for r in photos.itertuples() if r.frame_id not in held]
     return _write(rows, out)
 
 
-def manifest_from_culane_list(root: str | Path, train_list: str | Path, out: str | Path) -> int:
+def manifest_from_culane_list(root: str | Path, train_list: str | Path, out: str | Path, cut_top: float) -> int:
     """From a CULane-layout ``train_gt.txt`` (``image label e1..e4``, paths relative to ``root``)."""
     root, base_out = Path(root), Path(out).parent
-    rows = []
-    for e in read_train_list(train_list):
-        image, label = root / e.image.lstrip("/"), root / e.label.lstrip("/")
-        rows.append({"frame_id": Path(e.image).stem, "image": os.path.relpath(image.resolve(), base_out.resolve()),
-                     "label": os.path.relpath(label.resolve(), base_out.resolve()), "exists": list(e.exists)})
+    rows = [{"frame_id": Path(e.image).stem, "image": _rel(root / e.image.lstrip("/"), base_out),
+             "label": _rel(root / e.label.lstrip("/"), base_out), "exists": list(e.exists), "cut_top": cut_top}
+            for e in read_train_list(train_list)]
     return _write(rows, out)
 
 
 def manifest_from_synthetic(scenes: str | Path, candidate_dirs: list[str | Path], selected: str | Path | None,
                             frames_path: str | Path, scene_set: str, images: str, k: int, seed: int,
-                            out: str | Path) -> int:
+                            out: str | Path, cut_top: float) -> int:
     """Painted candidates of a scene set (diverse or random scenes; diverse or random K images each),
-    labelled with their scene's lane mask."""
+    labelled with their scene's lane mask; painted with the source camera, so cut like it."""
     from ..surroundings import synthetic_training_rows
 
     frames = read_table(frames_path, {"slots": "lane slots"}).to_pandas().set_index("frame_id")
-    base_out = Path(out).parent.resolve()
-    rows = []
-    for r in synthetic_training_rows(scenes, candidate_dirs, selected, scene_set, images, k, seed):
-        slots = set(frames.loc[r["scene_id"], "slots"])
-        rows.append({"frame_id": r["frame_id"],
-                     "image": os.path.relpath(Path(r["image"]).resolve(), base_out),
-                     "label": os.path.relpath(Path(r["label"]).resolve(), base_out),
-                     "exists": [int(s in slots) for s in (1, 2, 3, 4)]})
+    base_out = Path(out).parent
+    rows = [{"frame_id": r["frame_id"], "image": _rel(Path(r["image"]), base_out),
+             "label": _rel(Path(r["label"]), base_out), "exists": _exists(frames.loc[r["scene_id"], "slots"]),
+             "cut_top": cut_top}
+            for r in synthetic_training_rows(scenes, candidate_dirs, selected, scene_set, images, k, seed)]
     return _write(rows, out)
 
 
-def _write(rows: list[dict], out: str | Path) -> int:
+def _write(rows: list[dict], out: str | Path, what: str = "training set") -> int:
     if not rows:
-        raise InputError(out, "training set would be empty")
-    table = pa.Table.from_pandas(pd.DataFrame(rows), preserve_index=False)
-    write_table(out, table)
+        raise InputError(out, f"{what} would be empty")
+    write_table(out, pa.Table.from_pandas(pd.DataFrame(rows), preserve_index=False))
     return len(rows)
 
 
-class LaneDataset:
-    """Images resized to the network input, labels with nearest-neighbour resizing; optional
-    rotation by up to ``rotation_deg`` (the paper's only augmentation)."""
+# --- validation manifests ------------------------------------------------------------------------
 
-    def __init__(self, manifest: str | Path, width: int, height: int, rotation_deg: float = 0.0):
-        table = read_table(manifest, {"image": "image path", "label": "label path", "exists": "lane flags"})
-        self.rows = table.to_pandas()
-        self.base = Path(manifest).parent
-        self.size = (width, height)
-        self.rotation = rotation_deg
+def _val_row(frame_id: str, image: Path, lanes: list[np.ndarray], gt_size: tuple[int, int], cut_top: float,
+             base_out: Path) -> dict:
+    return {"frame_id": frame_id, "image": _rel(image, base_out),
+            "lanes": json.dumps([np.asarray(l, float).round(3).tolist() for l in lanes]),
+            "gt_width": int(gt_size[0]), "gt_height": int(gt_size[1]), "cut_top": cut_top}
 
-    def __len__(self) -> int:
-        return len(self.rows)
 
-    def load(self, i: int, rng: np.random.Generator | None = None):
-        row = self.rows.iloc[i]
-        image = read_image(self.base / row["image"], cv2.IMREAD_COLOR)
-        label = read_image(self.base / row["label"], cv2.IMREAD_UNCHANGED)
-        if label.ndim != 2:
-            raise InputError(self.base / row["label"], "label mask must be single-channel")
-        image = cv2.resize(image, self.size, interpolation=cv2.INTER_AREA)
-        label = cv2.resize(label, self.size, interpolation=cv2.INTER_NEAREST)
-        if rng is not None and self.rotation > 0:
-            angle = rng.uniform(-self.rotation, self.rotation)
-            m = cv2.getRotationMatrix2D((self.size[0] / 2, self.size[1] / 2), angle, 1.0)
-            image = cv2.warpAffine(image, m, self.size, flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
-            label = cv2.warpAffine(label, m, self.size, flags=cv2.INTER_NEAREST, borderValue=255)
-        label = label.astype(np.int64)
-        label[(label > 4) & (label != 255)] = 0  # slots beyond 4 (a 5th TuSimple lane) are background
-        return to_input(image), label, np.asarray(row["exists"], np.float32)
+def _image_size(path: Path) -> tuple[int, int]:
+    image = read_image(path, cv2.IMREAD_COLOR)
+    return image.shape[1], image.shape[0]
+
+
+def val_from_source(photos_index: str | Path, frames_path: str | Path, camera_size: tuple[int, int], out: str | Path,
+                    cut_top: float, val_fraction: float, val_block: int, val_seed: int) -> int:
+    """The held-out source frames with their map-projected lanes (``.lines.txt``, camera pixels)."""
+    photos = read_table(photos_index, {"photo": "photo path"}).to_pandas()
+    frames = read_table(frames_path, {"lines": "lane file"}).to_pandas().set_index("frame_id")
+    held = source_val_frames(list(photos["frame_id"]), val_fraction, val_block, val_seed)
+    base_in, frames_dir, base_out = Path(photos_index).parent, Path(frames_path).parent, Path(out).parent
+    rows = [_val_row(r.frame_id, base_in / r.photo, read_lines_file(frames_dir / frames.loc[r.frame_id, "lines"]),
+                     camera_size, cut_top, base_out)
+            for r in photos.itertuples() if r.frame_id in held]
+    return _write(rows, out, "validation set")
+
+
+def val_from_culane(root: str | Path, val_list: str | Path, out: str | Path, cut_top: float) -> int:
+    """A CULane-layout validation list (``list/val_gt.txt``): images and their ``.lines.txt``."""
+    root, base_out = Path(root), Path(out).parent
+    rows = []
+    for e in read_train_list(val_list):
+        image = root / e.image.lstrip("/")
+        rows.append(_val_row(Path(e.image).stem, image, read_lines_file(root / lines_name(e.image).lstrip("/")),
+                             _image_size(image), cut_top, base_out))
+    return _write(rows, out, "validation set")
+
+
+def val_from_tusimple(root: str | Path, label_file: str | Path, out: str | Path, cut_top: float) -> int:
+    """A TuSimple-layout validation label file (``label_data_val.json``)."""
+    root, base_out = Path(root), Path(out).parent
+    rows = []
+    for f in read_labels(label_file):
+        lanes = [np.array([(x, y) for x, y in zip(lane, f.h_samples) if x >= 0], float) for lane in f.lanes]
+        image = root / f.raw_file
+        rows.append(_val_row(str(Path(f.raw_file).parent).replace("/", "_"), image, [l for l in lanes if len(l) >= 2],
+                             _image_size(image), cut_top, base_out))
+    return _write(rows, out, "validation set")
+
+
+
+def read_val_lanes(text: str) -> list[np.ndarray]:
+    return [np.asarray(l, float).reshape(-1, 2) for l in json.loads(text)]
+
+
+# --- crop, resize, cache -------------------------------------------------------------------------
+
+def crop_rows(height: int, cut_top: float) -> int:
+    """First image row the network sees."""
+    return int(round(float(cut_top) * height))
+
+
+def prepare_image(image: np.ndarray, size: tuple[int, int], cut_top: float) -> np.ndarray:
+    """Cut the rows above the horizon, resize to the network input (area filter)."""
+    return cv2.resize(image[crop_rows(image.shape[0], cut_top):], size, interpolation=cv2.INTER_AREA)
+
+
+def prepare_label(label: np.ndarray, size: tuple[int, int], cut_top: float, where: str | Path) -> np.ndarray:
+    if label.ndim != 2:
+        raise InputError(where, "label mask must be single-channel")
+    if label.dtype != np.uint8:
+        raise InputError(where, f"label mask must be 8-bit, got {label.dtype}")
+    bad = (label > N_SLOTS) & (label != 255)
+    if bad.any():
+        raise InputError(where, f"label values must be 0..{N_SLOTS} (or 255 = ignore); found {int(label[bad].max())}")
+    return cv2.resize(label[crop_rows(label.shape[0], cut_top):], size, interpolation=cv2.INTER_NEAREST)
+
+
+def _cache_key(manifest: Path, paths: list[Path], size: tuple[int, int], extra: str) -> str:
+    h = hashlib.sha256()
+    h.update(f"v{CACHE_VERSION} {size} {extra}\n".encode())
+    h.update(manifest.read_bytes())
+    for p in paths:
+        try:
+            st = p.stat()
+        except FileNotFoundError:
+            raise InputError(p, "image file does not exist") from None
+        h.update(f"{p} {st.st_size} {st.st_mtime_ns}\n".encode())
+    return h.hexdigest()[:20]
+
+
+def load_cached(manifest: str | Path, size: tuple[int, int], with_labels: bool,
+                cache_dir: str | Path | None = None) -> dict[str, np.ndarray]:
+    """Every image of a (training or validation) manifest, cropped and resized once, as uint8 arrays:
+    ``images`` (N, H, W, 3) BGR and, for training sets, ``labels`` (N, H, W). The cache file
+    (``<cache_dir>/<manifest stem>-<key>.npz``, default beside the manifest) is reused while its key
+    matches and replaced (old files removed) when the manifest or an image changes."""
+    manifest = Path(manifest)
+    cols = {"image": "image path", "cut_top": "crop fraction"}
+    if with_labels:
+        cols["label"] = "label path"
+    rows = read_table(manifest, cols).to_pandas()
+    base = manifest.parent
+    images = [base / p for p in rows["image"]]
+    labels = [base / p for p in rows["label"]] if with_labels else []
+    key = _cache_key(manifest, images + labels, size, str(with_labels))
+    cache_dir = Path(cache_dir) if cache_dir else base / "cache"
+    path = cache_dir / f"{manifest.stem}-{key}.npz"
+    if path.is_file():
+        with np.load(path) as data:
+            return {k: data[k] for k in data.files}
+    out = {"images": np.stack([prepare_image(read_image(p, cv2.IMREAD_COLOR), size, c)
+                               for p, c in zip(images, rows["cut_top"])])}
+    if with_labels:
+        out["labels"] = np.stack([prepare_label(read_image(p, cv2.IMREAD_UNCHANGED), size, c, p)
+                                  for p, c in zip(labels, rows["cut_top"])])
+    cache_dir.mkdir(parents=True, exist_ok=True)
+    for old in cache_dir.glob(f"{manifest.stem}-*.npz"):
+        old.unlink()
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as fh:
+            np.savez(fh, **out)
+    return out
 
 
 def to_input(image_bgr: np.ndarray) -> np.ndarray:
-    return ((image_bgr.astype(np.float32) - BGR_MEAN) / 255.0).transpose(2, 0, 1)
+    """(H, W, 3) or (N, H, W, 3) uint8 BGR -> float32 CHW / NCHW network input."""
+    x = (image_bgr.astype(np.float32) - BGR_MEAN) / 255.0
+    return x.transpose(2, 0, 1) if x.ndim == 3 else x.transpose(0, 3, 1, 2)
+
+
+FLIP_SLOTS = np.array([0, 4, 3, 2, 1] + [0] * 250 + [255], np.uint8)  # label lookup for a mirrored image
+
+
+def augment(image: np.ndarray, label: np.ndarray, exists: np.ndarray, rng: np.random.Generator,
+            rotation_deg: float, flip_probability: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rotation by up to ``rotation_deg`` (the paper's only augmentation) and, optionally, a
+    horizontal flip that also mirrors the slots (1 <-> 4, 2 <-> 3) so slot order stays left to right."""
+    h, w = label.shape
+    if rotation_deg > 0:
+        angle = rng.uniform(-rotation_deg, rotation_deg)
+        m = cv2.getRotationMatrix2D((w / 2, h / 2), angle, 1.0)
+        image = cv2.warpAffine(image, m, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
+        label = cv2.warpAffine(label, m, (w, h), flags=cv2.INTER_NEAREST, borderValue=255)
+    if flip_probability > 0 and rng.random() < flip_probability:
+        image, label, exists = image[:, ::-1], FLIP_SLOTS[label[:, ::-1]], exists[::-1]
+    return np.ascontiguousarray(image), np.ascontiguousarray(label), np.ascontiguousarray(exists)

@@ -1,12 +1,15 @@
 """Inference and post-processing to lane points, written in each benchmark's own format.
 
+The network sees the image below its cut (``cut_top``: the rows above the horizon are removed, as
+CULane's reference cut of 240 of 590 rows) resized to its input; output rows and columns map back
+linearly to the native resolution below the cut.
+
 Per lane slot whose existence probability exceeds ``existence_threshold``: its probability map
-(the slot's softmax output, or see :func:`lane_maps` for the ``argmax`` variant)
-(x 255) is box-blurred (``blur`` x ``blur``, the reference 9 x 9), and at each output row the arg-max
-column is kept when its value exceeds ``point_threshold`` x 255; a lane needs at least 2 points.
-The network sees the whole image resized to its input (no crop), so rows and columns map back
-linearly to the benchmark's native resolution. CULane rows are y = 589 - 20 m (m = 0..17);
-TuSimple rows are the label file's h_samples, with -2 where a lane has no point.
+(the slot's softmax output, or see :func:`lane_maps` for the ``argmax`` variant) (x 255) is
+box-blurred (``blur`` x ``blur``, the reference 9 x 9), and at each output row the arg-max column is
+kept when its value exceeds ``point_threshold`` x 255; a lane needs at least 2 points. CULane rows
+are y = 589 - 20 m (m = 0..17) below the cut; TuSimple rows are the label file's h_samples, with -2
+where a lane has no point.
 """
 
 from __future__ import annotations
@@ -21,17 +24,23 @@ import numpy as np
 from ..datasets import culane as culane_ds
 from ..datasets.tusimple import TuSimpleFrame, read_labels, write_predictions
 from ..io import atomic_dir, read_image
-from .data import to_input
-from .train import load_detector
+from .data import crop_rows, prepare_image, to_input
 
 CULANE_ROWS = [589 - 20 * m for m in range(18)]
+
+
+def sample_rows(height: int, cut_top: float, step: int = 20) -> list[int]:
+    """CULane's row rule for any image height: every ``step`` rows from the bottom up to the cut."""
+    cut = crop_rows(height, cut_top)
+    return [height - 1 - step * m for m in range((height - 1 - cut) // step + 1)]
 
 
 def lane_maps(prob: np.ndarray, mode: str) -> np.ndarray:
     """Per-slot lane probability maps (4, H, W). ``slot``: each slot's own softmax probability (the
     reference). ``argmax``: the lane probability 1 - p(background), given to the slot that is most
-    likely at that pixel — a small network that finds lanes but is unsure of their slot spreads
-    the probability over slots and would otherwise fall under every threshold."""
+    likely at that pixel — for a network that finds lanes but spreads their probability over slots
+    (each slot's own probability then stays under every threshold). It cannot invent slots the
+    network does not separate: with one dominant slot it returns one lane."""
     if mode == "slot":
         return prob[1:]
     lane = 1.0 - prob[0]
@@ -42,14 +51,18 @@ def lane_maps(prob: np.ndarray, mode: str) -> np.ndarray:
 def probabilities_to_lanes(prob: np.ndarray, exist: np.ndarray, rows: Sequence[float], native_w: int, native_h: int,
                            existence_threshold: float = 0.5, point_threshold: float = 0.3, blur: int = 9,
                            lane_probability: str = "slot", point_search: str = "row",
-                           track_window: float = 0.06) -> list[tuple[int, list[tuple[float, float]]]]:
-    """(slot, [(x, y) in native pixels]) for every detected lane; ``prob`` is (5, H, W) softmax.
+                           track_window: float = 0.06, cut_top: float = 0.0
+                           ) -> list[tuple[int, list[tuple[float, float]]]]:
+    """(slot, [(x, y) in native pixels]) for every detected lane; ``prob`` is (5, H, W) softmax of
+    the image below row ``cut_top`` x ``native_h``.
 
     ``point_search='row'`` takes each row's arg-max (the reference). ``'track'`` follows the lane
     from the bottom row up, searching each row only within ``track_window`` x map width of the
     previous point, so a map that mixes up slots far from the car cannot make the lane jump.
     """
     _, h, w = prob.shape
+    cut = crop_rows(native_h, cut_top)
+    span = native_h - cut
     maps = lane_maps(prob, lane_probability)
     window = max(2, int(round(track_window * w)))
     lanes = []
@@ -64,7 +77,9 @@ def probabilities_to_lanes(prob: np.ndarray, exist: np.ndarray, rows: Sequence[f
         previous = None
         for k in order:
             y = rows[k]
-            r = int(np.clip(round((y + 0.5) * h / native_h - 0.5), 0, h - 1))
+            if y < cut:
+                continue
+            r = int(np.clip(round((y + 0.5 - cut) * h / span - 0.5), 0, h - 1))
             lo, hi = (0, w) if point_search == "row" or previous is None else \
                 (max(previous - window, 0), min(previous + window + 1, w))
             x = lo + int(np.argmax(p[r, lo:hi]))
@@ -77,32 +92,70 @@ def probabilities_to_lanes(prob: np.ndarray, exist: np.ndarray, rows: Sequence[f
     return lanes
 
 
-def _forward(model, images: list[np.ndarray], size: tuple[int, int], device):
-    import torch
+class LanePredictor:
+    """A loaded detector with its input size, device, precision and memory layout, turning batches
+    of images into per-slot probabilities. Inference uses the speed-ups the run trained with."""
 
-    batch = np.stack([to_input(cv2.resize(im, size, interpolation=cv2.INTER_AREA)) for im in images])
-    with torch.no_grad():
-        seg, exist = model(torch.from_numpy(batch).to(device))
-        prob = torch.softmax(seg, dim=1)
-    return prob.cpu().numpy(), exist.cpu().numpy()
+    def __init__(self, model, cfg: dict[str, Any], device=None, precision: str | None = None,
+                 channels_last: bool | None = None, threads: int | None = None):
+        import torch
+
+        from ..registry import pick_device, resolve_precision
+
+        if threads:
+            torch.set_num_threads(max(1, threads))
+        self.device = device if device is not None else pick_device(cfg.get("device", "auto"))
+        self.precision = resolve_precision(precision or cfg.get("precision", "fp32"), self.device)
+        self.channels_last = cfg.get("channels_last", False) if channels_last is None else channels_last
+        self.size = (cfg["input_width"], cfg["input_height"])
+        self.model = model.to(self.device).eval()
+        if self.channels_last:
+            self.model = self.model.to(memory_format=torch.channels_last)
+
+    def probabilities(self, inputs_uint8: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(N, H, W, 3) uint8 BGR network inputs (already cut and resized) -> softmax (N, 5, H, W)
+        and existence (N, 4), float32."""
+        import torch
+
+        from ..registry import autocast
+
+        self.model.eval()  # the trainer validates with the model it trains: never batch statistics here
+        x = torch.from_numpy(to_input(inputs_uint8)).to(self.device)
+        if self.channels_last:
+            x = x.contiguous(memory_format=torch.channels_last)
+        with torch.no_grad(), autocast(self.device, self.precision):
+            seg, exist = self.model(x)
+        prob = torch.softmax(seg.float(), dim=1)
+        return prob.cpu().numpy(), exist.float().cpu().numpy()
+
+    def lanes(self, images: Sequence[np.ndarray], rows: Sequence[Sequence[float]], cut_top: float,
+              post: dict[str, Any], native_sizes: Sequence[tuple[int, int]] | None = None):
+        """Lanes of full native images (cut and resized here)."""
+        batch = np.stack([prepare_image(im, self.size, cut_top) for im in images])
+        sizes = native_sizes or [(im.shape[1], im.shape[0]) for im in images]
+        prob, exist = self.probabilities(batch)
+        return [probabilities_to_lanes(p, e, r, w, h, cut_top=cut_top, **post)
+                for p, e, r, (w, h) in zip(prob, exist, rows, sizes)]
+
+
+def load_predictor(model_path: str | Path, threads: int = 1) -> LanePredictor:
+    from .checkpoint import load_detector
+
+    model, cfg = load_detector(model_path)
+    return LanePredictor(model, cfg, threads=threads)
 
 
 def predict_culane(model_path: str | Path, root: str | Path, list_file: str | Path, out_dir: str | Path,
-                   post: dict[str, Any], batch: int = 8, threads: int = 1) -> int:
-    import torch
-
-    torch.set_num_threads(max(1, threads))
-    model, cfg = load_detector(model_path)
-    size = (cfg["input_width"], cfg["input_height"])
+                   post: dict[str, Any], cut_top: float, batch: int = 8, threads: int = 1) -> int:
+    predictor = load_predictor(model_path, threads)
     entries = culane_ds.read_list(list_file)
     root = Path(root)
     with atomic_dir(out_dir) as tmp:
         for start in range(0, len(entries), batch):
             chunk = entries[start:start + batch]
             images = [read_image(str(root) + e if e.startswith("/") else root / e, cv2.IMREAD_COLOR) for e in chunk]
-            prob, exist = _forward(model, images, size, "cpu")
-            for entry, image, p, e in zip(chunk, images, prob, exist):
-                lanes = probabilities_to_lanes(p, e, CULANE_ROWS, image.shape[1], image.shape[0], **post)
+            found = predictor.lanes(images, [CULANE_ROWS] * len(images), cut_top, post)
+            for entry, lanes in zip(chunk, found):
                 path = tmp / culane_ds.lines_name(entry).lstrip("/")
                 path.parent.mkdir(parents=True, exist_ok=True)
                 path.write_text(culane_ds.format_lines([np.array(pts) for _, pts in lanes]))
@@ -111,19 +164,15 @@ def predict_culane(model_path: str | Path, root: str | Path, list_file: str | Pa
 
 
 def predict_tusimple(model_path: str | Path, root: str | Path, label_file: str | Path, out_json: str | Path,
-                     post: dict[str, Any], threads: int = 1) -> int:
-    """TuSimple predictions with the measured per-image run time (ms) of network + post-processing."""
-    import torch
-
-    torch.set_num_threads(max(1, threads))
-    model, cfg = load_detector(model_path)
-    size = (cfg["input_width"], cfg["input_height"])
+                     post: dict[str, Any], cut_top: float, threads: int = 1) -> int:
+    """TuSimple predictions with the measured per-image run time (ms) of network + post-processing
+    (one image at a time, as the benchmark's run-time rule assumes)."""
+    predictor = load_predictor(model_path, threads)
     frames = []
     for gt in read_labels(label_file):
         image = read_image(Path(root) / gt.raw_file, cv2.IMREAD_COLOR)
         start = time.perf_counter()
-        prob, exist = _forward(model, [image], size, "cpu")
-        lanes = probabilities_to_lanes(prob[0], exist[0], gt.h_samples, image.shape[1], image.shape[0], **post)
+        lanes = predictor.lanes([image], [gt.h_samples], cut_top, post)[0]
         run_ms = (time.perf_counter() - start) * 1000.0
         out_lanes = []
         for _, pts in lanes:
@@ -132,3 +181,18 @@ def predict_tusimple(model_path: str | Path, root: str | Path, label_file: str |
         frames.append(TuSimpleFrame(gt.raw_file, out_lanes, run_time=round(run_ms, 2)))
     write_predictions(out_json, frames)
     return len(frames)
+
+
+def predict_target(kind: str, model_path: str | Path, root: str | Path, out_dir: str | Path, post: dict[str, Any],
+                   cut_spec: dict[str, Any], camera: str | Path | None = None, threads: int = 1) -> int:
+    """Predictions on a target's test split in its own format (a CULane ``.lines.txt`` tree, or
+    ``predictions.json`` for TuSimple) under ``out_dir``, cut as the target's camera says."""
+    from ..experiments import camera_cut
+
+    cut = camera_cut(cut_spec["cut_top"], kind, str(camera) if camera else None, cut_spec["horizon_margin"])
+    root = Path(root)
+    if kind == "culane":
+        return predict_culane(model_path, root, root / "list" / "test.txt", out_dir, post, cut, threads=threads)
+    with atomic_dir(out_dir) as tmp:
+        return predict_tusimple(model_path, root, root / "test_label.json", Path(tmp) / "predictions.json", post, cut,
+                                threads=threads)

@@ -1,13 +1,22 @@
-"""Training: SGD (or Adam) with a poly schedule on weighted cross-entropy + 0.1 x existence BCE.
+"""Training: a fixed number of optimizer steps on weighted cross-entropy + existence BCE, with
+checkpoint selection on the validation split of the training domain.
 
-Seeded (torch, numpy, order of samples, augmentation); progress is printed; a checkpoint with the
-model, optimizer state, epoch and the training config text is written after every epoch to
-``checkpoint_dir/<config hash>/latest.pt`` and training with the same config resumes from it. The final weights are written to the
-output (state dict + config), loadable with ``weights_only=True``.
+* **Budget.** Training length is ``steps`` optimizer steps of ``batch_size`` images, whatever the
+  size of the training set, so experiments that train on different data get the same budget.
+* **Schedule.** Linear warm-up over ``warmup_steps``, then poly decay (``poly_power``) to zero.
+* **Speed.** Every image is decoded, cut and resized once (``data.load_cached``); ``precision``
+  ``auto`` trains under bf16 autocast where the CPU / GPU computes bf16 natively (weights, loss and
+  batch-norm statistics stay fp32) and ``channels_last`` uses the NHWC layout oneDNN is fastest in.
+* **Selection.** Every ``val_every`` steps (and at the end) the model is scored on the validation
+  manifest (CULane F1 with the run's post-processing); ``model.pt`` holds the best-scoring weights,
+  ``train.json`` the step chosen and every score. No test split is ever read.
+* **Resume.** ``checkpoint_dir/<config hash>/latest.pt`` (model, optimizer, step, best weights,
+  history) is written at every validation; the same config resumes from it.
 """
 
 from __future__ import annotations
 
+import copy
 import json
 import time
 from pathlib import Path
@@ -17,15 +26,42 @@ import numpy as np
 
 from ..errors import InputError
 from ..io import atomic_path, write_json
-from ..registry import pick_device
+from ..registry import autocast, pick_device, resolve_precision
 from . import build_detector
-from .data import LaneDataset
+from .data import N_SLOTS, augment, load_cached, to_input
+from .infer import LanePredictor
+from .validate import ValidationSet
+
+
+def learning_rate(step: int, cfg: dict[str, Any]) -> float:
+    """Warm-up from lr/warmup to lr, then poly decay over the remaining steps."""
+    lr, total, warm = cfg["lr"], cfg["steps"], min(cfg["warmup_steps"], cfg["steps"] - 1)
+    if step < warm:
+        return lr * (step + 1) / warm
+    return lr * (1 - (step - warm) / max(1, total - warm)) ** cfg["poly_power"]
+
+
+def batch_indices(n: int, batch: int, step: int, seed: int) -> np.ndarray:
+    """Images of one step: consecutive slices of seeded per-epoch permutations (an epoch = one
+    pass over the set), so any step can be recomputed on resume."""
+    start = step * batch
+    out = []
+    while len(out) < batch:
+        epoch, pos = divmod(start + len(out), n)
+        order = np.random.default_rng([seed, epoch]).permutation(n)
+        out.extend(order[pos:pos + batch - len(out)].tolist())
+    return np.asarray(out)
+
+
+def class_weights(cfg: dict[str, Any]) -> list[float]:
+    return [cfg["background_weight"]] + [1.0] * N_SLOTS
 
 
 def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_model: str | Path,
-                   checkpoint_dir: str | Path, out_log: str | Path | None = None, threads: int = 1,
-                   stop_after_epochs: int | None = None) -> dict:
-    """Train (or resume) a detector. ``stop_after_epochs`` ends this call after that many epochs
+                   checkpoint_dir: str | Path, val_manifest: str | Path, post: dict[str, Any],
+                   out_log: str | Path | None = None, threads: int = 1, stop_after_steps: int | None = None) -> dict:
+    """Train (or resume) a detector for ``cfg['steps']`` steps; keep the weights that score best
+    on ``val_manifest``. ``stop_after_steps`` ends this call after that many steps of this call
     (checkpoint written, no final model), as a preempted job would; the next call resumes."""
     import torch
     from torch.nn import functional as F
@@ -33,18 +69,23 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
     torch.manual_seed(seed)
     torch.set_num_threads(max(1, threads))
     device = pick_device(cfg["device"])
-    width, height = cfg["input_width"], cfg["input_height"]
-    data = LaneDataset(manifest, width, height, cfg["rotation_deg"])
-    model = build_detector(cfg["name"], input_height=height, input_width=width, width=cfg["width"]).to(device)
+    precision = resolve_precision(cfg["precision"], device)
+    size = (cfg["input_width"], cfg["input_height"])
+    t0 = time.perf_counter()
+    data = load_cached(manifest, size, with_labels=True)
+    exists = np.stack(_exists_column(manifest)).astype(np.float32)
+    val = ValidationSet(val_manifest, size)
+    prep_seconds = time.perf_counter() - t0
+    model = build_detector(cfg["name"], input_height=size[1], input_width=size[0], width=cfg["width"]).to(device)
+    if cfg["channels_last"]:
+        model = model.to(memory_format=torch.channels_last)
     if cfg["optimizer"] == "sgd":  # the reference setup (it starts from ImageNet weights)
         optimizer = torch.optim.SGD(model.parameters(), lr=cfg["lr"], momentum=cfg["momentum"],
                                     weight_decay=cfg["weight_decay"])
     else:  # from scratch on a few hundred images, Adam converges within a CPU budget
         optimizer = torch.optim.Adam(model.parameters(), lr=cfg["lr"], weight_decay=cfg["weight_decay"])
-    class_weights = torch.tensor([cfg["background_weight"], 1.0, 1.0, 1.0, 1.0], device=device)
-    epochs, batch = cfg["epochs"], cfg["batch_size"]
-    steps_per_epoch = int(np.ceil(len(data) / batch))
-    total_steps = epochs * steps_per_epoch
+    weights = torch.tensor(class_weights(cfg), device=device)
+    steps, batch, n = cfg["steps"], cfg["batch_size"], len(exists)
     config_text = json.dumps({**cfg, "seed": seed}, sort_keys=True)
     # One checkpoint folder per training config: a changed config starts afresh, the same config
     # resumes where an interrupted job stopped.
@@ -52,75 +93,95 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
 
     checkpoint_dir = Path(checkpoint_dir) / config_hash(config_text)
     latest = checkpoint_dir / "latest.pt"
-    start_epoch, history = 0, []
+    start_step, history, best = 0, [], {"step": -1, "f1": -1.0, "state": None}
     if latest.is_file():
-        state = torch.load(latest, map_location=device, weights_only=True)
-        if state["config"] != config_text:
+        try:
+            state = torch.load(latest, map_location=device, weights_only=True)
+            saved_config = state["config"]
+        except Exception as exc:
+            raise InputError(latest, f"cannot resume from this checkpoint ({type(exc).__name__}); delete it "
+                                     "to start over") from None
+        if saved_config != config_text:
             raise InputError(latest, "checkpoint was made with another training config; delete it to start over")
         model.load_state_dict(state["model"])
         optimizer.load_state_dict(state["optimizer"])
-        start_epoch, history = int(state["epoch"]), json.loads(state["history"])
-        print(f"resuming from {latest} after epoch {start_epoch}", flush=True)
-    start_time = time.perf_counter()
-    images_seen = 0
-    for epoch in range(start_epoch, epochs):
-        if stop_after_epochs is not None and epoch - start_epoch >= stop_after_epochs:
-            return {"interrupted_after_epoch": epoch, "history": history}
+        start_step, history = int(state["step"]), json.loads(state["history"])
+        best = {"step": int(state["best_step"]), "f1": float(state["best_f1"]), "state": state["best_model"]}
+        torch.set_rng_state(state["torch_rng"])  # dropout continues as in an uninterrupted run
+        print(f"resuming from {latest} after step {start_step}", flush=True)
+    predictor = LanePredictor(model, cfg, device=device, precision=precision, channels_last=cfg["channels_last"])
+    start_time, seen, losses = time.perf_counter(), 0, []
+
+    def validate(step: int) -> None:
+        score = val.score(predictor, post)
         model.train()
-        rng = np.random.default_rng([seed, epoch])
-        order = rng.permutation(len(data))
-        losses = []
-        for step in range(steps_per_epoch):
-            it = epoch * steps_per_epoch + step
-            lr = cfg["lr"] * (1 - it / total_steps) ** cfg["poly_power"]
-            for group in optimizer.param_groups:
-                group["lr"] = lr
-            items = [data.load(int(i), rng) for i in order[step * batch:(step + 1) * batch]]
-            x = torch.from_numpy(np.stack([a for a, _, _ in items])).to(device)
-            y = torch.from_numpy(np.stack([b for _, b, _ in items])).to(device)
-            e = torch.from_numpy(np.stack([c for _, _, c in items])).to(device)
-            seg, exist = model(x)
-            loss = F.cross_entropy(seg, y, weight=class_weights, ignore_index=255) + \
-                cfg["existence_weight"] * F.binary_cross_entropy(exist, e)
-            optimizer.zero_grad()
-            loss.backward()
-            optimizer.step()
-            losses.append(loss.item())
-            images_seen += len(items)
-        history.append({"epoch": epoch + 1, "loss": float(np.mean(losses)), "lr": lr})
+        history.append({"step": step, "loss": float(np.mean(losses)) if losses else None,
+                        "lr": learning_rate(step - 1, cfg), "val": score})
+        if score["f1"] > best["f1"]:  # ties keep the earlier step
+            best.update(step=step, f1=score["f1"], state=copy.deepcopy(model.state_dict()))
         elapsed = time.perf_counter() - start_time
-        print(f"epoch {epoch + 1}/{epochs}: loss {history[-1]['loss']:.4f}, "
-              f"{images_seen / max(elapsed, 1e-9):.1f} images/s", flush=True)
+        print(f"step {step}/{steps}: loss {history[-1]['loss']:.4f}, val F1 {score['f1']:.3f} "
+              f"(P {score['precision']:.3f} R {score['recall']:.3f}), {seen / max(elapsed, 1e-9):.1f} images/s",
+              flush=True)
+        losses.clear()
         checkpoint_dir.mkdir(parents=True, exist_ok=True)
         with atomic_path(latest) as tmp:
-            torch.save({"model": model.state_dict(), "optimizer": optimizer.state_dict(), "epoch": epoch + 1,
-                        "config": config_text, "history": json.dumps(history)}, tmp)
+            torch.save({"model": model.state_dict(), "optimizer": optimizer.state_dict(), "step": step,
+                        "config": config_text, "history": json.dumps(history), "best_step": best["step"],
+                        "best_f1": best["f1"], "best_model": best["state"], "torch_rng": torch.get_rng_state()}, tmp)
+
+    model.train()
+    for step in range(start_step, steps):
+        if stop_after_steps is not None and step - start_step >= stop_after_steps:
+            return {"interrupted_after_step": step, "history": history}
+        lr = learning_rate(step, cfg)
+        for group in optimizer.param_groups:
+            group["lr"] = lr
+        rng = np.random.default_rng([seed, 1, step])
+        items = [augment(data["images"][i], data["labels"][i], exists[i], rng, cfg["rotation_deg"],
+                         cfg["flip_probability"]) for i in batch_indices(n, batch, step, seed)]
+        x = torch.from_numpy(to_input(np.stack([a for a, _, _ in items]))).to(device)
+        if cfg["channels_last"]:
+            x = x.contiguous(memory_format=torch.channels_last)
+        y = torch.from_numpy(np.stack([b for _, b, _ in items]).astype(np.int64)).to(device)
+        e = torch.from_numpy(np.stack([c for _, _, c in items])).to(device)
+        with autocast(device, precision):
+            seg, exist = model(x)
+        loss = F.cross_entropy(seg.float(), y, weight=weights, ignore_index=255) + \
+            cfg["existence_weight"] * F.binary_cross_entropy(exist.float(), e)
+        if not torch.isfinite(loss):
+            raise InputError(manifest, f"training loss became {loss.item()} at step {step + 1}; lower detector.lr "
+                                       "or use detector.precision: fp32")
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        optimizer.step()
+        losses.append(loss.item())
+        seen += len(items)
+        if (step + 1) % cfg["val_every"] == 0 or step + 1 == steps:
+            validate(step + 1)
+    train_seconds = time.perf_counter() - start_time
+    final = history[-1]
+    chosen = best["state"] if best["state"] is not None else model.state_dict()
     with atomic_path(out_model) as tmp:
-        torch.save({"model": model.state_dict(), "config": config_text, "epochs": epochs,
+        torch.save({"model": chosen, "config": config_text, "step": best["step"],
                     "history": json.dumps(history)}, tmp)
-    summary = {"images": len(data), "epochs": epochs, "history": history, "device": str(device),
-               "train_seconds": time.perf_counter() - start_time, "seed": seed}
+    summary = {"images": n, "steps": steps, "batch_size": batch, "images_seen": steps * batch,
+               "epochs_equivalent": steps * batch / n, "selected_step": best["step"], "selected_val": next(
+                   h["val"] for h in history if h["step"] == best["step"]), "final_val": final["val"],
+               "selection": "best validation F1 (IoU 0.5) on the training domain's validation split",
+               "val_frames": len(val), "history": history, "device": str(device), "precision": precision,
+               "channels_last": bool(cfg["channels_last"]), "threads": threads,
+               "train_seconds": train_seconds, "prepare_seconds": prep_seconds, "seed": seed}
     if out_log:
         write_json(out_log, summary)
     return summary
 
 
-def load_detector(path: str | Path, device: str = "cpu"):
-    """Load weights saved by :func:`train_detector` (``weights_only=True``) and rebuild the model."""
-    import torch
+def _exists_column(manifest: str | Path) -> list[np.ndarray]:
+    from ..io import read_table
 
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(path, "detector checkpoint does not exist")
-    try:
-        state = torch.load(path, map_location=device, weights_only=True)
-        cfg = json.loads(state["config"])
-    except Exception as exc:  # corrupt or foreign file
-        raise InputError(path, f"not a hdlane detector checkpoint ({exc})") from None
-    model = build_detector(cfg["name"], input_height=cfg["input_height"], input_width=cfg["input_width"],
-                           width=cfg["width"])
-    try:
-        model.load_state_dict(state["model"])
-    except RuntimeError as exc:
-        raise InputError(path, f"weights do not fit the configured detector ({str(exc).splitlines()[0]})") from None
-    return model.eval(), cfg
+    rows = read_table(manifest, {"exists": "lane flags"}).column("exists").to_pylist()
+    bad = [i for i, r in enumerate(rows) if len(r) != N_SLOTS]
+    if bad:
+        raise InputError(manifest, f"row {bad[0]}: exists needs {N_SLOTS} flags")
+    return [np.asarray(r, np.float32) for r in rows]

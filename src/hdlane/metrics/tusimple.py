@@ -90,11 +90,13 @@ def _json_lines(path: Path, failure: str) -> list[dict]:
     return out
 
 
-def evaluate_tusimple(pred_file: str | Path, gt_file: str | Path, derived_f1: bool = True) -> dict:
+def evaluate_tusimple(pred_file: str | Path, gt_file: str | Path, derived_f1: bool = True,
+                      per_frame: bool = False) -> dict:
     """Official Accuracy / FP / FN of a prediction file against a label file.
 
     Whole-file rejections use the official messages, with the file and line that caused them.
-    ``derived_f1`` adds the F1 some later papers compute from the rates (tp = 1 - FP,
+    ``per_frame`` adds ``per_frame``: ``[raw_file, accuracy, fp, fn]`` of every predicted frame (the
+    official totals are their sums over the GT frames). ``derived_f1`` adds the F1 some later papers compute from the rates (tp = 1 - FP,
     precision = tp / (tp + FP), recall = tp / (tp + FN)); it is not part of the official output.
     """
     pred_file, gt_file = Path(pred_file), Path(gt_file)
@@ -109,6 +111,7 @@ def evaluate_tusimple(pred_file: str | Path, gt_file: str | Path, derived_f1: bo
             raise InputError(gt_file, f"line {number}: needs raw_file, lanes and h_samples")
         gts[g["raw_file"]] = g
     accuracy = fp = fn = 0.0
+    frames = []
     for number, p in enumerate(preds, start=1):
         if not isinstance(p, dict) or not {"raw_file", "lanes", "run_time"} <= set(p):
             raise SubmissionError(pred_file, f"raw_file or lanes or run_time not in some predictions. (line {number})")
@@ -120,11 +123,14 @@ def evaluate_tusimple(pred_file: str | Path, gt_file: str | Path, derived_f1: bo
             a, f_p, f_n = bench(p["lanes"], g["lanes"], g["h_samples"], p["run_time"])
         except Exception:  # the official script maps every scoring failure to this message
             raise SubmissionError(pred_file, f"Format of lanes error. (line {number})") from None
+        frames.append([p["raw_file"], a, f_p, f_n])
         accuracy += a
         fp += f_p
         fn += f_n
     n = len(gts)
     out = {"accuracy": accuracy / n, "fp": fp / n, "fn": fn / n, "frames": n}
+    if per_frame:
+        out["per_frame"] = frames
     if derived_f1:
         tp = 1.0 - out["fp"]
         precision = tp / (tp + out["fp"]) if tp + out["fp"] else 0.0

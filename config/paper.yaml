@@ -1,0 +1,26 @@
+# The paper's full comparison, used on top of config/config.yaml:
+#   snakemake --cores N results/metrics.json --configfile config/paper.yaml
+# Adds Fig. 4's K_image ablation and runs every experiment with 3 seeds, so each difference in the
+# report carries a paired-bootstrap interval combined over seeds. On 2 CPU cores this is about
+# 25 detector runs (~2.5 min each); with a GPU, also raise the sizes below towards the paper's
+# (commented values: 768 x 256 masks and painted images, ERFNet width 1.0, 100 candidates).
+masks:
+  width: 384            # paper: 768
+  height: 128           # paper: 256
+detector:
+  width: 0.5            # paper: 1.0
+  input_width: 384      # paper: 768 (the image below the cut)
+  input_height: 96      # paper: 192
+surroundings:
+  n_candidates: 20      # paper: 100
+experiments:
+  source_only: {train: source, seeds: [0, 1, 2]}
+  target_only: {train: target, seeds: [0, 1, 2]}
+  random:      {train: synthetic, scenes: random,  images: random,  seeds: [0, 1, 2]}
+  scenes_only: {train: synthetic, scenes: diverse, images: random,  seeds: [0, 1, 2]}
+  images_only: {train: synthetic, scenes: random,  images: diverse, seeds: [0, 1, 2]}
+  ours:        {train: synthetic, scenes: diverse, images: diverse, seeds: [0, 1, 2]}
+  # Fig. 4: random 10 of the candidates vs diverse 2 / 5 (= ours) / 10, on the diverse scenes
+  fig4_random10:  {train: synthetic, scenes: diverse, images: random,  K_image: 10, seeds: [0, 1, 2]}
+  fig4_diverse2:  {train: synthetic, scenes: diverse, images: diverse, K_image: 2,  seeds: [0, 1, 2]}
+  fig4_diverse10: {train: synthetic, scenes: diverse, images: diverse, K_image: 10, seeds: [0, 1, 2]}

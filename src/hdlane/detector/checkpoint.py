@@ -1,0 +1,31 @@
+"""Loading a trained detector (``model.pt``: state dict + the training config text), with
+``weights_only=True``; kept apart from training so inference code does not hash the trainer."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from ..errors import InputError
+from . import build_detector
+
+
+def load_detector(path: str | Path, device: str = "cpu"):
+    """(model in eval mode, training config) of a file written by ``train_detector``."""
+    import torch
+
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(path, "detector checkpoint does not exist")
+    try:
+        state = torch.load(path, map_location=device, weights_only=True)
+        cfg = json.loads(state["config"])
+    except Exception as exc:  # corrupt, truncated or foreign file
+        raise InputError(path, f"not a hdlane detector checkpoint ({type(exc).__name__})") from None
+    model = build_detector(cfg["name"], input_height=cfg["input_height"], input_width=cfg["input_width"],
+                           width=cfg["width"])
+    try:
+        model.load_state_dict(state["model"])
+    except RuntimeError as exc:
+        raise InputError(path, f"weights do not fit the configured detector ({str(exc).splitlines()[0]})") from None
+    return model.eval(), cfg

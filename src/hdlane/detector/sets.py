@@ -1,0 +1,47 @@
+"""One entry point that builds a run's training manifest and its validation manifest from the
+inputs the workflow hands it, branching on the kind of training data here rather than in a script.
+
+The validation split is always the one *of the training domain*: held-out source frames for
+``source`` and ``synthetic`` runs, the target's own ``val`` split for ``target`` runs (CULane
+``list/val_gt.txt``, TuSimple ``label_data_val.json``). No test list is opened.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from ..camera import Camera
+from ..experiments import camera_cut
+from .data import (manifest_from_culane_list, manifest_from_source, manifest_from_synthetic, val_from_culane,
+                   val_from_source, val_from_tusimple)
+
+
+def validation_files(kind: str, root: str | Path) -> dict[str, Path]:
+    """The files of a target root a run may read: its training list and its validation split."""
+    root = Path(root)
+    if kind == "culane":
+        return {"train": root / "list" / "train_gt.txt", "val": root / "list" / "val_gt.txt"}
+    return {"train": root / "train_gt.txt", "val": root / "label_data_val.json"}
+
+
+def build_training_sets(spec: dict[str, Any], inputs: dict[str, Any], out_train: str | Path,
+                        out_val: str | Path) -> dict[str, int]:
+    camera = inputs.get("camera")
+    cut = camera_cut(spec["cut_top"], spec["kind"], camera, spec["horizon_margin"])
+    val_args = (spec["val_fraction"], spec["val_block"], spec["val_seed"])
+    if spec["train"] == "target":
+        files = validation_files(spec["kind"], inputs["root"])
+        n_train = manifest_from_culane_list(inputs["root"], files["train"], out_train, cut)
+        reader = val_from_culane if spec["kind"] == "culane" else val_from_tusimple
+        n_val = reader(inputs["root"], files["val"], out_val, cut)
+        return {"train": n_train, "val": n_val, "cut_top": cut}
+    if spec["train"] == "source":
+        n_train = manifest_from_source(inputs["photos"], inputs["frames"], out_train, cut, *val_args)
+    else:
+        n_train = manifest_from_synthetic(inputs["scenes"], inputs["candidates"], inputs.get("selected"),
+                                          inputs["frames"], spec["scenes"], spec["images"], spec["K_image"],
+                                          spec["seed"], out_train, cut)
+    cam = Camera.load(camera)
+    n_val = val_from_source(inputs["photos"], inputs["frames"], (cam.width, cam.height), out_val, cut, *val_args)
+    return {"train": n_train, "val": n_val, "cut_top": cut}

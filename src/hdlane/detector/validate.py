@@ -1,0 +1,41 @@
+"""Scoring a model on a validation manifest during training (checkpoint selection).
+
+The score is the CULane F1 (IoU 0.5, 30-px lanes, the official matching) of the predicted lanes
+against the validation lanes, each frame on its own ground-truth canvas, with the post-processing
+the run will be evaluated with. Only validation manifests are read (see ``data``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..io import read_table
+from ..metrics.culane import counts_at, match_frame
+from .data import load_cached, read_val_lanes
+from .infer import LanePredictor, probabilities_to_lanes, sample_rows
+
+
+class ValidationSet:
+    def __init__(self, manifest: str | Path, size: tuple[int, int], cache_dir: str | Path | None = None):
+        self.rows = read_table(manifest, {"lanes": "ground-truth lanes", "gt_width": "canvas width",
+                                          "gt_height": "canvas height", "cut_top": "crop fraction"}).to_pandas()
+        self.inputs = load_cached(manifest, size, with_labels=False, cache_dir=cache_dir)["images"]
+        self.gt = [read_val_lanes(t) for t in self.rows["lanes"]]
+
+    def __len__(self) -> int:
+        return len(self.rows)
+
+    def score(self, predictor: LanePredictor, post: dict[str, Any], batch: int = 16) -> dict[str, float]:
+        results = []
+        for start in range(0, len(self), batch):
+            prob, exist = predictor.probabilities(self.inputs[start:start + batch])
+            for k, (p, e) in enumerate(zip(prob, exist)):
+                row = self.rows.iloc[start + k]
+                w, h, cut = int(row["gt_width"]), int(row["gt_height"]), float(row["cut_top"])
+                lanes = probabilities_to_lanes(p, e, sample_rows(h, cut), w, h, cut_top=cut, **post)
+                results.append(match_frame(self.gt[start + k], [np.array(pts) for _, pts in lanes], w, h))
+        counts = counts_at(results, 0.5)
+        return {"f1": counts.f1, "precision": counts.precision, "recall": counts.recall, "tp": counts.tp,
+                "fp": counts.fp, "fn": counts.fn}

@@ -1,0 +1,107 @@
+"""The experiment matrix of a config: which detectors are trained, on what, validated on what, and
+scored on which targets. Snakemake's rules read it from here, so the matrix can be tested without
+running the workflow.
+
+* A **run** is one (experiment, training domain, seed): ``<experiment>-<domain>-s<seed>``.
+* Its **validation split** is that *of the domain it trains on*: the held-out source frames for
+  ``source`` and ``synthetic`` runs (painted images have no photos of their own; their labels come
+  from the source map), the target's own ``val`` split for ``target`` runs. Never a test split,
+  never another domain.
+* Its **budget** is ``steps`` optimizer steps of ``detector.batch_size`` images (the experiment's
+  ``steps``, else ``detector.steps``): the same for every experiment unless a config says otherwise,
+  so the training data is the only difference between the compared runs.
+* **Evaluations**: source and synthetic runs on every target, target runs on their own target.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from .errors import InputError
+
+# Reference cut heights of the real benchmarks (rows removed from the top / image height), used
+# for a dataset root that comes without a camera: CULane 240 of 590 (SCNN / ERFNet), TuSimple 160
+# of 720 (its first h_sample).
+REFERENCE_CUT = {"culane": 240 / 590, "tusimple": 160 / 720, "source": 0.0}
+
+
+def source_domains(config: dict[str, Any]) -> list[str]:
+    return sorted(d for d, c in config["domains"].items() if c["kind"] == "source")
+
+
+def target_domains(config: dict[str, Any]) -> list[str]:
+    return sorted(d for d, c in config["domains"].items() if c["kind"] != "source")
+
+
+def image_k(config: dict[str, Any], exp: dict[str, Any]) -> int:
+    return exp["K_image"] or config["surroundings"]["K_image"]
+
+
+def experiment_runs(config: dict[str, Any]) -> list[dict[str, Any]]:
+    """Every detector to train, in a fixed order."""
+    sources, targets = source_domains(config), target_domains(config)
+    if len(sources) != 1:
+        raise InputError("domains", f"needs exactly one domain of kind 'source', found {len(sources)}")
+    runs = []
+    for name in sorted(config["experiments"]):
+        exp = config["experiments"][name]
+        domains = targets if exp["train"] == "target" else sources
+        for domain in domains:
+            val_domain = domain if exp["train"] == "target" else sources[0]
+            for seed in exp["seeds"]:
+                runs.append({"id": f"{name}-{domain}-s{seed}", "experiment": name, "train_domain": domain,
+                             "val_domain": val_domain, "val_kind": config["domains"][val_domain]["kind"],
+                             "seed": seed, "train": exp["train"], "scenes": exp["scenes"], "images": exp["images"],
+                             "K_image": image_k(config, exp), "steps": exp["steps"] or config["detector"]["steps"]})
+    return runs
+
+
+def evaluations(config: dict[str, Any], runs: list[dict[str, Any]] | None = None) -> list[dict[str, Any]]:
+    """(run, target) pairs scored."""
+    runs = experiment_runs(config) if runs is None else runs
+    return [{**r, "target": t} for r in runs for t in target_domains(config)
+            if r["train"] != "target" or r["train_domain"] == t]
+
+
+def check_experiments(config: dict[str, Any]) -> None:
+    """What the config alone decides, checked before any job runs (names the key)."""
+    n_cand = config["surroundings"]["n_candidates"]
+    for name, exp in config["experiments"].items():
+        if exp["train"] == "synthetic" and image_k(config, exp) > n_cand:
+            raise InputError(f"experiments.{name}.K_image",
+                             f"{image_k(config, exp)} images per scene but surroundings.n_candidates is {n_cand}")
+
+
+def cut_fraction(spec: float | str, kind: str, horizon_row: float | None, image_height: int | None,
+                 margin: float) -> float:
+    """The share of the image height cut from the top before the detector sees it.
+
+    ``spec`` a number: taken as given. ``auto`` with a camera: its flat-ground horizon row minus
+    ``margin`` x height (hills and camera pitch put lanes a little above the flat horizon).
+    ``auto`` without a camera (a real dataset root): the benchmark's reference cut."""
+    if spec != "auto":
+        value = float(spec)
+    elif horizon_row is None or image_height is None:
+        value = REFERENCE_CUT[kind]
+    else:
+        value = horizon_row / image_height - margin
+    return float(min(max(value, 0.0), 0.9))
+
+
+def camera_cut(spec: float | str, kind: str, camera_path: str | None, margin: float) -> float:
+    """:func:`cut_fraction` from a camera file (or none)."""
+    if spec != "auto" or not camera_path:
+        return cut_fraction(spec, kind, None, None, margin)
+    from .camera import Camera
+
+    camera = Camera.load(camera_path)
+    return cut_fraction(spec, kind, horizon_row(camera), camera.height, margin)
+
+
+def horizon_row(camera, distance_m: float = 1.0e5) -> float:
+    """Image row of the flat-ground horizon straight ahead: a ground point ``distance_m`` ahead of
+    the vehicle, projected with the camera's pose and distortion."""
+    import numpy as np
+
+    point = camera.vehicle_to_camera(np.array([[distance_m, 0.0, 0.0]]))
+    return float(camera.project(point)[0, 1])

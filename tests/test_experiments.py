@@ -1,0 +1,174 @@
+"""The experiment matrix, the model-selection and budget rules, paired bootstrap intervals, and the
+error analysis."""
+
+import json
+import shutil
+
+import cv2
+import numpy as np
+import pytest
+
+from conftest import ROOT
+from hdlane.config import load_config
+from hdlane.datasets import culane as culane_ds
+from hdlane.detector.sets import build_training_sets
+from hdlane.error_analysis import analyse_errors, geometric_slots
+from hdlane.errors import InputError
+from hdlane.experiments import camera_cut, check_experiments, cut_fraction, evaluations, experiment_runs
+from hdlane.io import read_table
+from hdlane.results import paired_bootstrap
+
+
+def _config(**overrides):
+    return load_config(ROOT / "config" / "config.yaml", overrides or None)
+
+
+def test_every_run_validates_on_its_own_training_domain():
+    config = _config()
+    runs = experiment_runs(config)
+    assert {r["experiment"] for r in runs} == set(config["experiments"])
+    for r in runs:
+        if r["train"] == "target":
+            assert r["val_domain"] == r["train_domain"] and r["val_kind"] == config["domains"][r["train_domain"]]["kind"]
+        else:
+            assert r["val_domain"] == "source" and r["val_kind"] == "source"
+    # target-trained runs are scored on their own target only; the others on every target
+    pairs = {(e["id"], e["target"]) for e in evaluations(config, runs)}
+    assert ("target_only-culane-s0", "tusimple") not in pairs and ("target_only-culane-s0", "culane") in pairs
+    assert {("ours-source-s0", "culane"), ("ours-source-s0", "tusimple")} <= pairs
+
+
+def test_equal_budget_unless_an_experiment_says_otherwise():
+    config = _config()
+    steps = {r["id"]: r["steps"] for r in experiment_runs(config)}
+    assert set(steps.values()) == {config["detector"]["steps"]}  # source (540 photos), target (200), painted (300)
+    changed = _config(experiments={"ours": {"steps": 7}})
+    steps = {r["experiment"]: r["steps"] for r in experiment_runs(changed)}
+    assert steps.pop("ours") == 7 and set(steps.values()) == {config["detector"]["steps"]}
+
+
+def test_k_image_above_the_candidates_fails_before_any_job_naming_the_key():
+    config = _config(experiments={"big": {"train": "synthetic", "K_image": 50}})
+    with pytest.raises(InputError, match=r"experiments.big.K_image.*n_candidates is 20"):
+        check_experiments(config)
+
+
+def test_cut_comes_from_the_camera_or_the_benchmark_reference(tmp_path):
+    assert cut_fraction("auto", "culane", None, None, 0.06) == pytest.approx(240 / 590)
+    assert cut_fraction("auto", "tusimple", None, None, 0.06) == pytest.approx(160 / 720)
+    assert cut_fraction(0.25, "culane", 300.0, 590, 0.06) == 0.25
+    camera = tmp_path / "camera.yaml"
+    camera.write_text("image_width: 1640\nimage_height: 590\nfx: 1171.08\nfy: 1171.08\ncx: 820\ncy: 295\n"
+                      "camera_to_vehicle:\n  translation_m: [1.5, 0, 1.45]\n  rotation_deg: {roll: 0, pitch: 2.0, yaw: 0}\n")
+    # pitch 2 deg down: the horizon is f * tan(2 deg) = 40.9 px above the principal row
+    assert camera_cut("auto", "culane", str(camera), 0.0) == pytest.approx((295 - 1171.08 * np.tan(np.radians(2))) / 590,
+                                                                          abs=1e-3)
+    assert camera_cut("auto", "culane", str(camera), 0.06) == pytest.approx(camera_cut("auto", "culane", str(camera), 0) - 0.06)
+
+
+def _culane_root(root, n=(6, 3, 4), size=(328, 118)):
+    """A CULane-layout root with train / val / test frames; lanes as .lines.txt, labels as PNG."""
+    rng = np.random.default_rng(0)
+    w, h = size
+    splits = {}
+    for split, count in zip(("train", "val", "test"), n):
+        entries = []
+        for i in range(count):
+            entry = f"/driver_{split}/clip/{i:05d}.jpg"
+            img = rng.normal(90, 10, (h, w, 3)).clip(0, 255).astype(np.uint8)
+            label = np.zeros((h, w), np.uint8)
+            lanes = []
+            for slot, x0 in enumerate((0.2 * w, 0.4 * w, 0.6 * w, 0.8 * w), start=1):
+                pts = np.array([[x0 + rng.uniform(-3, 3), h - 1], [w / 2, h * 0.45]])
+                cv2.line(img, tuple(pts[0].astype(int)), tuple(pts[1].astype(int)), (230, 230, 230), 2)
+                cv2.line(label, tuple(pts[0].astype(int)), tuple(pts[1].astype(int)), slot, 3)
+                lanes.append(np.stack([np.linspace(pts[0, 0], pts[1, 0], 6), np.linspace(pts[0, 1], pts[1, 1], 6)], 1))
+            path = root / entry.lstrip("/")
+            path.parent.mkdir(parents=True, exist_ok=True)
+            cv2.imwrite(str(path), img)
+            culane_ds.write_lines_file(root / culane_ds.lines_name(entry).lstrip("/"), lanes)
+            lab = root / "laneseg_label_w16" / entry.lstrip("/").replace(".jpg", ".png")
+            lab.parent.mkdir(parents=True, exist_ok=True)
+            cv2.imwrite(str(lab), label)
+            entries.append(entry)
+        splits[split] = entries
+    (root / "list").mkdir(parents=True, exist_ok=True)
+    for split in ("train", "val"):
+        culane_ds.write_train_list(root / "list" / f"{split}_gt.txt", [
+            culane_ds.TrainEntry(e, "/laneseg_label_w16" + e.replace(".jpg", ".png"), (1, 1, 1, 1)) for e in splits[split]])
+    culane_ds.write_list(root / "list" / "test.txt", splits["test"])
+    return splits
+
+
+def test_a_target_run_reads_its_train_and_val_splits_and_never_the_test_split(tmp_path):
+    root = tmp_path / "CULane"
+    splits = _culane_root(root)
+    # Take the test split away entirely: building the sets must not notice.
+    shutil.rmtree(root / "driver_test")
+    (root / "list" / "test.txt").unlink()
+    spec = {"train": "target", "kind": "culane", "cut_top": "auto", "horizon_margin": 0.06, "val_fraction": 0.1,
+            "val_block": 10, "val_seed": 0}
+    counts = build_training_sets(spec, {"root": str(root)}, tmp_path / "run" / "train.parquet",
+                                 tmp_path / "run" / "val.parquet")
+    assert counts == {"train": 6, "val": 3, "cut_top": pytest.approx(240 / 590)}
+    train = read_table(tmp_path / "run" / "train.parquet").to_pandas()
+    val = read_table(tmp_path / "run" / "val.parquet").to_pandas()
+    assert all("driver_train" in p for p in train["image"]) and all("driver_val" in p for p in val["image"])
+    assert set(val["gt_width"]) == {328} and set(val["gt_height"]) == {118}
+    first = json.loads(val["lanes"].iloc[0])
+    assert len(first) == 4 and len(first[0]) == 6
+
+
+def test_paired_bootstrap_interval_excludes_zero_only_for_a_real_difference():
+    rng = np.random.default_rng(0)
+    n = 200
+
+    def culane(tp_rate, seed):
+        r = np.random.default_rng(seed)
+        frames = [[f"f{i}", "normal", 4, 4, int(r.binomial(4, tp_rate))] for i in range(n)]
+        tp = sum(f[4] for f in frames)
+        return {"kind": "culane", "frames": frames, "total": {"f1": tp / (4 * n)}}
+
+    better = [culane(0.8, s) for s in (1, 2)]
+    worse = [culane(0.6, s) for s in (3, 4)]
+    same = [culane(0.6, s) for s in (5, 6)]
+    real = paired_bootstrap(better, worse, n_boot=500)
+    assert real["excludes_zero"] and real["low"] > 0 and 0.15 < real["diff"] < 0.25
+    assert real["runs"] == [2, 2] and real["frames"] == n
+    noise = paired_bootstrap(same, worse, n_boot=500)
+    assert not noise["excludes_zero"] and noise["low"] < 0 < noise["high"]
+    # frames are paired by name, whatever their order
+    shuffled = [{**worse[0], "frames": [worse[0]["frames"][i] for i in rng.permutation(n)]}]
+    assert paired_bootstrap(better[:1], shuffled, n_boot=200)["diff"] == pytest.approx(
+        paired_bootstrap(better[:1], worse[:1], n_boot=200)["diff"])
+    tus = lambda acc: {"kind": "tusimple", "frames": [[f"c/{i}/20.jpg", acc + 0.01 * (i % 3), 0.0, 0.0] for i in range(50)]}  # noqa: E731
+    assert paired_bootstrap([tus(0.9)], [tus(0.9)])["diff"] == 0.0
+    with pytest.raises(ValueError, match="same test frames"):
+        paired_bootstrap(better[:1], [{**worse[0], "frames": worse[0]["frames"][:10]}])
+
+
+def test_geometric_slots_number_lanes_left_to_right_from_the_centre():
+    lanes = [np.array([[x, 580.0], [800, 300]]) for x in (100, 600, 1000, 1500, 1630)]
+    assert geometric_slots(lanes, 1640) == ["1", "2", "3", "4", "outer"]
+    assert geometric_slots(lanes[1:3], 1640) == ["2", "3"]
+
+
+def test_error_analysis_counts_missed_and_false_lanes_and_draws_the_worst_frames(tmp_path):
+    root = tmp_path / "CULane"
+    splits = _culane_root(root, n=(0, 0, 3), size=(1640, 590))
+    pred = tmp_path / "pred"
+    for k, entry in enumerate(splits["test"]):
+        gt = culane_ds.read_lines_file(root / culane_ds.lines_name(entry).lstrip("/"))
+        keep = gt[1:3] if k == 0 else gt  # frame 0: only the ego lanes found
+        extra = [np.array([[50.0, 589], [60, 400]])] if k == 1 else []  # frame 1: one false lane
+        culane_ds.write_lines_file(pred / culane_ds.lines_name(entry).lstrip("/"), keep + extra)
+    summary = analyse_errors("culane", root, pred, tmp_path / "e.json", tmp_path / "e.png", tmp_path / "sheet.png",
+                             title="test", per_group=1)
+    assert summary["gt_lanes"] == 12 and summary["predicted_lanes"] == 11 and summary["false_lanes"] == 1
+    assert summary["recall_per_slot"]["1"] == pytest.approx(2 / 3) and summary["recall_per_slot"]["2"] == 1.0
+    assert summary["lane_counts"]["rows_gt_columns_pred"][4][2] == 1
+    assert summary["worst"][0]["frame"] == splits["test"][0] and summary["worst"][0]["tp"] == 2
+    assert sum(summary["matched_iou_histogram"]["counts"]) == 10
+    sheet = cv2.imread(str(tmp_path / "sheet.png"))
+    assert sheet is not None and sheet.shape[1] >= 400
+    assert (tmp_path / "e.png").stat().st_size > 5000
