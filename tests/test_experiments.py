@@ -141,6 +141,11 @@ def test_paired_bootstrap_interval_excludes_zero_only_for_a_real_difference():
     shuffled = [{**worse[0], "frames": [worse[0]["frames"][i] for i in rng.permutation(n)]}]
     assert paired_bootstrap(better[:1], shuffled, n_boot=200)["diff"] == pytest.approx(
         paired_bootstrap(better[:1], worse[:1], n_boot=200)["diff"])
+    # seeds that disagree widen the interval: runs are resampled as well as frames
+    spread = paired_bootstrap([culane(0.9, 7), culane(0.5, 8)], [culane(0.7, 9), culane(0.7, 10)], n_boot=500)
+    tight = paired_bootstrap([culane(0.7, 7), culane(0.7, 8)], [culane(0.7, 9), culane(0.7, 10)], n_boot=500)
+    assert spread["runs_resampled"] and not spread["excludes_zero"]
+    assert spread["high"] - spread["low"] > 2 * (tight["high"] - tight["low"])
     tus = lambda acc: {"kind": "tusimple", "frames": [[f"c/{i}/20.jpg", acc + 0.01 * (i % 3), 0.0, 0.0] for i in range(50)]}  # noqa: E731
     assert paired_bootstrap([tus(0.9)], [tus(0.9)])["diff"] == 0.0
     with pytest.raises(ValueError, match="same test frames"):

@@ -97,14 +97,24 @@ def paired_bootstrap(results_a: Sequence[dict[str, Any]], results_b: Sequence[di
     rng = np.random.default_rng(seed)
     idx = rng.integers(0, len(names), size=(n_boot, len(names)))
     full = np.arange(len(names))[None, :]
-    side = lambda ts, ix: np.mean([headline_of_samples(kind, t, ix) for t in ts], axis=0)  # noqa: E731
     ta, tb = tables[:len(results_a)], tables[len(results_a):]
-    boot = side(ta, idx) - side(tb, idx)
-    diff = float((side(ta, full) - side(tb, full))[0])
+
+    def side(ts: list[np.ndarray]) -> np.ndarray:
+        """(B,) the side's headline on each resample: frames resampled, and where the side has
+        several seeds its runs resampled too, so the interval also covers training noise."""
+        per_run = np.stack([headline_of_samples(kind, t, idx) for t in ts])  # (runs, B)
+        if len(ts) == 1:
+            return per_run[0]
+        pick = rng.integers(0, len(ts), size=(len(ts), n_boot))
+        return np.take_along_axis(per_run, pick, axis=0).mean(axis=0)
+
+    boot = side(ta) - side(tb)
+    mean = lambda ts: float(np.mean([headline_of_samples(kind, t, full)[0] for t in ts]))  # noqa: E731
+    diff = mean(ta) - mean(tb)
     low, high = np.quantile(boot, [(1 - level) / 2, 1 - (1 - level) / 2])
     return {"diff": diff, "low": float(low), "high": float(high), "level": level, "n_boot": n_boot,
             "frames": len(names), "runs": [len(results_a), len(results_b)],
-            "excludes_zero": bool(low > 0 or high < 0)}
+            "runs_resampled": len(ta) > 1 or len(tb) > 1, "excludes_zero": bool(low > 0 or high < 0)}
 
 
 # Comparisons the report states, (a, b, claim): a - b > 0 is the paper's claim.
@@ -206,7 +216,11 @@ def ablation_markdown(experiments: dict[str, Any], table3: Sequence[str], fig4: 
             lines.append("| " + " | ".join([e] + cells) + " |")
         lines.append("")
     points = [(label.replace("_", " "), e) for label, e in fig4.items() if e in experiments]
-    if points:
+    if len(points) < 2:
+        lines += ["## Fig. 4 — images kept per scene", "",
+                  "Not run by this config (it needs at least two of `report.fig4`'s experiments); "
+                  "`--configfile config/paper.yaml` adds them.", ""]
+    else:
         lines += ["## Fig. 4 — images kept per scene (random 10 of the candidates vs diverse 2 / 5 / 10)", "",
                   "| selection | experiment | CULane Total F1 | TuSimple Acc |", "|---|---|---|---|"]
         for label, e in points:
@@ -226,6 +240,15 @@ def fig4_plot(experiments: dict[str, Any], fig4: dict[str, str], out: str | Path
 
     labels = [label for label, e in fig4.items() if e in experiments]
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.4))
+    if len(labels) < 2:  # the default config leaves the ablation to config/paper.yaml
+        fig.text(0.5, 0.5, "Fig. 4 was not run by this config: --configfile config/paper.yaml adds its experiments",
+                 ha="center", va="center")
+        for ax in axes:
+            ax.set_axis_off()
+        with atomic_path(out) as tmp:
+            fig.savefig(tmp, format="png", dpi=110)
+        plt.close(fig)
+        return
     for ax, kind, title in zip(axes, ("culane", "tusimple"), ("CULane-like: total F1 (%)", "TuSimple-like: accuracy (%)")):
         means, sds = [], []
         for label in labels:
@@ -279,10 +302,15 @@ def claims_paragraph(experiments: dict[str, Any], stated: Sequence[dict[str, Any
     if not checks:
         return ""
     lines += checks
+    single = any(c["runs"] == [1, 1] for c in stated)
     lines += ["", "Each difference is the mean over its runs' seeds; its interval comes from a paired bootstrap over "
               "the test frames (2,000 resamples of the frames, the official totals recomputed on each, the same "
-              "frames for every run of both sides). The embedded world is a stylised renderer and the generator a "
-              "CPU-sized OASIS, so these numbers test the framework, not the paper's absolute figures.", ""]
+              "frames for every run of both sides; where a side has several seeds its runs are resampled too)."
+              + (" With one run per side an interval covers the test frames only, not the seed-to-seed spread of "
+                 "training: a difference that holds with one seed may not hold with another "
+                 "(`config/paper.yaml` runs three)." if single else "")
+              + " The embedded world is a stylised renderer and the generator a CPU-sized OASIS, so these numbers "
+              "test the framework, not the paper's absolute figures.", ""]
     return "\n".join(lines)
 
 
