@@ -1,10 +1,13 @@
-"""ERFNet training and inference throughput on this machine's CPU.
+"""ERFNet training and inference throughput on this machine: fp32 vs bf16 autocast, NCHW vs NHWC.
 
-    python benchmarks/detector_throughput.py [--threads 2]
+    python benchmarks/detector_throughput.py [--threads 1] [--steps 12] [--batch 4] [--paper]
 
-Times training steps (forward + backward + SGD/Adam step, batch 8) and inference (batch 8, no
-grad) at the default CPU configuration (width 0.5, 384 x 128) and at the paper's (width 1.0,
-768 x 256), on random inputs (throughput does not depend on the pixels).
+Each row times training steps (forward under the precision's autocast, fp32 loss, backward, Adam
+step — what ``hdlane.detector.train`` runs) and inference (no grad, softmax, as
+``LanePredictor.probabilities``) at the default CPU configuration (width 0.5, 384 x 96 below the
+horizon cut, training batch 4 as the default config or ``--batch``, inference batch 8), on random inputs
+(throughput does not depend on the pixels). ``--paper`` adds width 1.0 at 768 x 192. bf16 rows
+are skipped where the CPU has no native bf16 (``precision: auto`` then trains in fp32).
 """
 
 from __future__ import annotations
@@ -16,43 +19,81 @@ import torch
 from torch.nn import functional as F
 
 from hdlane.detector import build_detector
+from hdlane.registry import autocast, resolve_precision
+
+
+def _time(fn, steps: int) -> float:
+    fn()  # warm-up: oneDNN picks its kernels on the first call
+    fn()
+    start = time.perf_counter()
+    for _ in range(steps):
+        fn()
+    return (time.perf_counter() - start) / steps
+
+
+def measure(width: float, h: int, w: int, precision: str, channels_last: bool, batch: int, steps: int):
+    device = torch.device("cpu")
+    torch.manual_seed(0)
+    model = build_detector("erfnet", input_height=h, input_width=w, width=width)
+    if channels_last:
+        model = model.to(memory_format=torch.channels_last)
+    opt = torch.optim.Adam(model.parameters(), lr=1e-3)
+    x = torch.randn(batch, 3, h, w)
+    if channels_last:
+        x = x.contiguous(memory_format=torch.channels_last)
+    y = torch.randint(0, 5, (batch, h, w))
+    e = torch.rand(batch, 4)
+    weights = torch.tensor([0.4, 1, 1, 1, 1.0])
+
+    def train_step():
+        with autocast(device, precision):
+            seg, exist = model(x)
+        loss = F.cross_entropy(seg.float(), y, weight=weights) + 0.1 * F.binary_cross_entropy(exist.float(), e)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+
+    model.train()
+    train = batch / _time(train_step, steps)
+    xi = torch.randn(8, 3, h, w)
+    if channels_last:
+        xi = xi.contiguous(memory_format=torch.channels_last)
+    model.eval()
+
+    def infer():
+        with torch.no_grad(), autocast(device, precision):
+            seg, _ = model(xi)
+        torch.softmax(seg.float(), dim=1)
+
+    inference = 8 / _time(infer, steps)
+    return train, inference, sum(p.numel() for p in model.parameters())
 
 
 def main() -> None:
     parser = argparse.ArgumentParser()
-    parser.add_argument("--threads", type=int, default=2)
-    parser.add_argument("--steps", type=int, default=6)
+    parser.add_argument("--threads", type=int, default=1, help="torch threads (the default config trains with 1)")
+    parser.add_argument("--steps", type=int, default=12)
+    parser.add_argument("--batch", type=int, default=4, help="training batch (the default config: 4)")
+    parser.add_argument("--paper", action="store_true", help="also the paper's width 1.0 at 768 x 192")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    torch.manual_seed(0)
-    print(f"torch {torch.__version__}, {args.threads} threads, batch 8\n")
-    print("| configuration | parameters | train images/s | inference images/s |")
-    print("|---|---|---|---|")
-    for name, width, h, w in (("CPU default", 0.5, 128, 384), ("paper", 1.0, 256, 768)):
-        model = build_detector("erfnet", input_height=h, input_width=w, width=width)
-        opt = torch.optim.Adam(model.parameters(), lr=1e-3)
-        x = torch.randn(8, 3, h, w)
-        y = torch.randint(0, 5, (8, h, w))
-        e = torch.rand(8, 4)
-        model.train()
-        for i in range(args.steps + 1):
-            if i == 1:
-                start = time.perf_counter()
-            seg, exist = model(x)
-            loss = F.cross_entropy(seg, y) + 0.1 * F.binary_cross_entropy(exist, e)
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
-        train = 8 * args.steps / (time.perf_counter() - start)
-        model.eval()
-        with torch.no_grad():
-            model(x)
-            start = time.perf_counter()
-            for _ in range(args.steps):
-                model(x)
-        infer = 8 * args.steps / (time.perf_counter() - start)
-        n = sum(p.numel() for p in model.parameters())
-        print(f"| {name}: width {width}, {w} x {h} | {n / 1e6:.2f}M | {train:.1f} | {infer:.1f} |")
+    native = resolve_precision("auto", torch.device("cpu")) == "bf16"
+    print(f"torch {torch.__version__}, {args.threads} thread(s), native bf16: {native}; training batch {args.batch}, "
+          "inference batch 8\n")
+    print("| configuration | precision | layout | train images/s | × fp32 NCHW | inference images/s | × fp32 NCHW |")
+    print("|---|---|---|---|---|---|---|")
+    configs = [("CPU default", 0.5, 96, 384)] + ([("paper", 1.0, 192, 768)] if args.paper else [])
+    for name, width, h, w in configs:
+        base = None
+        for precision in ("fp32", "bf16"):
+            if precision == "bf16" and not native:
+                continue
+            for channels_last in (False, True):
+                train, inference, n = measure(width, h, w, precision, channels_last, args.batch, args.steps)
+                base = base or (train, inference)
+                print(f"| {name}: width {width}, {w} × {h}, {n / 1e6:.2f}M params | {precision} | "
+                      f"{'NHWC' if channels_last else 'NCHW'} | {train:.1f} | {train / base[0]:.2f} | "
+                      f"{inference:.1f} | {inference / base[1]:.2f} |", flush=True)
 
 
 if __name__ == "__main__":
