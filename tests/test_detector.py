@@ -191,6 +191,17 @@ def test_cache_is_reused_and_rebuilt_when_the_manifest_or_an_image_changes(tmp_p
     assert changed["images"][0].max() == 0 and list((tmp_path / "cache").glob("*.npz")) != [rebuilt]
 
 
+def test_a_damaged_cache_is_rebuilt(tmp_path):
+    manifest, _ = _lane_set(tmp_path, n=3)
+    first = load_cached(manifest, (96, 32), with_labels=True)
+    (cached,) = (tmp_path / "cache").glob("*.npz")
+    cached.write_bytes(cached.read_bytes()[:100])  # as after a disk fault
+    again = load_cached(manifest, (96, 32), with_labels=True)
+    assert (again["images"] == first["images"]).all() and (again["labels"] == first["labels"]).all()
+    with np.load(cached) as data:
+        assert set(data.files) == {"images", "labels"}
+
+
 def test_cut_and_resize_follow_the_manifest(tmp_path):
     manifest, _ = _lane_set(tmp_path, n=2)
     table = pd.read_parquet(manifest)

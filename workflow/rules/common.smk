@@ -17,6 +17,10 @@ TARGET_DOMAINS = [d for d in DOMAINS if config["domains"][d]["kind"] != "source"
 REAL_TARGETS = [d for d in TARGET_DOMAINS if config["domains"][d]["benchmark"]["root"]]
 RENDERED_DOMAINS = [d for d in DOMAINS if d not in REAL_TARGETS]
 RENDERED_TARGETS = [d for d in TARGET_DOMAINS if d not in REAL_TARGETS]
+# The source masks -> photos -> generator -> synthesis -> image selection chain is the run's
+# critical path (the painted-image experiments wait for it); its rules go first when cores are free,
+# so the target-trained detectors fill the other core while the generator trains.
+CRITICAL_PATH = 1
 N_MASK_CHUNKS = config["masks"]["n_chunks"]
 N_SCENE_CHUNKS = config["surroundings"]["n_chunks"]
 

@@ -17,6 +17,7 @@ rule train_generator:
         "results/logs/train_generator/{domain}.log",
     benchmark:
         "results/benchmarks/train_generator/{domain}.tsv"
+    priority: CRITICAL_PATH
     threads: config["generator"]["threads"]
     resources:
         mem_mb=4000,

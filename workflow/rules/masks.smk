@@ -16,6 +16,7 @@ rule masks_chunk:
         "results/logs/masks_chunk/{domain}_{chunk}.log",
     benchmark:
         "results/benchmarks/masks_chunk/{domain}_{chunk}.tsv"
+    priority: CRITICAL_PATH
     threads: 1
     resources:
         mem_mb=2000,
@@ -35,6 +36,7 @@ rule masks_merge:
         lib=lib_hash("hdlane.masks"),
     log:
         "results/logs/masks_merge/{domain}.log",
+    priority: CRITICAL_PATH
     threads: 1
     resources:
         mem_mb=1000,

@@ -16,6 +16,7 @@ rule photos_plan:
         "results/logs/photos_plan/{domain}.log",
     benchmark:
         "results/benchmarks/photos_plan/{domain}.tsv"
+    priority: CRITICAL_PATH
     threads: 1
     resources:
         mem_mb=2000,
@@ -42,6 +43,7 @@ rule photos_chunk:
         "results/logs/photos_chunk/{domain}_{chunk}.log",
     benchmark:
         "results/benchmarks/photos_chunk/{domain}_{chunk}.tsv"
+    priority: CRITICAL_PATH
     threads: 1
     resources:
         mem_mb=3000,
@@ -62,6 +64,7 @@ rule source_photos:
         lib=lib_hash("hdlane.photos"),
     log:
         "results/logs/source_photos/{domain}.log",
+    priority: CRITICAL_PATH
     threads: 1
     resources:
         mem_mb=1000,

@@ -13,6 +13,7 @@ rule eigenlanes:
         lib=lib_hash("hdlane.structure"),
     log:
         "results/logs/eigenlanes/{domain}.log",
+    priority: CRITICAL_PATH
     threads: 1
     resources:
         mem_mb=1000,
@@ -37,6 +38,7 @@ rule scene_distance_block:
         "results/logs/scene_distance_block/{domain}_{block}.log",
     benchmark:
         "results/benchmarks/scene_distance_block/{domain}_{block}.tsv"
+    priority: CRITICAL_PATH
     threads: 1
     resources:
         mem_mb=4000,
@@ -60,6 +62,7 @@ rule select_scenes:
         lib=lib_hash("hdlane.structure"),
     log:
         "results/logs/select_scenes/{domain}.log",
+    priority: CRITICAL_PATH
     threads: 1
     resources:
         mem_mb=4000,

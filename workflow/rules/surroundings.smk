@@ -16,6 +16,7 @@ rule select_random_scenes:
         lib=lib_hash("hdlane.structure"),
     log:
         "results/logs/select_random_scenes/{domain}.log",
+    priority: CRITICAL_PATH
     threads: 1
     resources:
         mem_mb=1000,
@@ -37,6 +38,7 @@ rule surroundings_scenes:
         lib=lib_hash("hdlane.surroundings"),
     log:
         "results/logs/surroundings_scenes/{domain}.log",
+    priority: CRITICAL_PATH
     threads: 1
     resources:
         mem_mb=500,
@@ -61,6 +63,7 @@ rule synthesize:
         "results/logs/synthesize/{domain}_{chunk}.log",
     benchmark:
         "results/benchmarks/synthesize/{domain}_{chunk}.tsv"
+    priority: CRITICAL_PATH
     threads: 1
     resources:
         mem_mb=2000,
@@ -83,6 +86,7 @@ rule image_similarity:
         "results/logs/image_similarity/{domain}_{chunk}.log",
     benchmark:
         "results/benchmarks/image_similarity/{domain}_{chunk}.tsv"
+    priority: CRITICAL_PATH
     threads: 1
     resources:
         mem_mb=3000,
@@ -103,6 +107,7 @@ rule select_images:
         lib=lib_hash("hdlane.surroundings"),
     log:
         "results/logs/select_images/{domain}_K{k}_{chunk}.log",
+    priority: CRITICAL_PATH
     threads: 1
     resources:
         mem_mb=500,
@@ -121,6 +126,7 @@ rule selected_images:
         lib=lib_hash("hdlane.surroundings"),
     log:
         "results/logs/selected_images/{domain}_K{k}.log",
+    priority: CRITICAL_PATH
     threads: 1
     resources:
         mem_mb=500,

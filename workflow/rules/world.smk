@@ -16,6 +16,7 @@ rule world:
         "results/logs/world/{domain}.log",
     benchmark:
         "results/benchmarks/world/{domain}.tsv"
+    priority: CRITICAL_PATH
     threads: 1
     resources:
         mem_mb=2000,

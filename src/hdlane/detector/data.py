@@ -23,6 +23,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import zipfile
 from pathlib import Path
 
 import cv2
@@ -226,8 +227,11 @@ def load_cached(manifest: str | Path, size: tuple[int, int], with_labels: bool,
     cache_dir = Path(cache_dir) if cache_dir else base / "cache"
     path = cache_dir / f"{manifest.stem}-{key}.npz"
     if path.is_file():
-        with np.load(path) as data:
-            return {k: data[k] for k in data.files}
+        try:
+            with np.load(path) as data:
+                return {k: data[k] for k in data.files}
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:  # a damaged cache is rebuilt
+            print(f"{path}: unreadable cache ({type(exc).__name__}), rebuilding it", flush=True)
     out = {"images": np.stack([prepare_image(read_image(p, cv2.IMREAD_COLOR), size, c)
                                for p, c in zip(images, rows["cut_top"])])}
     if with_labels:
