@@ -24,9 +24,9 @@ import cv2
 import numpy as np
 
 from .datasets import culane as culane_ds
-from .datasets.tusimple import read_labels, read_predictions
+from .datasets.tusimple import lane_points, read_labels, read_predictions
 from .io import atomic_path, read_image, write_json, write_png
-from .metrics.culane import lane_iou, official_assignment, rasterize_lane
+from .metrics.culane import match_frame
 
 SLOT_NAMES = ("1", "2", "3", "4", "outer")
 IOU_BINS = np.linspace(0.0, 1.0, 21)
@@ -52,18 +52,6 @@ def geometric_slots(lanes: list[np.ndarray], width: int) -> list[str]:
     return names
 
 
-def match_lanes(gt: list[np.ndarray], pred: list[np.ndarray], width: int, height: int,
-                lane_width: int = 30) -> tuple[np.ndarray, np.ndarray]:
-    """(IoU of each GT lane's assigned prediction or -1, index of that prediction or -1)."""
-    if not gt or not pred:
-        return np.full(len(gt), -1.0), np.full(len(gt), -1, int)
-    g = [rasterize_lane(np.asarray(l, float), width, height, lane_width) for l in gt]
-    p = [rasterize_lane(np.asarray(l, float), width, height, lane_width) for l in pred]
-    sim = np.array([[lane_iou(a, b) for b in p] for a in g])
-    assign = official_assignment(sim)
-    return np.array([sim[i, j] if j >= 0 else -1.0 for i, j in enumerate(assign)]), np.asarray(assign, int)
-
-
 def _frames(kind: str, target_root: Path, predictions: Path) -> tuple[list[tuple[str, Path, list, list]], tuple[int, int]]:
     """(name, image, GT lanes, predicted lanes) of every test frame, and the canvas size."""
     out = []
@@ -76,13 +64,10 @@ def _frames(kind: str, target_root: Path, predictions: Path) -> tuple[list[tuple
         return out, (1640, 590)
     preds = {p.raw_file: p for p in read_predictions(predictions / "predictions.json")}
 
-    def points(lane, h_samples):
-        return np.array([(x, y) for x, y in zip(lane, h_samples) if x >= 0], float).reshape(-1, 2)
-
     for g in read_labels(target_root / "test_label.json"):
-        gt = [l for l in (points(l, g.h_samples) for l in g.lanes) if len(l) >= 2]
+        gt = [l for l in (lane_points(l, g.h_samples) for l in g.lanes) if len(l) >= 2]
         p = preds.get(g.raw_file)
-        pred = [l for l in (points(l, g.h_samples) for l in (p.lanes if p else [])) if len(l) >= 2]
+        pred = [l for l in (lane_points(l, g.h_samples) for l in (p.lanes if p else [])) if len(l) >= 2]
         out.append((g.raw_file, target_root / g.raw_file, gt, pred))
     return out, (1280, 720)
 
@@ -105,7 +90,7 @@ def analyse_errors(kind: str, target_root: str | Path, predictions: str | Path, 
     ious, ranked = [], []
     false_lanes = 0
     for name, image, gt, pred in frames:
-        matched, assign = match_lanes(gt, pred, width, height)
+        matched = match_frame(gt, pred, width, height).matched_iou
         tp_mask = matched > iou
         tp = int(tp_mask.sum())
         for slot, hit in zip(geometric_slots(gt, width), tp_mask):

@@ -86,6 +86,7 @@ def _photo_entries(kind: str, plan_path: str | Path, source_index: str | Path | 
     """(frame id, image path, category, [(slot, points (n, 2))] or a mask path) of a domain's photos."""
     import json
 
+    from .datasets.tusimple import lane_points
     from .photos import TUSIMPLE_H_SAMPLES, culane_entry, tusimple_raw_file
 
     plan = read_table(plan_path).to_pandas()
@@ -105,7 +106,7 @@ def _photo_entries(kind: str, plan_path: str | Path, source_index: str | Path | 
             lanes = [np.asarray(l, float).reshape(-1, 2) for l in gt]
         else:
             image = Path(target_root) / tusimple_raw_file(row)
-            lanes = [np.array([[x, y] for x, y in zip(l, TUSIMPLE_H_SAMPLES) if x >= 0], float) for l in gt]
+            lanes = [lane_points(l, TUSIMPLE_H_SAMPLES) for l in gt]
         out.append((row["frame_id"], image, row["category"] if row["split"] == "test" else f"{row['split']}",
                     list(zip(slots or range(1, len(lanes) + 1), lanes))))
     return out

@@ -5,14 +5,15 @@ from snakemake.utils import validate
 
 import hdlane
 from hdlane.config import config_hash
-from hdlane.experiments import check_experiments, evaluations, experiment_runs, image_k
+from hdlane.experiments import (check_experiments, evaluations, experiment_runs, image_k, source_domains,
+                                target_domains)
 
 # Validate before anything reads the config; fills every default from the schema.
 validate(config, schema="../schemas/config.schema.yaml")
 
 DOMAINS = sorted(config["domains"])
-SOURCE_DOMAINS = [d for d in DOMAINS if config["domains"][d]["kind"] == "source"]
-TARGET_DOMAINS = [d for d in DOMAINS if config["domains"][d]["kind"] != "source"]
+SOURCE_DOMAINS = source_domains(config)
+TARGET_DOMAINS = target_domains(config)
 # Targets given as a real dataset root are read, not rendered.
 REAL_TARGETS = [d for d in TARGET_DOMAINS if config["domains"][d]["benchmark"]["root"]]
 RENDERED_DOMAINS = [d for d in DOMAINS if d not in REAL_TARGETS]

@@ -24,6 +24,13 @@ class TuSimpleFrame:
     run_time: float | None = None
 
 
+def lane_points(lane: Sequence[float], h_samples: Sequence[float]):
+    """A lane given as x per h_sample (negative = absent) as an (n, 2) array of (x, y) points."""
+    import numpy as np
+
+    return np.array([(x, y) for x, y in zip(lane, h_samples) if x >= 0], float).reshape(-1, 2)
+
+
 def _load_lines(path: Path) -> list[tuple[int, Any]]:
     if not path.is_file():
         raise InputError(path, "file does not exist")

@@ -32,7 +32,7 @@ import pandas as pd
 import pyarrow as pa
 
 from ..datasets.culane import lines_name, read_lines_file, read_train_list
-from ..datasets.tusimple import read_labels
+from ..datasets.tusimple import lane_points, read_labels
 from ..errors import InputError
 from ..io import atomic_path, read_image, read_table, write_table
 
@@ -161,7 +161,7 @@ def val_from_tusimple(root: str | Path, label_file: str | Path, out: str | Path,
     root, base_out = Path(root), Path(out).parent
     rows = []
     for f in read_labels(label_file):
-        lanes = [np.array([(x, y) for x, y in zip(lane, f.h_samples) if x >= 0], float) for lane in f.lanes]
+        lanes = [lane_points(lane, f.h_samples) for lane in f.lanes]
         image = root / f.raw_file
         rows.append(_val_row(str(Path(f.raw_file).parent).replace("/", "_"), image, [l for l in lanes if len(l) >= 2],
                              _image_size(image), cut_top, base_out))
@@ -212,14 +212,21 @@ def _cache_key(manifest: Path, paths: list[Path], size: tuple[int, int], extra: 
 def load_cached(manifest: str | Path, size: tuple[int, int], with_labels: bool,
                 cache_dir: str | Path | None = None) -> dict[str, np.ndarray]:
     """Every image of a (training or validation) manifest, cropped and resized once, as uint8 arrays:
-    ``images`` (N, H, W, 3) BGR and, for training sets, ``labels`` (N, H, W). The cache file
+    ``images`` (N, H, W, 3) BGR and, for training sets, ``labels`` (N, H, W) plus the lane flags
+    ``exists`` (N, 4) float32 (read from the manifest, not cached). The cache file
     (``<cache_dir>/<manifest stem>-<key>.npz``, default beside the manifest) is reused while its key
     matches and replaced (old files removed) when the manifest or an image changes."""
     manifest = Path(manifest)
     cols = {"image": "image path", "cut_top": "crop fraction"}
     if with_labels:
-        cols["label"] = "label path"
+        cols.update(label="label path", exists="lane flags")
     rows = read_table(manifest, cols).to_pandas()
+    flags = {}
+    if with_labels:
+        bad = [i for i, r in enumerate(rows["exists"]) if len(r) != N_SLOTS]
+        if bad:
+            raise InputError(manifest, f"row {bad[0]}: exists needs {N_SLOTS} flags")
+        flags["exists"] = np.stack([np.asarray(r, np.float32) for r in rows["exists"]])
     base = manifest.parent
     images = [base / p for p in rows["image"]]
     labels = [base / p for p in rows["label"]] if with_labels else []
@@ -229,7 +236,7 @@ def load_cached(manifest: str | Path, size: tuple[int, int], with_labels: bool,
     if path.is_file():
         try:
             with np.load(path) as data:
-                return {k: data[k] for k in data.files}
+                return {**{k: data[k] for k in data.files}, **flags}
         except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:  # a damaged cache is rebuilt
             print(f"{path}: unreadable cache ({type(exc).__name__}), rebuilding it", flush=True)
     out = {"images": np.stack([prepare_image(read_image(p, cv2.IMREAD_COLOR), size, c)
@@ -243,7 +250,7 @@ def load_cached(manifest: str | Path, size: tuple[int, int], with_labels: bool,
     with atomic_path(path) as tmp:
         with open(tmp, "wb") as fh:
             np.savez_compressed(fh, **out)  # about half the disk (40 MB for the 540 source photos)
-    return out
+    return {**out, **flags}
 
 
 def to_input(image_bgr: np.ndarray) -> np.ndarray:

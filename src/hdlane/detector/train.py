@@ -73,7 +73,7 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
     size = (cfg["input_width"], cfg["input_height"])
     t0 = time.perf_counter()
     data = load_cached(manifest, size, with_labels=True)
-    exists = np.stack(_exists_column(manifest)).astype(np.float32)
+    exists = data["exists"]
     val = ValidationSet(val_manifest, size)
     prep_seconds = time.perf_counter() - t0
     model = build_detector(cfg["name"], input_height=size[1], input_width=size[0], width=cfg["width"]).to(device)
@@ -176,12 +176,3 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
         write_json(out_log, summary)
     return summary
 
-
-def _exists_column(manifest: str | Path) -> list[np.ndarray]:
-    from ..io import read_table
-
-    rows = read_table(manifest, {"exists": "lane flags"}).column("exists").to_pylist()
-    bad = [i for i, r in enumerate(rows) if len(r) != N_SLOTS]
-    if bad:
-        raise InputError(manifest, f"row {bad[0]}: exists needs {N_SLOTS} flags")
-    return [np.asarray(r, np.float32) for r in rows]

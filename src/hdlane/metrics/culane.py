@@ -314,11 +314,12 @@ def evaluate_culane(list_file: str | Path, anno_dir: str | Path, detect_dir: str
 
 def evaluate_culane_lists(lists: Sequence[str | Path], anno_dir: str | Path, detect_dir: str | Path,
                           iou: float = 0.5, lane_width: int = 30, width: int = 1640, height: int = 590,
-                          sweep: bool = False, workers: int | None = None) -> dict:
+                          sweep: bool = False, workers: int | None = None, per_frame: bool = False) -> dict:
     """Per-list (category) results plus their total (counts summed over the lists).
 
     Each element of ``lists`` is a list file or a folder of category lists (``test_split``).
     The total over the nine official categories equals the result on ``list/test.txt``.
+    ``per_frame`` adds ``per_frame``: ``[entry, category, n_gt, n_pred, tp at iou]`` of every frame.
     """
     named: dict[str, Path] = {}
     for item in lists:
@@ -330,12 +331,16 @@ def evaluate_culane_lists(lists: Sequence[str | Path], anno_dir: str | Path, det
         else:
             raise InputError(item, "list file or folder does not exist")
     all_results: list[FrameResult] = []
-    categories, issues_total = {}, 0
+    categories, issues_total, frames = {}, 0, []
     for name, path in named.items():
         entries = read_list(path)
         results, issues = score_frames(entries, anno_dir, detect_dir, width, height, lane_width, workers)
         categories[name] = summarize(results, iou, sweep)
         all_results.extend(results)
         issues_total += len(issues)
+        frames += [[e, name, r.n_gt, r.n_pred, int((r.matched_iou > iou).sum())] for e, r in zip(entries, results)]
     total = summarize(all_results, iou, sweep)
-    return {"categories": categories, "total": total, "parse_issues": issues_total, "opencv": cv2.__version__}
+    out = {"categories": categories, "total": total, "parse_issues": issues_total, "opencv": cv2.__version__}
+    if per_frame:
+        out["per_frame"] = frames
+    return out
