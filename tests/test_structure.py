@@ -190,3 +190,88 @@ def test_manifest_is_byte_identical_across_reruns(tmp_path, monkeypatch):
     with pytest.raises(InputError, match="K_scene"):
         select_scenes([tmp_path / "block.parquet"], 41, "greedy", 0, tmp_path / "c.parquet", tmp_path / "c.csv", {})
     assert not (tmp_path / "c.parquet").exists()
+
+
+def _random_scenes(n, seed=0, rank=4):
+    rng = np.random.default_rng(seed)
+    coeffs = np.zeros((n, 4, rank), np.float32)
+    valid = np.zeros((n, 4), bool)
+    for i in range(n):
+        m = rng.choice([0, 1, 2, 3, 4], p=[0.02, 0.08, 0.2, 0.35, 0.35])
+        centre = rng.normal(0, [1.0, 0.3, 0.1, 0.05][:rank])
+        for k in range(m):
+            coeffs[i, k] = centre + rng.normal(0, 0.3, rank) + np.array([k * 0.8 - 1.2] + [0] * (rank - 1))
+            valid[i, k] = True
+    return SceneLanes([f"s{i:05d}" for i in range(n)], coeffs, valid)
+
+
+def _eq5_direct(scenes, kappa, i, j):
+    """Eq. 5 by its definition, in float64, one pair at a time."""
+    a = scenes.coefficients[i][scenes.valid[i]].astype(np.float64)
+    b = scenes.coefficients[j][scenes.valid[j]].astype(np.float64)
+    m, n = len(a), len(b)
+    if m == 0 or n == 0:
+        return abs(m - n) * kappa
+    d = np.linalg.norm(a[:, None] - b[None], axis=-1)
+    i_to_j, j_to_i = d.min(1).sum(), d.min(0).sum()
+    smaller = i_to_j if m < n else j_to_i if m > n else 0.5 * (i_to_j + j_to_i)
+    return smaller + abs(m - n) * kappa
+
+
+def test_fast_table_equals_eq5_by_definition():
+    scenes = _random_scenes(300, seed=3)
+    kappa = auto_kappa(scenes)
+    table = scene_distance_rows(scenes, slice(0, 300), kappa)
+    direct = np.array([[_eq5_direct(scenes, kappa, i, j) for j in range(300)] for i in range(0, 300, 7)])
+    # float32 with |a|^2 + |b|^2 - 2ab: ~1e-5 relative, and a few 1e-3 absolute where two lanes
+    # coincide (sqrt of a rounding error); 1e-3 in coefficients is < 0.1 px of lane position.
+    np.testing.assert_allclose(table[::7], direct, rtol=1e-5, atol=5e-3)
+    np.testing.assert_allclose(np.diag(table), 0, atol=5e-3)
+
+
+def test_on_demand_rows_equal_the_stored_table(tmp_path, monkeypatch):
+    import hdlane.structure as structure
+    from hdlane.structure import SceneDistance
+
+    scenes = _random_scenes(500, seed=4)
+    monkeypatch.setattr(structure, "load_scene_lanes", lambda a, b: (scenes, []))
+    paths = [tmp_path / f"b{b}.parquet" for b in range(3)]
+    for b, path in enumerate(paths):
+        write_distance_block("e", "f", "auto", 3, b, path)
+    stored = BlockedMatrix(paths)
+    on_demand = SceneDistance(scenes, stored.kappa)
+    for i in (0, 1, 166, 167, 333, 499):
+        assert np.array_equal(on_demand.row(i), stored.row(i))  # bit for bit, not approximately
+    assert on_demand.farthest_pair() == stored.farthest_pair() == on_demand.farthest_pair(workers=2)
+    np.testing.assert_allclose(on_demand.row_sums(workers=2), stored.row_sums(), rtol=1e-12)
+
+
+def test_on_demand_selection_equals_the_stored_table_selection_at_3000(tmp_path, monkeypatch):
+    """The path for 100,000 frames (no table) picks exactly what the stored-table path picks."""
+    import hdlane.structure as structure
+    from hdlane.structure import SceneDistance
+
+    scenes = _random_scenes(3000, seed=5)
+    monkeypatch.setattr(structure, "load_scene_lanes", lambda a, b: (scenes, []))
+    paths = [tmp_path / f"b{b}.parquet" for b in range(2)]
+    for b, path in enumerate(paths):
+        write_distance_block("e", "f", "auto", 2, b, path)
+    stored = BlockedMatrix(paths)
+    on_demand = SceneDistance(scenes, stored.kappa, workers=2)
+    for method, k in (("greedy", 300), ("kcenter", 100), ("greedy_swap", 60)):
+        assert select_diverse(on_demand, k, method=method) == select_diverse(stored, k, method=method), method
+
+
+def test_select_scenes_on_demand_writes_the_same_manifest(tmp_path, monkeypatch):
+    import hdlane.structure as structure
+    from hdlane.structure import select_scenes
+
+    scenes = _random_scenes(400, seed=6)
+    monkeypatch.setattr(structure, "load_scene_lanes", lambda a, b: (scenes, []))
+    paths = [tmp_path / f"b{b}.parquet" for b in range(2)]
+    for b, path in enumerate(paths):
+        write_distance_block("e", "f", "auto", 2, b, path)
+    select_scenes(paths, 40, "greedy", 0, tmp_path / "t.parquet", tmp_path / "t.csv", {})
+    select_scenes(None, 40, "greedy", 0, tmp_path / "o.parquet", tmp_path / "o.csv", {}, eigenlanes_path="e",
+                  frames_path="f", kappa="auto", workers=2)
+    assert (tmp_path / "t.csv").read_bytes() == (tmp_path / "o.csv").read_bytes()

@@ -1486,6 +1486,23 @@ properties:
         minimum: 1
         description: Row blocks of the scene distance table (jobs a cluster can run in parallel).
         default: 2
+      distances:
+        type: string
+        enum:
+        - table
+        - on_demand
+        description: "'table': the N x N scene distances are computed in n_blocks row blocks and stored (N^2 x 4 bytes:\
+          \ 200 MB at N = 7,184), then selection and the report read rows from them; right while the table fits on\
+          \ disk and rows are read many times. 'on_demand': no table; every row the selection needs is computed from\
+          \ the eigenlane coefficients when asked (greedy: one streamed pass over all pairs for the seed pair, then one\
+          \ row per pick, O(N (N + K)) time, O(N) memory), for pose sets far beyond what a table holds (N = 100,000:\
+          \ 40 GB as a table). Both give the same selection."
+        default: table
+      workers:
+        type: integer
+        minimum: 1
+        description: Threads of the on-demand selection's streamed pass (structure.distances = on_demand).
+        default: 2
       K_scene:
         type: integer
         minimum: 1

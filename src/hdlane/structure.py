@@ -188,46 +188,135 @@ def auto_kappa(scenes: SceneLanes, seed: int = 0, pairs: int = 20000, percentile
     return float(np.percentile(d[a != b], percentile))
 
 
-def scene_distance_rows(scenes: SceneLanes, rows: slice, kappa: float, batch: int = 64) -> np.ndarray:
-    """Eq. 5 between scenes ``rows`` and all scenes: (len(rows), S) float32, symmetric overall.
-    Works ``batch`` rows at a time so memory stays at about batch x S x 16 floats."""
-    starts = range(rows.start, rows.stop, batch)
-    parts = [_distance_batch(scenes, slice(a, min(a + batch, rows.stop)), kappa) for a in starts]
-    return np.concatenate(parts) if parts else np.zeros((0, len(scenes.frame_ids)), np.float32)
+class SceneDistance:
+    """Eq. 5 computed on demand: single rows, row ranges, the farthest pair and row sums, without
+    ever holding the N x N table (a RowSource for :func:`hdlane.selection.select_diverse`).
+
+    Scenes are grouped by lane count and a group's lanes are laid out lane by lane, so one row
+    against one group is a single small matrix product (squared lane distances from
+    [a, |a|^2, 1] . [-2b, 1, |b|^2], on coefficients centred on the mean lane so the float32
+    cancellation error stays ~1e-5 of a typical distance) followed by two minimum reductions, with
+    no padding or masking. A row is always computed by the same calls, whichever path asks for it
+    (a stored block, one row for a greedy pick, a streamed pass), so all paths agree bit for bit.
+    Cost: ~10 lane pairs per scene pair on average (lane counts 1-4), memory O(N) per row.
+    """
+
+    def __init__(self, scenes: SceneLanes, kappa: float, workers: int = 1):
+        self.workers = workers  # threads of the streamed passes (farthest pair, row sums)
+        valid = np.asarray(scenes.valid, bool)
+        coefficients = np.asarray(scenes.coefficients, np.float64)
+        self.n = len(valid)
+        self.frame_ids = list(scenes.frame_ids)
+        self.kappa = float(kappa)
+        self.counts = valid.sum(axis=1).astype(np.int64)
+        # Centring leaves distances unchanged and keeps the float32 cancellation error small.
+        mean = coefficients[valid].mean(axis=0) if valid.any() else np.zeros(coefficients.shape[-1])
+        lanes = [c[v] - mean for c, v in zip(coefficients, valid)]
+        self._rows = []  # per scene: (m, M + 2) [a, |a|^2, 1] of its valid lanes in slot order
+        for lane in lanes:
+            self._rows.append(np.concatenate([lane, (lane ** 2).sum(1, keepdims=True), np.ones((len(lane), 1))],
+                                             1).astype(np.float32))
+        self.groups = []  # (lane count g, original indices, (M + 2, g * n_g) [-2b; 1; |b|^2] lane-major)
+        for g in range(0, MAX_LANES + 1):
+            idx = np.flatnonzero(self.counts == g)
+            if len(idx) == 0:
+                continue
+            cols = np.zeros((coefficients.shape[-1] + 2, g * len(idx)), np.float32)
+            for l in range(g):
+                b = np.stack([lanes[j][l] for j in idx])
+                cols[:, l * len(idx):(l + 1) * len(idx)] = np.concatenate(
+                    [-2 * b, np.ones((len(idx), 1)), (b ** 2).sum(1, keepdims=True)], 1).T
+            self.groups.append((g, idx, cols))
+
+    def _against_group(self, i: int, group) -> np.ndarray:
+        """d(i, j) for every scene j of one lane-count group (float32)."""
+        g, idx, cols = group
+        a = self._rows[i]
+        m, n = len(a), len(idx)
+        if m == 0 or g == 0:
+            return np.full(n, abs(m - g) * self.kappa, np.float32)
+        d2 = (a @ cols).reshape(m, g, n)  # squared distance, lane of i x lane of j x scene j
+        if m <= g:  # each lane of i to its nearest lane of j, summed over i's lanes
+            i_to_j = _sum_rows(_clamped_sqrt(d2.min(axis=1)))
+        if m >= g:  # each lane of j to its nearest lane of i, summed over j's lanes
+            j_to_i = _sum_rows(_clamped_sqrt(d2.min(axis=0)))
+        if m < g:
+            smaller = i_to_j
+        elif m > g:
+            smaller = j_to_i
+        else:
+            smaller = np.float32(0.5) * (i_to_j + j_to_i)
+        return smaller + np.float32(abs(m - g) * self.kappa)
+
+    def row32(self, i: int) -> np.ndarray:
+        out = np.empty(self.n, np.float32)
+        for group in self.groups:
+            out[group[1]] = self._against_group(i, group)
+        return out
+
+    def row(self, i: int) -> np.ndarray:
+        return self.row32(int(i)).astype(np.float64)
+
+    def rows(self, rows: slice) -> np.ndarray:
+        out = np.empty((rows.stop - rows.start, self.n), np.float32)
+        for k, i in enumerate(range(rows.start, rows.stop)):
+            out[k] = self.row32(i)
+        return out
+
+    def _row_max(self, i: int) -> tuple[float, int]:
+        row = self.row32(i)
+        row[i] = -np.inf
+        j = int(np.argmax(row))
+        return float(row[j]), j
+
+    def farthest_pair(self, workers: int | None = None) -> tuple[int, int]:
+        """The most distant pair, by one streamed pass over every row (first row, then first column,
+        holding the maximum: the pair :meth:`BlockedMatrix.farthest_pair` finds in the stored table)."""
+        if self.n < 2:
+            return (0, 0)
+        best, pair = -np.inf, (0, 1)
+        for i, (value, j) in enumerate(_map_rows(self._row_max, range(self.n), workers or self.workers)):
+            if value > best:
+                best, pair = value, (i, j)
+        return tuple(sorted(pair))
+
+    def row_sums(self, workers: int | None = None) -> np.ndarray:
+        return np.array(_map_rows(lambda i: float(self.row32(i).astype(np.float64).sum()), range(self.n),
+                                  workers or self.workers))
 
 
-def _augmented(coefficients: np.ndarray, valid: np.ndarray, sentinel: float, rows_side: bool) -> np.ndarray:
-    """Lane vectors augmented so one matrix product gives squared distances:
-    [a, |a|^2, 1] . [-2b, 1, |b|^2] = |a - b|^2. Invalid lanes sit at a far sentinel (opposite signs
-    on the two sides, so two missing lanes are never close)."""
-    c = coefficients.astype(np.float64).copy()
-    c[~valid] = 0.0
-    c[..., 0] = np.where(valid, c[..., 0], sentinel)
-    sq = (c ** 2).sum(-1, keepdims=True)
-    one = np.ones_like(sq)
-    return np.concatenate([c, sq, one], -1) if rows_side else np.concatenate([-2 * c, one, sq], -1)
+def _clamped_sqrt(x: np.ndarray) -> np.ndarray:
+    np.maximum(x, np.float32(0), out=x)  # rounding can leave a tiny negative square
+    return np.sqrt(x, out=x)
 
 
-def _distance_batch(scenes: SceneLanes, rows: slice, kappa: float) -> np.ndarray:
-    vi, vj = scenes.valid[rows], scenes.valid
-    a = _augmented(scenes.coefficients[rows], vi, 1e6, True)
-    bm = _augmented(scenes.coefficients, vj, -1e6, False)
-    nb, ns, dim = len(a), len(bm), a.shape[-1]
-    # Squared lane-to-lane distances from one product: (b, 4 lanes of i, s, 4 lanes of j).
-    d2 = (a.reshape(nb * MAX_LANES, dim) @ bm.reshape(ns * MAX_LANES, dim).T).reshape(nb, MAX_LANES, ns, MAX_LANES)
-    near_j = np.sqrt(np.maximum(d2.min(axis=3), 0))  # each lane of i to its nearest lane of j: (b, 4, s)
-    near_i = np.sqrt(np.maximum(d2.min(axis=1), 0))  # each lane of j to its nearest lane of i: (b, s, 4)
-    i_to_j = (near_j * vi[:, :, None]).sum(axis=1)
-    j_to_i = (near_i * vj[None, :, :]).sum(axis=2)
-    mi = vi.sum(1)[:, None]
-    nj_ = vj.sum(1)[None, :]
-    i_to_j = np.where(nj_ == 0, 0, i_to_j)  # nothing to be near: only the kappa term counts
-    j_to_i = np.where(mi == 0, 0, j_to_i)
-    smaller_sum = np.where(mi < nj_, i_to_j, np.where(mi > nj_, j_to_i, 0.5 * (i_to_j + j_to_i)))
-    return (smaller_sum + np.abs(mi - nj_) * kappa).astype(np.float32)
+def _sum_rows(x: np.ndarray) -> np.ndarray:
+    out = x[0].copy()
+    for r in x[1:]:
+        out += r
+    return out
 
 
-DISTANCE_BLOCK_SCHEMA_DOC = "frame_index int32, frame_id string, distance fixed_size_list<float32>[S] (one table row)"
+def _map_rows(fn, items, workers: int) -> list:
+    """``fn`` over ``items`` in order, on ``workers`` threads (numpy releases the GIL in its kernels)."""
+    if workers <= 1:
+        return [fn(i) for i in items]
+    from concurrent.futures import ThreadPoolExecutor
+
+    items = list(items)
+    size = max(1, min(256, len(items) // (4 * workers) or 1))
+    chunks = [items[k:k + size] for k in range(0, len(items), size)]
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        return [r for part in pool.map(lambda c: [fn(i) for i in c], chunks) for r in part]
+
+
+def scene_distance_rows(scenes: SceneLanes, rows: slice, kappa: float) -> np.ndarray:
+    """Eq. 5 between scenes ``rows`` and all scenes: (len(rows), S) float32."""
+    return SceneDistance(scenes, kappa).rows(rows)
+
+
+DISTANCE_BLOCK_SCHEMA_DOC = ("frame_index int32, frame_id string, distance fixed_size_binary[4 S] "
+                             "(one table row: S little-endian float32)")
 
 
 def block_ranges(n: int, n_blocks: int) -> list[slice]:
@@ -241,11 +330,13 @@ def write_distance_block(eigenlanes_path: str | Path, frames_path: str | Path, k
     rows = block_ranges(len(scenes.frame_ids), n_blocks)[block]
     dist = scene_distance_rows(scenes, rows, k)
     n = len(scenes.frame_ids)
-    flat = pa.array(dist.reshape(-1), pa.float32())
+    # One fixed-size binary value per row (little-endian float32 x S): Parquet stores it as plain
+    # bytes, without the per-element repetition levels a list column costs (5x faster to read).
+    raw = np.ascontiguousarray(dist, dtype="<f4")
     table = pa.table({
         "frame_index": pa.array(np.arange(rows.start, rows.stop, dtype=np.int32)),
         "frame_id": pa.array(scenes.frame_ids[rows], pa.string()),
-        "distance": pa.FixedSizeListArray.from_arrays(flat, n),
+        "distance": pa.FixedSizeBinaryArray.from_buffers(pa.binary(4 * n), len(raw), [None, pa.py_buffer(raw)]),
     })
     meta = {"hdlane:kappa": k, "hdlane:kappa_rule": ("auto: 95th percentile of distances between lanes of random "
                                                       "mask pairs" if kappa == "auto" else "fixed"),
@@ -256,7 +347,7 @@ def write_distance_block(eigenlanes_path: str | Path, frames_path: str | Path, k
     from .io import atomic_path
 
     with atomic_path(out_path) as tmp:
-        pq.write_table(table, tmp, compression="none")  # uncompressed: memory-mappable rows
+        pq.write_table(table, tmp, compression="none", use_dictionary=False, write_statistics=False)
     return {"rows": rows.stop - rows.start, "scenes": n, "kappa": k}
 
 
@@ -274,9 +365,13 @@ class BlockedMatrix:
                 table = pq.read_table(path, memory_map=True)
             except (pa.ArrowInvalid, OSError) as exc:
                 raise InputError(path, f"not a readable distance block ({exc})") from None
-            n = table.schema.field("distance").type.list_size
-            values = table.column("distance").combine_chunks().values.to_numpy(zero_copy_only=False)
-            self.blocks.append(values.reshape(-1, n))
+            kind = table.schema.field("distance").type
+            if not pa.types.is_fixed_size_binary(kind) or kind.byte_width % 4:
+                raise InputError(path, f"distance column is {kind}, expected {DISTANCE_BLOCK_SCHEMA_DOC}")
+            column = table.column("distance").combine_chunks()
+            values = np.frombuffer(column.buffers()[1], "<f4", count=len(column) * (kind.byte_width // 4),
+                                   offset=column.offset * kind.byte_width)
+            self.blocks.append(values.reshape(len(column), kind.byte_width // 4))
             self.starts.append(len(ids))
             ids += table.column("frame_id").to_pylist()
             self.kappa = json.loads(table.schema.metadata[b"hdlane:kappa"])
@@ -292,9 +387,11 @@ class BlockedMatrix:
     def farthest_pair(self) -> tuple[int, int]:
         best, pair = -np.inf, (0, 1)
         for start, block in zip(self.starts, self.blocks):
-            masked = block.astype(np.float64)
-            j = np.argmax(masked, axis=1)
-            v = masked[np.arange(len(block)), j]
+            rows = np.arange(len(block))
+            j = np.argmax(block, axis=1)  # float32 comparisons are exact: no float64 copy of the table
+            on_diagonal = j == start + rows  # only for an all-zero row; the pair is then any other column
+            j[on_diagonal] = np.where(start + rows[on_diagonal] == 0, 1, 0)
+            v = block[rows, j].astype(np.float64)
             k = int(np.argmax(v))
             if v[k] > best:
                 best, pair = v[k], (start + k, int(j[k]))
@@ -307,16 +404,34 @@ class BlockedMatrix:
 MANIFEST_COLUMNS = "rank, frame_id, frame_index, marginal_gain, objective, method, parameters (JSON)"
 
 
-def select_scenes(block_paths: Sequence[str | Path], k: int, method: str, seed: int, out_parquet: str | Path,
-                  out_csv: str | Path, parameters: dict[str, Any]) -> dict[str, Any]:
+def open_distances(block_paths: Sequence[str | Path] | None = None, eigenlanes_path: str | Path | None = None,
+                   frames_path: str | Path | None = None, kappa: float | str = "auto", seed: int = 0):
+    """The scene distances as a row source: the stored blocks when given, else computed on demand
+    from the eigenlane coefficients (:class:`SceneDistance`, with ``kappa`` resolved as the blocks do)."""
+    if block_paths:
+        return BlockedMatrix(block_paths)
+    if eigenlanes_path is None or frames_path is None:
+        raise InputError("structure.distances", "on-demand distances need the eigenlanes and frames tables")
+    scenes, _ = load_scene_lanes(eigenlanes_path, frames_path)
+    k = auto_kappa(scenes, seed) if kappa == "auto" else float(kappa)
+    return SceneDistance(scenes, k)
+
+
+def select_scenes(block_paths: Sequence[str | Path] | None, k: int, method: str, seed: int, out_parquet: str | Path,
+                  out_csv: str | Path, parameters: dict[str, Any], eigenlanes_path: str | Path | None = None,
+                  frames_path: str | Path | None = None, kappa: float | str = "auto", workers: int = 1
+                  ) -> dict[str, Any]:
     """The selected-scene manifest: ``rank, frame_id, frame_index, marginal_gain, objective, method,
-    parameters``; objective is the sum of pairwise distances of the first ``rank`` picks."""
+    parameters``; objective is the sum of pairwise distances of the first ``rank`` picks.
+    Distances come from the stored blocks, or (no blocks) on demand from the eigenlanes."""
     import pandas as pd
 
     from .io import write_text
     from .selection import select_diverse
 
-    matrix = BlockedMatrix(block_paths)
+    matrix = open_distances(block_paths, eigenlanes_path, frames_path, kappa, seed)
+    if isinstance(matrix, SceneDistance):
+        matrix.workers = workers
     if k > matrix.n:
         raise InputError("structure.K_scene", f"{k} is larger than the number of masks with lanes ({matrix.n})")
     chosen, gains = select_diverse(matrix, k, method=method, seed=seed, return_gains=True)
@@ -332,9 +447,14 @@ def select_scenes(block_paths: Sequence[str | Path], k: int, method: str, seed: 
     return {"selected": len(chosen), "objective": float(df["objective"].iloc[-1])}
 
 
-def structure_report(block_paths: Sequence[str | Path], manifest_path: str | Path, lanes_path: str | Path,
+ON_DEMAND_REPORT_BUDGET = 2e8  # row entries the report may recompute per curve point without a table
+
+
+def structure_report(block_paths: Sequence[str | Path] | None, manifest_path: str | Path, lanes_path: str | Path,
                      frames_path: str | Path, out_objective: str | Path, out_histograms: str | Path,
-                     out_grid: str | Path, out_json: str | Path, random_repeats: int = 10) -> dict[str, Any]:
+                     out_grid: str | Path, out_json: str | Path, random_repeats: int = 10,
+                     eigenlanes_path: str | Path | None = None, kappa: float | str = "auto", seed: int = 0
+                     ) -> dict[str, Any]:
     """Objective of each method vs K, selected-vs-all lane statistics, and a grid of selected masks."""
     import cv2
     import matplotlib
@@ -345,18 +465,26 @@ def structure_report(block_paths: Sequence[str | Path], manifest_path: str | Pat
     from .io import atomic_path, read_image, write_json, write_png
     from .selection import objective, select_diverse
 
-    matrix = BlockedMatrix(block_paths)
+    matrix = open_distances(block_paths, eigenlanes_path, frames_path, kappa, seed)
     manifest = read_table(manifest_path).to_pandas()
     k_sel = len(manifest)
     ks = sorted({int(v) for v in np.unique(np.geomspace(2, min(max(2 * k_sel, 4), matrix.n), 8).round())})
+    methods = ["greedy", "greedy_swap", "literal", "kcenter"]
+    skipped = {}
+    if isinstance(matrix, SceneDistance) and matrix.n * max(ks) > ON_DEMAND_REPORT_BUDGET:
+        # Without a table every row is recomputed: keep the curves whose cost stays near the selection's.
+        for method in ("greedy_swap", "literal", "kcenter"):
+            skipped[method] = "too costly without a stored table (structure.distances = on_demand)"
+        methods = ["greedy"]
+        random_repeats = min(random_repeats, 3)
     curves: dict[str, Any] = {}
-    for method in ("greedy", "greedy_swap", "literal", "kcenter"):
+    for method in methods:
         curves[method] = [objective(matrix, select_diverse(matrix, k, method=method)) for k in ks]
     rand = np.array([[objective(matrix, select_diverse(matrix, k, method="random", seed=s)) for k in ks]
                      for s in range(random_repeats)])
     curves["random_mean"], curves["random_sd"] = rand.mean(0).tolist(), rand.std(0).tolist()
     fig, ax = plt.subplots(figsize=(6, 4))
-    for method in ("greedy", "greedy_swap", "literal", "kcenter"):
+    for method in methods:
         ax.plot(ks, curves[method], marker="o", label=method)
     ax.errorbar(ks, curves["random_mean"], yerr=curves["random_sd"], marker="s", label="random (mean ± sd)")
     ax.set_xscale("log")
@@ -405,7 +533,7 @@ def structure_report(block_paths: Sequence[str | Path], manifest_path: str | Pat
     while len(tiles) % 6:
         tiles.append(np.zeros_like(tiles[0]))
     write_png(out_grid, np.vstack([np.hstack(tiles[i:i + 6]) for i in range(0, len(tiles), 6)]))
-    summary = {"K": ks, "objective": curves, "lane_count_share_all": [float((counts_all == v).mean()) for v in values],
+    summary = {"K": ks, "objective": curves, "skipped_methods": skipped, "lane_count_share_all": [float((counts_all == v).mean()) for v in values],
                "lane_count_share_selected": [float((counts_sel == v).mean()) for v in values],
                "abs_curvature_per_km_median_all": float(np.nanmedian(np.abs(k_all))),
                "abs_curvature_per_km_median_selected": float(np.nanmedian(np.abs(k_sel_v)))}

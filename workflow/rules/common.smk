@@ -111,6 +111,17 @@ def domain_kind(wildcards):
     return config["domains"][wildcards.domain]["kind"]
 
 
+def distance_inputs(wildcards):
+    """What selection and the structure report read: the stored distance blocks, or (distances
+    computed on demand) the eigenlanes and frames they are computed from."""
+    if config["structure"]["distances"] == "on_demand":
+        return {
+            "eigenlanes": f"results/structure/{wildcards.domain}/eigenlanes.parquet",
+            "scene_frames": f"results/masks/{wildcards.domain}/frames.parquet",
+        }
+    return {"blocks": distance_blocks(wildcards)}
+
+
 def distance_blocks(wildcards):
     return expand(
         "results/structure/{domain}/distance/block{block}.parquet",

@@ -50,7 +50,7 @@ rule scene_distance_block:
 
 rule select_scenes:
     input:
-        blocks=distance_blocks,
+        unpack(distance_inputs),
     output:
         manifest="results/structure/{domain}/selected_scenes.parquet",
         csv="results/structure/{domain}/selected_scenes.csv",
@@ -58,12 +58,15 @@ rule select_scenes:
         k=config["structure"]["K_scene"],
         method=config["structure"]["method"],
         seed=config["structure"]["seed"],
+        kappa=config["structure"]["kappa"],
         parameters=structure_parameters(),
         lib=lib_hash("hdlane.structure"),
     log:
         "results/logs/select_scenes/{domain}.log",
+    benchmark:
+        "results/benchmarks/select_scenes/{domain}.tsv"
     priority: CRITICAL_PATH
-    threads: 1
+    threads: config["structure"]["workers"] if config["structure"]["distances"] == "on_demand" else 1
     resources:
         mem_mb=4000,
     conda:
@@ -74,7 +77,7 @@ rule select_scenes:
 
 rule structure_report:
     input:
-        blocks=distance_blocks,
+        unpack(distance_inputs),
         manifest="results/structure/{domain}/selected_scenes.parquet",
         lanes="results/masks/{domain}/lanes.parquet",
         frames="results/masks/{domain}/frames.parquet",
@@ -92,6 +95,8 @@ rule structure_report:
         grid="results/report/{domain}_selected_masks.png",
         stats="results/report/{domain}_selection.json",
     params:
+        kappa=config["structure"]["kappa"],
+        seed=config["structure"]["seed"],
         lib=lib_hash("hdlane.structure"),
     log:
         "results/logs/structure_report/{domain}.log",

@@ -4,5 +4,7 @@ sys.stderr = sys.stdout = open(snakemake.log[0], "w", buffering=1)
 
 from hdlane.structure import select_scenes
 
-print(select_scenes(list(snakemake.input.blocks), snakemake.params.k, snakemake.params.method, snakemake.params.seed,
-                    snakemake.output.manifest, snakemake.output.csv, snakemake.params.parameters))
+print(select_scenes(list(snakemake.input.get("blocks", [])), snakemake.params.k, snakemake.params.method,
+                    snakemake.params.seed, snakemake.output.manifest, snakemake.output.csv, snakemake.params.parameters,
+                    eigenlanes_path=snakemake.input.get("eigenlanes"), frames_path=snakemake.input.get("scene_frames"),
+                    kappa=snakemake.params.kappa, workers=snakemake.threads))

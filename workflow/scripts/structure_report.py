@@ -4,5 +4,7 @@ sys.stderr = open(snakemake.log[0], "w", buffering=1)
 
 from hdlane.structure import structure_report
 
-structure_report(list(snakemake.input.blocks), snakemake.input.manifest, snakemake.input.lanes, snakemake.input.frames,
-                 snakemake.output.objective, snakemake.output.histograms, snakemake.output.grid, snakemake.output.stats)
+structure_report(list(snakemake.input.get("blocks", [])), snakemake.input.manifest, snakemake.input.lanes,
+                 snakemake.input.frames, snakemake.output.objective, snakemake.output.histograms, snakemake.output.grid,
+                 snakemake.output.stats, eigenlanes_path=snakemake.input.get("eigenlanes"),
+                 kappa=snakemake.params.kappa, seed=snakemake.params.seed)
