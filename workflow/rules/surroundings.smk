@@ -4,7 +4,7 @@
 
 rule select_random_scenes:
     input:
-        blocks=distance_blocks,
+        unpack(distance_inputs),
     output:
         manifest="results/structure/{domain}/random_scenes.parquet",
         csv="results/structure/{domain}/random_scenes.csv",
@@ -12,6 +12,7 @@ rule select_random_scenes:
         k=config["structure"]["K_scene"],
         method="random",
         seed=config["structure"]["seed"],
+        kappa=config["structure"]["kappa"],
         parameters=structure_parameters(),
         lib=lib_hash("hdlane.structure"),
     log:
