@@ -33,6 +33,10 @@ CATEGORY_TITLES = {"normal": "Normal", "crowd": "Crowded", "hlight": "Dazzle lig
 
 # A number as C++ ``istream >> double`` reads it (sign, digits, optional fraction and exponent).
 _NUMBER = re.compile(r"\s*([+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)")
+# A line that is nothing but such numbers separated by blanks: split() then yields exactly the
+# numbers the token-by-token reader finds (the common case, read in one match instead of one per number).
+_PLAIN = r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?"
+_PLAIN_LINE = re.compile(rf"[ \t]*(?:{_PLAIN}(?:[ \t]+{_PLAIN})*)?[ \t]*")
 
 
 @dataclass(frozen=True)
@@ -74,16 +78,19 @@ def parse_lines_text(text: str, path: str = "<lines>") -> tuple[list[np.ndarray]
         lines.pop()  # getline does not return an empty piece after the final newline
     lanes, issues = [], []
     for number, line in enumerate(lines, start=1):
-        values, pos = [], 0
-        while True:
-            m = _NUMBER.match(line, pos)
-            if not m:
-                break
-            values.append(float(m.group(1)))
-            pos = m.end()
-        rest = line[pos:].strip()
-        if rest:
-            issues.append(ParseIssue(path, number, f"stops reading at {rest.split()[0]!r} (not a number)"))
+        if _PLAIN_LINE.fullmatch(line):
+            values = [float(t) for t in line.split()]
+        else:
+            values, pos = [], 0
+            while True:
+                m = _NUMBER.match(line, pos)
+                if not m:
+                    break
+                values.append(float(m.group(1)))
+                pos = m.end()
+            rest = line[pos:].strip()
+            if rest:
+                issues.append(ParseIssue(path, number, f"stops reading at {rest.split()[0]!r} (not a number)"))
         if len(values) % 2:
             issues.append(ParseIssue(path, number, "odd number of coordinates; the last one is ignored"))
             values = values[:-1]

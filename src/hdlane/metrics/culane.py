@@ -52,7 +52,9 @@ def spline_points(lane: np.ndarray, times: int = SAMPLES_PER_PIECE) -> np.ndarra
         c = h[1:].copy()
         rx = 6 * (dx[1:] / h[1:] - dx[:-1] / h[:-1])
         ry = 6 * (dy[1:] / h[1:] - dy[:-1] / h[:-1])
-        # Tridiagonal (Thomas) solve for the second derivatives; natural ends (M = 0).
+        # Tridiagonal (Thomas) solve for the second derivatives; natural ends (M = 0). A serial
+        # recurrence: on Python floats (the same IEEE doubles) it runs ~10x faster than on numpy scalars.
+        a, b, c, rx, ry = a.tolist(), b.tolist(), c.tolist(), rx.tolist(), ry.tolist()
         c[0] /= b[0]
         rx[0] /= b[0]
         ry[0] /= b[0]
@@ -61,26 +63,26 @@ def spline_points(lane: np.ndarray, times: int = SAMPLES_PER_PIECE) -> np.ndarra
             c[i] /= tmp
             rx[i] = (rx[i] - a[i] * rx[i - 1]) / tmp
             ry[i] = (ry[i] - a[i] * ry[i - 1]) / tmp
-        mx = np.zeros(n)
-        my = np.zeros(n)
-        mx[n - 2], my[n - 2] = rx[n - 3], ry[n - 3]
+        mx_list = [0.0] * n
+        my_list = [0.0] * n
+        mx_list[n - 2], my_list[n - 2] = rx[n - 3], ry[n - 3]
         for i in range(n - 4, -1, -1):
-            mx[i + 1] = rx[i] - c[i] * mx[i + 2]
-            my[i + 1] = ry[i] - c[i] * my[i + 2]
-        mx[0] = mx[n - 1] = my[0] = my[n - 1] = 0.0
-        x0 = pts[:-1, 0].astype(np.float64)
-        y0 = pts[:-1, 1].astype(np.float64)
-        bx = dx / h - (2 * h * mx[:-1] + h * mx[1:]) / 6
-        by = dy / h - (2 * h * my[:-1] + h * my[1:]) / 6
-        cx, cy = mx[:-1] / 2, my[:-1] / 2
-        ddx = (mx[1:] - mx[:-1]) / (6 * h)
-        ddy = (my[1:] - my[:-1]) / (6 * h)
+            mx_list[i + 1] = rx[i] - c[i] * mx_list[i + 2]
+            my_list[i + 1] = ry[i] - c[i] * my_list[i + 2]
+        # x and y stacked (axis 0), so each step below is one numpy call for both coordinates;
+        # element by element the arithmetic is the formula the C++ evaluates.
+        m = np.array([mx_list, my_list])
+        m[:, 0] = m[:, n - 1] = 0.0
+        d = np.stack([dx, dy])
+        p0 = pts[:-1].T.astype(np.float64)
+        lin = d / h - (2 * h * m[:, :-1] + h * m[:, 1:]) / 6
+        quad = m[:, :-1] / 2
+        cubic = (m[:, 1:] - m[:, :-1]) / (6 * h)
         t = (h / times)[:, None] * np.arange(times)[None, :]
-        xs = x0[:, None] + bx[:, None] * t + cx[:, None] * t ** 2 + ddx[:, None] * t ** 3
-        ys = y0[:, None] + by[:, None] * t + cy[:, None] * t ** 2 + ddy[:, None] * t ** 3
+        t2, t3 = t ** 2, t ** 3
+        xy = p0[:, :, None] + lin[:, :, None] * t + quad[:, :, None] * t2 + cubic[:, :, None] * t3
     out = np.empty(((n - 1) * times + 1, 2), dtype=np.float32)
-    out[:-1, 0] = xs.reshape(-1)
-    out[:-1, 1] = ys.reshape(-1)
+    out[:-1] = xy.reshape(2, -1).T
     out[-1] = pts[-1]
     return out
 
@@ -104,28 +106,37 @@ def rasterize_lane(lane: np.ndarray, width: int, height: int, lane_width: int) -
     if not finite:  # e.g. repeated points make the official spline divide by zero
         return LaneRaster()
     ipts = np.rint(pts).astype(np.int64)  # cvRound: nearest, ties to even
+    # 50 samples per piece land on the same pixel ~60 % of the time. A zero-length segment of a
+    # thick polyline only repeats the round cap already drawn at that pixel, so dropping repeated
+    # consecutive points leaves every pixel as it was (checked on the adversarial fixtures and on
+    # random lanes against the official counts) and draws ~2.5x fewer segments.
+    if len(ipts) > 2:
+        moved = np.empty(len(ipts), bool)
+        moved[0] = True
+        np.any(ipts[1:] != ipts[:-1], axis=1, out=moved[1:])
+        ipts = ipts[moved]
     margin = lane_width // 2 + 2
-    x0 = int(max(ipts[:, 0].min() - margin, 0))
-    y0 = int(max(ipts[:, 1].min() - margin, 0))
-    x1 = int(min(ipts[:, 0].max() + margin, width - 1))
-    y1 = int(min(ipts[:, 1].max() + margin, height - 1))
+    lo, hi = ipts.min(axis=0), ipts.max(axis=0)
+    x0 = int(max(lo[0] - margin, 0))
+    y0 = int(max(lo[1] - margin, 0))
+    x1 = int(min(hi[0] + margin, width - 1))
+    y1 = int(min(hi[1] + margin, height - 1))
     if x1 < x0 or y1 < y0:
         return LaneRaster()
+    if max(hi[0] - x0, hi[1] - y0, x0 - lo[0], y0 - lo[1]) > 2 ** 20:
+        return _rasterize_full(ipts, width, height, lane_width)
     # Draw on a crop that keeps the canvas edges wherever the lane reaches them.
     crop = np.zeros((y1 - y0 + 1, x1 - x0 + 1), dtype=np.uint8)
     shifted = (ipts - [x0, y0]).astype(np.int32).reshape(-1, 1, 2)
-    if np.abs(shifted).max() > 2 ** 20:
-        return _rasterize_full(ipts, width, height, lane_width)
     cv2.polylines(crop, [shifted], False, 1, thickness=lane_width, lineType=cv2.LINE_8)
-    area = int(crop.sum())
-    return LaneRaster(x0, y0, crop, area)
+    return LaneRaster(x0, y0, crop, cv2.countNonZero(crop))
 
 
 def _rasterize_full(ipts: np.ndarray, width: int, height: int, lane_width: int) -> LaneRaster:
     canvas = np.zeros((height, width), dtype=np.uint8)
     clipped = np.clip(ipts, -(2 ** 20), 2 ** 20).astype(np.int32).reshape(-1, 1, 2)
     cv2.polylines(canvas, [clipped], False, 1, thickness=lane_width, lineType=cv2.LINE_8)
-    return LaneRaster(0, 0, canvas, int(canvas.sum()))
+    return LaneRaster(0, 0, canvas, cv2.countNonZero(canvas))
 
 
 def lane_iou(a: LaneRaster, b: LaneRaster) -> float:
@@ -138,7 +149,7 @@ def lane_iou(a: LaneRaster, b: LaneRaster) -> float:
     if xb > xa and yb > ya:
         pa = a.mask[ya - a.y0:yb - a.y0, xa - a.x0:xb - a.x0]
         pb = b.mask[ya - b.y0:yb - b.y0, xa - b.x0:xb - b.x0]
-        inter = int(np.count_nonzero(pa & pb))
+        inter = cv2.countNonZero(cv2.bitwise_and(pa, pb))
     union = a.area + b.area - inter
     return inter / union if union > 0 else 0.0
 
