@@ -12,6 +12,8 @@ rule training_set:
         lib=lib_hash("hdlane.detector.sets"),
     log:
         "results/logs/training_set/{run}.log",
+    benchmark:
+        "results/benchmarks/training_set/{run}.tsv"
     threads: 1
     resources:
         mem_mb=1000,

@@ -12,6 +12,8 @@ rule evaluate:
         lib=lib_hash("hdlane.evaluate"),
     log:
         "results/logs/evaluate/{run}_{target}.log",
+    benchmark:
+        "results/benchmarks/evaluate/{run}_{target}.tsv"
     threads: 1
     resources:
         mem_mb=2000,
@@ -35,6 +37,8 @@ rule error_analysis:
         lib=lib_hash("hdlane.error_analysis"),
     log:
         "results/logs/error_analysis/{run}_{target}.log",
+    benchmark:
+        "results/benchmarks/error_analysis/{run}_{target}.tsv"
     threads: 1
     resources:
         mem_mb=1500,

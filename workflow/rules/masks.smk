@@ -36,6 +36,8 @@ rule masks_merge:
         lib=lib_hash("hdlane.masks"),
     log:
         "results/logs/masks_merge/{domain}.log",
+    benchmark:
+        "results/benchmarks/masks_merge/{domain}.tsv"
     priority: CRITICAL_PATH
     threads: 1
     resources:

@@ -64,6 +64,8 @@ rule source_photos:
         lib=lib_hash("hdlane.photos"),
     log:
         "results/logs/source_photos/{domain}.log",
+    benchmark:
+        "results/benchmarks/source_photos/{domain}.tsv"
     priority: CRITICAL_PATH
     threads: 1
     resources:

@@ -18,6 +18,8 @@ rule lane_statistics:
         lib=lib_hash("hdlane.report"),
     log:
         "results/logs/lane_statistics/{domain}.log",
+    benchmark:
+        "results/benchmarks/lane_statistics/{domain}.tsv"
     threads: 1
     resources:
         mem_mb=1000,
@@ -54,6 +56,8 @@ rule metrics:
         lib=lib_hash("hdlane.report", "hdlane.results"),
     log:
         "results/logs/metrics/metrics.log",
+    benchmark:
+        "results/benchmarks/metrics/metrics.tsv"
     threads: 1
     resources:
         mem_mb=500,
@@ -76,6 +80,8 @@ rule contact_sheets:
         lib=lib_hash("hdlane.report"),
     log:
         "results/logs/contact_sheets/contact_sheets.log",
+    benchmark:
+        "results/benchmarks/contact_sheets/contact_sheets.tsv"
     threads: 1
     resources:
         mem_mb=2000,
@@ -106,6 +112,8 @@ rule domain_gap:
         lib=lib_hash("hdlane.report"),
     log:
         "results/logs/domain_gap/domain_gap.log",
+    benchmark:
+        "results/benchmarks/domain_gap/domain_gap.tsv"
     threads: 1
     resources:
         mem_mb=3000,

@@ -13,6 +13,8 @@ rule eigenlanes:
         lib=lib_hash("hdlane.structure"),
     log:
         "results/logs/eigenlanes/{domain}.log",
+    benchmark:
+        "results/benchmarks/eigenlanes/{domain}.tsv"
     priority: CRITICAL_PATH
     threads: 1
     resources:
@@ -100,6 +102,8 @@ rule structure_report:
         lib=lib_hash("hdlane.structure"),
     log:
         "results/logs/structure_report/{domain}.log",
+    benchmark:
+        "results/benchmarks/structure_report/{domain}.tsv"
     threads: 1
     resources:
         mem_mb=4000,

@@ -17,6 +17,8 @@ rule select_random_scenes:
         lib=lib_hash("hdlane.structure"),
     log:
         "results/logs/select_random_scenes/{domain}.log",
+    benchmark:
+        "results/benchmarks/select_random_scenes/{domain}.tsv"
     priority: CRITICAL_PATH
     threads: 1
     resources:
@@ -39,6 +41,8 @@ rule surroundings_scenes:
         lib=lib_hash("hdlane.surroundings"),
     log:
         "results/logs/surroundings_scenes/{domain}.log",
+    benchmark:
+        "results/benchmarks/surroundings_scenes/{domain}.tsv"
     priority: CRITICAL_PATH
     threads: 1
     resources:
@@ -108,6 +112,8 @@ rule select_images:
         lib=lib_hash("hdlane.surroundings"),
     log:
         "results/logs/select_images/{domain}_K{k}_{chunk}.log",
+    benchmark:
+        "results/benchmarks/select_images/{domain}_K{k}_{chunk}.tsv"
     priority: CRITICAL_PATH
     threads: 1
     resources:
@@ -127,6 +133,8 @@ rule selected_images:
         lib=lib_hash("hdlane.surroundings"),
     log:
         "results/logs/selected_images/{domain}_K{k}.log",
+    benchmark:
+        "results/benchmarks/selected_images/{domain}_K{k}.tsv"
     priority: CRITICAL_PATH
     threads: 1
     resources:
@@ -160,6 +168,8 @@ rule surroundings_report:
         lib=lib_hash("hdlane.surroundings"),
     log:
         "results/logs/surroundings_report/{domain}.log",
+    benchmark:
+        "results/benchmarks/surroundings_report/{domain}.tsv"
     threads: 1
     resources:
         mem_mb=2000,
