@@ -33,9 +33,11 @@ include: "workflow/rules/surroundings.smk"
 include: "workflow/rules/detector.smk"
 include: "workflow/rules/evaluate.smk"
 include: "workflow/rules/report.smk"
+include: "workflow/rules/timing.smk"
 
 
 rule all:
     default_target: True
     input:
         "results/metrics.json",
+        "results/report/time_table.md",

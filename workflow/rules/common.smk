@@ -268,3 +268,12 @@ def surroundings_domains():
 
 def generator_summaries():
     return expand("results/generator/{domain}/train.json", domain=surroundings_domains())
+
+
+def rule_settings(key, default):
+    """Each rule's declared threads / mem_mb, for the time table (callables count as the default)."""
+    out = {}
+    for r in workflow.rules:
+        value = r.resources.get(key)
+        out[r.name] = value if isinstance(value, int) else default
+    return out
