@@ -113,7 +113,7 @@ def read_benchmark(path: str | Path) -> dict[str, float] | None:
 def benchmark_path_for(log: str | None, root: Path) -> Path | None:
     if not log or not log.startswith("results/logs/"):
         return None
-    return root / ("results/benchmarks/" + log[len("results/logs/"):]).rsplit(".", 1)[0] + ".tsv"
+    return root / (("results/benchmarks/" + log[len("results/logs/"):]).rsplit(".", 1)[0] + ".tsv")
 
 
 def critical_path(jobs: list[Job]) -> tuple[float, list[Job]]:
@@ -171,7 +171,8 @@ def time_table(root: str | Path, threads_by_rule: dict[str, int], mem_mb_by_rule
         raise InputError(metadata_dir or root / ".snakemake" / "metadata", "no finished jobs recorded")
     for job in jobs:
         job.threads = int(threads_by_rule.get(job.rule, 1))
-        bench = read_benchmark(benchmark_path_for(job.log, root)) if benchmark_path_for(job.log, root) else None
+        bench_path = benchmark_path_for(job.log, root)
+        bench = read_benchmark(bench_path) if bench_path else None
         if bench:
             job.cpu_s = bench.get("cpu_time")
             job.max_rss_mb = bench.get("max_rss")

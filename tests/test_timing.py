@@ -1,0 +1,78 @@
+"""The run's time table: job records and benchmark files -> per-rule sums, critical path, idle cores."""
+
+import base64
+import json
+
+import pytest
+
+from hdlane.errors import InputError
+from hdlane.timing import critical_path, idle_core_seconds, latest_run, read_jobs, time_table
+
+
+def _record(root, output, rule, start, end, inputs=(), log=None, cpu=None, rss=None):
+    meta = root / ".snakemake" / "metadata"
+    meta.mkdir(parents=True, exist_ok=True)
+    log = log or f"results/logs/{rule}/{output.split('/')[-1]}.log"
+    name = base64.b64encode(output.encode()).decode()
+    (meta / name).write_text(json.dumps({"rule": rule, "input": list(inputs), "log": [log], "starttime": start,
+                                         "endtime": end, "job_hash": hash((rule, output)), "incomplete": False}))
+    if cpu is not None:
+        bench = root / ("results/benchmarks/" + log[len("results/logs/"):]).replace(".log", ".tsv")
+        bench.parent.mkdir(parents=True, exist_ok=True)
+        bench.write_text("s\th:m:s\tmax_rss\tcpu_time\n" f"{end - start}\t0:00:00\t{rss}\t{cpu}\n")
+
+
+@pytest.fixture
+def run(tmp_path):
+    # a (10 s) -> b (30 s) -> c (5 s); d (50 s) beside them, reading a's output; an old job from a
+    # previous run an hour earlier.
+    _record(tmp_path, "results/old.txt", "old", -3600, -3590)
+    _record(tmp_path, "results/a.txt", "a", 0, 10, cpu=10, rss=100)
+    _record(tmp_path, "results/b/part0", "b", 10, 40, ["results/a.txt"], log="results/logs/b/0.log", cpu=25, rss=300)
+    _record(tmp_path, "results/c.txt", "c", 40, 45, ["results/b/part0/file.png"], cpu=5, rss=50)
+    _record(tmp_path, "results/d.txt", "d", 10, 60, ["results/a.txt"], cpu=45, rss=900)
+    return tmp_path
+
+
+def test_latest_run_drops_jobs_of_an_earlier_run(run):
+    jobs = latest_run(read_jobs(run / ".snakemake" / "metadata"))
+    assert sorted(j.rule for j in jobs) == ["a", "b", "c", "d"]
+
+
+def test_critical_path_follows_the_longest_dependent_chain(run):
+    jobs = latest_run(read_jobs(run / ".snakemake" / "metadata"))
+    length, chain = critical_path(jobs)
+    # a -> d (60 s) beats a -> b -> c (45 s); c's input inside b's output folder still links them.
+    assert length == pytest.approx(60) and [j.rule for j in chain] == ["a", "d"]
+    c = next(j for j in jobs if j.rule == "c")
+    assert critical_path([j for j in jobs if j.rule != "d"])[1][-1] is c
+
+
+def test_idle_core_time_counts_unreserved_cores():
+    from hdlane.timing import Job
+
+    # 2 cores; a 1-thread job 0-10 s alone, then two 1-thread jobs 10-20 s, then one 2-thread job 20-30 s.
+    jobs = [Job("x", 0, 10), Job("y", 10, 20), Job("z", 10, 20), Job("w", 20, 30, threads=2)]
+    assert idle_core_seconds(jobs, 2) == pytest.approx(10)
+    jobs[3].threads = 4  # more threads than cores reserve all cores, not more
+    assert idle_core_seconds(jobs, 2) == pytest.approx(10)
+
+
+def test_time_table_sums_shards_and_reports_memory_and_idle_time(run, tmp_path):
+    _record(run, "results/b/part1", "b", 12, 38, ["results/a.txt"], log="results/logs/b/1.log", cpu=20, rss=400)
+    out = tmp_path / "out"
+    summary = time_table(run, {"b": 1, "d": 1}, {"b": 2000}, 2, out / "t.tsv", out / "t.md", out / "t.json",
+                         out / "t.png")
+    rules = {r["rule"]: r for r in summary["rules"]}
+    assert rules["b"]["jobs"] == 2 and rules["b"]["wall_s"] == pytest.approx(56)
+    assert rules["b"]["cpu_s"] == pytest.approx(45) and rules["b"]["peak_rss_mb"] == 400
+    assert rules["b"]["mem_mb_asked"] == 2000 and rules["d"]["on_critical_path"]
+    assert summary["makespan_s"] == pytest.approx(60)
+    assert summary["idle_core_s_measured"] == pytest.approx(2 * 60 - (10 + 25 + 20 + 5 + 45))
+    assert "| b | 2 | 1 | 56 |" in (out / "t.md").read_text()
+    assert (out / "t.png").stat().st_size > 1000
+
+
+def test_no_records_is_a_clear_error(tmp_path):
+    with pytest.raises(InputError, match="no Snakemake job records"):
+        time_table(tmp_path, {}, {}, 2, tmp_path / "a", tmp_path / "b", tmp_path / "c")
