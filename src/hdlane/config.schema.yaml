@@ -1451,6 +1451,40 @@ properties:
         description: Row step of the .lines.txt points, camera pixels.
         default: 10
         minimum: 1
+  source_preselection:
+    type: object
+    description: "Thin a source domain's pose set to the n_frames least similar frames before anything is rendered\
+      \ (the paper's pre-selection of 7,184 of >100,000 frames): lanes are projected for every pose without drawing,\
+      \ their eigenlane scene distances computed on demand, frames picked farthest-first. Off while n_frames is null."
+    default: {}
+    additionalProperties: false
+    properties:
+      n_frames:
+        oneOf:
+        - type: integer
+          minimum: 1
+        - type: 'null'
+        description: Frames to keep per source domain (null = keep every pose, no pre-selection).
+        default: null
+      method:
+        type: string
+        enum:
+        - kcenter
+        - greedy
+        description: "'kcenter': each pick is the frame least similar to all picked so far (removes duplicates\
+          \ by construction); 'greedy': Algorithm 1's max-sum greedy."
+        default: kcenter
+      duplicate_distance:
+        type: number
+        minimum: 0
+        description: "kcenter only: a frame within this scene distance of a picked frame is a duplicate and\
+          \ never picked (so fewer than n_frames may remain; the count is reported)."
+        default: 0.05
+      workers:
+        type: integer
+        minimum: 1
+        description: Threads of the streamed distance passes.
+        default: 2
   structure:
     type: object
     description: 'Lane-structure diversity: eigenlanes, scene distances, the diverse core set of masks.'

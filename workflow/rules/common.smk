@@ -53,6 +53,18 @@ def world_user_inputs(wildcards):
     return inputs
 
 
+def preselecting(domain):
+    return config["domains"][domain]["kind"] == "source" and config["source_preselection"]["n_frames"] is not None
+
+
+def poses_of(wildcards):
+    """The poses every later stage reads: the world's, or their pre-selected subset (source domains
+    with source_preselection.n_frames set)."""
+    if preselecting(wildcards.domain):
+        return f"results/world/{wildcards.domain}/preselected_poses.parquet"
+    return f"results/world/{wildcards.domain}/poses.parquet"
+
+
 def mask_spec():
     """The masks section without the shard count (sharding does not change any mask)."""
     return {k: v for k, v in config["masks"].items() if k != "n_chunks"}

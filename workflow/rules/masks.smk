@@ -4,7 +4,7 @@
 rule masks_chunk:
     input:
         tiles="results/world/{domain}/tiles",
-        poses="results/world/{domain}/poses.parquet",
+        poses=poses_of,
         camera="results/world/{domain}/camera.yaml",
     output:
         chunk=directory("results/masks/{domain}/chunk{chunk}"),

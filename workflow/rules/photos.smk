@@ -4,7 +4,7 @@
 rule photos_plan:
     input:
         tiles="results/world/{domain}/tiles",
-        poses="results/world/{domain}/poses.parquet",
+        poses=poses_of,
         camera="results/world/{domain}/camera.yaml",
     output:
         plan="results/photos/{domain}/plan.parquet",
@@ -29,7 +29,7 @@ rule photos_plan:
 rule photos_chunk:
     input:
         tiles="results/world/{domain}/tiles",
-        poses="results/world/{domain}/poses.parquet",
+        poses=poses_of,
         camera="results/world/{domain}/camera.yaml",
         plan="results/photos/{domain}/plan.parquet",
     output:
@@ -81,7 +81,7 @@ rule target_benchmark:
         plan="results/photos/{domain}/plan.parquet",
         chunks=photo_chunks,
         tiles="results/world/{domain}/tiles",
-        poses="results/world/{domain}/poses.parquet",
+        poses=poses_of,
         camera="results/world/{domain}/camera.yaml",
     output:
         root=directory("results/targets/{domain}"),

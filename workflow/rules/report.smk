@@ -73,7 +73,12 @@ rule contact_sheets:
         source_index=expand("results/photos/{domain}/photos.parquet", domain=SOURCE_DOMAINS),
         targets=benchmark_outputs(),
     output:
-        sheets=directory("results/report/contact_sheets"),
+        sheets=report(
+            directory("results/report/contact_sheets"),
+            patterns=["{sheet}.png"],
+            caption="../report/contact_sheets.rst",
+            category="Photos",
+        ),
     params:
         domains=RENDERED_DOMAINS,
         kinds=[config["domains"][d]["kind"] for d in RENDERED_DOMAINS],
@@ -103,7 +108,7 @@ rule domain_gap:
         plot=report(
             "results/report/domain_gap.png",
             caption="../report/domain_gap.rst",
-            category="Domains",
+            category="Photos",
         ),
         stats="results/report/domain_gap.json",
     params:

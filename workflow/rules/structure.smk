@@ -94,7 +94,11 @@ rule structure_report:
             caption="../report/selection.rst",
             category="Lane structures",
         ),
-        grid="results/report/{domain}_selected_masks.png",
+        grid=report(
+            "results/report/{domain}_selected_masks.png",
+            caption="../report/selected_masks.rst",
+            category="Lane structures",
+        ),
         stats="results/report/{domain}_selection.json",
     params:
         kappa=config["structure"]["kappa"],

@@ -24,3 +24,30 @@ rule world:
         "../../envs/hdlane.yaml"
     script:
         "../scripts/world.py"
+
+
+rule preselect_poses:
+    input:
+        tiles="results/world/{domain}/tiles",
+        poses="results/world/{domain}/poses.parquet",
+        camera="results/world/{domain}/camera.yaml",
+    output:
+        poses="results/world/{domain}/preselected_poses.parquet",
+        summary="results/report/{domain}_preselection.json",
+    params:
+        preselection=config["source_preselection"],
+        drawing=mask_spec(),
+        structure={k: config["structure"][k] for k in ("rank", "center", "min_visible_fraction", "kappa", "seed")},
+        lib=lib_hash("hdlane.preselection"),
+    log:
+        "results/logs/preselect_poses/{domain}.log",
+    benchmark:
+        "results/benchmarks/preselect_poses/{domain}.tsv"
+    priority: CRITICAL_PATH
+    threads: config["source_preselection"]["workers"]
+    resources:
+        mem_mb=4000,
+    conda:
+        "../../envs/hdlane.yaml"
+    script:
+        "../scripts/preselect_poses.py"
