@@ -383,3 +383,14 @@ def test_source_preselection_puts_a_stage_before_masks_and_photos(tmp_path):
     assert readers and all("results/world/source/preselected_poses.parquet" in j for j in readers)
     # Targets are never thinned.
     assert not any("domain=culane" in j and "preselected" in j for j in jobs)
+
+
+def test_on_demand_distances_need_no_table(tmp_path):
+    cfg = tmp_path / "od.yaml"
+    cfg.write_text(yaml.safe_dump({"structure": {"distances": "on_demand"}}))
+    out = run_snakemake(tmp_path, "-n", "results/structure/source/selected_scenes.parquet",
+                        "results/structure/source/random_scenes.parquet", *_smoke_args(),
+                        "--configfile", str(ROOT / "config" / "smoke.yaml"), str(cfg)).stdout
+    assert "rule scene_distance_block:" not in out
+    select = next(j for j in out.split("rule ") if j.startswith("select_scenes:"))
+    assert "results/structure/source/eigenlanes.parquet" in select and "distance/block" not in select
