@@ -3,9 +3,10 @@
     python benchmarks/ms_ssim_pairs.py [--n 100] [--height 256] [--width 768] [--threads 2]
                                        [--reference-pairs 0]
 
-The reference is the natural use: ``pytorch_msssim.ms_ssim`` called pair-batch by pair-batch
-(image a against all later images b at once), i.e. all N(N-1)/2 pairs. ``--reference-pairs M``
-times only the first M pairs' batches and extrapolates (stated in the output); 0 = all pairs.
+The peer is ``pytorch_msssim.ms_ssim`` in its fastest use here: one pair per call (calls that batch
+image a against all later images are about 2x slower on CPU), over all N(N-1)/2 pairs, in the same
+run. ``--reference-pairs M`` times only the first M pairs and extrapolates (stated in the output);
+0 = all pairs. Run it on a quiet machine: both sides use the same threads.
 Images are smooth random fields with road-like structure so values are in a realistic range.
 """
 
@@ -43,16 +44,16 @@ def main() -> None:
     ours = pairwise_ms_ssim(x)
     t_ours = time.perf_counter() - start
 
-    ref = torch.ones(args.n, args.n)
     done, diff = 0, 0.0
     start = time.perf_counter()
     with torch.no_grad():
         for a in range(args.n - 1):
-            b = torch.arange(a + 1, args.n)
-            ref[a, a + 1:] = ms_ssim(x[a:a + 1].expand(len(b), -1, -1, -1), x[b], data_range=1, size_average=False)
-            ref[a + 1:, a] = ref[a, a + 1:]
-            done += len(b)
-            diff = max(diff, (ours[a, a + 1:] - ref[a, a + 1:]).abs().max().item())
+            for b in range(a + 1, args.n):
+                value = ms_ssim(x[a:a + 1], x[b:b + 1], data_range=1, size_average=False)
+                diff = max(diff, abs(float(ours[a, b]) - float(value)))
+                done += 1
+                if args.reference_pairs and done >= args.reference_pairs:
+                    break
             if args.reference_pairs and done >= args.reference_pairs:
                 break
     t_ref = (time.perf_counter() - start) * n_pairs / done
@@ -61,7 +62,7 @@ def main() -> None:
           f"torch {torch.__version__}\n")
     print("| method | seconds for all pairs | ms per pair |")
     print("|---|---|---|")
-    print(f"| pytorch_msssim, pair-batch by pair-batch{extrapolated} | {t_ref:.1f} | {1000 * t_ref / n_pairs:.1f} |")
+    print(f"| pytorch_msssim, one pair per call{extrapolated} | {t_ref:.1f} | {1000 * t_ref / n_pairs:.1f} |")
     print(f"| hdlane.pairwise_ms_ssim | {t_ours:.1f} | {1000 * t_ours / n_pairs:.2f} |")
     print(f"\nspeed-up {t_ref / t_ours:.1f}x; max |difference| over the compared pairs {diff:.2e}")
 

@@ -54,10 +54,11 @@ class _Filter:
     The depthwise convolutions run on channels-last tensors: on CPU that path is about 5x faster
     than the NCHW grouped convolution and gives the same numbers."""
 
-    def __init__(self, win, channels: int):
+    def __init__(self, win, channels: int, scale: float = 1.0):
         self.channels = channels
         self.size = win.numel()
-        self.w_h = win.view(1, 1, -1, 1).repeat(channels, 1, 1, 1)
+        self.scale = scale  # folded into the H pass (a power of two is exact); applied when no pass runs
+        self.w_h = (scale * win).view(1, 1, -1, 1).repeat(channels, 1, 1, 1)
         self.w_w = win.view(1, 1, 1, -1).repeat(channels, 1, 1, 1)
 
     def __call__(self, x):
@@ -67,6 +68,8 @@ class _Filter:
         x = x.contiguous(memory_format=torch.channels_last)
         if x.shape[2] >= self.size:
             x = F.conv2d(x, self.w_h.to(x.dtype), groups=self.channels)
+        elif self.scale != 1.0:
+            x = x * self.scale
         if x.shape[3] >= self.size:
             x = F.conv2d(x, self.w_w.to(x.dtype), groups=self.channels)
         return x
@@ -91,6 +94,7 @@ def pairwise_ms_ssim(images, win_size: int = 11, win_sigma: float = 1.5, k: tupl
     levels = len(weights)
     c1, c2 = k[0] ** 2, k[1] ** 2
     filt = _Filter(_gauss_1d(win_size, win_sigma), c)
+    filt2 = _Filter(_gauss_1d(win_size, win_sigma), c, scale=2.0)  # 2 E[xy]: doubling weights is exact
 
     # Per-image work, once: pyramid, filtered means, and the parts of the SSIM fractions that
     # belong to one image (2 mu, mu^2 + C1/2, sigma^2 + C2/2), so a pair costs one filtered
@@ -112,22 +116,29 @@ def pairwise_ms_ssim(images, win_size: int = 11, win_sigma: float = 1.5, k: tupl
 
         w_t = torch.tensor(weights, dtype=torch.float32).view(-1, 1, 1)
         result = torch.ones(n, n, dtype=torch.float32)
+        # Per-level work buffers, reused by every batch of pairs: on CPU a fresh multi-MB tensor per
+        # element-wise step costs page faults that take longer than the arithmetic.
+        bufs = [(torch.empty_like(pyramid[i][:batch_size]), torch.empty_like(mus[i][:batch_size]),
+                 torch.empty_like(mus[i][:batch_size])) for i in range(levels)]
+        terms = torch.empty(levels, batch_size, c)
         for a in range(n - 1):
             for start in range(a + 1, n, batch_size):
                 stop = min(n, start + batch_size)
-                terms = []
+                bs = stop - start
                 for i in range(levels):
-                    mu_b = mus[i][start:stop]
-                    two_mu_ab = mus2[i][a:a + 1] * mu_b
-                    # 2 sigma_xy + C2 = 2 E[xy] - 2 mu_x mu_y + C2
-                    cs_map = filt(pyramid[i][a:a + 1] * pyramid[i][start:stop]).mul_(2).sub_(two_mu_ab).add_(c2)
-                    cs_map.div_(cs_den[i][a:a + 1] + cs_den[i][start:stop])
-                    if i < levels - 1:
-                        terms.append(torch.relu(cs_map.mean((2, 3))))
-                    else:
-                        lum = (two_mu_ab + c1).div_(lum_den[i][a:a + 1] + lum_den[i][start:stop])
-                        terms.append(torch.relu(cs_map.mul_(lum).mean((2, 3))))
-                values = torch.prod(torch.stack(terms, 0) ** w_t, dim=0).mean(1)
+                    prod, den, lum = (buf[:bs] for buf in bufs[i])
+                    torch.mul(pyramid[i][a:a + 1], pyramid[i][start:stop], out=prod)
+                    # 2 sigma_xy + C2 = 2 E[xy] - 2 mu_x mu_y + C2 (the doubled filter gives 2 E[xy])
+                    cs_map = filt2(prod).addcmul_(mus2[i][a:a + 1], mus[i][start:stop], value=-1).add_(c2)
+                    torch.add(cs_den[i][a:a + 1], cs_den[i][start:stop], out=den)
+                    cs_map.div_(den)
+                    if i == levels - 1:
+                        torch.mul(mus2[i][a:a + 1], mus[i][start:stop], out=lum)
+                        lum.add_(c1)
+                        torch.add(lum_den[i][a:a + 1], lum_den[i][start:stop], out=den)
+                        cs_map.mul_(lum.div_(den))
+                    torch.mean(cs_map, (2, 3), out=terms[i, :bs])
+                values = torch.prod(torch.relu(terms[:, :bs]) ** w_t, dim=0).mean(1)
                 result[a, start:stop] = values
                 result[start:stop, a] = values
     return result
