@@ -36,55 +36,79 @@ SAMPLES_PER_PIECE = 50
 SWEEP = tuple(round(0.5 + 0.05 * i, 2) for i in range(10))  # 0.50:0.05:0.95
 
 
-def spline_points(lane: np.ndarray, times: int = SAMPLES_PER_PIECE) -> np.ndarray:
-    """Interpolated float32 points of a lane, as the official tool draws it."""
-    pts = np.asarray(lane, dtype=np.float32)
+def _second_derivatives(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Chord differences d (2, n-1), chord lengths h (n-1) and the natural spline's second
+    derivatives m (2, n) of one lane with n >= 3 float32 points, as the official tool computes them."""
     n = len(pts)
-    if n <= 2:
-        return pts
     # Differences in float32, as in the C++ (float minus float), then double arithmetic.
-    dx = (pts[1:, 0] - pts[:-1, 0]).astype(np.float64)
-    dy = (pts[1:, 1] - pts[:-1, 1]).astype(np.float64)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        h = np.sqrt(dx ** 2 + dy ** 2)
-        a = h[:-1]
-        b = 2 * (h[:-1] + h[1:])
-        c = h[1:].copy()
-        rx = 6 * (dx[1:] / h[1:] - dx[:-1] / h[:-1])
-        ry = 6 * (dy[1:] / h[1:] - dy[:-1] / h[:-1])
-        # Tridiagonal (Thomas) solve for the second derivatives; natural ends (M = 0). A serial
-        # recurrence: on Python floats (the same IEEE doubles) it runs ~10x faster than on numpy scalars.
-        a, b, c, rx, ry = a.tolist(), b.tolist(), c.tolist(), rx.tolist(), ry.tolist()
-        c[0] /= b[0]
-        rx[0] /= b[0]
-        ry[0] /= b[0]
-        for i in range(1, n - 2):
-            tmp = b[i] - a[i] * c[i - 1]
-            c[i] /= tmp
-            rx[i] = (rx[i] - a[i] * rx[i - 1]) / tmp
-            ry[i] = (ry[i] - a[i] * ry[i - 1]) / tmp
-        mx_list = [0.0] * n
-        my_list = [0.0] * n
-        mx_list[n - 2], my_list[n - 2] = rx[n - 3], ry[n - 3]
-        for i in range(n - 4, -1, -1):
-            mx_list[i + 1] = rx[i] - c[i] * mx_list[i + 2]
-            my_list[i + 1] = ry[i] - c[i] * my_list[i + 2]
-        # x and y stacked (axis 0), so each step below is one numpy call for both coordinates;
-        # element by element the arithmetic is the formula the C++ evaluates.
-        m = np.array([mx_list, my_list])
-        m[:, 0] = m[:, n - 1] = 0.0
-        d = np.stack([dx, dy])
-        p0 = pts[:-1].T.astype(np.float64)
-        lin = d / h - (2 * h * m[:, :-1] + h * m[:, 1:]) / 6
-        quad = m[:, :-1] / 2
-        cubic = (m[:, 1:] - m[:, :-1]) / (6 * h)
+    d = (pts[1:] - pts[:-1]).T.astype(np.float64)
+    h = np.sqrt(d[0] ** 2 + d[1] ** 2)
+    slope = d / h
+    r = (6 * (slope[:, 1:] - slope[:, :-1])).tolist()
+    # Tridiagonal (Thomas) solve; natural ends (m = 0). A serial recurrence: on Python floats
+    # (the same IEEE doubles) it runs ~10x faster than on numpy scalars.
+    hl = h.tolist()
+    a = hl[:-1]
+    b = [2 * (hl[i] + hl[i + 1]) for i in range(n - 2)]
+    c = hl[1:]
+    rx, ry = r
+    c[0] /= b[0]
+    rx[0] /= b[0]
+    ry[0] /= b[0]
+    for i in range(1, n - 2):
+        tmp = b[i] - a[i] * c[i - 1]
+        c[i] /= tmp
+        rx[i] = (rx[i] - a[i] * rx[i - 1]) / tmp
+        ry[i] = (ry[i] - a[i] * ry[i - 1]) / tmp
+    mx = [0.0] * n
+    my = [0.0] * n
+    mx[n - 2], my[n - 2] = rx[n - 3], ry[n - 3]
+    for i in range(n - 4, -1, -1):
+        mx[i + 1] = rx[i] - c[i] * mx[i + 2]
+        my[i + 1] = ry[i] - c[i] * my[i + 2]
+    m = np.array([mx, my])
+    m[:, 0] = m[:, n - 1] = 0.0
+    return d, h, m
+
+
+def spline_points_many(lanes: Sequence[np.ndarray], times: int = SAMPLES_PER_PIECE) -> list[np.ndarray]:
+    """Interpolated float32 points of each lane, as the official tool draws it.
+
+    The pieces of all lanes are sampled together (one set of numpy calls per frame, not per lane);
+    element by element the arithmetic is the formula the C++ evaluates for each piece."""
+    pts_all = [np.asarray(lane, dtype=np.float32) for lane in lanes]
+    out: list[np.ndarray | None] = [p if len(p) <= 2 else None for p in pts_all]
+    curved = [k for k, p in enumerate(pts_all) if len(p) > 2]
+    if not curved:
+        return out
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        parts = [_second_derivatives(pts_all[k]) for k in curved]
+        d = np.concatenate([q[0] for q in parts], axis=1)
+        h = np.concatenate([q[1] for q in parts])
+        m_left = np.concatenate([q[2][:, :-1] for q in parts], axis=1)
+        m_right = np.concatenate([q[2][:, 1:] for q in parts], axis=1)
+        p0 = np.concatenate([pts_all[k][:-1] for k in curved]).T.astype(np.float64)
+        lin = d / h - (2 * h * m_left + h * m_right) / 6
+        quad = m_left / 2
+        cubic = (m_right - m_left) / (6 * h)
         t = (h / times)[:, None] * np.arange(times)[None, :]
         t2, t3 = t ** 2, t ** 3
         xy = p0[:, :, None] + lin[:, :, None] * t + quad[:, :, None] * t2 + cubic[:, :, None] * t3
-    out = np.empty(((n - 1) * times + 1, 2), dtype=np.float32)
-    out[:-1] = xy.reshape(2, -1).T
-    out[-1] = pts[-1]
+    samples = xy.reshape(2, -1).T.astype(np.float32)
+    start = 0
+    for k in curved:
+        pieces = len(pts_all[k]) - 1
+        lane_out = np.empty((pieces * times + 1, 2), dtype=np.float32)
+        lane_out[:-1] = samples[start:start + pieces * times]
+        lane_out[-1] = pts_all[k][-1]
+        out[k] = lane_out
+        start += pieces * times
     return out
+
+
+def spline_points(lane: np.ndarray, times: int = SAMPLES_PER_PIECE) -> np.ndarray:
+    """Interpolated float32 points of a lane, as the official tool draws it."""
+    return spline_points_many([lane], times)[0]
 
 
 @dataclass
@@ -97,10 +121,12 @@ class LaneRaster:
     area: int = 0
 
 
-def rasterize_lane(lane: np.ndarray, width: int, height: int, lane_width: int) -> LaneRaster:
+def rasterize_lane(lane: np.ndarray, width: int, height: int, lane_width: int,
+                   pts: np.ndarray | None = None) -> LaneRaster:
+    """One lane drawn as the official tool draws it (``pts``: its spline samples, if already made)."""
     if len(lane) < 2:
         return LaneRaster()
-    pts = spline_points(lane)
+    pts = spline_points(lane) if pts is None else pts
     with np.errstate(invalid="ignore"):
         finite = np.isfinite(pts).all()
     if not finite:  # e.g. repeated points make the official spline divide by zero
@@ -222,8 +248,9 @@ def match_frame(gt: Sequence[np.ndarray], pred: Sequence[np.ndarray], width: int
                 lane_width: int = 30) -> FrameResult:
     if not gt or not pred:
         return FrameResult(len(gt), len(pred), np.full(len(gt), -1.0))
-    g = [rasterize_lane(l, width, height, lane_width) for l in gt]
-    p = [rasterize_lane(l, width, height, lane_width) for l in pred]
+    samples = spline_points_many(list(gt) + list(pred))
+    rasters = [rasterize_lane(l, width, height, lane_width, pts) for l, pts in zip(list(gt) + list(pred), samples)]
+    g, p = rasters[:len(gt)], rasters[len(gt):]
     sim = np.array([[lane_iou(a, b) for b in p] for a in g])
     assign = official_assignment(sim)
     ious = np.array([sim[i, j] if j >= 0 else -1.0 for i, j in enumerate(assign)])
