@@ -320,3 +320,19 @@ def test_tracking_follows_one_lane_where_the_row_argmax_jumps():
     tracked = [x for x, _ in probabilities_to_lanes(prob, np.ones(4), rows, 1640, 590, blur=1, point_search="track")[0][1]]
     assert max(row_xs) > 1200  # the per-row arg-max jumps to the other lane
     assert max(tracked) < 700 and len(tracked) == 18  # tracking stays on the lane from the bottom up
+
+
+def test_auto_precision_asks_the_cpu_for_bf16_instructions_not_onednn(monkeypatch):
+    """oneDNN says 'bf16 supported' on any AVX512 core and then emulates it (~7x slower than fp32):
+    auto must pick bf16 only where the CPU has AVX512-BF16 or AMX."""
+    import torch
+
+    from hdlane.registry import resolve_precision
+
+    cpu = torch.device("cpu")
+    monkeypatch.setattr(torch.cpu, "_is_avx512_bf16_supported", lambda: False, raising=False)
+    monkeypatch.setattr(torch.cpu, "_is_amx_tile_supported", lambda: False, raising=False)
+    assert resolve_precision("auto", cpu) == "fp32"
+    monkeypatch.setattr(torch.cpu, "_is_avx512_bf16_supported", lambda: True, raising=False)
+    assert resolve_precision("auto", cpu) == "bf16"
+    assert resolve_precision("fp32", cpu) == "fp32" and resolve_precision("bf16", cpu) == "bf16"

@@ -42,18 +42,31 @@ def pick_device(name: str):
 
 def resolve_precision(name: str, device) -> str:
     """'auto' = bf16 where the device computes it natively (CUDA with bf16, a CPU with AVX512-BF16 /
-    AMX as oneDNN reports it), else fp32; 'bf16' / 'fp32' are taken as given."""
+    AMX, see :func:`cpu_has_native_bf16`), else fp32; 'bf16' / 'fp32' are taken as given."""
     import torch
 
     if name != "auto":
         return name
     if device.type == "cuda":
         return "bf16" if torch.cuda.is_bf16_supported() else "fp32"
-    try:
-        native = bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())
+    return "bf16" if cpu_has_native_bf16() else "fp32"
+
+
+def cpu_has_native_bf16() -> bool:
+    """Whether this CPU computes bf16 in hardware (x86: AVX512-BF16 or AMX).
+
+    oneDNN's own ``_is_mkldnn_bf16_supported`` is true on any AVX512 core and then *emulates*
+    bf16: measured on an AVX512 Xeon without AVX512-BF16, bf16 autocast trained ERFNet at 2.3
+    images/s against ~17 in fp32. So ask for the instruction set, not for the code path."""
+    import torch
+
+    probes = [getattr(torch.cpu, name, None) for name in ("_is_avx512_bf16_supported", "_is_amx_tile_supported")]
+    if any(probes):
+        return any(bool(probe()) for probe in probes if probe is not None)
+    try:  # a torch without the probes (or not x86): fall back to oneDNN's answer
+        return bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())
     except (AttributeError, RuntimeError):  # a torch build without oneDNN
-        native = False
-    return "bf16" if native else "fp32"
+        return False
 
 
 def autocast(device, precision: str):
