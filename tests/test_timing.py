@@ -9,13 +9,15 @@ from hdlane.errors import InputError
 from hdlane.timing import critical_path, idle_core_seconds, latest_run, read_jobs, time_table
 
 
-def _record(root, output, rule, start, end, inputs=(), log=None, cpu=None, rss=None):
+def _record(root, output, rule, start, end, inputs=(), log=None, cpu=None, rss=None, extra_outputs=()):
     meta = root / ".snakemake" / "metadata"
     meta.mkdir(parents=True, exist_ok=True)
     log = log or f"results/logs/{rule}/{output.split('/')[-1]}.log"
-    name = base64.b64encode(output.encode()).decode()
-    (meta / name).write_text(json.dumps({"rule": rule, "input": list(inputs), "log": [log], "starttime": start,
-                                         "endtime": end, "job_hash": hash((rule, output)), "incomplete": False}))
+    for k, out in enumerate((output, *extra_outputs)):  # Snakemake: one record per output, starts µs apart
+        name = base64.b64encode(out.encode()).decode()
+        (meta / name).write_text(json.dumps({"rule": rule, "input": list(inputs), "log": [log],
+                                             "starttime": start + 1e-6 * k, "endtime": end,
+                                             "job_hash": hash((rule, output)), "incomplete": False}))
     if cpu is not None:
         bench = root / ("results/benchmarks/" + log[len("results/logs/"):]).replace(".log", ".tsv")
         bench.parent.mkdir(parents=True, exist_ok=True)
@@ -27,7 +29,7 @@ def run(tmp_path):
     # a (10 s) -> b (30 s) -> c (5 s); d (50 s) beside them, reading a's output; an old job from a
     # previous run an hour earlier.
     _record(tmp_path, "results/old.txt", "old", -3600, -3590)
-    _record(tmp_path, "results/a.txt", "a", 0, 10, cpu=10, rss=100)
+    _record(tmp_path, "results/a.txt", "a", 0, 10, cpu=10, rss=100, extra_outputs=("results/a.json", "results/a_dir"))
     _record(tmp_path, "results/b/part0", "b", 10, 40, ["results/a.txt"], log="results/logs/b/0.log", cpu=25, rss=300)
     _record(tmp_path, "results/c.txt", "c", 40, 45, ["results/b/part0/file.png"], cpu=5, rss=50)
     _record(tmp_path, "results/d.txt", "d", 10, 60, ["results/a.txt"], cpu=45, rss=900)

@@ -67,12 +67,14 @@ def read_jobs(metadata_dir: str | Path) -> list[Job]:
             continue  # not a job record (Snakemake keeps other files here too)
         if not isinstance(record, dict) or record.get("incomplete") or record.get("starttime") is None:
             continue
-        key = (record.get("rule"), record.get("job_hash"), record["starttime"])
+        # The outputs of one job share its hash and end time (each gets its own start, µs apart).
+        key = (record.get("rule"), record.get("job_hash"), record.get("endtime"))
         job = jobs.get(key)
         if job is None:
             logs = record.get("log") or []
             job = jobs[key] = Job(str(record.get("rule")), float(record["starttime"]), float(record["endtime"]),
                                   inputs=list(record.get("input") or []), log=logs[0] if logs else None)
+        job.start = min(job.start, float(record["starttime"]))
         job.outputs.append(output)
     return sorted(jobs.values(), key=lambda j: (j.start, j.rule))
 
