@@ -135,7 +135,8 @@ def large(n: int, k: int, workers: int) -> None:
     print("| step | seconds |")
     print("|---|---|")
     print(f"| seed pair: one streamed pass over all pairs | {seed_s:.0f} |")
-    print(f"| greedy, seed pass + {k - 2} picks (one row each) | {total_s:.0f} |")
+    print(f"| greedy: {k - 2} picks after the seed pair (one row each) | {total_s:.0f} |")
+    print(f"| total | {seed_s + total_s:.0f} |")
     print(f"\nseed pair {pair}, {len(set(chosen))} distinct picks; process max RSS {rss / 1024:.0f} MiB "
           f"(before the selection: {before / 1024:.0f} MiB)")
 

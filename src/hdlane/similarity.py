@@ -76,11 +76,13 @@ class _Filter:
 
 
 def pairwise_ms_ssim(images, win_size: int = 11, win_sigma: float = 1.5, k: tuple[float, float] = (0.01, 0.03),
-                     weights: Sequence[float] | None = None, batch_size: int = 4):
+                     weights: Sequence[float] | None = None, batch_size: int = 4, workers: int | None = None):
     """N x N MS-SSIM of every pair of ``images`` (float tensor N x C x H x W in [0, 1]).
 
     Symmetric with ones on the diagonal. ``weights`` default to the standard five, cut and
     renormalized for small images (module docstring). Work in float32, like the reference.
+    ``workers`` threads share the pairs (default: torch's intra-op thread count); the values do
+    not depend on it.
     """
     import torch
     from torch.nn import functional as F
@@ -116,29 +118,48 @@ def pairwise_ms_ssim(images, win_size: int = 11, win_sigma: float = 1.5, k: tupl
 
         w_t = torch.tensor(weights, dtype=torch.float32).view(-1, 1, 1)
         result = torch.ones(n, n, dtype=torch.float32)
-        # Per-level work buffers, reused by every batch of pairs: on CPU a fresh multi-MB tensor per
-        # element-wise step costs page faults that take longer than the arithmetic.
-        bufs = [(torch.empty_like(pyramid[i][:batch_size]), torch.empty_like(mus[i][:batch_size]),
-                 torch.empty_like(mus[i][:batch_size])) for i in range(levels)]
-        terms = torch.empty(levels, batch_size, c)
-        for a in range(n - 1):
-            for start in range(a + 1, n, batch_size):
-                stop = min(n, start + batch_size)
-                bs = stop - start
-                for i in range(levels):
-                    prod, den, lum = (buf[:bs] for buf in bufs[i])
-                    torch.mul(pyramid[i][a:a + 1], pyramid[i][start:stop], out=prod)
-                    # 2 sigma_xy + C2 = 2 E[xy] - 2 mu_x mu_y + C2 (the doubled filter gives 2 E[xy])
-                    cs_map = filt2(prod).addcmul_(mus2[i][a:a + 1], mus[i][start:stop], value=-1).add_(c2)
-                    torch.add(cs_den[i][a:a + 1], cs_den[i][start:stop], out=den)
-                    cs_map.div_(den)
-                    if i == levels - 1:
-                        torch.mul(mus2[i][a:a + 1], mus[i][start:stop], out=lum)
-                        lum.add_(c1)
-                        torch.add(lum_den[i][a:a + 1], lum_den[i][start:stop], out=den)
-                        cs_map.mul_(lum.div_(den))
-                    torch.mean(cs_map, (2, 3), out=terms[i, :bs])
-                values = torch.prod(torch.relu(terms[:, :bs]) ** w_t, dim=0).mean(1)
-                result[a, start:stop] = values
-                result[start:stop, a] = values
+
+        def rows(first_images: Sequence[int]) -> None:
+            # Per-level work buffers, reused by every batch of pairs: on CPU a fresh multi-MB tensor
+            # per element-wise step costs page faults that take longer than the arithmetic.
+            bufs = [(torch.empty_like(pyramid[i][:batch_size]), torch.empty_like(mus[i][:batch_size]),
+                     torch.empty_like(mus[i][:batch_size])) for i in range(levels)]
+            terms = torch.empty(levels, batch_size, c)
+            for a in first_images:
+                for start in range(a + 1, n, batch_size):
+                    stop = min(n, start + batch_size)
+                    bs = stop - start
+                    for i in range(levels):
+                        prod, den, lum = (buf[:bs] for buf in bufs[i])
+                        torch.mul(pyramid[i][a:a + 1], pyramid[i][start:stop], out=prod)
+                        # 2 sigma_xy + C2 = 2 E[xy] - 2 mu_x mu_y + C2 (the doubled filter gives 2 E[xy])
+                        cs_map = filt2(prod).addcmul_(mus2[i][a:a + 1], mus[i][start:stop], value=-1).add_(c2)
+                        torch.add(cs_den[i][a:a + 1], cs_den[i][start:stop], out=den)
+                        cs_map.div_(den)
+                        if i == levels - 1:
+                            torch.mul(mus2[i][a:a + 1], mus[i][start:stop], out=lum)
+                            lum.add_(c1)
+                            torch.add(lum_den[i][a:a + 1], lum_den[i][start:stop], out=den)
+                            cs_map.mul_(lum.div_(den))
+                        torch.mean(cs_map, (2, 3), out=terms[i, :bs])
+                    values = torch.prod(torch.relu(terms[:, :bs]) ** w_t, dim=0).mean(1)
+                    result[a, start:stop] = values
+                    result[start:stop, a] = values
+
+        workers = max(1, min(int(workers or torch.get_num_threads()), n - 1))
+        if workers == 1:
+            rows(range(n - 1))
+        else:
+            # One thread per share of the pairs, each running single-threaded kernels (ATen releases
+            # the GIL): on CPU this beats intra-op threading of these small depthwise filters.
+            from concurrent.futures import ThreadPoolExecutor
+
+            shares = [list(range(w_, n - 1, workers)) for w_ in range(workers)]  # interleaved: balanced
+            previous = torch.get_num_threads()
+            torch.set_num_threads(1)
+            try:
+                with ThreadPoolExecutor(max_workers=workers) as pool:
+                    list(pool.map(rows, shares))
+            finally:
+                torch.set_num_threads(previous)
     return result

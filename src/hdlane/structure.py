@@ -203,6 +203,7 @@ class SceneDistance:
 
     def __init__(self, scenes: SceneLanes, kappa: float, workers: int = 1):
         self.workers = workers  # threads of the streamed passes (farthest pair, row sums)
+        self._farthest: tuple[int, int] | None = None
         valid = np.asarray(scenes.valid, bool)
         coefficients = np.asarray(scenes.coefficients, np.float64)
         self.n = len(valid)
@@ -274,11 +275,13 @@ class SceneDistance:
         holding the maximum: the pair :meth:`BlockedMatrix.farthest_pair` finds in the stored table)."""
         if self.n < 2:
             return (0, 0)
-        best, pair = -np.inf, (0, 1)
-        for i, (value, j) in enumerate(_map_rows(self._row_max, range(self.n), workers or self.workers)):
-            if value > best:
-                best, pair = value, (i, j)
-        return tuple(sorted(pair))
+        if self._farthest is None:  # one streamed pass, remembered (greedy and k-center both start here)
+            best, pair = -np.inf, (0, 1)
+            for i, (value, j) in enumerate(_map_rows(self._row_max, range(self.n), workers or self.workers)):
+                if value > best:
+                    best, pair = value, (i, j)
+            self._farthest = tuple(sorted(pair))
+        return self._farthest
 
     def row_sums(self, workers: int | None = None) -> np.ndarray:
         return np.array(_map_rows(lambda i: float(self.row32(i).astype(np.float64).sum()), range(self.n),
