@@ -143,8 +143,14 @@ structure:              # diverse core set of lane structures (eigenlanes + eq. 
   center: false         # Eigenlanes' SVD is uncentered
   kappa: auto           # missing-lane cost; auto = 95th percentile of lane distances of random mask pairs
   n_blocks: 2           # row blocks of the distance table
+  distances: table      # table (stored, N^2 x 4 bytes) | on_demand (no table: for N far beyond ~20k masks)
   K_scene: 60           # masks selected
   method: greedy_swap   # greedy | greedy_swap | literal | kcenter | random
+
+source_preselection:    # thin a large source pose set to the least similar frames before rendering
+  n_frames: null        # null = off (every pose is rendered); e.g. 7184 of a 100k-frame drive as in the paper
+  method: kcenter       # kcenter (farthest-first, drops duplicates) | greedy (Algorithm 1)
+  duplicate_distance: 0.05  # kcenter: frames closer than this to a kept one are duplicates
 
 detector:               # ERFNet (background + 4 lane slots + existence head), CPU-sized
   name: erfnet

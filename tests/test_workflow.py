@@ -141,6 +141,30 @@ def test_runs_validate_on_their_own_domain_with_equal_budgets_and_error_analysis
     assert "95 % CI" in (res / "report" / "tables.md").read_text()
 
 
+def test_time_table_and_snakemake_report_of_the_smoke_run(smoke_run, tmp_path):
+    """Runs before any test that reruns jobs in the smoke folder (the table times the latest run)."""
+    import zipfile
+
+    run_snakemake(smoke_run, "--cores", "1", "results/report/time_table.md", *_smoke_args())
+    summary = json.loads((smoke_run / "results/report/time_table.json").read_text())
+    rules = {r["rule"]: r for r in summary["rules"]}
+    # Every rule of the run that does work is timed from its benchmark file, the critical path
+    # ends at the metrics, and no job lies outside the run's makespan.
+    for rule in ("world", "masks_chunk", "train_generator", "train_detector", "evaluate", "metrics"):
+        assert rules[rule]["jobs"] >= 1 and rules[rule]["cpu_s"] > 0, rule
+    assert summary["critical_path"][-1]["rule"] == "metrics"
+    assert summary["critical_path"][0]["rule"] == "world"
+    assert 0 < summary["critical_path_s"] <= summary["makespan_s"] + 1
+    assert rules["train_detector"]["peak_rss_mb"] > 100
+    report = tmp_path / "report.zip"
+    run_snakemake(smoke_run, "--report", str(report), *_smoke_args())
+    names = zipfile.ZipFile(report).namelist()
+    for item in ("time_table.md", "timeline.png", "tables.md", "fig4_selection_size.png",
+                 "source_selected_masks.png", "domain_gap.png"):
+        assert any(n.endswith(item) for n in names), item
+    assert any("contact_sheets" in n and n.endswith(".png") for n in names)
+
+
 def test_rerun_with_nothing_changed_does_nothing(smoke_run):
     proc = run_snakemake(smoke_run, "-n", "results/metrics.json", *_smoke_args())
     assert "Nothing to be done" in proc.stdout + proc.stderr
@@ -347,29 +371,6 @@ def test_killed_training_resumes_and_leaves_no_partial_model(tmp_path):
     text = log.read_text()
     assert "resuming from" in text
     assert (tmp_path / target).exists()
-
-
-def test_time_table_and_snakemake_report_of_the_smoke_run(smoke_run, tmp_path):
-    import zipfile
-
-    run_snakemake(smoke_run, "--cores", "1", "results/report/time_table.md", *_smoke_args())
-    summary = json.loads((smoke_run / "results/report/time_table.json").read_text())
-    rules = {r["rule"]: r for r in summary["rules"]}
-    # Every rule of the run that does work is timed from its benchmark file, the critical path
-    # ends at the metrics, and no job lies outside the run's makespan.
-    for rule in ("world", "masks_chunk", "train_generator", "train_detector", "evaluate", "metrics"):
-        assert rules[rule]["jobs"] >= 1 and rules[rule]["cpu_s"] > 0, rule
-    assert summary["critical_path"][-1]["rule"] == "metrics"
-    assert summary["critical_path"][0]["rule"] == "world"
-    assert 0 < summary["critical_path_s"] <= summary["makespan_s"] + 1
-    assert rules["train_detector"]["peak_rss_mb"] > 100
-    report = tmp_path / "report.zip"
-    run_snakemake(smoke_run, "--report", str(report), *_smoke_args())
-    names = zipfile.ZipFile(report).namelist()
-    for item in ("time_table.md", "timeline.png", "tables.md", "fig4_selection_size.png",
-                 "source_selected_masks.png", "domain_gap.png"):
-        assert any(n.endswith(item) for n in names), item
-    assert any("contact_sheets" in n and n.endswith(".png") for n in names)
 
 
 def test_source_preselection_puts_a_stage_before_masks_and_photos(tmp_path):
