@@ -162,7 +162,8 @@ def test_time_table_and_snakemake_report_of_the_smoke_run(smoke_run, tmp_path):
     for item in ("time_table.md", "timeline.png", "tables.md", "fig4_selection_size.png",
                  "source_selected_masks.png", "domain_gap.png"):
         assert any(n.endswith(item) for n in names), item
-    assert any("contact_sheets" in n and n.endswith(".png") for n in names)
+    sheets = sorted((smoke_run / "results/report/contact_sheets").glob("*.png"))  # a folder's files come one by one
+    assert sheets and all(any(n.endswith("/" + sheet.name) for n in names) for sheet in sheets)
 
 
 def test_rerun_with_nothing_changed_does_nothing(smoke_run):
