@@ -229,15 +229,22 @@ def test_fast_table_equals_eq5_by_definition():
     np.testing.assert_allclose(np.diag(table), 0, atol=5e-3)
 
 
-def test_on_demand_rows_equal_the_stored_table(tmp_path, monkeypatch):
+def _stored_blocks(tmp_path, monkeypatch, scenes, n_blocks):
+    """Write ``scenes``' distance table as ``n_blocks`` blocks the way the workflow's jobs do."""
     import hdlane.structure as structure
+
+    monkeypatch.setattr(structure, "load_scene_lanes", lambda a, b: (scenes, []))
+    paths = [tmp_path / f"b{b}.parquet" for b in range(n_blocks)]
+    for b, path in enumerate(paths):
+        write_distance_block("e", "f", "auto", n_blocks, b, path)
+    return paths
+
+
+def test_on_demand_rows_equal_the_stored_table(tmp_path, monkeypatch):
     from hdlane.structure import SceneDistance
 
     scenes = _random_scenes(500, seed=4)
-    monkeypatch.setattr(structure, "load_scene_lanes", lambda a, b: (scenes, []))
-    paths = [tmp_path / f"b{b}.parquet" for b in range(3)]
-    for b, path in enumerate(paths):
-        write_distance_block("e", "f", "auto", 3, b, path)
+    paths = _stored_blocks(tmp_path, monkeypatch, scenes, 3)
     stored = BlockedMatrix(paths)
     on_demand = SceneDistance(scenes, stored.kappa)
     for i in (0, 1, 166, 167, 333, 499):
@@ -248,14 +255,10 @@ def test_on_demand_rows_equal_the_stored_table(tmp_path, monkeypatch):
 
 def test_on_demand_selection_equals_the_stored_table_selection_at_3000(tmp_path, monkeypatch):
     """The path for 100,000 frames (no table) picks exactly what the stored-table path picks."""
-    import hdlane.structure as structure
     from hdlane.structure import SceneDistance
 
     scenes = _random_scenes(3000, seed=5)
-    monkeypatch.setattr(structure, "load_scene_lanes", lambda a, b: (scenes, []))
-    paths = [tmp_path / f"b{b}.parquet" for b in range(2)]
-    for b, path in enumerate(paths):
-        write_distance_block("e", "f", "auto", 2, b, path)
+    paths = _stored_blocks(tmp_path, monkeypatch, scenes, 2)
     stored = BlockedMatrix(paths)
     on_demand = SceneDistance(scenes, stored.kappa, workers=2)
     for method, k in (("greedy", 300), ("kcenter", 100), ("greedy_swap", 60)):
@@ -263,14 +266,10 @@ def test_on_demand_selection_equals_the_stored_table_selection_at_3000(tmp_path,
 
 
 def test_select_scenes_on_demand_writes_the_same_manifest(tmp_path, monkeypatch):
-    import hdlane.structure as structure
     from hdlane.structure import select_scenes
 
     scenes = _random_scenes(400, seed=6)
-    monkeypatch.setattr(structure, "load_scene_lanes", lambda a, b: (scenes, []))
-    paths = [tmp_path / f"b{b}.parquet" for b in range(2)]
-    for b, path in enumerate(paths):
-        write_distance_block("e", "f", "auto", 2, b, path)
+    paths = _stored_blocks(tmp_path, monkeypatch, scenes, 2)
     select_scenes(paths, 40, "greedy", 0, tmp_path / "t.parquet", tmp_path / "t.csv", {})
     select_scenes(None, 40, "greedy", 0, tmp_path / "o.parquet", tmp_path / "o.csv", {}, eigenlanes_path="e",
                   frames_path="f", kappa="auto", workers=2)

@@ -114,7 +114,8 @@ def preselect_poses(tiles_dir: str | Path, poses_path: str | Path, camera_path: 
                     rank: int, center: bool, min_visible_fraction: float, kappa: float | str, seed: int,
                     workers: int, out_poses: str | Path, out_json: str | Path) -> dict[str, Any]:
     """Write the pre-selected pose table and a summary (counts, kappa, the stopping distance)."""
-    from .poses import load_poses
+    import pyarrow.parquet as pq
+
     from .selection import select_diverse
     from .structure import SceneDistance, auto_kappa
 
@@ -133,13 +134,11 @@ def preselect_poses(tiles_dir: str | Path, poses_path: str | Path, camera_path: 
     else:
         picked, last = select_diverse(source, k, method="greedy"), float("nan")
     index = np.sort(np.asarray([keep[p] for p in picked], np.int64))
-    original = load_poses(poses_path)
-    from .io import read_table
-
-    meta_table = read_table(poses_path)
-    metadata = {key.decode(): value.decode() for key, value in (meta_table.schema.metadata or {}).items()}
-    original.subset(index).save(out_poses, {**metadata, "hdlane:preselected_from": len(original)})
-    summary = {"poses_in": len(original), "poses_with_lanes": len(keep), "selected": int(len(index)),
+    # The world's table metadata (map frame, seed) travels with the subset.
+    schema_meta = pq.read_schema(poses_path).metadata or {}
+    metadata = {key.decode(): value.decode() for key, value in schema_meta.items()}
+    poses.subset(index).save(out_poses, {**metadata, "hdlane:preselected_from": len(poses)})
+    summary = {"poses_in": len(poses), "poses_with_lanes": len(keep), "selected": int(len(index)),
                "asked": n_frames, "method": method, "kappa": k_value, "duplicate_distance": duplicate_distance,
                "stopped_at_duplicates": bool(method == "kcenter" and len(index) < k),
                "last_pick_distance": last}
