@@ -246,7 +246,7 @@ def test_checkpoint_from_an_incompatible_config_is_a_clear_error(tmp_path):
     with pytest.raises(InputError, match="do not fit the configured detector"):
         load_detector(tmp_path / "bad.pt")
     (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
-    with pytest.raises(InputError, match="not a hdlane detector checkpoint"):
+    with pytest.raises(InputError, match="junk.pt: detector checkpoint is truncated or not a PyTorch file"):
         load_detector(tmp_path / "junk.pt")
 
 

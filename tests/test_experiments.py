@@ -48,9 +48,12 @@ def test_equal_budget_unless_an_experiment_says_otherwise():
 
 
 def test_k_image_above_the_candidates_fails_before_any_job_naming_the_key():
-    config = _config(experiments={"big": {"train": "synthetic", "K_image": 50}})
+    config = _config()
+    config["experiments"]["big"] = {**config["experiments"]["ours"], "K_image": 50}
     with pytest.raises(InputError, match=r"experiments.big.K_image.*n_candidates is 20"):
         check_experiments(config)
+    with pytest.raises(InputError, match=r"config.yaml: experiments.big.K_image.*n_candidates is 20"):
+        _config(experiments={"big": {"train": "synthetic", "K_image": 50}})  # loading the config refuses it
 
 
 def test_cut_comes_from_the_camera_or_the_benchmark_reference(tmp_path):

@@ -189,7 +189,7 @@ def test_generator_checkpoint_that_does_not_fit_is_refused(source_pairs, tmp_pat
     with pytest.raises(InputError, match="does not fit"):
         load_generator(tmp_path / "bad.pt")
     torch.save({"weights": 1}, tmp_path / "none.pt")
-    with pytest.raises(InputError, match="not a generator checkpoint"):
+    with pytest.raises(InputError, match="not a hdlane generator checkpoint"):
         load_generator(tmp_path / "none.pt")
 
 

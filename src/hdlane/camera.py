@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from .errors import InputError
+from .errors import InputError, yaml_problem
 from .geometry import OPTICAL_TO_VEHICLE, rpy_to_matrix
 
 
@@ -98,9 +98,11 @@ class Camera:
         if not path.is_file():
             raise InputError(path, "calibration file does not exist")
         try:
-            data = yaml.safe_load(path.read_text())
+            data = yaml.safe_load(path.read_bytes().decode("utf-8"))
+        except UnicodeDecodeError:
+            raise InputError(path, "calibration is not UTF-8 text") from None
         except yaml.YAMLError as exc:
-            raise InputError(path, f"not valid YAML/JSON ({exc})") from None
+            raise InputError(path, yaml_problem(exc).replace("YAML", "YAML/JSON", 1)) from None
         return cls.from_dict(data, path)
 
     def to_dict(self) -> dict:

@@ -5,7 +5,8 @@
     hdlane eval culane   --anno-dir DIR --detect-dir DIR --list FILE [FILE|DIR ...]
     hdlane eval tusimple --pred FILE --gt FILE
 
-Bad input ends with one line naming the file or key and the problem, and exit status 2.
+Bad input ends with one line naming the file, option or key and the problem, and exit status 2
+(a file that cannot be written or read for another reason: status 1).
 """
 
 from __future__ import annotations
@@ -15,7 +16,9 @@ import json
 import sys
 from pathlib import Path
 
-from .errors import InputError
+from .checks import cli_type
+from .errors import InputError, OutputError
+from .io import atomic_dir
 
 
 def _world(args: argparse.Namespace) -> None:
@@ -26,9 +29,9 @@ def _world(args: argparse.Namespace) -> None:
     if args.domain not in config["domains"]:
         raise InputError(args.config, f"no domain named '{args.domain}' (have: {', '.join(config['domains'])})")
     domain = config["domains"][args.domain]
-    out = Path(args.out)
-    counts = build_world(domain, config["tile_size_m"], out / "tiles", out / "poses.parquet", out / "camera.yaml",
-                         frame_prefix=domain["frame_prefix"])
+    with atomic_dir(args.out) as out:  # all three or nothing: a failure leaves no partial world
+        counts = build_world(domain, config["tile_size_m"], out / "tiles", out / "poses.parquet",
+                             out / "camera.yaml", frame_prefix=domain["frame_prefix"])
     print(json.dumps(counts))
 
 
@@ -38,15 +41,17 @@ def _masks(args: argparse.Namespace) -> None:
 
     config = load_config(args.config)
     spec = {k: v for k, v in config["masks"].items() if k != "n_chunks"}
-    world, out = Path(args.world), Path(args.out)
+    world = Path(args.world)
     n = config["masks"]["n_chunks"]
-    chunks = []
-    for chunk in range(n):
-        chunk_dir = out / f"chunk{chunk}"
-        masks_for_chunk(world / "tiles", world / "poses.parquet", world / "camera.yaml", spec, n, chunk, chunk_dir)
-        chunks.append(chunk_dir)
-    merge_chunks(chunks, out / "lanes.parquet", out / "frames.parquet")
-    print(json.dumps({"chunks": n, "out": str(out)}))
+    with atomic_dir(args.out) as out:  # chunks and tables together, or nothing
+        chunks = []
+        for chunk in range(n):
+            chunk_dir = out / f"chunk{chunk}"
+            masks_for_chunk(world / "tiles", world / "poses.parquet", world / "camera.yaml", spec, n, chunk,
+                            chunk_dir)
+            chunks.append(chunk_dir)
+        merge_chunks(chunks, out / "lanes.parquet", out / "frames.parquet")
+    print(json.dumps({"chunks": n, "out": str(args.out)}))
 
 
 def _eval_culane(args: argparse.Namespace) -> None:
@@ -72,6 +77,8 @@ def _eval_tusimple(args: argparse.Namespace) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from .metrics.culane import MAX_CANVAS
+
     parser = argparse.ArgumentParser(prog="hdlane", description=__doc__.split("\n\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
 
@@ -94,12 +101,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--detect-dir", required=True, help="root of the predicted .lines.txt files")
     p.add_argument("--list", required=True, nargs="+",
                    help="a list file, several, or a folder of category lists (list/test_split)")
-    p.add_argument("--width", type=int, default=30, help="lane width in pixels (official: 30)")
-    p.add_argument("--iou", type=float, default=0.5, help="IoU threshold; TP if IoU > threshold")
-    p.add_argument("--img-width", type=int, default=1640)
-    p.add_argument("--img-height", type=int, default=590)
+    p.add_argument("--width", type=cli_type(int, 1, MAX_CANVAS), default=30,
+                   help=f"lane width in pixels, 1..{MAX_CANVAS} (official: 30)")
+    p.add_argument("--iou", type=cli_type(float, 0.0, 1.0, hi_open=True), default=0.5,
+                   help="IoU threshold in [0, 1); a lane is a TP if its IoU > threshold")
+    p.add_argument("--img-width", type=cli_type(int, 1, MAX_CANVAS), default=1640,
+                   help=f"canvas width in pixels, 1..{MAX_CANVAS}")
+    p.add_argument("--img-height", type=cli_type(int, 1, MAX_CANVAS), default=590,
+                   help=f"canvas height in pixels, 1..{MAX_CANVAS}")
     p.add_argument("--sweep", action="store_true", help="also F1 at IoU 0.50:0.05:0.95 and their mean")
-    p.add_argument("--workers", type=int, default=None, help="processes (default: all CPUs)")
+    p.add_argument("--workers", type=cli_type(int, 1), default=None, help="processes, >= 1 (default: all CPUs)")
     p.add_argument("--compact", action="store_true", help="one-line JSON")
     p.set_defaults(func=_eval_culane)
     p = ev_sub.add_parser("tusimple", help="TuSimple accuracy, FP, FN as JSON")
@@ -119,6 +130,13 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as exc:
         print(f"hdlane: error: {exc}", file=sys.stderr)
         return 2
+    except OutputError as exc:
+        print(f"hdlane: error: {exc}", file=sys.stderr)
+        return 1
+    except OSError as exc:  # unreadable folder, permission denied, ...: name the file, no traceback
+        where = exc.filename or "hdlane"
+        print(f"hdlane: error: {where}: {exc.strerror or exc}", file=sys.stderr)
+        return 1
     return 0
 
 

@@ -8,6 +8,7 @@ the key's path instead of being ignored.
 from __future__ import annotations
 
 import copy
+import functools
 import hashlib
 import json
 from pathlib import Path
@@ -15,13 +16,18 @@ from typing import Any
 
 import yaml
 
-from .errors import InputError
+from .errors import InputError, yaml_problem
 
 SCHEMA_PATH = Path(__file__).with_name("config.schema.yaml")
 
 
-def load_schema() -> dict[str, Any]:
+@functools.lru_cache(maxsize=1)
+def _schema() -> dict[str, Any]:
     return yaml.safe_load(SCHEMA_PATH.read_text())
+
+
+def load_schema() -> dict[str, Any]:
+    return copy.deepcopy(_schema())
 
 
 def _validator_with_defaults():
@@ -53,17 +59,103 @@ def validate_config(config: dict[str, Any], where: str = "config") -> dict[str, 
     return config
 
 
+def check_consistency(config: dict[str, Any]) -> None:
+    """What the config alone decides across keys, checked before any job runs (``snakemake -n``
+    fails on it), so a run does not stop hours in, after the generator has trained. Each refusal
+    names the keys involved. Expects a validated config (defaults filled)."""
+    from .experiments import check_experiments, source_domains
+
+    check_experiments(config)
+    domains = config["domains"]
+    masks = config["masks"]
+    if (masks["max_left"], masks["max_right"]) != (2, 2):
+        raise InputError("masks.max_left/masks.max_right",
+                         f"{masks['max_left']} + {masks['max_right']} lane slots asked for, but the detector and "
+                         "the generator's mirror augmentation have 2 + 2 slots (CULane's four lanes)")
+    gen = config["generator"]
+    scale = 2 ** (gen["n_blocks"] - 1)
+    for key in ("width", "height"):
+        if gen[key] % scale:
+            raise InputError(f"generator.{key}", f"{gen[key]} is not a multiple of 2^(generator.n_blocks - 1) = "
+                                                 f"{scale} (the latent grid is the image size / {scale})")
+    if gen["keep_every"] and gen["keep_every"] % gen["checkpoint_every"]:
+        raise InputError("generator.keep_every", f"{gen['keep_every']} is not a multiple of "
+                                                 f"generator.checkpoint_every ({gen['checkpoint_every']}); snapshots "
+                                                 "are copies of a written checkpoint")
+    for name, domain in domains.items():
+        where = f"domains.{name}"
+        for part, kinds in (("map", ("lanelet2", "tiles")), ("poses", ("table",)), ("camera", ("file",))):
+            block = domain[part]
+            if block["kind"] in kinds:
+                if not block["path"]:
+                    raise InputError(f"{where}.{part}.path", f"{part} kind '{block['kind']}' needs a path")
+                if not Path(block["path"]).exists():
+                    raise InputError(block["path"], f"does not exist ({where}.{part}.path)")
+        root = domain.get("benchmark", {}).get("root")
+        if domain["kind"] != "source" and root:
+            if not Path(root).is_dir():
+                raise InputError(root, f"dataset root is not a folder ({where}.benchmark.root)")
+            continue
+        n_frames = domain["poses"]["n_frames"] if domain["poses"]["kind"] == "synthetic" else None
+        if n_frames is not None:
+            for key, value in (("render.n_chunks", domain["render"]["n_chunks"]), ("masks.n_chunks",
+                                                                                 masks["n_chunks"])):
+                if value > n_frames:
+                    raise InputError(f"{where}.poses.n_frames", f"{n_frames} frames cannot fill {key} = {value} chunks")
+        if domain["kind"] != "source" and n_frames is not None:
+            bench = domain["benchmark"]
+            need = bench["n_test"] + bench["n_val"] + bench["n_train"]
+            if need > n_frames:
+                raise InputError(f"{where}.benchmark", f"n_test + n_val + n_train = {need} frames but "
+                                                       f"{where}.poses.n_frames is {n_frames}")
+    if config["structure"]["rank"] > masks["n_rows"]:
+        raise InputError("structure.rank", f"{config['structure']['rank']} eigenlanes from lanes sampled at "
+                                           f"masks.n_rows = {masks['n_rows']} rows (rank <= n_rows)")
+    sources = source_domains(config)
+    if not sources:
+        return  # experiment_runs names this one
+    source = domains[sources[0]]
+    pre = config["source_preselection"]["n_frames"]
+    n_frames = source["poses"]["n_frames"] if source["poses"]["kind"] == "synthetic" else None
+    if pre is not None and n_frames is not None and pre > n_frames:
+        raise InputError("source_preselection.n_frames", f"{pre} frames to keep but the source route has "
+                                                         f"{n_frames} (poses.n_frames)")
+    available = min(x for x in (pre, n_frames, float("inf")) if x is not None)
+    block = config["detector"]["source_val_block"]
+    uses_source_val = any(e["train"] in ("source", "synthetic") for e in config["experiments"].values())
+    if uses_source_val and available < float("inf") and available <= block:
+        raise InputError("detector.source_val_block", f"blocks of {block} frames leave nothing to train on "
+                                                      f"(or validate on) from {available:g} source frames")
+    if not any(e["train"] == "synthetic" for e in config["experiments"].values()):
+        return
+    k_scene = config["structure"]["K_scene"]
+    if k_scene > available:
+        raise InputError("structure.K_scene", f"{k_scene} scenes to select from at most {available:g} source frames "
+                                              f"({'source_preselection.n_frames' if pre is not None else 'poses.n_frames'})")
+    n_chunks = config["surroundings"]["n_chunks"]
+    if n_chunks > k_scene:
+        raise InputError("surroundings.n_chunks", f"{n_chunks} synthesis chunks for {k_scene} scenes "
+                                                  "(structure.K_scene): some chunks would have nothing to paint")
+
+
 def load_config(path: str | Path, overrides: dict[str, Any] | None = None) -> dict[str, Any]:
     path = Path(path)
     if not path.is_file():
         raise InputError(path, "config file does not exist")
     try:
-        data = yaml.safe_load(path.read_text()) or {}
+        data = yaml.safe_load(path.read_bytes().decode("utf-8")) or {}
+    except UnicodeDecodeError:
+        raise InputError(path, "config file is not UTF-8 text") from None
     except yaml.YAMLError as exc:
-        raise InputError(path, f"not valid YAML ({exc})") from None
+        raise InputError(path, yaml_problem(exc)) from None
     if overrides:
         data = deep_update(data, overrides)
-    return validate_config(data, str(path))
+    config = validate_config(data, str(path))
+    try:
+        check_consistency(config)
+    except InputError as exc:
+        raise InputError(path, f"{exc.where}: {exc.problem}") from None
+    return config
 
 
 def deep_update(base: dict[str, Any], update: dict[str, Any]) -> dict[str, Any]:
@@ -76,15 +168,48 @@ def deep_update(base: dict[str, Any], update: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+# Where a parameter block's keys are documented in the schema (a path of schema keywords), so a
+# library caller that passes a block by hand gets the same ranges as a config file.
+# Values: (the block's config key path, its schema path).
+SCHEMA_SECTIONS = {
+    "masks": ("masks", ("properties", "masks")),
+    "world road convention": ("road", ("properties", "domains", "additionalProperties", "properties", "road")),
+    "detector": ("detector", ("properties", "detector")),
+    "generator": ("generator", ("properties", "generator")),
+    "render style": ("render.style", ("properties", "domains", "additionalProperties", "properties", "render",
+                                      "properties", "style")),
+}
+
+
+def check_section(data: dict[str, Any], where: str) -> None:
+    """Check the keys present in ``data`` against the schema section ``where`` (a key of
+    SCHEMA_SECTIONS): types and ranges, naming ``where.key``. Missing keys take their defaults."""
+    from jsonschema import Draft202012Validator
+
+    prefix, steps = SCHEMA_SECTIONS[where]
+    schema = _schema()  # read only here
+    for step in steps:
+        schema = schema[step]
+    schema = {k: v for k, v in schema.items() if k not in ("default", "required")}
+    errors = sorted(Draft202012Validator(schema).iter_errors(data), key=lambda e: list(map(str, e.absolute_path)))
+    if errors:
+        err = errors[0]
+        key = ".".join(str(p) for p in err.absolute_path)
+        raise InputError(f"{prefix}.{key}" if key else prefix, err.message)
+
+
 def from_mapping(cls, data: dict[str, Any] | None, where: str):
     """Build a parameter dataclass from a config mapping: unknown keys are an InputError naming
-    ``where``, YAML lists become tuples (the dataclasses' range fields)."""
+    ``where``, values outside the schema's documented ranges too (for the blocks in
+    SCHEMA_SECTIONS); YAML lists become tuples (the dataclasses' range fields)."""
     from dataclasses import fields
 
     data = dict(data or {})
     unknown = sorted(set(data) - {f.name for f in fields(cls)})
     if unknown:
         raise InputError(where, f"unknown key(s): {', '.join(unknown)}")
+    if where in SCHEMA_SECTIONS:
+        check_section({k: list(v) if isinstance(v, tuple) else v for k, v in data.items()}, where)
     return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in data.items()})
 
 

@@ -1579,11 +1579,13 @@ properties:
         description: 'Network input width (multiple of 16; the paper: 768).'
         default: 384
         minimum: 16
+        multipleOf: 16
       input_height:
         type: integer
         description: 'Network input height (multiple of 16; the paper: 256), of the image below the cut.'
         default: 96
         minimum: 16
+        multipleOf: 16
       steps:
         type: integer
         description: 'Training budget: optimizer steps of batch_size images, the same for every experiment (whatever its

@@ -6,7 +6,10 @@ what is wrong with it, so a user reading a Snakemake log sees one clear line.
 
 from __future__ import annotations
 
+import os
+import sys
 from pathlib import Path
+from typing import Mapping
 
 
 class InputError(ValueError):
@@ -16,3 +19,56 @@ class InputError(ValueError):
         self.where = str(where)
         self.problem = problem
         super().__init__(f"{self.where}: {problem}")
+
+
+class OutputError(RuntimeError):
+    """An output could not be written (disk full, quota): nothing was left in its place."""
+
+    def __init__(self, where: str | Path, problem: str):
+        self.where = str(where)
+        self.problem = problem
+        super().__init__(f"{self.where}: {problem}")
+
+
+def yaml_problem(exc: Exception) -> str:
+    """A YAML parser error as one line: where (line, column) and what."""
+    mark = getattr(exc, "problem_mark", None)
+    what = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+    if mark is not None:
+        return f"not valid YAML (line {mark.line + 1}, column {mark.column + 1}: {what})"
+    return f"not valid YAML ({what})"
+
+
+def redo_hint(where: str, made_by: Mapping[str, str]) -> str | None:
+    """If ``where`` is (inside) a file another workflow rule makes — ``made_by`` maps such input
+    paths to their rule — say which rule and how to redo it."""
+    target = os.path.abspath(where)
+    for path, rule in made_by.items():
+        p = os.path.abspath(path)
+        if target == p or target.startswith(p.rstrip(os.sep) + os.sep):
+            return (f"{path} is made by rule '{rule}'; if it is damaged, redo it with "
+                    f"`snakemake --forcerun {rule}` (and the same targets and config)")
+    return None
+
+
+def explain_failures(made_by: Mapping[str, str] | None = None) -> None:
+    """Make a job end with the project's own message as its log's last line: after the traceback,
+    ``hdlane: error: FILE: problem`` for bad input and failed writes, plus, for an unreadable file
+    an earlier rule made, the rule and the ``--forcerun`` that redoes it."""
+    made_by = dict(made_by or {})
+    previous = sys.excepthook
+
+    def hook(exc_type, exc, tb):
+        previous(exc_type, exc, tb)
+        from .preemption import Preempted
+
+        if isinstance(exc, Preempted):
+            print(f"hdlane: {exc}", file=sys.stderr, flush=True)
+        elif isinstance(exc, (InputError, OutputError)):
+            lines = [f"hdlane: error: {exc}"]
+            hint = redo_hint(exc.where, made_by)
+            if hint:
+                lines.append(f"hdlane: {hint}")
+            print("\n".join(lines), file=sys.stderr, flush=True)
+
+    sys.excepthook = hook

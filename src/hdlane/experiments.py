@@ -68,8 +68,9 @@ def check_experiments(config: dict[str, Any]) -> None:
     n_cand = config["surroundings"]["n_candidates"]
     for name, exp in config["experiments"].items():
         if exp["train"] == "synthetic" and image_k(config, exp) > n_cand:
-            raise InputError(f"experiments.{name}.K_image",
-                             f"{image_k(config, exp)} images per scene but surroundings.n_candidates is {n_cand}")
+            key = f"experiments.{name}.K_image" if exp["K_image"] else \
+                f"surroundings.K_image (used by experiments.{name})"
+            raise InputError(key, f"{image_k(config, exp)} images per scene but surroundings.n_candidates is {n_cand}")
 
 
 def cut_fraction(spec: float | str, kind: str, horizon_row: float | None, image_height: int | None,

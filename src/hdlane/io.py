@@ -9,6 +9,7 @@ the same inputs give byte-identical files.
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import os
 import shutil
@@ -20,7 +21,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from .errors import InputError
+from .errors import InputError, OutputError
 
 
 def _umask() -> int:
@@ -29,23 +30,61 @@ def _umask() -> int:
     return mask
 
 
+_FULL_ERRNOS = (errno.ENOSPC, errno.EDQUOT)
+
+
+def _disk_full(exc: BaseException, directory: Path) -> bool:
+    """Whether a failed write failed for want of space. Writers report it differently: an OSError
+    with ENOSPC / EDQUOT (Python, numpy), an OSError without errno whose text names errno 28
+    (pyarrow), or a RuntimeError "file write failed" (torch's zip writer) on a full file system."""
+    if isinstance(exc, OSError) and exc.errno in _FULL_ERRNOS:
+        return True
+    text = str(exc).lower()
+    if "no space left" in text or "errno 28" in text or "disk quota" in text:
+        return True
+    if "write failed" in text or (isinstance(exc, OSError) and exc.errno is None):
+        try:
+            return shutil.disk_usage(directory).free < (1 << 20)
+        except OSError:
+            return False
+    return False
+
+
+def _mkdir(directory: Path) -> None:
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        if exc.errno in _FULL_ERRNOS:
+            raise OutputError(directory, "no space left on device; cannot create the folder") from None
+        raise
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | Path) -> Iterator[Path]:
     """Yield a temporary path next to ``path``; rename it onto ``path`` on success.
 
-    On any exception the temporary file is removed and ``path`` is untouched.
+    On any exception the temporary file is removed and ``path`` is untouched; a write that fails
+    for want of space becomes an OutputError that says so.
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    _mkdir(path.parent)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    except OSError as exc:
+        if exc.errno in _FULL_ERRNOS:
+            raise OutputError(path, "no space left on device; nothing was written") from None
+        raise
     os.close(fd)
     tmp_path = Path(tmp)
     try:
         yield tmp_path
         os.chmod(tmp_path, 0o666 & ~_umask())  # mkstemp makes 0600 files; outputs get normal modes
         os.replace(tmp_path, path)
-    except BaseException:
+    except BaseException as exc:
         tmp_path.unlink(missing_ok=True)
+        if not isinstance(exc, OutputError) and isinstance(exc, Exception) and _disk_full(exc, path.parent):
+            raise OutputError(path, f"no space left on device while writing it ({type(exc).__name__}); nothing "
+                                    "was left in its place: free space and rerun") from exc
         raise
 
 
@@ -53,17 +92,48 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
 def atomic_dir(path: str | Path) -> Iterator[Path]:
     """Yield a temporary directory; it replaces ``path`` (whole) on success."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))
+    if path.exists() and not path.is_dir():
+        raise InputError(path, "exists and is not a folder; cannot write a folder there")
+    _mkdir(path.parent)
+    try:
+        tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))
+    except OSError as exc:
+        if exc.errno in _FULL_ERRNOS:
+            raise OutputError(path, "no space left on device; nothing was written") from None
+        raise
     try:
         yield tmp
         os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp makes 0700 folders
         if path.exists():
             shutil.rmtree(path)
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         shutil.rmtree(tmp, ignore_errors=True)
+        if isinstance(exc, OutputError) and exc.where.startswith(str(tmp) + os.sep):
+            # Name the output the user asked for, not the temporary folder that is gone now.
+            inner = os.path.relpath(exc.where, tmp)
+            raise OutputError(path, f"no space left on device while writing it ({inner}); nothing was left in "
+                                    "its place: free space and rerun") from exc
+        if not isinstance(exc, OutputError) and isinstance(exc, Exception) and _disk_full(exc, path.parent):
+            raise OutputError(path, f"no space left on device while writing it ({type(exc).__name__}); nothing "
+                                    "was left in its place: free space and rerun") from exc
         raise
+
+
+def not_a_file(path: Path) -> str:
+    """Why ``path`` cannot be read as a file (for the InputError naming it)."""
+    return "is a folder, not a file" if path.is_dir() else "file does not exist"
+
+
+def read_text(path: str | Path, what: str = "file") -> str:
+    """A UTF-8 text file; missing, a folder or not text is an InputError naming it."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(path, not_a_file(path))
+    try:
+        return path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(path, f"{what} is not UTF-8 text (byte {exc.start})") from None
 
 
 def write_text(path: str | Path, text: str) -> None:
@@ -93,10 +163,8 @@ def write_json(path: str | Path, obj: Any) -> None:
 
 def read_json(path: str | Path) -> Any:
     path = Path(path)
-    if not path.is_file():
-        raise InputError(path, "file does not exist")
     try:
-        return json.loads(path.read_text())
+        return json.loads(read_text(path, "JSON file"))
     except json.JSONDecodeError as exc:
         raise InputError(path, f"not valid JSON (line {exc.lineno}: {exc.msg})") from None
 
@@ -117,7 +185,7 @@ def read_table(path: str | Path, required: dict[str, str] | None = None) -> pa.T
     or lacks a required column (``required`` maps column name to a description)."""
     path = Path(path)
     if not path.is_file():
-        raise InputError(path, "file does not exist")
+        raise InputError(path, not_a_file(path))
     try:
         table = pq.read_table(path)
     except (pa.ArrowInvalid, OSError) as exc:
@@ -145,6 +213,16 @@ def write_png(path: str | Path, image: np.ndarray) -> None:
         ok, buf = cv2.imencode(".png", image)
         if not ok:
             raise RuntimeError(f"could not encode PNG for {path}")
+        tmp.write_bytes(buf.tobytes())
+
+
+def write_jpeg(path: str | Path, image: np.ndarray, quality: int = 92) -> None:
+    import cv2
+
+    with atomic_path(path) as tmp:
+        ok, buf = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
+        if not ok:
+            raise RuntimeError(f"could not encode JPEG for {path}")
         tmp.write_bytes(buf.tobytes())
 
 

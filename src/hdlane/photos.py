@@ -32,7 +32,7 @@ from .camera import Camera
 from .datasets import culane as culane_ds
 from .datasets.tusimple import TuSimpleFrame, write_labels
 from .errors import InputError
-from .io import atomic_dir, read_table, write_png, write_table
+from .io import atomic_dir, read_table, write_jpeg, write_png, write_table
 from .masks import MaskProjector, MaskSpec, chunk_slice
 from .poses import load_poses
 from .render import SceneRenderer, Style, StyleSpace, sample_style
@@ -198,8 +198,7 @@ def render_chunk(domain: dict[str, Any], tiles_dir: str | Path, poses_path: str 
                 if domain["kind"] == "source":
                     write_png(tmp / f"{row['frame_id']}.png", image)
                 else:
-                    ok, buf = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, 92])
-                    (tmp / f"{row['frame_id']}.jpg").write_bytes(buf.tobytes())
+                    write_jpeg(tmp / f"{row['frame_id']}.jpg", image, quality=92)
                 if (n + 1) % 50 == 0:
                     print(f"render: {n + 1}/{len(part)} frames", flush=True)
     return len(part)
@@ -258,7 +257,7 @@ def assemble_culane(plan_path: str | Path, chunk_dirs: list[str | Path], camera_
                 label = "/laneseg_label_w16" + entry[:-4] + ".png"
                 path = tmp / label.lstrip("/")
                 path.parent.mkdir(parents=True, exist_ok=True)
-                cv2.imwrite(str(path), seg.mask)
+                write_png(path, seg.mask)
                 exists = tuple(int(s in seg.slots) for s in (1, 2, 3, 4))
                 train_entries[row["split"]].append(culane_ds.TrainEntry(entry, label, exists))
         (tmp / "list" / "test_split").mkdir(parents=True, exist_ok=True)
@@ -306,7 +305,7 @@ def assemble_tusimple(plan_path: str | Path, chunk_dirs: list[str | Path], out_r
                                       int(slot), seg_width)
                 label = f"seg_label/{row['split']}/{row['frame_id']}.png"
                 (tmp / label).parent.mkdir(parents=True, exist_ok=True)
-                cv2.imwrite(str(tmp / label), seg)
+                write_png(tmp / label, seg)
                 exists = tuple(int(s in slots) for s in (1, 2, 3, 4))
                 seg_lists[row["split"]].append(culane_ds.TrainEntry("/" + raw, "/" + label, exists))
         culane_ds.write_train_list(tmp / "train_gt.txt", seg_lists["train"])

@@ -17,7 +17,7 @@ import pyarrow as pa
 from .errors import InputError
 from .geometry import matrix_to_quat, quat_to_matrix, resample_polyline, rpy_to_matrix
 from .ids import check_frame_id
-from .io import read_table, write_table
+from .io import not_a_file, read_table, write_table
 
 POSE_COLUMNS = ["frame_id", "x", "y", "z", "qw", "qx", "qy", "qz"]
 QUATERNION_TOLERANCE = 1e-3
@@ -89,7 +89,7 @@ def load_poses(path: str | Path) -> Poses:
     path = Path(path)
     if path.suffix.lower() == ".csv":
         if not path.is_file():
-            raise InputError(path, "file does not exist")
+            raise InputError(path, not_a_file(path))
         try:
             df = pd.read_csv(path, dtype={"frame_id": str, "sequence": str})
         except (pd.errors.ParserError, UnicodeDecodeError) as exc:

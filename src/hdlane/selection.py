@@ -22,6 +22,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from .checks import check_number
 from .errors import InputError
 
 METHODS = ("greedy", "greedy_swap", "literal", "kcenter", "random")
@@ -41,11 +42,25 @@ class DenseMatrix:
     """A RowSource over an in-memory square matrix."""
 
     def __init__(self, matrix: np.ndarray, kind: str = "distance"):
-        m = np.asarray(matrix, dtype=np.float64)
+        try:
+            m = np.asarray(matrix, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise InputError("matrix", f"must be a numeric square matrix, got {type(matrix).__name__}") from None
         if m.ndim != 2 or m.shape[0] != m.shape[1]:
             raise InputError("matrix", f"must be square, got shape {m.shape}")
         if kind not in ("distance", "similarity"):
             raise InputError("kind", f"must be 'distance' or 'similarity', got {kind!r}")
+        if m.size == 0:
+            raise InputError("matrix", "is empty (0 x 0): nothing to select from")
+        bad = ~np.isfinite(m)
+        if bad.any():
+            i, j = (int(v) for v in np.argwhere(bad)[0])
+            raise InputError("matrix", f"entry ({i}, {j}) is {m[i, j]}; distances must be finite")
+        # A one-sided matrix would make the picks depend on the order rows are read in.
+        asym = np.abs(m - m.T) > 1e-6 * np.maximum(1.0, np.abs(m))
+        if asym.any():
+            i, j = (int(v) for v in np.argwhere(asym)[0])
+            raise InputError("matrix", f"is not symmetric: ({i}, {j}) = {m[i, j]:g} but ({j}, {i}) = {m[j, i]:g}")
         self.m = 1.0 - m if kind == "similarity" else m
         self.n = len(m)
 
@@ -60,6 +75,33 @@ class DenseMatrix:
 
     def row_sums(self) -> np.ndarray:
         return self.m.sum(axis=1) - np.diag(self.m)
+
+
+class _CheckedRows:
+    """A row source whose rows are checked as they are read (a NaN in a stored block would
+    otherwise win every "most distant" comparison)."""
+
+    def __init__(self, source: RowSource):
+        self.inner, self.n = source, int(source.n)
+        if self.n < 1:
+            raise InputError("matrix", "has no rows: nothing to select from")
+
+    def _checked(self, values: np.ndarray, what: str) -> np.ndarray:
+        if values.shape != (self.n,):
+            raise InputError("matrix", f"{what} has shape {values.shape}, expected ({self.n},)")
+        if not np.isfinite(values).all():
+            j = int(np.flatnonzero(~np.isfinite(values))[0])
+            raise InputError("matrix", f"{what} has a non-finite entry at column {j} ({values[j]})")
+        return values
+
+    def row(self, i: int) -> np.ndarray:
+        return self._checked(np.asarray(self.inner.row(i)), f"row {i}")
+
+    def farthest_pair(self) -> tuple[int, int]:
+        return self.inner.farthest_pair()
+
+    def row_sums(self) -> np.ndarray:
+        return self._checked(np.asarray(self.inner.row_sums()), "row sums")
 
 
 def _check_k(k: int, n: int) -> None:
@@ -124,10 +166,12 @@ def select_diverse(matrix: Any, k: int, kind: str = "distance", method: str = "g
     With ``return_gains`` the marginal gain of each pick (its summed distance to the earlier picks;
     for ``greedy_swap`` recomputed on the final order) is returned too.
     """
-    source = matrix if hasattr(matrix, "row") else DenseMatrix(matrix, kind)
+    source = _CheckedRows(matrix) if hasattr(matrix, "row") else DenseMatrix(matrix, kind)
     if method not in METHODS:
         raise InputError("method", f"must be one of {', '.join(METHODS)}, got {method!r}")
     _check_k(k, source.n)
+    check_number("max_swap_passes", max_swap_passes, 0, integer=True)
+    check_number("seed", seed, 0, integer=True)
     if method == "random":
         chosen = np.random.default_rng(seed).choice(source.n, size=k, replace=False).tolist()
     elif method in ("greedy", "greedy_swap"):

@@ -20,6 +20,9 @@ from __future__ import annotations
 
 from typing import Sequence
 
+from .checks import check_number, check_workers
+from .errors import InputError
+
 MS_SSIM_WEIGHTS = (0.0448, 0.2856, 0.3001, 0.2363, 0.1333)
 
 
@@ -75,9 +78,51 @@ class _Filter:
         return x
 
 
+def _image_batch(images):
+    """``images`` as one float N x C x H x W tensor, checked: a tensor or a sequence of C x H x W
+    tensors / arrays of one size, at least one image, finite values in [0, 1]."""
+    import numpy as np
+    import torch
+
+    if isinstance(images, (list, tuple)):
+        if not images:
+            raise InputError("images", "no images given (an empty list)")
+        items = [torch.as_tensor(np.asarray(im)) if not torch.is_tensor(im) else im for im in images]
+        for i, im in enumerate(items):
+            if im.dim() != 3:
+                raise InputError(f"images[{i}]", f"must be C x H x W, got shape {tuple(im.shape)}")
+            if im.shape != items[0].shape:
+                raise InputError(f"images[{i}]", f"is {tuple(im.shape)} but images[0] is {tuple(items[0].shape)}; "
+                                                 "all images must have one size")
+        images = torch.stack(items)
+    elif isinstance(images, np.ndarray):
+        images = torch.from_numpy(images)
+    if not torch.is_tensor(images):
+        raise InputError("images", f"must be a tensor N x C x H x W or a list of C x H x W images, "
+                                   f"got {type(images).__name__}")
+    if images.dim() != 4:
+        raise InputError("images", f"must be N x C x H x W, got shape {tuple(images.shape)}")
+    if images.shape[0] == 0:
+        raise InputError("images", "no images given (N = 0)")
+    if images.dtype.is_complex or images.dtype == torch.bool:
+        raise InputError("images", f"must be real-valued, got dtype {images.dtype}")
+    x = images.float()
+    finite = torch.isfinite(x)
+    if not bool(finite.all()):
+        first = int((~finite).flatten(1).any(1).nonzero()[0])
+        raise InputError(f"images[{first}]", "has NaN or infinite values")
+    lo, hi = float(x.min()), float(x.max())
+    if lo < 0.0 or hi > 1.0:
+        bad = int(((x < 0) | (x > 1)).flatten(1).any(1).nonzero()[0])
+        raise InputError(f"images[{bad}]", f"values must lie in [0, 1] (the batch spans {lo:g} .. {hi:g}; "
+                                           "divide 8-bit images by 255)")
+    return x
+
+
 def pairwise_ms_ssim(images, win_size: int = 11, win_sigma: float = 1.5, k: tuple[float, float] = (0.01, 0.03),
                      weights: Sequence[float] | None = None, batch_size: int = 4, workers: int | None = None):
-    """N x N MS-SSIM of every pair of ``images`` (float tensor N x C x H x W in [0, 1]).
+    """N x N MS-SSIM of every pair of ``images`` (float tensor N x C x H x W in [0, 1], or a list of
+    C x H x W images of one size).
 
     Symmetric with ones on the diagonal. ``weights`` default to the standard five, cut and
     renormalized for small images (module docstring). Work in float32, like the reference.
@@ -87,12 +132,24 @@ def pairwise_ms_ssim(images, win_size: int = 11, win_sigma: float = 1.5, k: tupl
     import torch
     from torch.nn import functional as F
 
-    if images.dim() != 4:
-        raise ValueError(f"images must be N x C x H x W, got shape {tuple(images.shape)}")
-    x = images.float()
+    x = _image_batch(images)
     n, c, h, w = x.shape
+    check_number("win_size", win_size, 1, integer=True)
+    if win_size % 2 == 0:
+        raise InputError("win_size", f"must be odd (a centred window), got {win_size}")
+    check_number("win_sigma", win_sigma, 0.0, lo_open=True)
+    if len(k) != 2:
+        raise InputError("k", f"must be two constants (K1, K2), got {k!r}")
+    for name, value in zip(("k[0]", "k[1]"), k):
+        check_number(name, value, 0.0, lo_open=True)
+    check_number("batch_size", batch_size, 1, integer=True)
+    check_workers("workers", workers)
     if weights is None:
         weights = scale_weights(h, w, win_size)
+    else:
+        weights = [float(check_number(f"weights[{i}]", v, 0.0)) for i, v in enumerate(weights)]
+        if not weights or sum(weights) <= 0:
+            raise InputError("weights", f"needs at least one positive scale weight, got {weights!r}")
     levels = len(weights)
     c1, c2 = k[0] ** 2, k[1] ** 2
     filt = _Filter(_gauss_1d(win_size, win_sigma), c)

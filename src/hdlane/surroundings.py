@@ -21,6 +21,7 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 
+from .checks import check_number
 from .errors import InputError
 from .io import read_image, read_table, write_json, write_png, write_table
 
@@ -63,7 +64,13 @@ def load_candidates(chunk_dir: str | Path, analysis_height: int | None = None):
             if analysis_height is not None and img.shape[0] != analysis_height:
                 w = round(img.shape[1] * analysis_height / img.shape[0])
                 img = cv2.resize(img, (w, analysis_height), interpolation=cv2.INTER_AREA)
+            if images and img.shape != images[0].shape:
+                raise InputError(Path(chunk_dir) / p, f"candidate of scene {scene} is {img.shape[1]} x {img.shape[0]} "
+                                                      f"but {rows['path'].iloc[0]} is {images[0].shape[1]} x "
+                                                      f"{images[0].shape[0]}; a scene's candidates must share one size")
             images.append(img)
+        if not images:
+            raise InputError(Path(chunk_dir) / "index.parquet", f"scene {scene} lists no candidate images")
         tensor = torch.from_numpy(np.stack(images)).permute(0, 3, 1, 2).float() / 255.0
         out[scene] = (rows["candidate"].to_numpy(), tensor)
     return out
@@ -75,6 +82,9 @@ def image_similarity_chunk(chunk_dir: str | Path, out: str | Path, analysis_heig
 
     from .similarity import pairwise_ms_ssim, scale_weights
 
+    if analysis_height is not None:
+        check_number("analysis_height", analysis_height, 11, integer=True)  # the 11-tap window
+    check_number("threads", threads, 1, integer=True)
     torch.set_num_threads(max(1, threads))
     rows = []
     weights = None
@@ -110,6 +120,8 @@ def select_images_chunk(similarity: str | Path, ks: Sequence[int], method: str, 
     """Per scene and per K, ``select_diverse`` on 1 - MS-SSIM."""
     from .selection import select_diverse
 
+    for i, k in enumerate(ks):
+        check_number(f"ks[{i}]", k, 1, integer=True)
     rows = []
     for scene, (cands, m) in similarity_matrices(similarity).items():
         for k in sorted(set(ks)):

@@ -14,6 +14,7 @@ strict reader instead rejects anything the official one would silently drop.
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,7 +23,7 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from ..errors import InputError
-from ..io import atomic_path
+from ..io import atomic_path, read_text
 
 # Category lists of the official test split, in file-name order.
 CATEGORIES = ("normal", "crowd", "hlight", "shadow", "noline", "arrow", "curve", "cross", "night")
@@ -31,11 +32,15 @@ CATEGORY_FILES = tuple(f"test{i}_{name}.txt" for i, name in enumerate(CATEGORIES
 CATEGORY_TITLES = {"normal": "Normal", "crowd": "Crowded", "hlight": "Dazzle light", "shadow": "Shadow",
                    "noline": "No line", "arrow": "Arrow", "curve": "Curve", "cross": "Crossroad", "night": "Night"}
 
-# A number as C++ ``istream >> double`` reads it (sign, digits, optional fraction and exponent).
-_NUMBER = re.compile(r"\s*([+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)")
+# A number as C++ ``istream >> double`` reads it (libstdc++ num_get + strtod): leading whitespace
+# as C's isspace in the classic locale (the six characters below, nothing else: no NBSP, no
+# U+2003, no \x1c-\x1f), sign, digits, optional fraction, optional exponent. num_get consumes
+# an 'e' and its sign even without exponent digits, and strtod then rejects the whole token.
+_C_SPACE = " \t\n\v\f\r"
+_NUMBER = re.compile(rf"[{_C_SPACE}]*([+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]*)?)")
 # A line that is nothing but such numbers separated by blanks: split() then yields exactly the
 # numbers the token-by-token reader finds (the common case, read in one match instead of one per number).
-_PLAIN = r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?"
+_PLAIN = r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?"
 _PLAIN_LINE = re.compile(rf"[ \t]*(?:{_PLAIN}(?:[ \t]+{_PLAIN})*)?[ \t]*")
 
 
@@ -78,19 +83,27 @@ def parse_lines_text(text: str, path: str = "<lines>") -> tuple[list[np.ndarray]
         lines.pop()  # getline does not return an empty piece after the final newline
     lanes, issues = [], []
     for number, line in enumerate(lines, start=1):
-        if _PLAIN_LINE.fullmatch(line):
-            values = [float(t) for t in line.split()]
-        else:
-            values, pos = [], 0
+        values = [float(t) for t in line.split()] if _PLAIN_LINE.fullmatch(line) else None
+        if values is None or not all(map(math.isfinite, values)):
+            values, pos, why = [], 0, "not a number"
             while True:
                 m = _NUMBER.match(line, pos)
                 if not m:
                     break
-                values.append(float(m.group(1)))
+                token = m.group(1)
+                if token[-1] in "eE+-":  # an exponent without digits: strtod rejects the token
+                    why = "exponent without digits"
+                    break
+                value = float(token)
+                if not math.isfinite(value):  # strtod overflow (ERANGE): num_get sets failbit and stops
+                    why = "overflows a double"
+                    break
+                values.append(value)
                 pos = m.end()
-            rest = line[pos:].strip()
+            rest = line[pos:].strip(_C_SPACE)
             if rest:
-                issues.append(ParseIssue(path, number, f"stops reading at {rest.split()[0]!r} (not a number)"))
+                token = re.split(f"[{_C_SPACE}]", rest, maxsplit=1)[0]
+                issues.append(ParseIssue(path, number, f"stops reading at {token!r} ({why})"))
         if len(values) % 2:
             issues.append(ParseIssue(path, number, "odd number of coordinates; the last one is ignored"))
             values = values[:-1]
@@ -109,9 +122,13 @@ def read_lines_file(path: str | Path, strict: bool = False, issues: list[ParseIs
     """
     path = Path(path)
     try:
-        text = path.read_text()
+        # Bytes, then text without newline translation: getline splits at '\n' only, and a lone
+        # '\r' is whitespace inside a line for the official reader, not a line break.
+        text = path.read_bytes().decode("utf-8")
     except FileNotFoundError:
         return []
+    except IsADirectoryError:
+        raise InputError(path, "lane file is a folder") from None
     except UnicodeDecodeError:
         raise InputError(path, "lane file is not text") from None
     lanes, found = parse_lines_text(text, str(path))
@@ -142,7 +159,7 @@ def read_list(path: str | Path) -> list[str]:
     if not path.is_file():
         raise InputError(path, "list file does not exist")
     entries = []
-    for line in path.read_text().split("\n"):
+    for line in read_text(path, "list file").split("\n"):
         entries.append(line.split()[0] if line.strip() else "")
     if entries and entries[-1] == "":
         entries.pop()
@@ -167,7 +184,7 @@ def read_train_list(path: str | Path) -> list[TrainEntry]:
     if not path.is_file():
         raise InputError(path, "train list does not exist")
     out = []
-    for number, line in enumerate(path.read_text().splitlines(), start=1):
+    for number, line in enumerate(read_text(path, "train list").splitlines(), start=1):
         if not line.strip():
             continue
         parts = line.split()

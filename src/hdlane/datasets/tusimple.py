@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from ..errors import InputError
-from ..io import atomic_path
+from ..io import atomic_path, read_text
 
 
 @dataclass
@@ -32,10 +32,8 @@ def lane_points(lane: Sequence[float], h_samples: Sequence[float]):
 
 
 def _load_lines(path: Path) -> list[tuple[int, Any]]:
-    if not path.is_file():
-        raise InputError(path, "file does not exist")
     out = []
-    for number, line in enumerate(path.read_text().split("\n"), start=1):
+    for number, line in enumerate(read_text(path, "JSON-lines file").split("\n"), start=1):
         if not line.strip():
             continue
         try:

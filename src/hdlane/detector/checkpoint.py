@@ -7,21 +7,20 @@ import json
 from pathlib import Path
 
 from ..errors import InputError
+from ..model_files import load_model_file
 from . import build_detector
 
 
 def load_detector(path: str | Path, device: str = "cpu"):
     """(model in eval mode, training config) of a file written by ``train_detector``."""
-    import torch
-
     path = Path(path)
-    if not path.is_file():
-        raise InputError(path, "detector checkpoint does not exist")
+    state = load_model_file(path, "detector checkpoint", ("model", "config"), device)
     try:
-        state = torch.load(path, map_location=device, weights_only=True)
         cfg = json.loads(state["config"])
-    except Exception as exc:  # corrupt, truncated or foreign file
-        raise InputError(path, f"not a hdlane detector checkpoint ({type(exc).__name__})") from None
+        cfg = {k: cfg[k] for k in ("name", "input_height", "input_width", "width")} | cfg
+    except (TypeError, ValueError, KeyError) as exc:
+        raise InputError(path, f"not a hdlane detector checkpoint (its config is unreadable: "
+                               f"{type(exc).__name__} {exc})") from None
     model = build_detector(cfg["name"], input_height=cfg["input_height"], input_width=cfg["input_width"],
                            width=cfg["width"])
     try:

@@ -24,13 +24,19 @@ from typing import Any
 
 import numpy as np
 
+from ..checks import check_number
 from ..errors import InputError
-from ..io import atomic_path, write_json
+from ..io import write_json
+from ..model_files import load_model_file, save_model_file
+from ..preemption import stop_on_sigterm
 from ..registry import autocast, pick_device, resolve_precision
 from . import build_detector
 from .data import N_SLOTS, augment, load_cached, to_input
 from .infer import LanePredictor
 from .validate import ValidationSet
+
+# What a resumable checkpoint (``latest.pt``) holds.
+RESUME_KEYS = ("model", "optimizer", "step", "config", "history", "best_step", "best_f1", "best_model", "torch_rng")
 
 
 def learning_rate(step: int, cfg: dict[str, Any]) -> float:
@@ -66,6 +72,13 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
     import torch
     from torch.nn import functional as F
 
+    from ..config import check_section
+
+    check_section(cfg, "detector")  # a hand-made config gets the schema's ranges too
+    check_number("seed", seed, 0, integer=True)
+    check_number("threads", threads, 1, integer=True)
+    if stop_after_steps is not None:
+        check_number("stop_after_steps", stop_after_steps, 0, integer=True)
     torch.manual_seed(seed)
     torch.set_num_threads(max(1, threads))
     device = pick_device(cfg["device"])
@@ -93,24 +106,28 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
 
     checkpoint_dir = Path(checkpoint_dir) / config_hash(config_text)
     latest = checkpoint_dir / "latest.pt"
-    start_step, history, best = 0, [], {"step": -1, "f1": -1.0, "state": None}
+    start_step, history, best, losses = 0, [], {"step": -1, "f1": -1.0, "state": None}, []
     if latest.is_file():
-        try:
-            state = torch.load(latest, map_location=device, weights_only=True)
-            saved_config = state["config"]
-        except Exception as exc:
-            raise InputError(latest, f"cannot resume from this checkpoint ({type(exc).__name__}); delete it "
-                                     "to start over") from None
-        if saved_config != config_text:
+        state = load_model_file(latest, "detector training checkpoint", RESUME_KEYS, device,
+                                remedy="delete it to start training over")
+        if state["config"] != config_text:
             raise InputError(latest, "checkpoint was made with another training config; delete it to start over")
         model.load_state_dict(state["model"])
         optimizer.load_state_dict(state["optimizer"])
         start_step, history = int(state["step"]), json.loads(state["history"])
+        losses[:] = json.loads(state.get("losses", "[]"))  # losses since the last validation
         best = {"step": int(state["best_step"]), "f1": float(state["best_f1"]), "state": state["best_model"]}
         torch.set_rng_state(state["torch_rng"])  # dropout continues as in an uninterrupted run
         print(f"resuming from {latest} after step {start_step}", flush=True)
     predictor = LanePredictor(model, cfg, device=device, precision=precision, channels_last=cfg["channels_last"])
-    start_time, seen, losses = time.perf_counter(), 0, []
+    start_time, seen = time.perf_counter(), 0
+
+    def save_checkpoint(step: int) -> None:
+        checkpoint_dir.mkdir(parents=True, exist_ok=True)
+        save_model_file(latest, {"model": model.state_dict(), "optimizer": optimizer.state_dict(), "step": step,
+                                 "config": config_text, "history": json.dumps(history),
+                                 "losses": json.dumps(losses), "best_step": best["step"], "best_f1": best["f1"],
+                                 "best_model": best["state"], "torch_rng": torch.get_rng_state()})
 
     def validate(step: int) -> None:
         score = val.score(predictor, post)
@@ -124,16 +141,10 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
               f"(P {score['precision']:.3f} R {score['recall']:.3f}), {seen / max(elapsed, 1e-9):.1f} images/s",
               flush=True)
         losses.clear()
-        checkpoint_dir.mkdir(parents=True, exist_ok=True)
-        with atomic_path(latest) as tmp:
-            torch.save({"model": model.state_dict(), "optimizer": optimizer.state_dict(), "step": step,
-                        "config": config_text, "history": json.dumps(history), "best_step": best["step"],
-                        "best_f1": best["f1"], "best_model": best["state"], "torch_rng": torch.get_rng_state()}, tmp)
+        save_checkpoint(step)
 
-    model.train()
-    for step in range(start_step, steps):
-        if stop_after_steps is not None and step - start_step >= stop_after_steps:
-            return {"interrupted_after_step": step, "history": history}
+    def train_step(step: int) -> None:
+        nonlocal seen
         lr = learning_rate(step, cfg)
         for group in optimizer.param_groups:
             group["lr"] = lr
@@ -159,12 +170,22 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
         seen += len(items)
         if (step + 1) % cfg["val_every"] == 0 or step + 1 == steps:
             validate(step + 1)
+
+    model.train()
+    with stop_on_sigterm() as stop:
+        for step in range(start_step, steps):
+            if stop_after_steps is not None and step - start_step >= stop_after_steps:
+                save_checkpoint(step)
+                return {"interrupted_after_step": step, "history": history}
+            if stop.requested:  # preempted: the state after `step` steps is saved, the rerun resumes there
+                save_checkpoint(step)
+                raise stop.stop(f"checkpoint {latest} holds step {step} of {steps}")
+            train_step(step)
     train_seconds = time.perf_counter() - start_time
     final = history[-1]
     chosen = best["state"] if best["state"] is not None else model.state_dict()
-    with atomic_path(out_model) as tmp:
-        torch.save({"model": chosen, "config": config_text, "step": best["step"],
-                    "history": json.dumps(history)}, tmp)
+    save_model_file(out_model, {"model": chosen, "config": config_text, "step": best["step"],
+                                "history": json.dumps(history)})
     summary = {"images": n, "steps": steps, "batch_size": batch, "images_seen": steps * batch,
                "epochs_equivalent": steps * batch / n, "selected_step": best["step"], "selected_val": next(
                    h["val"] for h in history if h["step"] == best["step"]), "final_val": final["val"],

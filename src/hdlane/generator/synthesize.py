@@ -5,6 +5,9 @@ be regenerated alone and the same seed always gives the same image."""
 from __future__ import annotations
 
 import hashlib
+import json
+import os
+import shutil
 import time
 from pathlib import Path
 
@@ -13,9 +16,11 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 
+from ..checks import check_number
 from ..errors import InputError
 from ..ids import check_frame_id
-from ..io import atomic_dir, read_table, write_png, write_table
+from ..io import atomic_dir, read_table, write_png, write_table, write_text
+from ..preemption import stop_on_sigterm
 from ..registry import pick_device
 from .train import load_generator, load_label, one_hot, to_uint8
 
@@ -53,6 +58,10 @@ def synthesize_chunk(model: str | Path, scenes: str | Path, chunk: int, n_candid
     with scene id, candidate index, seed and path."""
     import torch
 
+    check_number("chunk", chunk, 0, integer=True)
+    check_number("n_candidates", n_candidates, 1, integer=True)
+    check_number("global_seed", global_seed, 0, integer=True)
+    check_number("threads", threads, 1, integer=True)
     torch.set_num_threads(max(1, threads))
     device = pick_device(device)
     generator, cfg = load_generator(model, device)
@@ -61,21 +70,74 @@ def synthesize_chunk(model: str | Path, scenes: str | Path, chunk: int, n_candid
     base = Path(scenes).parent
     rows = []
     t0 = time.perf_counter()
-    with atomic_dir(out_dir) as tmp:
+    out_dir = Path(out_dir)
+    # Scenes painted before a preemption wait here (keyed by everything that decides their pixels)
+    # and are taken up by the rerun instead of painted again.
+    partial = out_dir.parent / f".{out_dir.name}.partial"
+    key = {"model": _file_digest(model), "scenes": _file_digest(scenes), "chunk": chunk,
+           "n_candidates": n_candidates, "global_seed": global_seed}
+    with stop_on_sigterm() as stop, atomic_dir(out_dir) as tmp:
+        resumed = _take_partial(partial, key, Path(tmp), n_candidates)
+        if resumed:
+            print(f"resuming: {len(resumed)} scene(s) painted before the job was stopped", flush=True)
         for n, r in enumerate(mine.itertuples(), 1):
+            if stop.requested:
+                done = _keep_partial(Path(tmp), partial, key, list(mine["frame_id"].iloc[: n - 1]))
+                raise stop.stop(f"{done} painted scene(s) kept in {partial}")
             check_frame_id(r.frame_id, str(scenes))
-            label = load_label(base / r.mask, cfg["width"], cfg["height"])
             seeds = [candidate_seed(global_seed, r.frame_id, i) for i in range(n_candidates)]
-            images = synthesize_images(generator, label, seeds, device)
-            (Path(tmp) / r.frame_id).mkdir()
-            for i, (s, img) in enumerate(zip(seeds, images)):
-                rel = f"{r.frame_id}/{i:03d}.png"
-                write_png(Path(tmp) / rel, cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
-                rows.append({"scene_id": r.frame_id, "candidate": i, "seed": s, "path": rel})
+            if r.frame_id not in resumed:
+                label = load_label(base / r.mask, cfg["width"], cfg["height"])
+                images = synthesize_images(generator, label, seeds, device)
+                (Path(tmp) / r.frame_id).mkdir()
+                for i, img in enumerate(images):
+                    write_png(Path(tmp) / f"{r.frame_id}/{i:03d}.png", cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
+            rows.extend({"scene_id": r.frame_id, "candidate": i, "seed": s, "path": f"{r.frame_id}/{i:03d}.png"}
+                        for i, s in enumerate(seeds))
             rate = n * n_candidates / (time.perf_counter() - t0)
             print(f"scene {n}/{len(mine)} {r.frame_id}: {n_candidates} images ({rate:.1f} images/s)", flush=True)
         if not rows:
             raise InputError(scenes, f"chunk {chunk} has no scenes")
         write_table(Path(tmp) / "index.parquet", pa.Table.from_pandas(pd.DataFrame(rows), preserve_index=False),
                     metadata={"global_seed": global_seed, "n_candidates": n_candidates})
+    shutil.rmtree(partial, ignore_errors=True)
     return len(rows)
+
+
+def _file_digest(path: str | Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _take_partial(partial: Path, key: dict, work: Path, n_candidates: int) -> set[str]:
+    """Move the complete scene folders of a matching ``partial`` into ``work``; a partial made with
+    another model, scene table or seed is discarded."""
+    if not partial.is_dir():
+        return set()
+    try:
+        saved = json.loads((partial / "key.json").read_text())
+    except (OSError, ValueError):
+        saved = None
+    taken = set()
+    if saved == key:
+        expected = [f"{i:03d}.png" for i in range(n_candidates)]
+        for scene in sorted(p for p in partial.iterdir() if p.is_dir()):
+            if sorted(f.name for f in scene.iterdir()) == expected:
+                os.replace(scene, work / scene.name)
+                taken.add(scene.name)
+    shutil.rmtree(partial, ignore_errors=True)
+    return taken
+
+
+def _keep_partial(work: Path, partial: Path, key: dict, scenes: list[str]) -> int:
+    """Move the painted scenes out of the job's temporary folder before it is removed."""
+    shutil.rmtree(partial, ignore_errors=True)
+    partial.mkdir(parents=True)
+    for scene in scenes:
+        if (work / scene).is_dir():
+            os.replace(work / scene, partial / scene)
+    write_text(partial / "key.json", json.dumps(key, sort_keys=True))
+    return len(scenes)

@@ -22,7 +22,10 @@ import cv2
 import numpy as np
 
 from ..config import config_hash
+from ..checks import check_number
 from ..errors import InputError
+from ..model_files import load_model_file, save_model_file
+from ..preemption import stop_on_sigterm
 from ..io import atomic_dir, atomic_path, read_image, read_table, write_json, write_png
 from ..registry import pick_device
 from . import build_generator
@@ -30,6 +33,8 @@ from . import build_generator
 N_SLOTS = 4
 N_CLASSES = N_SLOTS + 1           # background + lane slots 1..4
 FLIP_SLOTS = np.array([0, 4, 3, 2, 1])  # a horizontal flip mirrors the slots left <-> right
+# What a resumable checkpoint holds.
+RESUME_KEYS = ("g", "d", "ema", "opt_g", "opt_d", "iteration", "config", "history")
 
 
 def generator_kwargs(cfg: dict[str, Any]) -> dict[str, Any]:
@@ -165,6 +170,13 @@ def train_generator(photos_index: str | Path, cfg: dict[str, Any], seed: int, ou
     iterations with a checkpoint and no final model, as a preempted job would."""
     import torch
 
+    from ..config import check_section
+
+    check_section(cfg, "generator")  # a hand-made config gets the schema's ranges too
+    check_number("seed", seed, 0, integer=True)
+    check_number("threads", threads, 1, integer=True)
+    if stop_after_iterations is not None:
+        check_number("stop_after_iterations", stop_after_iterations, 0, integer=True)
     torch.manual_seed(seed)
     torch.set_num_threads(max(1, threads))
     device = pick_device(cfg["device"])
@@ -180,7 +192,8 @@ def train_generator(photos_index: str | Path, cfg: dict[str, Any], seed: int, ou
     latest = checkpoint_dir / "latest.pt"
     start, history = 0, []
     if latest.is_file():
-        state = torch.load(latest, map_location=device, weights_only=True)
+        state = load_model_file(latest, "generator training checkpoint", RESUME_KEYS, device,
+                                remedy="delete it to start training over")
         if state["config"] != config_text:
             raise InputError(latest, "checkpoint was made with another generator config; delete it to start over")
         g.load_state_dict(state["g"])
@@ -207,83 +220,86 @@ def train_generator(photos_index: str | Path, cfg: dict[str, Any], seed: int, ou
         state = {"g": g.state_dict(), "d": d.state_dict(), "ema": ema.state_dict(), "opt_g": opt_g.state_dict(),
                  "opt_d": opt_d.state_dict(), "iteration": iteration, "config": config_text,
                  "history": json.dumps(history)}
-        with atomic_path(latest) as tmp:
-            torch.save(state, tmp)
+        save_model_file(latest, state)
         if cfg["keep_every"] and iteration % cfg["keep_every"] == 0:
-            shutil.copyfile(latest, checkpoint_dir / f"iter_{iteration:06d}.pt")
+            with atomic_path(checkpoint_dir / f"iter_{iteration:06d}.pt") as tmp:
+                shutil.copyfile(latest, tmp)
 
     total = cfg["iterations"]
     batch = cfg["batch_size"]
     t0 = time.perf_counter()
-    for it in range(start, total):
-        if stop_after_iterations is not None and it - start >= stop_after_iterations:
-            save_checkpoint(it)
-            return {"interrupted_after_iteration": it, "history": history}
-        rng = np.random.default_rng([seed, it])
-        idx = rng.choice(len(images), size=min(batch, len(images)), replace=False)
-        img, lab = images[idx], labels[idx]
-        flip = rng.random(len(idx)) < 0.5
-        img = np.where(flip[:, None, None, None], img[:, :, ::-1], img)
-        lab = np.where(flip[:, None, None], FLIP_SLOTS[lab[:, :, ::-1]], lab)
-        real = to_tensor_images(np.ascontiguousarray(img)).to(device)
-        lab_t = torch.from_numpy(np.ascontiguousarray(lab)).long().to(device)
-        onehot = one_hot(lab_t)
-        gen = torch.Generator().manual_seed(int(rng.integers(2**62)))
-        z = torch.randn(len(idx), *g.noise_shape(), generator=gen).to(device)
+    with stop_on_sigterm() as stop:
+        for it in range(start, total):
+            if stop_after_iterations is not None and it - start >= stop_after_iterations:
+                save_checkpoint(it)
+                return {"interrupted_after_iteration": it, "history": history}
+            if stop.requested:  # preempted: save the state after `it` iterations; the rerun resumes there
+                save_checkpoint(it)
+                raise stop.stop(f"checkpoint {latest} holds iteration {it} of {total}")
+            rng = np.random.default_rng([seed, it])
+            idx = rng.choice(len(images), size=min(batch, len(images)), replace=False)
+            img, lab = images[idx], labels[idx]
+            flip = rng.random(len(idx)) < 0.5
+            img = np.where(flip[:, None, None, None], img[:, :, ::-1], img)
+            lab = np.where(flip[:, None, None], FLIP_SLOTS[lab[:, :, ::-1]], lab)
+            real = to_tensor_images(np.ascontiguousarray(img)).to(device)
+            lab_t = torch.from_numpy(np.ascontiguousarray(lab)).long().to(device)
+            onehot = one_hot(lab_t)
+            gen = torch.Generator().manual_seed(int(rng.integers(2**62)))
+            z = torch.randn(len(idx), *g.noise_shape(), generator=gen).to(device)
 
-        # Generator step: fool the segmenter into seeing the right lane classes.
-        g.train()
-        opt_g.zero_grad(set_to_none=True)
-        fake = g(onehot, z)
-        loss_g = class_balanced_ce(d(fake), lab_t)
-        loss_g.backward()
-        opt_g.step()
-
-        # Discriminator step: real pixels -> their class, fake pixels -> class 0, LabelMix.
-        opt_d.zero_grad(set_to_none=True)
-        with torch.no_grad():
+            # Generator step: fool the segmenter into seeing the right lane classes.
+            g.train()
+            opt_g.zero_grad(set_to_none=True)
             fake = g(onehot, z)
-        out_fake, out_real = d(fake), d(real)
-        loss_d_fake, loss_d_real = fake_ce(out_fake), class_balanced_ce(out_real, lab_t)
-        loss_d = loss_d_fake + loss_d_real
-        if cfg["lambda_labelmix"] > 0:
-            mask = labelmix_mask(lab_t.cpu(), gen).to(device)
-            mixed = mask * real + (1 - mask) * fake
-            target = mask * out_real + (1 - mask) * out_fake
-            loss_lm = cfg["lambda_labelmix"] * torch.nn.functional.mse_loss(d(mixed), target)
-            loss_d = loss_d + loss_lm
-        loss_d.backward()
-        opt_d.step()
+            loss_g = class_balanced_ce(d(fake), lab_t)
+            loss_g.backward()
+            opt_g.step()
 
-        # EMA with a warm-up, so a short CPU run does not sample from near-initial weights.
-        decay = min(cfg["ema_decay"], (1 + it) / (10 + it))
-        with torch.no_grad():
-            for pe, p in zip(ema.parameters(), g.parameters()):
-                pe.lerp_(p, 1 - decay)
-            for be, b in zip(ema.buffers(), g.buffers()):
-                be.copy_(b)
-        done = it + 1
-        if done % cfg["log_every"] == 0 or done == total:
-            rate = (done - start) / (time.perf_counter() - t0)
-            history.append({"iteration": done, "loss_g": loss_g.item(), "loss_d_real": loss_d_real.item(),
-                            "loss_d_fake": loss_d_fake.item(), "iterations_per_s": rate})
-            print(f"iteration {done}/{total}  G {loss_g.item():.3f}  D real {loss_d_real.item():.3f} "
-                  f"fake {loss_d_fake.item():.3f}  {rate:.2f} it/s", flush=True)
-        if cfg["sample_every"] and (done % cfg["sample_every"] == 0 or done == total):
-            # Sample from a refreshed copy: the training EMA keeps its own statistics.
-            sampler = copy.deepcopy(ema)
-            refresh_batch_norm(sampler, bn_batches())
-            write_png(samples_dir / f"iter_{done:06d}.png",
-                      cv2.cvtColor(sample_grid(sampler, grid_labels, grid_seeds, device), cv2.COLOR_RGB2BGR))
-        if done % cfg["checkpoint_every"] == 0 or done == total:
-            save_checkpoint(done)
+            # Discriminator step: real pixels -> their class, fake pixels -> class 0, LabelMix.
+            opt_d.zero_grad(set_to_none=True)
+            with torch.no_grad():
+                fake = g(onehot, z)
+            out_fake, out_real = d(fake), d(real)
+            loss_d_fake, loss_d_real = fake_ce(out_fake), class_balanced_ce(out_real, lab_t)
+            loss_d = loss_d_fake + loss_d_real
+            if cfg["lambda_labelmix"] > 0:
+                mask = labelmix_mask(lab_t.cpu(), gen).to(device)
+                mixed = mask * real + (1 - mask) * fake
+                target = mask * out_real + (1 - mask) * out_fake
+                loss_lm = cfg["lambda_labelmix"] * torch.nn.functional.mse_loss(d(mixed), target)
+                loss_d = loss_d + loss_lm
+            loss_d.backward()
+            opt_d.step()
+
+            # EMA with a warm-up, so a short CPU run does not sample from near-initial weights.
+            decay = min(cfg["ema_decay"], (1 + it) / (10 + it))
+            with torch.no_grad():
+                for pe, p in zip(ema.parameters(), g.parameters()):
+                    pe.lerp_(p, 1 - decay)
+                for be, b in zip(ema.buffers(), g.buffers()):
+                    be.copy_(b)
+            done = it + 1
+            if done % cfg["log_every"] == 0 or done == total:
+                rate = (done - start) / (time.perf_counter() - t0)
+                history.append({"iteration": done, "loss_g": loss_g.item(), "loss_d_real": loss_d_real.item(),
+                                "loss_d_fake": loss_d_fake.item(), "iterations_per_s": rate})
+                print(f"iteration {done}/{total}  G {loss_g.item():.3f}  D real {loss_d_real.item():.3f} "
+                      f"fake {loss_d_fake.item():.3f}  {rate:.2f} it/s", flush=True)
+            if cfg["sample_every"] and (done % cfg["sample_every"] == 0 or done == total):
+                # Sample from a refreshed copy: the training EMA keeps its own statistics.
+                sampler = copy.deepcopy(ema)
+                refresh_batch_norm(sampler, bn_batches())
+                write_png(samples_dir / f"iter_{done:06d}.png",
+                          cv2.cvtColor(sample_grid(sampler, grid_labels, grid_seeds, device), cv2.COLOR_RGB2BGR))
+            if done % cfg["checkpoint_every"] == 0 or done == total:
+                save_checkpoint(done)
 
     sampler = copy.deepcopy(ema)
     refresh_batch_norm(sampler, bn_batches())
     final = {"ema": sampler.state_dict(), "config": config_text, "name": cfg["name"],
              "kwargs": json.dumps(generator_kwargs(cfg)), "iterations": total}
-    with atomic_path(out_model) as tmp:
-        torch.save(final, tmp)
+    save_model_file(out_model, final)
     summary = {"iterations": total, "seed": seed, "config": json.loads(config_text), "history": history,
                "n_training_pairs": int(len(images)), "device": str(device)}
     if out_samples is not None:
@@ -297,15 +313,16 @@ def train_generator(photos_index: str | Path, cfg: dict[str, Any], seed: int, ou
 
 def load_generator(path: str | Path, device: str = "cpu"):
     """The trained EMA generator, in eval mode."""
-    import torch
-
-    state = torch.load(path, map_location=device, weights_only=True)
-    for key in ("ema", "config", "name", "kwargs"):
-        if key not in state:
-            raise InputError(path, f"not a generator checkpoint (no {key!r})")
-    g, _ = build_generator(state["name"], **json.loads(state["kwargs"]))
+    state = load_model_file(path, "generator checkpoint", ("ema", "config", "name", "kwargs"), device)
+    try:
+        g, _ = build_generator(state["name"], **json.loads(state["kwargs"]))
+        cfg = json.loads(state["config"])
+    except (TypeError, ValueError, KeyError) as exc:
+        raise InputError(path, f"not a hdlane generator checkpoint (its config is unreadable: "
+                               f"{type(exc).__name__} {exc})") from None
     try:
         g.load_state_dict(state["ema"])
     except RuntimeError as exc:
-        raise InputError(path, f"checkpoint does not fit its recorded generator config: {exc}") from None
-    return g.to(device).eval(), json.loads(state["config"])
+        raise InputError(path, f"checkpoint does not fit its recorded generator config: "
+                               f"{str(exc).splitlines()[0]}") from None
+    return g.to(device).eval(), cfg

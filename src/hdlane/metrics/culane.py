@@ -30,6 +30,7 @@ import cv2
 import numpy as np
 
 from ..datasets.culane import ParseIssue, category_lists, join_root, lines_name, read_list, read_lines_file
+from ..checks import check_number, check_workers
 from ..errors import InputError
 
 SAMPLES_PER_PIECE = 50
@@ -246,6 +247,7 @@ class FrameResult:
 
 def match_frame(gt: Sequence[np.ndarray], pred: Sequence[np.ndarray], width: int = 1640, height: int = 590,
                 lane_width: int = 30) -> FrameResult:
+    check_culane_args(lane_width=lane_width, width=width, height=height)
     if not gt or not pred:
         return FrameResult(len(gt), len(pred), np.full(len(gt), -1.0))
     samples = spline_points_many(list(gt) + list(pred))
@@ -309,10 +311,35 @@ def _score_entries(args: tuple[list[str], str, str, int, int, int]) -> tuple[lis
     return results, issues
 
 
+# Largest canvas side accepted: far above any benchmark, small enough that a typo cannot ask for
+# a canvas of gigabytes.
+MAX_CANVAS = 16384
+
+
+def check_culane_args(iou: float = 0.5, lane_width: int = 30, width: int = 1640, height: int = 590,
+                      workers: int | None = None) -> None:
+    """The documented ranges: IoU threshold in [0, 1) (a lane is a TP if its IoU is strictly above
+    it, so 1 could never be met), lane width and canvas size positive integers, workers >= 1."""
+    check_number("iou", iou, 0.0, 1.0, hi_open=True)
+    check_number("lane_width", lane_width, 1, MAX_CANVAS, integer=True)
+    check_number("width", width, 1, MAX_CANVAS, integer=True)
+    check_number("height", height, 1, MAX_CANVAS, integer=True)
+    check_workers("workers", workers)
+
+
+def check_roots(anno_dir: str | Path, detect_dir: str | Path) -> None:
+    """The annotation and detection roots must be folders. (A missing lane file inside them
+    means "no lanes", as officially; a missing root is a typo, and would score every lane as missed.)"""
+    for name, root in (("anno_dir", anno_dir), ("detect_dir", detect_dir)):
+        if str(root) and not Path(root).is_dir():
+            raise InputError(root, f"{name} is not an existing folder")
+
+
 def score_frames(entries: Sequence[str], anno_dir: str | Path, detect_dir: str | Path, width: int = 1640,
                  height: int = 590, lane_width: int = 30, workers: int | None = None
                  ) -> tuple[list[FrameResult], list[ParseIssue]]:
     """Match every listed frame; results keep list order. ``workers`` processes (default: CPUs)."""
+    check_culane_args(lane_width=lane_width, width=width, height=height, workers=workers)
     workers = workers or os.cpu_count() or 1
     entries = list(entries)
     if workers <= 1 or len(entries) < 64:
@@ -342,6 +369,8 @@ def evaluate_culane(list_file: str | Path, anno_dir: str | Path, detect_dir: str
                     lane_width: int = 30, width: int = 1640, height: int = 590, sweep: bool = False,
                     workers: int | None = None) -> dict:
     """Official CULane counts and rates for one list file."""
+    check_culane_args(iou, lane_width, width, height, workers)
+    check_roots(anno_dir, detect_dir)
     entries = read_list(list_file)
     results, issues = score_frames(entries, anno_dir, detect_dir, width, height, lane_width, workers)
     out = summarize(results, iou, sweep)
@@ -359,6 +388,10 @@ def evaluate_culane_lists(lists: Sequence[str | Path], anno_dir: str | Path, det
     The total over the nine official categories equals the result on ``list/test.txt``.
     ``per_frame`` adds ``per_frame``: ``[entry, category, n_gt, n_pred, tp at iou]`` of every frame.
     """
+    check_culane_args(iou, lane_width, width, height, workers)
+    check_roots(anno_dir, detect_dir)
+    if not lists:
+        raise InputError("lists", "no list file or folder given")
     named: dict[str, Path] = {}
     for item in lists:
         item = Path(item)

@@ -20,6 +20,7 @@ from typing import Sequence
 import numpy as np
 
 from ..errors import InputError
+from ..io import read_text
 
 PIXEL_THRESHOLD = 20.0
 POINT_THRESHOLD = 0.85
@@ -79,10 +80,8 @@ def bench(pred: Sequence[Sequence[float]], gt: Sequence[Sequence[float]], h_samp
 
 
 def _json_lines(path: Path, failure: str) -> list[dict]:
-    if not path.is_file():
-        raise InputError(path, "file does not exist")
     out = []
-    for number, line in enumerate(path.read_text().splitlines(), start=1):
+    for number, line in enumerate(read_text(path, "JSON-lines file").splitlines(), start=1):
         try:
             out.append(json.loads(line))
         except json.JSONDecodeError as exc:

@@ -1,0 +1,60 @@
+"""One rule for every model file hdlane reads or writes (trained detectors and generators, and the
+``latest.pt`` checkpoints training resumes from).
+
+Files are read with ``torch.load(weights_only=True)``: tensors and plain containers only, so a
+file from elsewhere cannot run code. Whatever is wrong with a file — missing, truncated, not a
+PyTorch file, holding other Python objects, or lacking the keys its kind needs — ends in one
+InputError naming the file and what to do. The message never suggests ``weights_only=False``:
+a file refused for safety must not be loaded another way.
+"""
+
+from __future__ import annotations
+
+import pickle
+import zipfile
+from pathlib import Path
+from typing import Any, Sequence
+
+from .errors import InputError
+from .io import atomic_path
+
+
+def load_model_file(path: str | Path, what: str, required: Sequence[str] = (), device: Any = "cpu",
+                    remedy: str = "") -> dict[str, Any]:
+    """The state dict stored in ``path`` (a ``what``: "detector checkpoint", ...), checked to be a
+    dict with the ``required`` keys. ``remedy`` is appended to every refusal (e.g. how to redo it)."""
+    import torch
+
+    path = Path(path)
+    tail = f"; {remedy}" if remedy else ""
+    if not path.is_file():
+        raise InputError(path, f"{what} does not exist{tail}")
+    if path.stat().st_size == 0:
+        raise InputError(path, f"{what} is empty (a write that did not finish?){tail}")
+    try:
+        state = torch.load(path, map_location=device, weights_only=True)
+    except pickle.UnpicklingError as exc:
+        if "unsupported global" in str(exc).lower():
+            # weights_only refused a global: the file holds Python objects, not only tensors.
+            raise InputError(path, f"{what} refused: it holds Python objects other than tensors and plain "
+                                   f"containers, which hdlane does not load{tail}") from None
+        raise InputError(path, f"{what} is truncated or not a PyTorch file (UnpicklingError){tail}") from None
+    except (RuntimeError, EOFError, OSError, ValueError, zipfile.BadZipFile, KeyError, AttributeError,
+            ImportError, IndexError, TypeError) as exc:
+        # torch reports truncation and foreign formats with several exception types and messages
+        # (zip reader errors, EOFError, OSError EINVAL from seeking past the end, ...).
+        raise InputError(path, f"{what} is truncated or not a PyTorch file ({type(exc).__name__}){tail}") from None
+    if not isinstance(state, dict):
+        raise InputError(path, f"not a hdlane {what} (holds a {type(state).__name__}, not a dict){tail}")
+    missing = [k for k in required if k not in state]
+    if missing:
+        raise InputError(path, f"not a hdlane {what} (no {missing[0]!r}){tail}")
+    return state
+
+
+def save_model_file(path: str | Path, state: dict[str, Any]) -> None:
+    """Write ``state`` atomically: a reader sees the old file or the whole new one."""
+    import torch
+
+    with atomic_path(path) as tmp:
+        torch.save(state, tmp)
