@@ -155,6 +155,12 @@ def test_select_diverse_refuses_nan_asymmetric_and_empty_matrices():
         select_diverse(one_sided, 3)
     with pytest.raises(InputError, match="empty"):
         select_diverse(np.zeros((0, 0)), 1)
+    with pytest.raises(InputError, match=r"entry \(0, 1\) is -.*distances must be >= 0"):
+        select_diverse(-m, 3)
+    with pytest.raises(InputError, match=r"similarity \(0, 1\) = 1.5 is above 1"):
+        select_diverse(np.array([[1.0, 1.5], [1.5, 1.0]]), 1, kind="similarity")
+    with pytest.raises(InputError, match="K: must be a positive integer, got True"):
+        select_diverse(m, True)
     for kwargs, where in (({"max_swap_passes": -1}, "max_swap_passes"), ({"seed": -2}, "seed"),
                           ({"method": "best"}, "method")):
         with pytest.raises(InputError) as info:

@@ -343,23 +343,35 @@ def test_slurm_profile_gives_gpus_to_training_and_scales_memory_with_attempts(tm
     assert "slurm_partition=cpu" in out  # everything else on the CPU partition
 
 
-def test_killed_training_resumes_and_leaves_no_partial_model(tmp_path):
-    import os
-    import signal
+SLOW_TARGET = "results/detector/source_only-source-s0/model.pt"
+
+
+def _training_run_at_step_4(tmp_path, **popen):
+    """Start the smoke workflow towards a 400-step source_only model; return (Snakemake process,
+    the config file, the job's log) once the job's log shows step 4."""
     import subprocess
     import sys
     import time
 
     slow = tmp_path / "slow.yaml"
     slow.write_text(yaml.safe_dump({"experiments": {"source_only": {"steps": 400}}}))
-    target = "results/detector/source_only-source-s0/model.pt"
     args = [sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"), "--directory", str(tmp_path),
-            "--cores", "2", target, "--configfile", str(ROOT / "config" / "smoke.yaml"), str(slow)]
-    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+            "--cores", "2", SLOW_TARGET, "--configfile", str(ROOT / "config" / "smoke.yaml"), str(slow)]
+    proc = subprocess.Popen(args, start_new_session=True, **popen)
     log = tmp_path / "results" / "logs" / "train_detector" / "source_only-source-s0.log"
     deadline = time.time() + 300
     while time.time() < deadline and not (log.is_file() and "step 4/400" in log.read_text()):
-        time.sleep(0.5)
+        time.sleep(0.2)
+    return proc, slow, log
+
+
+def test_killed_training_resumes_and_leaves_no_partial_model(tmp_path):
+    import os
+    import signal
+    import subprocess
+
+    proc, slow, log = _training_run_at_step_4(tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    target = SLOW_TARGET
     os.killpg(proc.pid, signal.SIGKILL)  # as a killed cluster job: no chance to clean up
     proc.wait()
     assert "step 4/400" in log.read_text()
@@ -396,3 +408,66 @@ def test_on_demand_distances_need_no_table(tmp_path):
     assert "rule scene_distance_block:" not in out
     select = next(j for j in out.split("rule ") if j.startswith("select_scenes:"))
     assert "results/structure/source/eigenlanes.parquet" in select and "distance/block" not in select
+
+
+def test_a_cross_key_config_error_fails_the_dry_run_naming_the_keys(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump({"surroundings": {"n_candidates": 3, "K_image": 2}}))
+    proc = run_snakemake(tmp_path, "-n", "results/metrics.json", *_smoke_args(), str(bad), check=False)
+    assert proc.returncode != 0
+    assert "experiments.fig4_random10.K_image: 4 images per scene but surroundings.n_candidates is 3" in \
+        proc.stdout + proc.stderr
+    assert not (tmp_path / "results").exists()
+
+
+def test_the_reason_a_job_failed_reaches_the_console(tmp_path):
+    import pandas as pd
+
+    pd.DataFrame({"frame_id": ["a", "b"], "x": [0.0, float("nan")], "y": 0.0, "z": 0.0, "qw": 1.0, "qx": 0.0,
+                  "qy": 0.0, "qz": 0.0}).to_parquet(tmp_path / "poses.parquet")
+    cfg = tmp_path / "nan.yaml"
+    cfg.write_text(yaml.safe_dump({"domains": {"source": {"poses": {"kind": "table", "path": "poses.parquet"}}}}))
+    proc = run_snakemake(tmp_path, "--cores", "1", "results/world/source/poses.parquet", *_smoke_args(), str(cfg),
+                         check=False)
+    console = proc.stdout + proc.stderr
+    assert proc.returncode != 0
+    assert "hdlane: error: poses.parquet: row 1 (frame 'b'): x is not finite" in console
+    assert not (tmp_path / "results" / "world" / "source").exists()
+
+
+def test_an_unreadable_intermediate_file_names_the_rule_that_redoes_it(tmp_path):
+    run_snakemake(tmp_path, "--cores", "1", "results/world/source/poses.parquet", *_smoke_args())
+    poses = tmp_path / "results" / "world" / "source" / "poses.parquet"
+    poses.write_bytes(poses.read_bytes()[:200])  # a damaged cache file (disk error, copy cut short)
+    proc = run_snakemake(tmp_path, "--cores", "1", "results/masks/source/frames.parquet", *_smoke_args(),
+                         check=False)
+    console = proc.stdout + proc.stderr
+    assert proc.returncode != 0
+    assert "hdlane: error: results/world/source/poses.parquet: not a readable Parquet file" in console
+    assert "made by rule 'world'; if it is damaged, redo it with `snakemake --forcerun world`" in console
+    assert not (tmp_path / "results" / "masks" / "source").exists()
+    run_snakemake(tmp_path, "--cores", "1", "results/masks/source/frames.parquet", "--forcerun", "world",
+                  *_smoke_args())
+    assert (tmp_path / "results" / "masks" / "source" / "frames.parquet").is_file()
+
+
+def test_sigterm_to_a_training_job_checkpoints_and_the_rerun_resumes(tmp_path):
+    """As SLURM preempts a job: SIGTERM to the job's own process, not to Snakemake."""
+    import os
+    import signal
+    import subprocess
+
+    proc, slow, log = _training_run_at_step_4(tmp_path, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    target = SLOW_TARGET
+    job = [int(p) for p in os.listdir("/proc") if p.isdigit() and b"train_detector.py" in
+           Path(f"/proc/{p}/cmdline").read_bytes()]
+    assert len(job) == 1, job
+    os.kill(job[0], signal.SIGTERM)
+    console, _ = proc.communicate(timeout=120)
+    assert proc.returncode != 0
+    assert "hdlane: stopped on SIGTERM; checkpoint" in console and "run the job again to resume" in console
+    assert not (tmp_path / target).exists()
+    run_snakemake(tmp_path, "--cores", "2", target, "--configfile", str(ROOT / "config" / "smoke.yaml"), str(slow))
+    text = log.read_text()
+    assert "resuming from" in text and "step 400/400" in text
+    assert (tmp_path / target).exists()

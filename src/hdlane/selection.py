@@ -56,12 +56,19 @@ class DenseMatrix:
         if bad.any():
             i, j = (int(v) for v in np.argwhere(bad)[0])
             raise InputError("matrix", f"entry ({i}, {j}) is {m[i, j]}; distances must be finite")
+        d = 1.0 - m if kind == "similarity" else m
+        # A float32 MS-SSIM of near-identical images can exceed 1 by rounding: tolerated.
+        if (d < -1e-5).any():
+            i, j = (int(v) for v in np.argwhere(d < -1e-5)[0])
+            what = f"similarity ({i}, {j}) = {m[i, j]:g} is above 1" if kind == "similarity" else \
+                f"entry ({i}, {j}) is {m[i, j]:g}"
+            raise InputError("matrix", f"{what}: distances must be >= 0")
         # A one-sided matrix would make the picks depend on the order rows are read in.
         asym = np.abs(m - m.T) > 1e-6 * np.maximum(1.0, np.abs(m))
         if asym.any():
             i, j = (int(v) for v in np.argwhere(asym)[0])
             raise InputError("matrix", f"is not symmetric: ({i}, {j}) = {m[i, j]:g} but ({j}, {i}) = {m[j, i]:g}")
-        self.m = 1.0 - m if kind == "similarity" else m
+        self.m = d
         self.n = len(m)
 
     def row(self, i: int) -> np.ndarray:
@@ -105,7 +112,7 @@ class _CheckedRows:
 
 
 def _check_k(k: int, n: int) -> None:
-    if not isinstance(k, (int, np.integer)) or k < 1:
+    if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 1:
         raise InputError("K", f"must be a positive integer, got {k!r}")
     if k > n:
         raise InputError("K", f"{k} is larger than the number of candidates ({n})")
