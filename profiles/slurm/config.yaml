@@ -6,6 +6,7 @@ jobs: 100                 # jobs in the queue at once
 latency-wait: 60          # seconds to wait for outputs to appear on the shared file system
 retries: 2                # a failed job is resubmitted; memory below grows with each attempt
 rerun-incomplete: true
+show-failed-logs: true    # a failed job's log (its one-line reason) on the console
 default-resources:
   slurm_partition: "cpu"  # your CPU partition
   slurm_account: "hdlane" # your account, if the site requires one

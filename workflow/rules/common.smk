@@ -4,8 +4,8 @@ import json
 from snakemake.utils import validate
 
 import hdlane
-from hdlane.config import config_hash
-from hdlane.experiments import (check_experiments, evaluations, experiment_runs, image_k, source_domains,
+from hdlane.config import check_consistency, config_hash
+from hdlane.experiments import (evaluations, experiment_runs, image_k, source_domains,
                                 target_domains)
 
 # Validate before anything reads the config; fills every default from the schema.
@@ -174,7 +174,8 @@ def image_selection_sizes():
 
 
 # The experiment matrix lives in the library (hdlane.experiments), so it is tested without Snakemake.
-check_experiments(config)
+# Cross-key checks (K_image vs n_candidates, frames vs K_scene, ...) before the first job runs.
+check_consistency(config)
 RUNS = experiment_runs(config)
 RUN_BY_ID = {r["id"]: r for r in RUNS}
 EVALUATIONS = evaluations(config, RUNS)
@@ -288,4 +289,16 @@ def rule_settings(key, default):
     for r in workflow.rules:
         value = r.resources.get(key)
         out[r.name] = value if isinstance(value, int) else default
+    return out
+
+
+def made_by(wildcards, input):
+    """{input: the rule that writes it} for a job's inputs that this workflow makes, so a job that
+    finds one unreadable names the rule and the --forcerun that redoes it (hdlane.errors)."""
+    out = {}
+    for path in input:
+        for r in workflow.rules:
+            if r.is_producer(path):
+                out[str(path)] = r.name
+                break
     return out

@@ -8,6 +8,7 @@ rule training_set:
         manifest="results/detector/{run}/train.parquet",
         val="results/detector/{run}/val.parquet",
     params:
+        made_by=made_by,
         spec=training_set_params,
         lib=lib_hash("hdlane.detector.sets"),
     log:
@@ -31,6 +32,7 @@ rule train_detector:
         model="results/detector/{run}/model.pt",
         summary="results/detector/{run}/train.json",
     params:
+        made_by=made_by,
         cfg=detector_config,
         seed=run_seed,
         post=postprocess_config(),
@@ -58,6 +60,7 @@ rule predict:
     output:
         predictions=directory("results/predictions/{run}/{target}"),
     params:
+        made_by=made_by,
         kind=target_kind,
         cut=target_cut_spec,
         post=postprocess_config(),

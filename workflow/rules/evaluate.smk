@@ -8,6 +8,7 @@ rule evaluate:
     output:
         result="results/evaluation/{run}/{target}.json",
     params:
+        made_by=made_by,
         kind=target_kind,
         lib=lib_hash("hdlane.evaluate"),
     log:
@@ -33,6 +34,7 @@ rule error_analysis:
         sheet=report("results/report/errors/{run}/{target}_frames.png", caption="../report/errors.rst",
                      category="Errors"),
     params:
+        made_by=made_by,
         kind=target_kind,
         lib=lib_hash("hdlane.error_analysis"),
     log:

@@ -9,6 +9,7 @@ rule train_generator:
         summary="results/generator/{domain}/train.json",
         samples=directory("results/report/{domain}_generator_training"),
     params:
+        made_by=made_by,
         cfg=generator_config(),
         seed=config["generator"]["seed"],
         checkpoints="results/generator/{domain}/checkpoints",

@@ -9,6 +9,7 @@ rule masks_chunk:
     output:
         chunk=directory("results/masks/{domain}/chunk{chunk}"),
     params:
+        made_by=made_by,
         spec=mask_spec(),
         n_chunks=N_MASK_CHUNKS,
         lib=lib_hash("hdlane.masks"),
@@ -33,6 +34,7 @@ rule masks_merge:
         lanes="results/masks/{domain}/lanes.parquet",
         frames="results/masks/{domain}/frames.parquet",
     params:
+        made_by=made_by,
         lib=lib_hash("hdlane.masks"),
     log:
         "results/logs/masks_merge/{domain}.log",

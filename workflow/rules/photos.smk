@@ -9,6 +9,7 @@ rule photos_plan:
     output:
         plan="results/photos/{domain}/plan.parquet",
     params:
+        made_by=made_by,
         domain=domain_config,
         mask_spec=lane_selection_spec(),
         lib=lib_hash("hdlane.photos"),
@@ -35,6 +36,7 @@ rule photos_chunk:
     output:
         chunk=directory("results/photos/{domain}/chunk{chunk}"),
     params:
+        made_by=made_by,
         domain=domain_config,
         size=photo_size,
         n_chunks=render_chunk_count,
@@ -61,6 +63,7 @@ rule source_photos:
     output:
         index="results/photos/{domain}/photos.parquet",
     params:
+        made_by=made_by,
         lib=lib_hash("hdlane.photos"),
     log:
         "results/logs/source_photos/{domain}.log",
@@ -86,6 +89,7 @@ rule target_benchmark:
     output:
         root=directory("results/targets/{domain}"),
     params:
+        made_by=made_by,
         kind=domain_kind,
         mask_spec=lane_selection_spec(),
         lib=lib_hash("hdlane.photos"),

@@ -14,6 +14,7 @@ rule lane_statistics:
         ),
         stats="results/report/{domain}_lane_statistics.json",
     params:
+        made_by=made_by,
         bins=config["report"]["curvature_bins"],
         lib=lib_hash("hdlane.report"),
     log:
@@ -45,6 +46,7 @@ rule metrics:
         tables=report("results/report/tables.md", caption="../report/tables.rst", category="Results"),
         fig4=report("results/report/fig4_selection_size.png", caption="../report/fig4.rst", category="Results"),
     params:
+        made_by=made_by,
         domains=SOURCE_DOMAINS,
         config_hash=run_config_hash(),
         seed=config["seed"],
@@ -80,6 +82,7 @@ rule contact_sheets:
             category="Photos",
         ),
     params:
+        made_by=made_by,
         domains=RENDERED_DOMAINS,
         kinds=[config["domains"][d]["kind"] for d in RENDERED_DOMAINS],
         lib=lib_hash("hdlane.report"),
@@ -112,6 +115,7 @@ rule domain_gap:
         ),
         stats="results/report/domain_gap.json",
     params:
+        made_by=made_by,
         domains=RENDERED_DOMAINS,
         kinds=[config["domains"][d]["kind"] for d in RENDERED_DOMAINS],
         lib=lib_hash("hdlane.report"),

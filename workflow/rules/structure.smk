@@ -7,6 +7,7 @@ rule eigenlanes:
     output:
         eigenlanes="results/structure/{domain}/eigenlanes.parquet",
     params:
+        made_by=made_by,
         rank=config["structure"]["rank"],
         center=config["structure"]["center"],
         min_visible_fraction=config["structure"]["min_visible_fraction"],
@@ -32,6 +33,7 @@ rule scene_distance_block:
     output:
         block="results/structure/{domain}/distance/block{block}.parquet",
     params:
+        made_by=made_by,
         kappa=config["structure"]["kappa"],
         n_blocks=config["structure"]["n_blocks"],
         seed=config["structure"]["seed"],
@@ -57,6 +59,7 @@ rule select_scenes:
         manifest="results/structure/{domain}/selected_scenes.parquet",
         csv="results/structure/{domain}/selected_scenes.csv",
     params:
+        made_by=made_by,
         k=config["structure"]["K_scene"],
         method=config["structure"]["method"],
         seed=config["structure"]["seed"],
@@ -101,6 +104,7 @@ rule structure_report:
         ),
         stats="results/report/{domain}_selection.json",
     params:
+        made_by=made_by,
         kappa=config["structure"]["kappa"],
         seed=config["structure"]["seed"],
         lib=lib_hash("hdlane.structure"),

@@ -9,6 +9,7 @@ rule select_random_scenes:
         manifest="results/structure/{domain}/random_scenes.parquet",
         csv="results/structure/{domain}/random_scenes.csv",
     params:
+        made_by=made_by,
         k=config["structure"]["K_scene"],
         method="random",
         seed=config["structure"]["seed"],
@@ -37,6 +38,7 @@ rule surroundings_scenes:
     output:
         scenes="results/surroundings/{domain}/scenes.parquet",
     params:
+        made_by=made_by,
         n_chunks=N_SCENE_CHUNKS,
         lib=lib_hash("hdlane.surroundings"),
     log:
@@ -60,6 +62,7 @@ rule synthesize:
     output:
         images=directory("results/surroundings/{domain}/candidates/chunk{chunk}"),
     params:
+        made_by=made_by,
         n_candidates=config["surroundings"]["n_candidates"],
         seed=config["surroundings"]["seed"],
         device=config["generator"]["device"],
@@ -85,6 +88,7 @@ rule image_similarity:
     output:
         similarity="results/surroundings/{domain}/similarity/chunk{chunk}.parquet",
     params:
+        made_by=made_by,
         analysis_height=config["surroundings"]["analysis_height"],
         lib=lib_hash("hdlane.surroundings"),
     log:
@@ -107,6 +111,7 @@ rule select_images:
     output:
         selected="results/surroundings/{domain}/selected/K{k}/chunk{chunk}.parquet",
     params:
+        made_by=made_by,
         method=config["surroundings"]["method"],
         seed=config["surroundings"]["seed"],
         lib=lib_hash("hdlane.surroundings"),
@@ -130,6 +135,7 @@ rule selected_images:
     output:
         manifest="results/surroundings/{domain}/selected_images_K{k}.parquet",
     params:
+        made_by=made_by,
         lib=lib_hash("hdlane.surroundings"),
     log:
         "results/logs/selected_images/{domain}_K{k}.log",
@@ -165,6 +171,7 @@ rule surroundings_report:
         ),
         stats="results/report/{domain}_surroundings.json",
     params:
+        made_by=made_by,
         lib=lib_hash("hdlane.surroundings"),
     log:
         "results/logs/surroundings_report/{domain}.log",

@@ -19,6 +19,7 @@ rule time_table:
             category="Run time",
         ),
     params:
+        made_by=made_by,
         threads=rule_settings("_cores", 1),
         mem_mb=rule_settings("mem_mb", 1000),
         cores=workflow.resource_settings.cores or 1,

@@ -9,6 +9,7 @@ rule world:
         poses="results/world/{domain}/poses.parquet",
         camera="results/world/{domain}/camera.yaml",
     params:
+        made_by=made_by,
         domain=domain_config,
         tile_size_m=config["tile_size_m"],
         lib=lib_hash("hdlane.world"),
@@ -35,6 +36,7 @@ rule preselect_poses:
         poses="results/world/{domain}/preselected_poses.parquet",
         summary="results/report/{domain}_preselection.json",
     params:
+        made_by=made_by,
         preselection=config["source_preselection"],
         drawing=mask_spec(),
         structure={k: config["structure"][k] for k in ("rank", "center", "min_visible_fraction", "kappa", "seed")},

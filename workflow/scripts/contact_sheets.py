@@ -2,6 +2,10 @@ import sys
 
 sys.stderr = open(snakemake.log[0], "w", buffering=1)
 
+from hdlane.errors import explain_failures
+
+explain_failures(snakemake.params.made_by)
+
 from hdlane.report import contact_sheets
 
 contact_sheets(snakemake.params.domains, snakemake.params.kinds, list(snakemake.input.plans),

@@ -2,6 +2,10 @@ import sys
 
 sys.stderr = sys.stdout = open(snakemake.log[0], "w", buffering=1)
 
+from hdlane.errors import explain_failures
+
+explain_failures(snakemake.params.made_by)
+
 from hdlane.error_analysis import analyse_errors
 
 analyse_errors(snakemake.params.kind, snakemake.input.target, snakemake.input.predictions, snakemake.output.summary,

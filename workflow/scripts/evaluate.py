@@ -2,6 +2,10 @@ import sys
 
 sys.stderr = open(snakemake.log[0], "w", buffering=1)
 
+from hdlane.errors import explain_failures
+
+explain_failures(snakemake.params.made_by)
+
 from hdlane.evaluate import evaluate_target
 from hdlane.io import write_json
 

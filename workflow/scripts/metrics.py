@@ -2,6 +2,10 @@ import sys
 
 sys.stderr = open(snakemake.log[0], "w", buffering=1)
 
+from hdlane.errors import explain_failures
+
+explain_failures(snakemake.params.made_by)
+
 from hdlane.results import write_report
 from hdlane.io import read_json
 from hdlane.report import run_metadata, write_metrics

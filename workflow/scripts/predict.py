@@ -2,6 +2,10 @@ import sys
 
 sys.stderr = sys.stdout = open(snakemake.log[0], "w", buffering=1)
 
+from hdlane.errors import explain_failures
+
+explain_failures(snakemake.params.made_by)
+
 from hdlane.detector.infer import predict_target
 
 predict_target(snakemake.params.kind, snakemake.input.model, snakemake.input.target, snakemake.output.predictions,

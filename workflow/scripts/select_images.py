@@ -2,6 +2,10 @@ import sys
 
 sys.stderr = sys.stdout = open(snakemake.log[0], "w", buffering=1)
 
+from hdlane.errors import explain_failures
+
+explain_failures(snakemake.params.made_by)
+
 from hdlane.surroundings import select_images_chunk
 
 n = select_images_chunk(snakemake.input.similarity, [int(snakemake.wildcards.k)], snakemake.params.method,

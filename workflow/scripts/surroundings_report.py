@@ -2,6 +2,10 @@ import sys
 
 sys.stderr = sys.stdout = open(snakemake.log[0], "w", buffering=1)
 
+from hdlane.errors import explain_failures
+
+explain_failures(snakemake.params.made_by)
+
 from hdlane.surroundings import surroundings_report
 
 print(surroundings_report(snakemake.input.scenes, list(snakemake.input.images), list(snakemake.input.similarity),

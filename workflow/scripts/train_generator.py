@@ -2,6 +2,10 @@ import sys
 
 sys.stderr = sys.stdout = open(snakemake.log[0], "w", buffering=1)
 
+from hdlane.errors import explain_failures
+
+explain_failures(snakemake.params.made_by)
+
 from hdlane.generator.train import train_generator
 
 train_generator(snakemake.input.photos, snakemake.params.cfg, snakemake.params.seed, snakemake.output.model,

@@ -2,6 +2,10 @@ import sys
 
 sys.stderr = open(snakemake.log[0], "w", buffering=1)
 
+from hdlane.errors import explain_failures
+
+explain_failures(snakemake.params.made_by)
+
 from hdlane.world import build_world
 
 counts = build_world(snakemake.params.domain, snakemake.params.tile_size_m, snakemake.output.tiles,
