@@ -498,3 +498,9 @@ def test_an_unreadable_workflow_file_names_the_rule_that_redoes_it():
     assert "`snakemake --forcerun synthesize`" in hint
     assert redo_hint("results/surroundings/source/candidates/chunk10/index.parquet", made_by) is None
     assert redo_hint("my/own/poses.parquet", made_by) is None
+    # A file reached through an index (not an input of the job) is found by the rules' output patterns.
+    both = {"files": made_by, "patterns": [[r"results/masks/(?P<domain>source|culane)/chunk(?P<chunk>\d+)$",
+                                            "masks_chunk"]]}
+    hint = redo_hint("results/masks/source/chunk3/src000012.png", both)
+    assert hint.startswith("results/masks/source/chunk3 is made by rule 'masks_chunk'")
+    assert redo_hint("results/masks/other/chunk3/a.png", both) is None

@@ -39,16 +39,36 @@ def yaml_problem(exc: Exception) -> str:
     return f"not valid YAML ({what})"
 
 
-def redo_hint(where: str, made_by: Mapping[str, str]) -> str | None:
-    """If ``where`` is (inside) a file another workflow rule makes — ``made_by`` maps such input
-    paths to their rule — say which rule and how to redo it."""
+def redo_hint(where: str, made_by: Mapping) -> str | None:
+    """If ``where`` is (inside) a file another workflow rule makes, say which rule and how to redo
+    it. ``made_by``: ``{"files": {input path: rule}, "patterns": [[output regex, rule], ...]}`` (the
+    regexes of the rules' outputs, relative to the working directory), or just the files mapping."""
+    if "files" in made_by or "patterns" in made_by:
+        files, patterns = made_by.get("files", {}), made_by.get("patterns", [])
+    else:
+        files, patterns = made_by, []
+    rule = found = None
     target = os.path.abspath(where)
-    for path, rule in made_by.items():
+    for path, name in files.items():
         p = os.path.abspath(path)
         if target == p or target.startswith(p.rstrip(os.sep) + os.sep):
-            return (f"{path} is made by rule '{rule}'; if it is damaged, redo it with "
-                    f"`snakemake --forcerun {rule}` (and the same targets and config)")
-    return None
+            rule, found = name, path
+            break
+    if rule is None:
+        import re
+
+        rel = os.path.relpath(target)
+        # The file itself or a folder above it (a directory output holds the file).
+        candidates = [rel] + [str(p) for p in Path(rel).parents if str(p) not in (".", "")]
+        for pattern, name in patterns:
+            hit = next((c for c in candidates if re.match(pattern, c)), None)
+            if hit is not None:
+                rule, found = name, hit
+                break
+    if rule is None:
+        return None
+    return (f"{found} is made by rule '{rule}'; if it is damaged, redo it with "
+            f"`snakemake --forcerun {rule}` (and the same targets and config)")
 
 
 def explain_failures(made_by: Mapping[str, str] | None = None) -> None:

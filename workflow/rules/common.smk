@@ -293,12 +293,22 @@ def rule_settings(key, default):
 
 
 def made_by(wildcards, input):
-    """{input: the rule that writes it} for a job's inputs that this workflow makes, so a job that
-    finds one unreadable names the rule and the --forcerun that redoes it (hdlane.errors)."""
-    out = {}
+    """Which rule makes what, so a job that finds a workflow file unreadable names the rule and the
+    --forcerun that redoes it (hdlane.errors.redo_hint): this job's inputs by path, and every rule's
+    output patterns for files reached through an index (a mask PNG inside a chunk folder)."""
+    files = {}
     for path in input:
         for r in workflow.rules:
             if r.is_producer(path):
-                out[str(path)] = r.name
+                files[str(path)] = r.name
                 break
-    return out
+    return {"files": files, "patterns": output_patterns()}
+
+
+_OUTPUT_PATTERNS = []
+
+
+def output_patterns():
+    if not _OUTPUT_PATTERNS:
+        _OUTPUT_PATTERNS.extend([o.regex().pattern, r.name] for r in workflow.rules for o in r.output)
+    return _OUTPUT_PATTERNS
