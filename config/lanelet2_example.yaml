@@ -7,7 +7,7 @@ domains:
     frame_prefix: ll2
     map:
       kind: lanelet2
-      path: ../shared/data/hdmaps/lanelet2/mapping_example.osm
+      path: data/maps/lanelet2/mapping_example.osm
       origin: null
     poses:
       kind: synthetic

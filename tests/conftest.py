@@ -9,14 +9,13 @@ import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-SHARED = ROOT.parent / "shared"
-LANELET2_MAP = SHARED / "data" / "hdmaps" / "lanelet2" / "mapping_example.osm"
+# The real example maps travel with the project (data/maps/, licences beside them).
+LANELET2_MAP = ROOT / "data" / "maps" / "lanelet2" / "mapping_example.osm"
 
 
 @pytest.fixture(scope="session")
 def lanelet2_map() -> Path:
-    if not LANELET2_MAP.is_file():
-        pytest.skip(f"shared test map not found at {LANELET2_MAP}")
+    assert LANELET2_MAP.is_file(), f"the example map is part of the repository: {LANELET2_MAP}"
     return LANELET2_MAP
 
 

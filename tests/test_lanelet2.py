@@ -114,3 +114,18 @@ def test_malformed_osm_gives_one_clear_error(tmp_path, body, message):
     with pytest.raises(InputError, match=message) as info:
         read_lanelet2(path)
     assert str(path) in str(info.value)
+
+
+def test_elements_josm_marks_deleted_are_skipped(tmp_path):
+    """JOSM keeps deleted elements in the file with action='delete' until upload; a deleted way
+    referencing a deleted node must neither become a feature nor fail the read."""
+    nodes = "".join(f"<node id='{i}' lat='49.0' lon='{8.4 + i * 1e-4}'/>" for i in range(1, 4))
+    path = tmp_path / "edited.osm"
+    path.write_text("<osm>" + nodes + "<node id='9' action='delete' lat='49.1' lon='8.5'/>"
+                    "<way id='20'><nd ref='1'/><nd ref='2'/><tag k='type' v='line_thin'/>"
+                    "<tag k='subtype' v='solid'/></way>"
+                    "<way id='21' action='delete'><nd ref='2'/><nd ref='9'/><tag k='type' v='line_thin'/></way>"
+                    "<way id='22' action='modify'><nd ref='2'/><nd ref='3'/><tag k='type' v='curbstone'/></way>"
+                    "</osm>")
+    features = read_lanelet2(path)
+    assert sorted(r["feature_id"] for r in features.records) == ["ll2:way/20", "ll2:way/22"]

@@ -4,6 +4,8 @@
     hdlane masks  --config config/config.yaml --world results/world/source --out results/masks/source
     hdlane eval culane   --anno-dir DIR --detect-dir DIR --list FILE [FILE|DIR ...]
     hdlane eval tusimple --pred FILE --gt FILE
+    hdlane detect --model MODEL.pt --images DIR --out DIR [--format culane|tusimple] [--overlay]
+    hdlane export --model MODEL.pt --onnx OUT.onnx
 
 Bad input ends with one line naming the file, option or key and the problem, and exit status 2
 (a file that cannot be written or read for another reason: status 1).
@@ -76,6 +78,23 @@ def _eval_tusimple(args: argparse.Namespace) -> None:
                      indent=None if args.compact else 2))
 
 
+def _detect(args: argparse.Namespace) -> None:
+    from .detect import detect_folder
+
+    post = {k: v for k, v in (("existence_threshold", args.existence_threshold),
+                              ("point_threshold", args.point_threshold)) if v is not None}
+    summary = detect_folder(args.images, args.out, model=args.model, onnx=args.onnx, fmt=args.format,
+                            overlay=args.overlay, cut_top=args.cut_top, post=post, batch=args.batch,
+                            threads=args.threads)
+    print(json.dumps({k: summary[k] for k in ("images", "lanes", "format", "cut_top", "cut_from", "images_per_s")}))
+
+
+def _export(args: argparse.Namespace) -> None:
+    from .detect import export_onnx
+
+    print(json.dumps(export_onnx(args.model, args.onnx)))
+
+
 def build_parser() -> argparse.ArgumentParser:
     from .metrics.culane import MAX_CANVAS
 
@@ -119,6 +138,31 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-f1", action="store_true", help="omit the derived (non-official) F1")
     p.add_argument("--compact", action="store_true", help="one-line JSON")
     p.set_defaults(func=_eval_tusimple)
+
+    p = sub.add_parser("detect", help="run a trained detector on a folder of images")
+    which = p.add_mutually_exclusive_group(required=True)
+    which.add_argument("--model", help="a detector checkpoint (results/detector/<run>/model.pt)")
+    which.add_argument("--onnx", help="a model written by 'hdlane export' (needs onnxruntime)")
+    p.add_argument("--images", required=True, help="folder of images, searched recursively (any size)")
+    p.add_argument("--out", required=True, help="output folder (replaced as a whole)")
+    p.add_argument("--format", choices=("culane", "tusimple"), default="culane",
+                   help="culane: a .lines.txt per image; tusimple: predictions.json")
+    p.add_argument("--overlay", action="store_true", help="also write the images with the lanes drawn (overlay/)")
+    p.add_argument("--cut-top", type=cli_type(float, 0.0, 1.0, hi_open=True), default=None,
+                   help="share of the image height above the road, cut before the network, in [0, 1) "
+                        "(default: the cut the model was trained with)")
+    p.add_argument("--existence-threshold", type=cli_type(float, 0.0, 1.0), default=None,
+                   help="lane existence probability a slot needs, in [0, 1] (default: the config default)")
+    p.add_argument("--point-threshold", type=cli_type(float, 0.0, 1.0), default=None,
+                   help="lane probability a point needs, in [0, 1] (default: the config default)")
+    p.add_argument("--batch", type=cli_type(int, 1, 1024), default=8, help="images per batch, 1..1024")
+    p.add_argument("--threads", type=cli_type(int, 1, 1024), default=None, help="CPU threads (default: torch's)")
+    p.set_defaults(func=_detect)
+
+    p = sub.add_parser("export", help="write a detector checkpoint as ONNX (dynamic batch)")
+    p.add_argument("--model", required=True, help="a detector checkpoint")
+    p.add_argument("--onnx", required=True, help="the .onnx file to write")
+    p.set_defaults(func=_export)
     return parser
 
 

@@ -3,6 +3,15 @@
 Marking ways (``line_thin``/``line_thick`` with ``solid``/``dashed``/``solid_solid``/...,
 ``stop_line``, zebra markings), curbs and road borders become features; every lanelet gives a
 centre line in its driving direction, with its neighbours' ids, so poses can be sampled along it.
+Elements JOSM marks ``action='delete'`` are skipped, as the official library does.
+
+Centre lines: a lanelet's own ``centerline`` way when it has one; else the *arc-length midline* —
+both bounds resampled at the same fractions of their lengths (about 1 m apart) and averaged. It
+starts and ends at the midpoints of the lanelet's end segments and is as smooth as its bounds,
+which is what pose sampling needs. The official library pairs bound points by proximity instead;
+on the example map the two agree within 0.08 m (median) and differ by up to 1.75 m on lanelets
+whose bounds differ much in length (inner and outer bound of a curve, junction lanelets). Masks do
+not depend on it (only where poses are sampled does).
 Coordinates are exact ENU (geodetic -> ECEF -> topocentric) about an origin that should lie
 inside the map: the given one, or the mean of the nodes' latitudes and longitudes.
 
@@ -107,6 +116,12 @@ def _centerline(left: np.ndarray, right: np.ndarray, n: int = 0) -> np.ndarray:
     return 0.5 * (at_fraction(left) + at_fraction(right))
 
 
+def _live(root, tag: str):
+    """The elements of one kind that are in the map: JOSM keeps deleted elements in the file with
+    ``action='delete'`` until upload, and the official Lanelet2 reader skips them."""
+    return (e for e in root.iter(tag) if e.get("action") != "delete")
+
+
 def read_lanelet2(path: str | Path, origin: list[float] | None = None) -> MapFeatures:
     path = Path(path)
     if not path.is_file():
@@ -116,7 +131,7 @@ def read_lanelet2(path: str | Path, origin: list[float] | None = None) -> MapFea
         raise InputError(path, f"root element is <{root.tag}>, expected <osm>")
 
     node_ids, lat, lon, ele = [], [], [], []
-    for node in root.iter("node"):
+    for node in _live(root, "node"):
         try:
             nid = int(node.get("id"))
             la, lo = float(node.get("lat")), float(node.get("lon"))
@@ -150,7 +165,7 @@ def read_lanelet2(path: str | Path, origin: list[float] | None = None) -> MapFea
     index = {nid: i for i, nid in enumerate(node_ids)}
 
     ways: dict[int, tuple[list[int], dict[str, str]]] = {}
-    for way in root.iter("way"):
+    for way in _live(root, "way"):
         wid = int(way.get("id"))
         refs = [int(nd.get("ref")) for nd in way.iter("nd")]
         for ref in refs:
@@ -169,7 +184,7 @@ def read_lanelet2(path: str | Path, origin: list[float] | None = None) -> MapFea
     # Lanelets: orient bounds, centre lines, and which lanelet lies left/right of each way.
     lanelets = []
     side_of_way: dict[int, dict[str, str]] = {}
-    for rel in root.iter("relation"):
+    for rel in _live(root, "relation"):
         tags = {t.get("k"): t.get("v") for t in rel.iter("tag")}
         if tags.get("type") != "lanelet":
             continue

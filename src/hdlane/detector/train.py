@@ -26,7 +26,7 @@ import numpy as np
 
 from ..checks import check_number
 from ..errors import InputError
-from ..io import write_json
+from ..io import read_table, write_json
 from ..model_files import load_model_file, save_model_file
 from ..preemption import stop_on_sigterm
 from ..registry import autocast, pick_device, resolve_precision
@@ -184,8 +184,10 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
     train_seconds = time.perf_counter() - start_time
     final = history[-1]
     chosen = best["state"] if best["state"] is not None else model.state_dict()
+    # The crop the network was trained with, so running it elsewhere (hdlane detect) can use it.
+    cut_top = float(np.median(read_table(manifest, {"cut_top": "crop fraction"}).column("cut_top").to_numpy()))
     save_model_file(out_model, {"model": chosen, "config": config_text, "step": best["step"],
-                                "history": json.dumps(history)})
+                                "history": json.dumps(history), "cut_top": cut_top})
     summary = {"images": n, "steps": steps, "batch_size": batch, "images_seen": steps * batch,
                "epochs_equivalent": steps * batch / n, "selected_step": best["step"], "selected_val": next(
                    h["val"] for h in history if h["step"] == best["step"]), "final_val": final["val"],

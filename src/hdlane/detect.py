@@ -1,0 +1,248 @@
+"""Running a trained detector outside the workflow: any folder of images (any size) -> lanes in a
+benchmark's format, optionally drawn over the images; and ONNX export of the detector.
+
+* **Cut.** The network sees the image below a cut (the rows above the horizon are removed). A
+  checkpoint records the median cut of the images it was trained on (``cut_top``, a fraction of the
+  height); images from another camera need their own (``cut_top=``). Checkpoints written before
+  the cut was recorded fall back to CULane's reference 240 / 590.
+* **Rows.** ``culane``: CULane's rule for any height — every 20 rows from the bottom up to the cut
+  (the 18 official rows for a 590-row image). ``tusimple``: every 10 rows from the cut row to the
+  bottom (160, 170, ..., 710 for a 720-row image with TuSimple's cut of 160).
+* **Output.** ``culane``: ``<out>/<image path without suffix>.lines.txt`` mirroring the image tree;
+  ``tusimple``: ``<out>/predictions.json`` (one JSON line per image: raw_file, lanes, h_samples,
+  run_time in ms); ``overlay``: ``<out>/overlay/<image path>.jpg`` with the lanes drawn (magenta,
+  slot number at the lowest point, as the error-analysis sheets draw predictions);
+  ``<out>/detect.json``: what was run, on what, how fast. The folder is written atomically.
+* **ONNX.** :func:`export_onnx` writes the network (image batch -> lane logits, existence) with a
+  dynamic batch axis and the checkpoint's config and cut in the model's metadata, so
+  ``detect_folder(onnx=...)`` needs nothing else. Post-processing stays in numpy, shared by both.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Any, Sequence
+
+import cv2
+import numpy as np
+
+from .checks import check_choice, check_number
+from .errors import InputError
+from .io import atomic_dir, atomic_path, read_image, write_jpeg, write_json
+
+IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".webp")
+FORMATS = ("culane", "tusimple")
+# CULane's reference cut (240 of 590 rows), for checkpoints that do not record their own.
+REFERENCE_CUT = 240 / 590
+ONNX_OPSET = 18
+
+
+def find_images(folder: str | Path) -> list[Path]:
+    """Every image under ``folder`` (recursively, by suffix), as sorted paths relative to it."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise InputError(folder, "image folder does not exist" if not folder.exists() else "is not a folder")
+    found = sorted(p.relative_to(folder) for p in folder.rglob("*")
+                   if p.suffix.lower() in IMAGE_SUFFIXES and p.is_file())
+    if not found:
+        raise InputError(folder, f"has no images ({', '.join(IMAGE_SUFFIXES)})")
+    return found
+
+
+def default_post() -> dict[str, Any]:
+    """The post-processing the workflow uses by default (the schema's detector defaults)."""
+    from .config import validate_config
+
+    detector = validate_config({})["detector"]
+    keys = ("existence_threshold", "point_threshold", "blur", "lane_probability", "point_search", "track_window")
+    return {k: detector[k] for k in keys}
+
+
+def culane_rows(height: int, cut_top: float) -> list[int]:
+    from .detector.infer import sample_rows
+
+    return sample_rows(height, cut_top, step=20)
+
+
+def tusimple_rows(height: int, cut_top: float) -> list[int]:
+    from .detector.data import crop_rows
+
+    return list(range(crop_rows(height, cut_top), height, 10))
+
+
+class OnnxPredictor:
+    """An exported detector run with onnxruntime; the same interface as ``LanePredictor``."""
+
+    def __init__(self, path: str | Path, threads: int | None = None):
+        path = Path(path)
+        try:
+            import onnxruntime as ort
+        except ImportError:
+            raise InputError(path, "running an ONNX model needs onnxruntime: pip install 'hdlane[export]'") from None
+        if not path.is_file():
+            raise InputError(path, "ONNX model does not exist")
+        options = ort.SessionOptions()
+        if threads:
+            options.intra_op_num_threads = int(threads)
+        try:
+            self.session = ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
+            meta = self.session.get_modelmeta().custom_metadata_map
+            self.cfg = json.loads(meta["hdlane_config"])
+            self.cut_top = float(meta["hdlane_cut_top"]) if meta.get("hdlane_cut_top") else None
+        except (KeyError, ValueError) as exc:
+            raise InputError(path, f"not an ONNX model exported by hdlane ({type(exc).__name__} {exc})") from None
+        except Exception as exc:  # onnxruntime's own errors for unreadable or invalid files
+            raise InputError(path, f"not a readable ONNX model ({type(exc).__name__})") from None
+        self.size = (self.cfg["input_width"], self.cfg["input_height"])
+
+    def probabilities(self, inputs_uint8: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        from .detector.data import to_input
+
+        seg, exist = self.session.run(None, {"image": to_input(inputs_uint8)})
+        seg = seg - seg.max(axis=1, keepdims=True)  # softmax over classes, as LanePredictor does
+        prob = np.exp(seg)
+        prob /= prob.sum(axis=1, keepdims=True)
+        return prob.astype(np.float32), exist.astype(np.float32)
+
+    def lanes(self, images, rows, cut_top, post, native_sizes=None):
+        from .detector.infer import LanePredictor
+
+        return LanePredictor.lanes(self, images, rows, cut_top, post, native_sizes)
+
+
+def _load(model: str | Path | None, onnx: str | Path | None, threads: int | None):
+    """(predictor, recorded cut or None, what was loaded)."""
+    if (model is None) == (onnx is None):
+        raise InputError("model/onnx", "give exactly one of a checkpoint (model) or an ONNX file (onnx)")
+    if onnx is not None:
+        predictor = OnnxPredictor(onnx, threads)
+        return predictor, predictor.cut_top, {"onnx": str(onnx)}
+    from .detector.checkpoint import load_detector
+    from .detector.infer import LanePredictor
+
+    net, cfg = load_detector(model)
+    predictor = LanePredictor(net, cfg, threads=threads)
+    return predictor, recorded_cut(model), {"model": str(model)}
+
+
+def recorded_cut(model: str | Path) -> float | None:
+    from .model_files import load_model_file
+
+    state = load_model_file(model, "detector checkpoint", ("model", "config"))
+    return float(state["cut_top"]) if "cut_top" in state else None
+
+
+def draw_lanes(image: np.ndarray, lanes: Sequence[tuple[int, Sequence[tuple[float, float]]]]) -> np.ndarray:
+    """The image with each lane drawn and its slot number at its lowest point."""
+    out = image.copy()
+    thick = max(2, round(out.shape[0] / 200))
+    for slot, pts in lanes:
+        xy = np.round(np.asarray(pts, float)).astype(np.int32)
+        cv2.polylines(out, [xy.reshape(-1, 1, 2)], False, (230, 40, 230), thick, cv2.LINE_AA)
+        x, y = xy[np.argmax(xy[:, 1])]
+        cv2.putText(out, str(slot), (int(x) + 4, int(y) - 4), cv2.FONT_HERSHEY_SIMPLEX, 0.4 + thick * 0.15,
+                    (255, 255, 255), max(1, thick // 2), cv2.LINE_AA)
+    return out
+
+
+def detect_folder(images_dir: str | Path, out_dir: str | Path, model: str | Path | None = None,
+                  onnx: str | Path | None = None, fmt: str = "culane", overlay: bool = False,
+                  cut_top: float | None = None, post: dict[str, Any] | None = None, batch: int = 8,
+                  threads: int | None = None, progress_every: int = 50) -> dict[str, Any]:
+    """Lanes of every image under ``images_dir`` (module docstring); returns the summary written
+    to ``<out_dir>/detect.json``."""
+    check_choice("format", fmt, FORMATS)
+    check_number("batch", batch, 1, integer=True)
+    if threads is not None:
+        check_number("threads", threads, 1, integer=True)
+    if cut_top is not None:
+        check_number("cut_top", cut_top, 0.0, 1.0, hi_open=True)
+    post = {**default_post(), **(post or {})}
+    for key in ("existence_threshold", "point_threshold"):
+        check_number(key, post[key], 0.0, 1.0)
+    images = find_images(images_dir)
+    predictor, recorded, source = _load(model, onnx, threads)
+    cut = cut_top if cut_top is not None else recorded if recorded is not None else REFERENCE_CUT
+    cut_from = "given" if cut_top is not None else "checkpoint" if recorded is not None else "CULane reference"
+    root = Path(images_dir)
+    frames, n_lanes = [], 0
+    t0 = time.perf_counter()
+    with atomic_dir(out_dir) as tmp:
+        for start in range(0, len(images), batch):
+            rels = images[start:start + batch]
+            pictures = [read_image(root / rel, cv2.IMREAD_COLOR) for rel in rels]
+            rows = [(culane_rows if fmt == "culane" else tusimple_rows)(im.shape[0], cut) for im in pictures]
+            t = time.perf_counter()
+            found = predictor.lanes(pictures, rows, cut, post)
+            per_image_ms = (time.perf_counter() - t) * 1000.0 / len(rels)
+            for rel, picture, r, lanes in zip(rels, pictures, rows, found):
+                n_lanes += len(lanes)
+                if fmt == "culane":
+                    from .datasets.culane import format_lines
+
+                    target = tmp / rel.with_suffix(".lines.txt")
+                    target.parent.mkdir(parents=True, exist_ok=True)
+                    with atomic_path(target) as part:
+                        part.write_text(format_lines([np.array(pts) for _, pts in lanes]))
+                else:
+                    by_lane = [{int(y): x for x, y in pts} for _, pts in lanes]
+                    frames.append({"raw_file": rel.as_posix(), "h_samples": r, "run_time": round(per_image_ms, 2),
+                                   "lanes": [[float(b.get(int(h), -2)) for h in r] for b in by_lane]})
+                if overlay:
+                    write_jpeg(tmp / "overlay" / rel.with_suffix(".jpg"), draw_lanes(picture, lanes))
+            done = min(start + batch, len(images))
+            if progress_every and (done // progress_every > start // progress_every or done == len(images)):
+                rate = done / max(time.perf_counter() - t0, 1e-9)
+                print(f"detect: {done}/{len(images)} images ({rate:.1f} images/s)", flush=True)
+        if fmt == "tusimple":
+            with atomic_path(tmp / "predictions.json") as part:
+                part.write_text("".join(json.dumps(f, sort_keys=True) + "\n" for f in frames))
+        seconds = time.perf_counter() - t0
+        summary = {**source, "images": len(images), "lanes": n_lanes, "format": fmt, "overlay": overlay,
+                   "cut_top": cut, "cut_from": cut_from, "post": post, "input_size": list(predictor.size),
+                   "seconds": seconds, "images_per_s": len(images) / max(seconds, 1e-9)}
+        write_json(tmp / "detect.json", summary)
+    return summary
+
+
+def export_onnx(model: str | Path, out: str | Path, opset: int = ONNX_OPSET) -> dict[str, Any]:
+    """The checkpoint's network as ONNX (input ``image``: N x 3 x H x W float in the detector's
+    normalisation; outputs ``seg`` logits N x 5 x H x W and ``exist`` N x 4), dynamic batch, with
+    the training config and recorded cut as metadata. Checked against PyTorch before it is kept."""
+    import torch
+
+    try:
+        import onnx  # noqa: F401 - the exporter writes through it
+        import onnxscript  # noqa: F401
+    except ImportError:
+        raise InputError(out, "ONNX export needs onnx and onnxscript: pip install 'hdlane[export]'") from None
+    from .detector.checkpoint import load_detector
+
+    net, cfg = load_detector(model)
+    cut = recorded_cut(model)
+    h, w = cfg["input_height"], cfg["input_width"]
+    example = torch.rand(2, 3, h, w)
+    batch_dim = torch.export.Dim("batch", min=1, max=4096)
+    with atomic_path(out) as tmp:
+        program = torch.onnx.export(net, (example,), None, input_names=["image"], output_names=["seg", "exist"],
+                                    dynamic_shapes=({0: batch_dim},), dynamo=True, opset_version=opset,
+                                    verbose=False)
+        program.save(str(tmp))
+        proto = onnx.load(str(tmp))
+        for key, value in (("hdlane_config", json.dumps(cfg, sort_keys=True)),
+                           ("hdlane_cut_top", "" if cut is None else repr(cut))):
+            entry = proto.metadata_props.add()
+            entry.key, entry.value = key, value
+        onnx.save(proto, str(tmp))
+        # Kept only if onnxruntime gives PyTorch's outputs on a batch size other than the example's.
+        check = torch.rand(3, 3, h, w, generator=torch.Generator().manual_seed(0))
+        with torch.no_grad():
+            want = [t.numpy() for t in net(check)]
+        got = OnnxPredictor(tmp).session.run(None, {"image": check.numpy()})
+        diff = max(float(np.abs(a - b).max()) for a, b in zip(want, got))
+        if diff > 1e-4:
+            raise InputError(out, f"exported model differs from the checkpoint by {diff:.2e} (> 1e-4); not written")
+    return {"onnx": str(out), "input": ["batch", 3, h, w], "opset": opset, "cut_top": cut,
+            "max_abs_difference": diff}

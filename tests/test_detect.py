@@ -1,0 +1,130 @@
+"""hdlane detect (a trained detector on any folder of images) and hdlane export (ONNX)."""
+
+import json
+import subprocess
+import sys
+
+import cv2
+import numpy as np
+import pytest
+import torch
+
+from hdlane.detect import detect_folder, export_onnx, find_images
+from hdlane.errors import InputError
+
+CFG = {"name": "erfnet", "input_height": 32, "input_width": 96, "width": 0.25, "channels_last": False,
+       "precision": "fp32", "device": "cpu"}
+# Thresholds of 0: every slot gives a lane at its arg-max columns, so an untrained network still
+# gives lanes to compare (the comparison is of the paths, not of the network's quality).
+ALL_LANES = {"existence_threshold": 0.0, "point_threshold": 0.0}
+
+
+@pytest.fixture(scope="module")
+def model(tmp_path_factory):
+    from hdlane.detector import build_detector
+
+    folder = tmp_path_factory.mktemp("model")
+    torch.manual_seed(0)
+    net = build_detector("erfnet", input_height=32, input_width=96, width=0.25)
+    path = folder / "model.pt"
+    torch.save({"model": net.state_dict(), "config": json.dumps(CFG), "cut_top": 0.375}, path)
+    return path
+
+
+@pytest.fixture
+def images(tmp_path):
+    rng = np.random.default_rng(0)
+    root = tmp_path / "images"
+    (root / "drive1").mkdir(parents=True)
+    for rel, (h, w) in (("a.jpg", (590, 1640)), ("drive1/b.png", (720, 1280)), ("drive1/c.jpeg", (300, 400))):
+        img = rng.integers(0, 255, (h, w, 3), dtype=np.uint8)
+        cv2.line(img, (w // 4, h - 1), (w // 2, h // 2), (255, 255, 255), 6)
+        assert cv2.imwrite(str(root / rel), img)
+    (root / "notes.txt").write_text("not an image")
+    return root
+
+
+def test_culane_format_mirrors_the_tree_and_equals_the_predictor(model, images, tmp_path):
+    from hdlane.datasets.culane import read_lines_file
+    from hdlane.detect import culane_rows
+    from hdlane.detector.infer import load_predictor
+    from hdlane.io import read_image
+
+    out = tmp_path / "out"
+    summary = detect_folder(images, out, model=model, post=ALL_LANES, overlay=True, batch=2)
+    assert summary["images"] == 3 and summary["cut_top"] == 0.375 and summary["cut_from"] == "checkpoint"
+    assert [p.as_posix() for p in find_images(images)] == ["a.jpg", "drive1/b.png", "drive1/c.jpeg"]
+    predictor = load_predictor(model)
+    post = {**summary["post"]}
+    for rel in ("a.jpg", "drive1/b.png", "drive1/c.jpeg"):
+        image = read_image(images / rel, cv2.IMREAD_COLOR)
+        want = predictor.lanes([image], [culane_rows(image.shape[0], 0.375)], 0.375, post)[0]
+        got = read_lines_file(out / rel.rsplit(".", 1)[0].__add__(".lines.txt"))
+        assert len(got) == len(want) >= 1
+        for lane, (_, pts) in zip(got, want):
+            np.testing.assert_allclose(lane, np.array(pts, np.float32), atol=1e-3)
+        overlay = cv2.imread(str(out / "overlay" / rel.rsplit(".", 1)[0].__add__(".jpg")))
+        assert overlay.shape == image.shape  # drawn at the image's own size
+    # CULane's own rows on a CULane-sized image: the 18 official rows from 589 up.
+    assert culane_rows(590, 240 / 590) == [589 - 20 * m for m in range(18)]
+    assert json.loads((out / "detect.json").read_text())["images"] == 3
+
+
+def test_tusimple_format_is_readable_by_the_tusimple_tools(model, images, tmp_path):
+    from hdlane.datasets.tusimple import read_predictions
+    from hdlane.detect import tusimple_rows
+
+    detect_folder(images, tmp_path / "out", model=model, fmt="tusimple", cut_top=160 / 720, post=ALL_LANES)
+    frames = read_predictions(tmp_path / "out" / "predictions.json")
+    assert [f.raw_file for f in frames] == ["a.jpg", "drive1/b.png", "drive1/c.jpeg"]
+    lines = [json.loads(line) for line in (tmp_path / "out" / "predictions.json").read_text().splitlines()]
+    assert lines[1]["h_samples"] == list(range(160, 720, 10))  # TuSimple's rows for a 720-row image
+    assert tusimple_rows(720, 160 / 720) == list(range(160, 720, 10))
+    assert all(len(lane) == len(line["h_samples"]) for line in lines for lane in line["lanes"])
+
+
+def test_bad_folders_and_images_are_named_and_leave_nothing(model, images, tmp_path):
+    (images / "drive1" / "broken.jpg").write_bytes(b"\xff\xd8 not really a jpeg")
+    with pytest.raises(InputError, match="broken.jpg: not a decodable image"):
+        detect_folder(images, tmp_path / "out", model=model)
+    assert not (tmp_path / "out").exists()
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(InputError, match="empty: has no images"):
+        detect_folder(tmp_path / "empty", tmp_path / "out", model=model)
+    with pytest.raises(InputError, match="nope: image folder does not exist"):
+        detect_folder(tmp_path / "nope", tmp_path / "out", model=model)
+    with pytest.raises(InputError, match="give exactly one"):
+        detect_folder(images, tmp_path / "out")
+    proc = subprocess.run([sys.executable, "-m", "hdlane.cli", "detect", "--model", str(model), "--images",
+                           str(images), "--out", str(tmp_path / "out"), "--cut-top", "1.2"],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2 and "argument --cut-top: must be in [0, 1)" in proc.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_onnx_export_equals_pytorch_and_detects_the_same_lanes(model, images, tmp_path):
+    import onnxruntime as ort
+
+    from hdlane.detector.checkpoint import load_detector
+    from hdlane.detector.data import to_input
+
+    proc = subprocess.run([sys.executable, "-m", "hdlane.cli", "export", "--model", str(model), "--onnx",
+                           str(tmp_path / "m.onnx")], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout.splitlines()[-1])["max_abs_difference"] <= 1e-4
+    net, _ = load_detector(model)
+    session = ort.InferenceSession(str(tmp_path / "m.onnx"), providers=["CPUExecutionProvider"])
+    for batch in (1, 5):  # the batch axis is dynamic
+        x = to_input(np.random.default_rng(batch).integers(0, 255, (batch, 32, 96, 3), dtype=np.uint8))
+        seg, exist = session.run(None, {"image": x})
+        with torch.no_grad():
+            want_seg, want_exist = net(torch.from_numpy(x))
+        assert np.abs(seg - want_seg.numpy()).max() <= 1e-4 and np.abs(exist - want_exist.numpy()).max() <= 1e-4
+    detect_folder(images, tmp_path / "torch", model=model, post=ALL_LANES)
+    summary = detect_folder(images, tmp_path / "onnx", onnx=tmp_path / "m.onnx", post=ALL_LANES)
+    assert summary["cut_top"] == 0.375  # the cut travels in the ONNX metadata
+    for rel in ("a.lines.txt", "drive1/b.lines.txt", "drive1/c.lines.txt"):
+        a = (tmp_path / "torch" / rel).read_text().split()
+        b = (tmp_path / "onnx" / rel).read_text().split()
+        assert len(a) == len(b) > 0
+        np.testing.assert_allclose(np.array(a, float), np.array(b, float), atol=0.01)
