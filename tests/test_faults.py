@@ -262,7 +262,6 @@ def test_resume_from_a_damaged_latest_checkpoint_names_it(tmp_path):
     ({"surroundings": {"n_candidates": 4}}, "surroundings.K_image (used by experiments.images_only)"),
     ({"structure": {"K_scene": 700}}, "structure.K_scene"),
     ({"source_preselection": {"n_frames": 50}, "structure": {"K_scene": 60}}, "structure.K_scene"),
-    ({"source_preselection": {"n_frames": 9000}}, "source_preselection.n_frames"),
     ({"surroundings": {"n_chunks": 100}, "structure": {"K_scene": 20}}, "surroundings.n_chunks"),
     ({"masks": {"max_left": 3, "max_right": 1}}, "masks.max_left/masks.max_right"),
     ({"structure": {"rank": 12}, "masks": {"n_rows": 10}}, "structure.rank"),

@@ -459,8 +459,15 @@ def test_sigterm_to_a_training_job_checkpoints_and_the_rerun_resumes(tmp_path):
 
     proc, slow, log = _training_run_at_step_4(tmp_path, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     target = SLOW_TARGET
-    job = [int(p) for p in os.listdir("/proc") if p.isdigit() and b"train_detector.py" in
-           Path(f"/proc/{p}/cmdline").read_bytes()]
+    def is_this_job(pid: str) -> bool:  # this run's job: its script, running in this workdir
+        try:
+            cmdline = Path(f"/proc/{pid}/cmdline").read_bytes()
+            cwd = os.readlink(f"/proc/{pid}/cwd")
+        except OSError:
+            return False
+        return b"train_detector.py" in cmdline and Path(cwd).resolve() == tmp_path.resolve()
+
+    job = [int(p) for p in os.listdir("/proc") if p.isdigit() and is_this_job(p)]
     assert len(job) == 1, job
     os.kill(job[0], signal.SIGTERM)
     console, _ = proc.communicate(timeout=120)

@@ -117,9 +117,7 @@ def check_consistency(config: dict[str, Any]) -> None:
     source = domains[sources[0]]
     pre = config["source_preselection"]["n_frames"]
     n_frames = source["poses"]["n_frames"] if source["poses"]["kind"] == "synthetic" else None
-    if pre is not None and n_frames is not None and pre > n_frames:
-        raise InputError("source_preselection.n_frames", f"{pre} frames to keep but the source route has "
-                                                         f"{n_frames} (poses.n_frames)")
+    # (A pre-selection larger than the route keeps the whole route: not an error.)
     available = min(x for x in (pre, n_frames, float("inf")) if x is not None)
     block = config["detector"]["source_val_block"]
     uses_source_val = any(e["train"] in ("source", "synthetic") for e in config["experiments"].values())
