@@ -119,19 +119,20 @@ def _load(model: str | Path | None, onnx: str | Path | None, threads: int | None
     if onnx is not None:
         predictor = OnnxPredictor(onnx, threads)
         return predictor, predictor.cut_top, {"onnx": str(onnx)}
-    from .detector.checkpoint import load_detector
     from .detector.infer import LanePredictor
 
-    net, cfg = load_detector(model)
-    predictor = LanePredictor(net, cfg, threads=threads)
-    return predictor, recorded_cut(model), {"model": str(model)}
+    net, cfg, cut = load_checkpoint(model)
+    return LanePredictor(net, cfg, threads=threads), cut, {"model": str(model)}
 
 
-def recorded_cut(model: str | Path) -> float | None:
+def load_checkpoint(model: str | Path):
+    """(network, training config, recorded cut or None) of a detector checkpoint, read once."""
+    from .detector.checkpoint import detector_from_state
     from .model_files import load_model_file
 
     state = load_model_file(model, "detector checkpoint", ("model", "config"))
-    return float(state["cut_top"]) if "cut_top" in state else None
+    net, cfg = detector_from_state(state, model)
+    return net, cfg, float(state["cut_top"]) if "cut_top" in state else None
 
 
 def draw_lanes(image: np.ndarray, lanes: Sequence[tuple[int, Sequence[tuple[float, float]]]]) -> np.ndarray:
@@ -180,12 +181,9 @@ def detect_folder(images_dir: str | Path, out_dir: str | Path, model: str | Path
             for rel, picture, r, lanes in zip(rels, pictures, rows, found):
                 n_lanes += len(lanes)
                 if fmt == "culane":
-                    from .datasets.culane import format_lines
+                    from .datasets.culane import write_lines_file
 
-                    target = tmp / rel.with_suffix(".lines.txt")
-                    target.parent.mkdir(parents=True, exist_ok=True)
-                    with atomic_path(target) as part:
-                        part.write_text(format_lines([np.array(pts) for _, pts in lanes]))
+                    write_lines_file(tmp / rel.with_suffix(".lines.txt"), [np.array(pts) for _, pts in lanes])
                 else:
                     by_lane = [{int(y): x for x, y in pts} for _, pts in lanes]
                     frames.append({"raw_file": rel.as_posix(), "h_samples": r, "run_time": round(per_image_ms, 2),
@@ -218,10 +216,7 @@ def export_onnx(model: str | Path, out: str | Path, opset: int = ONNX_OPSET) -> 
         import onnxscript  # noqa: F401
     except ImportError:
         raise InputError(out, "ONNX export needs onnx and onnxscript: pip install 'hdlane[export]'") from None
-    from .detector.checkpoint import load_detector
-
-    net, cfg = load_detector(model)
-    cut = recorded_cut(model)
+    net, cfg, cut = load_checkpoint(model)
     h, w = cfg["input_height"], cfg["input_width"]
     example = torch.rand(2, 3, h, w)
     batch_dim = torch.export.Dim("batch", min=1, max=4096)

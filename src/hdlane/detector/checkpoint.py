@@ -14,13 +14,19 @@ from . import build_detector
 def load_detector(path: str | Path, device: str = "cpu"):
     """(model in eval mode, training config) of a file written by ``train_detector``."""
     path = Path(path)
-    state = load_model_file(path, "detector checkpoint", ("model", "config"), device)
+    return detector_from_state(load_model_file(path, "detector checkpoint", ("model", "config"), device), path)
+
+
+def detector_from_state(state: dict, path: str | Path):
+    """(model in eval mode, training config) of a loaded checkpoint ``state`` read from ``path``."""
     try:
         cfg = json.loads(state["config"])
-        cfg = {k: cfg[k] for k in ("name", "input_height", "input_width", "width")} | cfg
-    except (TypeError, ValueError, KeyError) as exc:
+    except (TypeError, ValueError) as exc:
         raise InputError(path, f"not a hdlane detector checkpoint (its config is unreadable: "
                                f"{type(exc).__name__} {exc})") from None
+    missing = [k for k in ("name", "input_height", "input_width", "width") if not isinstance(cfg, dict) or k not in cfg]
+    if missing:
+        raise InputError(path, f"not a hdlane detector checkpoint (its config is unreadable: KeyError {missing[0]!r})")
     model = build_detector(cfg["name"], input_height=cfg["input_height"], input_width=cfg["input_width"],
                            width=cfg["width"])
     try:
