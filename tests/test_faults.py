@@ -490,15 +490,15 @@ def test_sigterm_during_synthesis_keeps_painted_scenes_for_the_rerun(source_pair
 # --- corrupt cache ---------------------------------------------------------------------------
 
 def test_an_unreadable_workflow_file_names_the_rule_that_redoes_it():
-    made_by = {"results/world/source/poses.parquet": "world",
-               "results/surroundings/source/candidates/chunk1": "synthesize"}
+    made_by = {"files": {"results/world/source/poses.parquet": "world",
+                         "results/surroundings/source/candidates/chunk1": "synthesize"}}
     assert "rule 'world'" in redo_hint("results/world/source/poses.parquet", made_by)
     hint = redo_hint(os.path.abspath("results/surroundings/source/candidates/chunk1/src1/003.png"), made_by)
     assert "`snakemake --forcerun synthesize`" in hint
     assert redo_hint("results/surroundings/source/candidates/chunk10/index.parquet", made_by) is None
     assert redo_hint("my/own/poses.parquet", made_by) is None
     # A file reached through an index (not an input of the job) is found by the rules' output patterns.
-    both = {"files": made_by, "patterns": [[r"results/masks/(?P<domain>source|culane)/chunk(?P<chunk>\d+)$",
+    both = {**made_by, "patterns": [[r"results/masks/(?P<domain>source|culane)/chunk(?P<chunk>\d+)$",
                                             "masks_chunk"]]}
     hint = redo_hint("results/masks/source/chunk3/src000012.png", both)
     assert hint.startswith("results/masks/source/chunk3 is made by rule 'masks_chunk'")

@@ -52,23 +52,6 @@ def check_workers(name: str, value: Any) -> int | None:
     return check_number(name, value, 1, integer=True)
 
 
-def check_finite_array(name: str, array, *, allow_empty: bool = False):
-    """A numpy array (or torch tensor) with no NaN or infinity, naming the first bad entry."""
-    import numpy as np
-
-    values = array.detach().cpu().numpy() if hasattr(array, "detach") else np.asarray(array)
-    if values.dtype.kind not in "biuf":
-        raise InputError(name, f"must be numeric, got dtype {values.dtype}")
-    if values.size == 0 and not allow_empty:
-        raise InputError(name, f"is empty (shape {values.shape})")
-    if values.dtype.kind == "f":
-        bad = ~np.isfinite(values)
-        if bad.any():
-            where = tuple(int(i) for i in np.argwhere(bad)[0])
-            raise InputError(name, f"has a non-finite value ({values[where]}) at index {list(where)}")
-    return array
-
-
 def cli_type(kind: type, lo: float | None = None, hi: float | None = None, *, lo_open: bool = False,
              hi_open: bool = False):
     """An argparse ``type=`` that parses ``kind`` and enforces the range; argparse then names the

@@ -42,11 +42,8 @@ def yaml_problem(exc: Exception) -> str:
 def redo_hint(where: str, made_by: Mapping) -> str | None:
     """If ``where`` is (inside) a file another workflow rule makes, say which rule and how to redo
     it. ``made_by``: ``{"files": {input path: rule}, "patterns": [[output regex, rule], ...]}`` (the
-    regexes of the rules' outputs, relative to the working directory), or just the files mapping."""
-    if "files" in made_by or "patterns" in made_by:
-        files, patterns = made_by.get("files", {}), made_by.get("patterns", [])
-    else:
-        files, patterns = made_by, []
+    regexes of the rules' outputs, relative to the working directory)."""
+    files, patterns = made_by.get("files", {}), made_by.get("patterns", [])
     rule = found = None
     target = os.path.abspath(where)
     for path, name in files.items():
@@ -71,7 +68,7 @@ def redo_hint(where: str, made_by: Mapping) -> str | None:
             f"`snakemake --forcerun {rule}` (and the same targets and config)")
 
 
-def explain_failures(made_by: Mapping[str, str] | None = None) -> None:
+def explain_failures(made_by: Mapping | None = None) -> None:
     """Make a job end with the project's own message as its log's last line: after the traceback,
     ``hdlane: error: FILE: problem`` for bad input and failed writes, plus, for an unreadable file
     an earlier rule made, the rule and the ``--forcerun`` that redoes it."""

@@ -50,6 +50,11 @@ def _disk_full(exc: BaseException, directory: Path) -> bool:
     return False
 
 
+def _no_space(path: Path, detail: str) -> OutputError:
+    return OutputError(path, f"no space left on device while writing it ({detail}); nothing was left in its "
+                             "place: free space and rerun")
+
+
 def _mkdir(directory: Path) -> None:
     try:
         directory.mkdir(parents=True, exist_ok=True)
@@ -83,8 +88,7 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     except BaseException as exc:
         tmp_path.unlink(missing_ok=True)
         if not isinstance(exc, OutputError) and isinstance(exc, Exception) and _disk_full(exc, path.parent):
-            raise OutputError(path, f"no space left on device while writing it ({type(exc).__name__}); nothing "
-                                    "was left in its place: free space and rerun") from exc
+            raise _no_space(path, type(exc).__name__) from exc
         raise
 
 
@@ -111,12 +115,9 @@ def atomic_dir(path: str | Path) -> Iterator[Path]:
         shutil.rmtree(tmp, ignore_errors=True)
         if isinstance(exc, OutputError) and exc.where.startswith(str(tmp) + os.sep):
             # Name the output the user asked for, not the temporary folder that is gone now.
-            inner = os.path.relpath(exc.where, tmp)
-            raise OutputError(path, f"no space left on device while writing it ({inner}); nothing was left in "
-                                    "its place: free space and rerun") from exc
+            raise _no_space(path, os.path.relpath(exc.where, tmp)) from exc
         if not isinstance(exc, OutputError) and isinstance(exc, Exception) and _disk_full(exc, path.parent):
-            raise OutputError(path, f"no space left on device while writing it ({type(exc).__name__}); nothing "
-                                    "was left in its place: free space and rerun") from exc
+            raise _no_space(path, type(exc).__name__) from exc
         raise
 
 

@@ -248,6 +248,12 @@ class FrameResult:
 def match_frame(gt: Sequence[np.ndarray], pred: Sequence[np.ndarray], width: int = 1640, height: int = 590,
                 lane_width: int = 30) -> FrameResult:
     check_culane_args(lane_width=lane_width, width=width, height=height)
+    return _match_frame(gt, pred, width, height, lane_width)
+
+
+def _match_frame(gt: Sequence[np.ndarray], pred: Sequence[np.ndarray], width: int, height: int,
+                 lane_width: int) -> FrameResult:
+    """match_frame without the argument checks (score_frames checks them once for all frames)."""
     if not gt or not pred:
         return FrameResult(len(gt), len(pred), np.full(len(gt), -1.0))
     samples = spline_points_many(list(gt) + list(pred))
@@ -307,7 +313,7 @@ def _score_entries(args: tuple[list[str], str, str, int, int, int]) -> tuple[lis
         name = lines_name(entry)
         gt = read_lines_file(join_root(anno_dir, name), issues=issues)
         pred = read_lines_file(join_root(detect_dir, name), issues=issues)
-        results.append(match_frame(gt, pred, width, height, lane_width))
+        results.append(_match_frame(gt, pred, width, height, lane_width))
     return results, issues
 
 
