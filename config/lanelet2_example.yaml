@@ -1,6 +1,7 @@
 # The source domain read from the real Lanelet2 example map (Karlsruhe; BSD-3-Clause, FZI),
 # poses sampled along its drivable lanelets. Run with:
-#   snakemake --cores 2 masks --configfile config/lanelet2_example.yaml
+#   snakemake --cores 2 results/metrics.json --configfile config/lanelet2_example.yaml
+# (or the target "masks" for the masks alone)
 domains:
   source:
     seed: 1

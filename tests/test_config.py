@@ -52,7 +52,7 @@ def test_empty_config_gets_every_default():
     ({"masks": {"widht": 3}}, "masks"),
     ({"masks": {"line_width_px": -2}}, "masks/line_width_px"),
     ({"domains": {"source": {"poses": {"n_frames": "many"}}}}, "domains/source/poses/n_frames"),
-    ({"domains": {"source": {"map": {"kind": "opendrive"}}}}, "domains/source/map/kind"),
+    ({"domains": {"source": {"map": {"kind": "shapefile"}}}}, "domains/source/map/kind"),
 ])
 def test_wrong_config_names_the_key(config, key):
     with pytest.raises(InputError, match=f"config key '{key}'"):

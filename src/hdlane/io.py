@@ -137,6 +137,25 @@ def read_text(path: str | Path, what: str = "file") -> str:
         raise InputError(path, f"{what} is not UTF-8 text (byte {exc.start})") from None
 
 
+def parse_xml(path: str | Path, what: str):
+    """The root element of an XML file, parsed with defusedxml: DTDs, entities and external
+    references are refused before any expansion ("billion laughs", external-entity files)."""
+    import xml.etree.ElementTree as ET
+
+    import defusedxml
+    import defusedxml.ElementTree as DET
+
+    path = Path(path)
+    try:
+        return DET.parse(str(path), forbid_dtd=True, forbid_entities=True, forbid_external=True).getroot()
+    except defusedxml.DTDForbidden:
+        raise InputError(path, f"{what} declares a DTD; DTDs and entities are refused for safety") from None
+    except (defusedxml.EntitiesForbidden, defusedxml.ExternalReferenceForbidden):
+        raise InputError(path, f"{what} uses XML entities; they are refused for safety") from None
+    except ET.ParseError as exc:
+        raise InputError(path, f"not well-formed XML ({exc})") from None
+
+
 def write_text(path: str | Path, text: str) -> None:
     with atomic_path(path) as tmp:
         tmp.write_text(text)

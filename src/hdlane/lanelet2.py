@@ -30,6 +30,7 @@ import numpy as np
 
 from .errors import InputError
 from .geometry import polyline_lengths
+from .io import parse_xml
 from .tiles import MapFeatures
 
 LINE_PATTERNS = {"solid": "solid", "dashed": "dashed", "solid_solid": "solid_solid", "dashed_solid": "dashed_solid",
@@ -75,22 +76,6 @@ def enu_transformer(origin_lat: float, origin_lon: float, origin_h: float):
         f"+step +proj=topocentric +ellps=WGS84 +lat_0={origin_lat!r} +lon_0={origin_lon!r} +h_0={origin_h!r}")
 
 
-def _parse_xml(path: Path):
-    import xml.etree.ElementTree as ET
-
-    import defusedxml
-    import defusedxml.ElementTree as DET
-
-    try:
-        return DET.parse(str(path), forbid_dtd=True, forbid_entities=True, forbid_external=True).getroot()
-    except defusedxml.DTDForbidden:
-        raise InputError(path, "OSM file declares a DTD; DTDs and entities are refused for safety") from None
-    except (defusedxml.EntitiesForbidden, defusedxml.ExternalReferenceForbidden):
-        raise InputError(path, "OSM file uses XML entities; they are refused for safety") from None
-    except ET.ParseError as exc:
-        raise InputError(path, f"not well-formed XML ({exc})") from None
-
-
 def _orient_bounds(left: np.ndarray, right: np.ndarray) -> tuple[bool, bool]:
     """Return (flip_left, flip_right) so both bounds run in the lanelet's driving direction,
     defined as the one that keeps the left bound on the left."""
@@ -126,7 +111,7 @@ def read_lanelet2(path: str | Path, origin: list[float] | None = None) -> MapFea
     path = Path(path)
     if not path.is_file():
         raise InputError(path, "Lanelet2 map file does not exist")
-    root = _parse_xml(path)
+    root = parse_xml(path, "OSM file")
     if root.tag != "osm":
         raise InputError(path, f"root element is <{root.tag}>, expected <osm>")
 

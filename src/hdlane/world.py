@@ -2,8 +2,8 @@
 
 Each input is either made here (``synthetic``) or read from the user's files:
 
-* map:    ``synthetic`` (seeded procedural roads), ``lanelet2`` (an OSM file) or ``tiles``
-          (a tile folder in the canonical format, re-validated and re-tiled);
+* map:    ``synthetic`` (seeded procedural roads), ``lanelet2`` (an OSM file), ``opendrive`` (an
+          .xodr file) or ``tiles`` (a tile folder in the canonical format, re-validated and re-tiled);
 * poses:  ``synthetic`` (sampled along the map's drivable lane centre lines) or ``table``
           (Parquet/CSV, see :mod:`hdlane.poses`);
 * camera: ``synthetic`` (from the domain's camera convention) or ``file`` (YAML/JSON calibration).
@@ -19,6 +19,7 @@ import numpy as np
 from .camera import Camera
 from .errors import InputError
 from .lanelet2 import drivable_centerlines, read_lanelet2
+from .opendrive import read_opendrive
 from .poses import load_poses, sample_poses_along
 from .synthetic import RoadConvention, build_synthetic_map
 from .tiles import MapFeatures, read_tiles, write_tiles
@@ -33,6 +34,8 @@ def load_map(map_cfg: dict[str, Any], road: dict[str, Any], seed: int) -> MapFea
         raise InputError("map.path", f"is required when map.kind is '{kind}'")
     if kind == "lanelet2":
         return read_lanelet2(path, map_cfg.get("origin"))
+    if kind == "opendrive":
+        return read_opendrive(path)
     if kind == "tiles":
         return read_tiles(path)
     raise InputError("map.kind", f"unknown map kind '{kind}'")
