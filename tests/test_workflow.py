@@ -1,4 +1,5 @@
-"""Workflow tests: the DAG, config validation at dry-run time, a smoke run, the Lanelet2 path, reruns."""
+"""Workflow tests: the DAG, config validation at dry-run time, a smoke run, the Lanelet2 and OpenDRIVE
+paths, own photos, reruns."""
 
 import json
 from pathlib import Path
@@ -478,3 +479,73 @@ def test_sigterm_to_a_training_job_checkpoints_and_the_rerun_resumes(tmp_path):
     text = log.read_text()
     assert "resuming from" in text and "step 400/400" in text
     assert (tmp_path / target).exists()
+
+
+def test_own_photos_give_the_rendered_routes_masks_index_and_generator(smoke_run, tmp_path):
+    """A user's mapping drive: the smoke run's source photos written to a folder as a user has them,
+    its poses as a table and its camera as a calibration file (at the photos' size). The masks, the
+    photo index and the generator trained on them equal the rendered route's; nothing is rendered."""
+    import shutil
+
+    import cv2
+    import torch
+
+    from hdlane.camera import Camera
+
+    res = smoke_run / "results"
+    drive = tmp_path / "drive"
+    (drive / "images").mkdir(parents=True)
+    shutil.copy(res / "world/source/poses.parquet", drive / "poses.parquet")
+    rendered = pq.read_table(res / "photos/source/photos.parquet").to_pandas()
+    first = cv2.imread(str(res / "photos/source" / rendered["photo"][0]))
+    Camera.load(res / "world/source/camera.yaml").scaled(first.shape[1], first.shape[0]).save(drive / "calib.yaml")
+    for row in rendered.itertuples():
+        shutil.copy(res / "photos/source" / row.photo, drive / "images" / f"{row.frame_id}.png")
+    cfg = tmp_path / "drive.yaml"
+    cfg.write_text(yaml.safe_dump({"domains": {"source": {
+        "poses": {"kind": "table", "path": str(drive / "poses.parquet")},
+        "camera": {"kind": "file", "path": str(drive / "calib.yaml")},
+        "photos": {"kind": "folder", "path": str(drive / "images"), "pattern": "{frame_id}.png"}}}}))
+    work = tmp_path / "work"
+    work.mkdir()
+    run_snakemake(work, "--cores", "2", "results/photos/source/photos.parquet", "results/generator/source/model.pt",
+                  *_smoke_args(), str(cfg))
+    own = work / "results"
+    assert not list((own / "photos/source").glob("chunk*"))  # nothing rendered for the source
+    frames_a = pq.read_table(res / "masks/source/frames.parquet").to_pandas()
+    frames_b = pq.read_table(own / "masks/source/frames.parquet").to_pandas()
+    assert list(frames_a["frame_id"]) == list(frames_b["frame_id"])
+    assert [list(s) for s in frames_a["slots"]] == [list(s) for s in frames_b["slots"]]
+    for mask_a, mask_b in zip(frames_a["mask"], frames_b["mask"]):
+        a = cv2.imread(str(res / "masks/source" / mask_a), cv2.IMREAD_UNCHANGED)
+        b = cv2.imread(str(own / "masks/source" / mask_b), cv2.IMREAD_UNCHANGED)
+        assert np.array_equal(a, b)
+    lanes_a = pq.read_table(res / "masks/source/lanes.parquet").to_pandas()
+    lanes_b = pq.read_table(own / "masks/source/lanes.parquet").to_pandas()
+    assert np.allclose(np.stack(lanes_a["lane_x"]), np.stack(lanes_b["lane_x"]), equal_nan=True, atol=1e-6)
+    index = pq.read_table(own / "photos/source/photos.parquet").to_pandas()
+    assert list(index["frame_id"]) == list(rendered["frame_id"])
+    assert all((own / "photos/source" / p).resolve().parent == (drive / "images").resolve() for p in index["photo"])
+    model_a = torch.load(res / "generator/source/model.pt", weights_only=True)["ema"]
+    model_b = torch.load(own / "generator/source/model.pt", weights_only=True)["ema"]
+    assert model_a.keys() == model_b.keys()
+    assert all(torch.equal(model_a[k], model_b[k]) for k in model_a)
+
+
+def test_an_opendrive_source_runs_the_whole_chain(tmp_path):
+    """config/opendrive_example.yaml's map (esmini e6mini.xodr) as the source at the smoke size:
+    world, masks, photos, selection, generator, detectors, metrics."""
+    example = yaml.safe_load((ROOT / "config" / "opendrive_example.yaml").read_text())["domains"]["source"]
+    example["map"]["path"] = str(ROOT / example["map"]["path"])
+    cfg = tmp_path / "xodr.yaml"
+    cfg.write_text(yaml.safe_dump({"domains": {"source": {"map": example["map"],
+                                                          "frame_prefix": example["frame_prefix"]}}}))
+    run_snakemake(tmp_path, "--cores", "2", "results/metrics.json", *_smoke_args(), str(cfg))
+    res = tmp_path / "results"
+    manifest = json.loads((res / "world/source/tiles/manifest.json").read_text())
+    assert manifest["source"]["format"] == "opendrive"
+    frames = pq.read_table(res / "masks/source/frames.parquet").to_pandas()
+    assert frames["frame_id"].str.startswith("xodr").all()
+    assert (frames["n_lanes"] >= 3).mean() > 0.8  # 3 + 3 lanes: the ego lane's two lines and a neighbour
+    metrics = json.loads((res / "metrics.json").read_text())
+    assert "source_only" in json.dumps(metrics)

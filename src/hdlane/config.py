@@ -84,7 +84,16 @@ def check_consistency(config: dict[str, Any]) -> None:
                                                  "are copies of a written checkpoint")
     for name, domain in domains.items():
         where = f"domains.{name}"
-        for part, kinds in (("map", ("lanelet2", "tiles")), ("poses", ("table",)), ("camera", ("file",))):
+        if domain["kind"] != "source" and domain["photos"]["kind"] != "render":
+            raise InputError(f"{where}.photos.kind", f"'{domain['photos']['kind']}' is for the source domain; a "
+                                                     f"target's own photos are read from {where}.benchmark.root")
+        try:
+            domain["photos"]["pattern"].format(frame_id="f000000")
+        except (KeyError, IndexError, ValueError) as exc:
+            raise InputError(f"{where}.photos.pattern", f"'{domain['photos']['pattern']}' is not a file name pattern "
+                                                        f"with only {{frame_id}} in braces ({exc!r})") from None
+        for part, kinds in (("map", ("lanelet2", "opendrive", "tiles")), ("poses", ("table",)), ("camera", ("file",)),
+                            ("photos", ("folder", "table"))):
             block = domain[part]
             if block["kind"] in kinds:
                 if not block["path"]:

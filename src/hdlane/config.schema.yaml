@@ -67,14 +67,15 @@ properties:
               enum:
               - synthetic
               - lanelet2
+              - opendrive
               - tiles
-              description: synthetic world, a Lanelet2 .osm file, or a canonical tile folder.
+              description: synthetic world, a Lanelet2 .osm file, an OpenDRIVE .xodr file, or a canonical tile folder.
               default: synthetic
             path:
               type:
               - string
               - 'null'
-              description: Path of the .osm file or tile folder (lanelet2/tiles).
+              description: Path of the .osm file, .xodr file or tile folder (lanelet2/opendrive/tiles).
               default: null
             origin:
               type:
@@ -416,6 +417,34 @@ properties:
                   default: 0.5
                   exclusiveMinimum: 0
                   maximum: 0.99
+        photos:
+          type: object
+          description: Where the source photos come from. 'render' paints them from the map (the synthetic world);
+            'folder' / 'table' read the photos of your own mapping drive, one per pose, at the calibration's size (target
+            domains read benchmark.root instead).
+          default: {}
+          additionalProperties: false
+          properties:
+            kind:
+              type: string
+              enum:
+              - render
+              - folder
+              - table
+              description: render, a folder of photos named by frame id, or a table (CSV/Parquet) of frame_id -> photo path.
+              default: render
+            path:
+              type:
+              - string
+              - 'null'
+              description: The photo folder (folder) or the table (table); relative photo paths in a table are relative to
+                the table's folder.
+              default: null
+            pattern:
+              type: string
+              pattern: \{frame_id\}
+              description: File name of a frame's photo inside the folder, with {frame_id} (folder kind).
+              default: '{frame_id}.jpg'
         render:
           type: object
           description: Photo rendering of the domain.
@@ -730,14 +759,15 @@ properties:
                 enum:
                 - synthetic
                 - lanelet2
+                - opendrive
                 - tiles
-                description: synthetic world, a Lanelet2 .osm file, or a canonical tile folder.
+                description: synthetic world, a Lanelet2 .osm file, an OpenDRIVE .xodr file, or a canonical tile folder.
                 default: synthetic
               path:
                 type:
                 - string
                 - 'null'
-                description: Path of the .osm file or tile folder (lanelet2/tiles).
+                description: Path of the .osm file, .xodr file or tile folder (lanelet2/opendrive/tiles).
                 default: null
               origin:
                 type:
@@ -1079,6 +1109,34 @@ properties:
                     default: 0.5
                     exclusiveMinimum: 0
                     maximum: 0.99
+          photos:
+            type: object
+            description: Where the source photos come from. 'render' paints them from the map (the synthetic world);
+              'folder' / 'table' read the photos of your own mapping drive, one per pose, at the calibration's size (target
+              domains read benchmark.root instead).
+            default: {}
+            additionalProperties: false
+            properties:
+              kind:
+                type: string
+                enum:
+                - render
+                - folder
+                - table
+                description: render, a folder of photos named by frame id, or a table (CSV/Parquet) of frame_id -> photo path.
+                default: render
+              path:
+                type:
+                - string
+                - 'null'
+                description: The photo folder (folder) or the table (table); relative photo paths in a table are relative to
+                  the table's folder.
+                default: null
+              pattern:
+                type: string
+                pattern: \{frame_id\}
+                description: File name of a frame's photo inside the folder, with {frame_id} (folder kind).
+                default: '{frame_id}.jpg'
           render:
             type: object
             description: Photo rendering of the domain.

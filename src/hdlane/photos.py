@@ -32,7 +32,7 @@ from .camera import Camera
 from .datasets import culane as culane_ds
 from .datasets.tusimple import TuSimpleFrame, write_labels
 from .errors import InputError
-from .io import atomic_dir, read_table, write_jpeg, write_png, write_table
+from .io import atomic_dir, not_a_file, read_image, read_table, write_jpeg, write_png, write_table
 from .masks import MaskProjector, MaskSpec, chunk_slice
 from .poses import load_poses
 from .render import SceneRenderer, Style, StyleSpace, sample_style
@@ -335,3 +335,77 @@ def assemble_source(plan_path: str | Path, chunk_dirs: list[str | Path], frames_
     index = plan.drop(columns=["gt"]).assign(photo=photo, mask=mask)
     write_table(out_index, pa.Table.from_pandas(index, preserve_index=False))
     return len(index)
+
+
+def _photo_table(path: Path) -> dict[str, Path]:
+    """frame_id -> photo path from a user's CSV / Parquet table (relative paths from its folder)."""
+    if path.suffix.lower() == ".csv":
+        if not path.is_file():
+            raise InputError(path, not_a_file(path))
+        try:
+            df = pd.read_csv(path, dtype=str, keep_default_na=False)
+        except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+            raise InputError(path, f"not a readable CSV file ({exc})") from None
+    else:
+        df = read_table(path).to_pandas()
+    missing = [c for c in ("frame_id", "photo") if c not in df.columns]
+    if missing:
+        raise InputError(path, f"photo table lacks the column(s) {', '.join(missing)} (needs frame_id, photo)")
+    duplicated = df["frame_id"][df["frame_id"].duplicated()]
+    if len(duplicated):
+        raise InputError(path, f"frame '{duplicated.iloc[0]}' has more than one photo")
+    return {str(f): path.parent / str(p) for f, p in zip(df["frame_id"], df["photo"])}
+
+
+def index_own_photos(photos: dict[str, Any], plan_path: str | Path, frames_path: str | Path,
+                     camera_path: str | Path, out_index: str | Path, calibration: str = "the calibration") -> int:
+    """The source photo index over photos of the user's own mapping drive: one per planned frame
+    (pose), found by frame id in a folder (``photos.pattern``) or a table, each readable and of the
+    calibration's size (the masks and ``.lines.txt`` are projected with that camera). No style
+    columns: nothing was rendered."""
+    import cv2
+
+    kind, where = photos["kind"], Path(photos["path"])
+    plan = read_table(plan_path, {"frame_id": "frame"}).to_pandas()
+    masks = read_table(frames_path, {"mask": "mask path"}).to_pandas().set_index("frame_id")
+    camera = Camera.load(camera_path)
+    if kind == "folder":
+        if not where.is_dir():
+            raise InputError(where, "photo folder does not exist" if not where.exists() else "is not a folder")
+        located = {fid: where / photos["pattern"].format(frame_id=fid) for fid in plan["frame_id"]}
+    elif kind == "table":
+        table = _photo_table(where)
+        located = {}
+        for fid in plan["frame_id"]:
+            if fid not in table:
+                raise InputError(where, f"frame '{fid}' has a pose but no row in the photo table")
+            located[fid] = table[fid]
+    else:
+        raise InputError("photos.kind", f"'{kind}' photos are rendered, not indexed")
+    base = Path(out_index).parent.resolve()
+    photo, mask = [], []
+    for fid in plan["frame_id"]:
+        path = located[fid]
+        if not path.is_file():
+            raise InputError(path, f"frame '{fid}' has a pose but no photo" + (" (this is a folder)" if path.is_dir() else ""))
+        h, w = read_image(path, cv2.IMREAD_COLOR).shape[:2]
+        if (w, h) != (camera.width, camera.height):
+            raise InputError(path, f"photo is {w} x {h} px but {calibration} is for {camera.width} x {camera.height} "
+                                   "px; photos must be those the calibration describes")
+        if fid not in masks.index:
+            raise InputError(frames_path, f"frame '{fid}' has a photo but no mask")
+        photo.append(os.path.relpath(path.resolve(), base))
+        mask.append(os.path.relpath((Path(frames_path).parent / masks.loc[fid, "mask"]).resolve(), base))
+    style = [c for c in plan.columns if c.startswith("style_")]
+    index = plan.drop(columns=["gt", *style]).assign(photo=photo, mask=mask)
+    write_table(out_index, pa.Table.from_pandas(index, preserve_index=False), {"hdlane:photos": kind})
+    return len(index)
+
+
+def index_source_photos(photos: dict[str, Any], plan_path: str | Path, frames_path: str | Path,
+                        camera_path: str | Path, out_index: str | Path, chunk_dirs: list[str | Path] | None = None,
+                        calibration: str = "the calibration") -> int:
+    """The source photo index, from the rendered chunks or from the user's own photos."""
+    if photos["kind"] == "render":
+        return assemble_source(plan_path, chunk_dirs or [], frames_path, out_index)
+    return index_own_photos(photos, plan_path, frames_path, camera_path, out_index, calibration)

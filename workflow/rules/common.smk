@@ -94,6 +94,23 @@ def photo_chunks(wildcards):
     return expand("results/photos/{domain}/chunk{chunk}", domain=wildcards.domain, chunk=range(n))
 
 
+def source_photo_inputs(wildcards):
+    """The source photos the index is made of: the rendered chunks, or the user's own folder or
+    table (an input, so adding or replacing photos reruns the index and what depends on it)."""
+    photos = config["domains"][wildcards.domain]["photos"]
+    if photos["kind"] == "render":
+        return {"chunks": photo_chunks(wildcards)}
+    return {"own_photos": photos["path"]}
+
+
+def calibration_name(wildcards):
+    """How errors name the camera a domain's photos must match."""
+    camera = config["domains"][wildcards.domain]["camera"]
+    if camera["kind"] == "file":
+        return f"the calibration {camera['path']}"
+    return f"the synthetic camera (domains.{wildcards.domain}.camera.synthetic)"
+
+
 def photo_size(wildcards):
     """Source photos are rendered at the masks' training resolution, targets at their camera's."""
     if config["domains"][wildcards.domain]["kind"] == "source":

@@ -57,13 +57,16 @@ rule photos_chunk:
 
 rule source_photos:
     input:
+        unpack(source_photo_inputs),
         plan="results/photos/{domain}/plan.parquet",
-        chunks=photo_chunks,
         frames="results/masks/{domain}/frames.parquet",
+        camera="results/world/{domain}/camera.yaml",
     output:
         index="results/photos/{domain}/photos.parquet",
     params:
         made_by=made_by,
+        photos=lambda wildcards: config["domains"][wildcards.domain]["photos"],
+        calibration=calibration_name,
         lib=lib_hash("hdlane.photos"),
     log:
         "results/logs/source_photos/{domain}.log",

@@ -6,6 +6,8 @@ from hdlane.errors import explain_failures
 
 explain_failures(snakemake.params.made_by)
 
-from hdlane.photos import assemble_source
+from hdlane.photos import index_source_photos
 
-assemble_source(snakemake.input.plan, list(snakemake.input.chunks), snakemake.input.frames, snakemake.output.index)
+index_source_photos(snakemake.params.photos, snakemake.input.plan, snakemake.input.frames, snakemake.input.camera,
+                    snakemake.output.index, chunk_dirs=list(getattr(snakemake.input, "chunks", [])),
+                    calibration=snakemake.params.calibration)
