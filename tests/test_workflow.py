@@ -207,6 +207,16 @@ def test_lanelet2_map_gives_plausible_masks(tmp_path, lanelet2_map):
     assert np.median(bottom[2]) < centre < np.median(bottom[3])
 
 
+@pytest.mark.parametrize("example", ["lanelet2_example", "opendrive_example"])
+def test_the_example_configs_plan_the_whole_chain_from_a_clone(tmp_path, example):
+    """Run from a clone's root (data/ beside the configs), each example plans every stage to the metrics."""
+    (tmp_path / "data").symlink_to(ROOT / "data")
+    proc = run_snakemake(tmp_path, "-n", "results/metrics.json", "--configfile", str(ROOT / "config" / f"{example}.yaml"))
+    for rule in ("world", "masks_merge", "source_photos", "select_scenes", "train_generator", "train_detector",
+                 "evaluate", "metrics"):
+        assert f"rule {rule}:" in proc.stdout, rule
+
+
 def test_target_benchmarks_are_real_layouts_that_score_perfectly_against_themselves(smoke_run):
     import cv2
 
