@@ -110,3 +110,29 @@ def test_style_space_rejects_unknown_lighting():
 
     with pytest.raises(InputError, match="render.style.lighting: .*'foggy' was unexpected"):
         StyleSpace.from_dict({"lighting": {"foggy": 1.0}})
+
+
+def test_roadside_objects_never_stand_on_a_lane_of_a_crossing_road():
+    """The edge of one road faces the lanes of a road crossing it (junctions; real maps): objects
+    placed from that edge must keep off those lanes, and still line the rest of the edge."""
+    features = _road()
+    y = np.arange(-100.0, 101.0, 5.0)
+    for k, offset in enumerate((1.75, -1.75)):  # a two-lane road crossing at x = 60
+        features.add(np.stack([np.full_like(y, 60.0 + offset), y, 0 * y], 1), feature_id=f"t:cross{k}",
+                     layer="lane_centerline", kind="lane", pattern="none", lane_id=f"t:cross{k}")
+    renderer = SceneRenderer(features, CAM, CAM.width, CAM.height, seed=1)
+    objects = renderer.objects
+    assert len(objects) > 20
+    lanes = [c for r, c in zip(features.records, features.coords) if r["layer"] == "lane_centerline"]
+    dense = np.concatenate([np.stack([np.interp(np.arange(0, len(c) - 1, 0.05), np.arange(len(c)), c[:, j])
+                                      for j in range(2)], 1) for c in lanes])
+    for obj in objects:
+        heading, length, width = obj["heading"], obj["length"], obj["width"]
+        if obj["kind"] in ("tree", "lamp"):
+            length = width = 0.0
+        a, b = np.meshgrid(np.linspace(-0.5, 0.5, 9) * length, np.linspace(-0.5, 0.5, 9) * width)
+        x = obj["x"] + a * np.cos(heading) - b * np.sin(heading)
+        yy = obj["y"] + a * np.sin(heading) + b * np.cos(heading)
+        nearest = np.min(np.hypot(x.ravel()[:, None] - dense[None, :, 0], yy.ravel()[:, None] - dense[None, :, 1]))
+        assert nearest > 1.75, (obj["kind"], obj["x"], obj["y"], nearest)
+    assert (np.abs(objects["x"] - 140.0) < 20.0).any()  # away from the crossing the edge is still lined

@@ -38,6 +38,7 @@ LIGHTINGS = ("day", "overcast", "dusk", "night")
 WHITE = np.array([232.0, 234.0, 236.0])  # BGR
 YELLOW = np.array([40.0, 175.0, 225.0])
 SHIFT = 4  # sub-pixel bits for cv2 polygon filling
+LANE_CLEARANCE_M = 2.0  # from a lane centre line sampled every 2 m: half a 3.5 m lane plus a margin
 
 
 @dataclass
@@ -279,6 +280,12 @@ class SceneRenderer:
                 else:
                     size = (8.0, 0.3, 0.8)
                     centre = p[:2] + out * 0.5
+                if kind == "lamp" or kind == "tree":
+                    footprint = (0.0, 0.0)
+                else:
+                    footprint = size[:2]
+                if self._on_a_lane(centre, heading, *footprint):
+                    continue  # an edge of one road can face another road's lanes (junctions, real maps)
                 colour = r1 * 1000 % 1.0
                 objs.append((kind, centre[0], centre[1], p[2], heading, *size, u, colour, r3, out[0], out[1]))
         dtype = [("kind", "U8"), ("x", float), ("y", float), ("z", float), ("heading", float), ("length", float),
@@ -286,6 +293,17 @@ class SceneRenderer:
                  ("ox", float), ("oy", float)]
         self.objects = np.array(objs, dtype=dtype) if objs else np.zeros(0, dtype=dtype)
         self.object_tree = cKDTree(np.stack([self.objects["x"], self.objects["y"]], 1)) if len(objs) else None
+
+    def _on_a_lane(self, centre: np.ndarray, heading: float, length: float, width: float) -> bool:
+        """Whether an object's footprint (length along ``heading`` x width, about ``centre``) comes
+        within LANE_CLEARANCE_M of any lane centre line, i.e. would stand on a lane."""
+        if self.centre_tree is None:
+            return False
+        a = np.linspace(-0.5, 0.5, max(int(np.ceil(length / 2.0)), 1) + 1) * length
+        b = np.linspace(-0.5, 0.5, max(int(np.ceil(width / 2.0)), 1) + 1) * width
+        along, across = np.array([np.cos(heading), np.sin(heading)]), np.array([-np.sin(heading), np.cos(heading)])
+        grid = centre[None, None, :] + a[:, None, None] * along + b[None, :, None] * across
+        return bool(self.centre_tree.query(grid.reshape(-1, 2))[0].min() < LANE_CLEARANCE_M)
 
     # --- primitives --------------------------------------------------------------------------
     def _to_camera(self, pts: np.ndarray) -> np.ndarray:
