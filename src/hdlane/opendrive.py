@@ -258,12 +258,31 @@ class Road:
             x[sel], y[sel], hdg[sel] = g.evaluate(s[sel] - g.s)
         return x, y, eval_cubics(self.elevation, s), hdg
 
+    def frame(self, s: np.ndarray) -> "Frame":
+        """The reference line and the road's roll at ``s``, to place many offsets at the same s."""
+        return Frame(*self.reference(s), eval_cubics(self.superelevation, s))
+
     def points(self, s: np.ndarray, t: np.ndarray) -> np.ndarray:
         """(n, 3) points at (s, t): t metres to the left of the reference line on the rolled road."""
-        x, y, z, hdg = self.reference(s)
-        roll = eval_cubics(self.superelevation, s)
+        return self.frame(s).place(t)
+
+
+@dataclass(frozen=True)
+class Frame:
+    """Reference-line samples (x, y, z, heading) and roll, shared by every lane border at them."""
+
+    x: np.ndarray
+    y: np.ndarray
+    z: np.ndarray
+    hdg: np.ndarray
+    roll: np.ndarray
+
+    def place(self, t: np.ndarray, sel: slice | np.ndarray = slice(None)) -> np.ndarray:
+        """(n, 3) points ``t`` metres left of the reference line at the samples ``sel``."""
+        hdg, roll = self.hdg[sel], self.roll[sel]
         across = t * np.cos(roll)
-        return np.stack([x - np.sin(hdg) * across, y + np.cos(hdg) * across, z + t * np.sin(roll)], axis=1)
+        return np.stack([self.x[sel] - np.sin(hdg) * across, self.y[sel] + np.cos(hdg) * across,
+                         self.z[sel] + t * np.sin(roll)], axis=1)
 
 
 def _parse_geometry(r: _Reader, el) -> Geometry:
@@ -468,6 +487,7 @@ def _add_section(features: MapFeatures, road: Road, k: int, links: _Links) -> No
     section = road.sections[k]
     s = _section_samples(road, section)
     t = _outer_borders(road, section, s)
+    at = road.frame(s)
     lanes = section.lanes
 
     def key(lane_id: int) -> str | None:
@@ -493,7 +513,7 @@ def _add_section(features: MapFeatures, road: Road, k: int, links: _Links) -> No
             sel = (s >= a - 1e-9) & (s <= b + 1e-9)
             if b - a < 0.01 or sel.sum() < 2 or mark.type == "none":
                 continue
-            coords = road.points(s[sel], t[lane_id][sel])
+            coords = at.place(t[lane_id][sel], sel)
             fid = f"{_lane_key(road.id, k, lane_id)}/mark/{j}"
             tags = json.dumps({"format": "opendrive", "road": road.id, "lane": lane_id, **mark.attrs}, sort_keys=True)
             if mark.type in EDGE_MARKS:
@@ -514,7 +534,7 @@ def _add_section(features: MapFeatures, road: Road, k: int, links: _Links) -> No
         ids = [i for i in lanes if i * sign > 0]
         if ids:
             outermost = max(ids, key=abs)
-            features.add(road.points(s, t[outermost]), feature_id=f"xodr:road/{road.id}/section/{k}/edge/{side}",
+            features.add(at.place(t[outermost]), feature_id=f"xodr:road/{road.id}/section/{k}/edge/{side}",
                          layer="road_edge", kind="curb" if lanes[outermost].type == "curb" else "road_border",
                          pattern="none", color="other", left_lane_id=key(outermost) if sign < 0 else None,
                          right_lane_id=key(outermost) if sign > 0 else None)
@@ -523,7 +543,7 @@ def _add_section(features: MapFeatures, road: Road, k: int, links: _Links) -> No
         lane = lanes[lane_id]
         width = np.abs(t[lane_id] - inner_t(lane_id))
         if lane.type in PAVED_TYPES and width.max() > 0.05:
-            inner_pts, outer_pts = road.points(s, inner_t(lane_id)), road.points(s, t[lane_id])
+            inner_pts, outer_pts = at.place(inner_t(lane_id)), at.place(t[lane_id])
             features.add(np.concatenate([inner_pts, outer_pts[::-1], inner_pts[:1]]),
                          feature_id=f"{_lane_key(road.id, k, lane_id)}/surface", layer="road_surface",
                          kind="surface", pattern="none", color="other", lane_id=key(lane_id))
@@ -535,7 +555,7 @@ def _add_section(features: MapFeatures, road: Road, k: int, links: _Links) -> No
         successors, predecessors = (ahead, behind) if forward else (behind, ahead)
         runs = [(a, b) for a, b in _runs(width >= MIN_DRIVABLE_WIDTH_M) if b - a >= 2]
         for n, (a, b) in enumerate(runs):
-            centre = road.points(s[a:b], 0.5 * (t[lane_id][a:b] + inner_t(lane_id)[a:b]))
+            centre = at.place(0.5 * (t[lane_id][a:b] + inner_t(lane_id)[a:b]), slice(a, b))
             if not forward:
                 centre = centre[::-1]
             lane_key = key(lane_id)
@@ -559,6 +579,15 @@ def _junction_connections(r: _Reader, root) -> dict[str, list[tuple[str, str, st
             out.setdefault(jid, []).append((conn.get("incomingRoad"), conn.get("connectingRoad"),
                                             conn.get("contactPoint", "start"), lane_links))
     return out
+
+
+def lane_borders(road: Road, k: int) -> dict[int, np.ndarray]:
+    """(n, 3) outer border of every lane of section ``k`` (lane 0: the lane-offset reference line),
+    sampled as the features are (for inspection and comparison with other readers)."""
+    section = road.sections[k]
+    s = _section_samples(road, section)
+    at = road.frame(s)
+    return {lane_id: at.place(t) for lane_id, t in _outer_borders(road, section, s).items()}
 
 
 def _read(path: Path):
