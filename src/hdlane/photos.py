@@ -319,6 +319,13 @@ def assemble_tusimple(plan_path: str | Path, chunk_dirs: list[str | Path], out_r
     return {k: len(v) for k, v in frames.items()}
 
 
+def _mask_of(masks: pd.DataFrame, frames_path: str | Path, frame_id: str, base: Path) -> str:
+    """A frame's mask path relative to the photo index's folder (``base``), from the mask table."""
+    if frame_id not in masks.index:
+        raise InputError(frames_path, f"frame '{frame_id}' has a photo but no mask")
+    return os.path.relpath((Path(frames_path).parent / masks.loc[frame_id, "mask"]).resolve(), base)
+
+
 def assemble_source(plan_path: str | Path, chunk_dirs: list[str | Path], frames_path: str | Path,
                     out_index: str | Path) -> int:
     """The source photo index: frame id, photo path, mask path and the frame's style record."""
@@ -329,9 +336,7 @@ def assemble_source(plan_path: str | Path, chunk_dirs: list[str | Path], frames_
     for fid in plan["frame_id"]:
         p = _chunk_file([Path(c) for c in chunk_dirs], fid, ".png")
         photo.append(os.path.relpath(p.resolve(), base))
-        if fid not in masks.index:
-            raise InputError(frames_path, f"frame '{fid}' has a photo but no mask")
-        mask.append(os.path.relpath((Path(frames_path).parent / masks.loc[fid, "mask"]).resolve(), base))
+        mask.append(_mask_of(masks, frames_path, fid, base))
     index = plan.drop(columns=["gt"]).assign(photo=photo, mask=mask)
     write_table(out_index, pa.Table.from_pandas(index, preserve_index=False))
     return len(index)
@@ -392,10 +397,8 @@ def index_own_photos(photos: dict[str, Any], plan_path: str | Path, frames_path:
         if (w, h) != (camera.width, camera.height):
             raise InputError(path, f"photo is {w} x {h} px but {calibration} is for {camera.width} x {camera.height} "
                                    "px; photos must be those the calibration describes")
-        if fid not in masks.index:
-            raise InputError(frames_path, f"frame '{fid}' has a photo but no mask")
         photo.append(os.path.relpath(path.resolve(), base))
-        mask.append(os.path.relpath((Path(frames_path).parent / masks.loc[fid, "mask"]).resolve(), base))
+        mask.append(_mask_of(masks, frames_path, fid, base))
     style = [c for c in plan.columns if c.startswith("style_")]
     index = plan.drop(columns=["gt", *style]).assign(photo=photo, mask=mask)
     write_table(out_index, pa.Table.from_pandas(index, preserve_index=False), {"hdlane:photos": kind})
