@@ -8,7 +8,9 @@ contrast-structure term and on the final SSIM, product of powers, mean over chan
 
 Why it is fast: of the five filtered maps a pair needs (mu_x, mu_y, E[x^2], E[y^2], E[xy]), four
 belong to one image each. They (and the 2x average-pooled pyramid) are computed once per image;
-only the cross term E[xy] is filtered per pair, in batches of pairs that share their first image.
+only the cross term E[xy] is filtered per pair, with OpenCV's separable filter (about 3x faster on
+CPU than torch's depthwise convolutions, same values to ~1e-7), into buffers reused by every pair,
+and pairs are shared by threads that each run single-threaded kernels.
 
 Small images: MS-SSIM needs a shorter side > (win - 1) * 2^(scales - 1) (160 px for 5 scales).
 Smaller images use the largest number of scales that fits, with the leading weights renormalized
@@ -57,11 +59,10 @@ class _Filter:
     The depthwise convolutions run on channels-last tensors: on CPU that path is about 5x faster
     than the NCHW grouped convolution and gives the same numbers."""
 
-    def __init__(self, win, channels: int, scale: float = 1.0):
+    def __init__(self, win, channels: int):
         self.channels = channels
         self.size = win.numel()
-        self.scale = scale  # folded into the H pass (a power of two is exact); applied when no pass runs
-        self.w_h = (scale * win).view(1, 1, -1, 1).repeat(channels, 1, 1, 1)
+        self.w_h = win.view(1, 1, -1, 1).repeat(channels, 1, 1, 1)
         self.w_w = win.view(1, 1, 1, -1).repeat(channels, 1, 1, 1)
 
     def __call__(self, x):
@@ -71,11 +72,14 @@ class _Filter:
         x = x.contiguous(memory_format=torch.channels_last)
         if x.shape[2] >= self.size:
             x = F.conv2d(x, self.w_h.to(x.dtype), groups=self.channels)
-        elif self.scale != 1.0:
-            x = x * self.scale
         if x.shape[3] >= self.size:
             x = F.conv2d(x, self.w_w.to(x.dtype), groups=self.channels)
         return x
+
+
+def _hwc(image):
+    """One C x H x W channels-last tensor as an H x W x C numpy view (no copy)."""
+    return image.permute(1, 2, 0).numpy()
 
 
 def _image_batch(images):
@@ -129,6 +133,8 @@ def pairwise_ms_ssim(images, win_size: int = 11, win_sigma: float = 1.5, k: tupl
     ``workers`` threads share the pairs (default: torch's intra-op thread count); the values do
     not depend on it.
     """
+    import cv2
+    import numpy as np
     import torch
     from torch.nn import functional as F
 
@@ -153,7 +159,6 @@ def pairwise_ms_ssim(images, win_size: int = 11, win_sigma: float = 1.5, k: tupl
     levels = len(weights)
     c1, c2 = k[0] ** 2, k[1] ** 2
     filt = _Filter(_gauss_1d(win_size, win_sigma), c)
-    filt2 = _Filter(_gauss_1d(win_size, win_sigma), c, scale=2.0)  # 2 E[xy]: doubling weights is exact
 
     # Per-image work, once: pyramid, filtered means, and the parts of the SSIM fractions that
     # belong to one image (2 mu, mu^2 + C1/2, sigma^2 + C2/2), so a pair costs one filtered
@@ -175,48 +180,71 @@ def pairwise_ms_ssim(images, win_size: int = 11, win_sigma: float = 1.5, k: tupl
 
         w_t = torch.tensor(weights, dtype=torch.float32).view(-1, 1, 1)
         result = torch.ones(n, n, dtype=torch.float32)
+        # Per pair only the cross term is filtered, with OpenCV's separable filter: ~3x faster on
+        # CPU than torch's depthwise convolutions (same valid-region values to ~1e-7). Its output
+        # is full size; the valid region is the part that never reads the border.
+        shapes = [tuple(level.shape[2:]) for level in pyramid]
+        hwc = [[_hwc(level[j]) for j in range(n)] for level in pyramid]  # numpy views for OpenCV
+        mus_t, mus2_t, cs_den_t, lum_den_t = ([[t[j].permute(1, 2, 0) for j in range(n)] for t in terms_]
+                                              for terms_ in (mus, mus2, cs_den, lum_den))
+        g = _gauss_1d(win_size, win_sigma).numpy().astype(np.float32)
+        kernels, valid = [], []
+        for hh, ww in shapes:
+            ky = 2.0 * g if hh >= win_size else np.array([2.0], np.float32)  # 2 E[xy]: doubling is exact
+            kx = g if ww >= win_size else np.array([1.0], np.float32)
+            kernels.append((kx, ky))
+            valid.append((slice(win_size // 2, hh - win_size // 2) if hh >= win_size else slice(None),
+                          slice(win_size // 2, ww - win_size // 2) if ww >= win_size else slice(None)))
 
         def rows(first_images: Sequence[int]) -> None:
-            # Per-level work buffers, reused by every batch of pairs: on CPU a fresh multi-MB tensor
-            # per element-wise step costs page faults that take longer than the arithmetic.
-            bufs = [(torch.empty_like(pyramid[i][:batch_size]), torch.empty_like(mus[i][:batch_size]),
-                     torch.empty_like(mus[i][:batch_size])) for i in range(levels)]
+            # Per-level work buffers, reused by every pair: on CPU a fresh multi-MB array per
+            # element-wise step costs page faults that take longer than the arithmetic.
+            prods = [np.empty((hh, ww, c), np.float32) for hh, ww in shapes]
+            filts = [np.empty((hh, ww, c), np.float32) for hh, ww in shapes]
+            cs_maps = [torch.from_numpy(f)[v] for f, v in zip(filts, valid)]
+            dens = [torch.empty_like(m) for m in cs_maps]
+            lums = [torch.empty_like(m) for m in cs_maps]
             terms = torch.empty(levels, batch_size, c)
             for a in first_images:
                 for start in range(a + 1, n, batch_size):
                     stop = min(n, start + batch_size)
+                    for k, b in enumerate(range(start, stop)):
+                        for i in range(levels):
+                            cv2.multiply(hwc[i][a], hwc[i][b], dst=prods[i])
+                            kx, ky = kernels[i]
+                            cv2.sepFilter2D(prods[i], -1, kx, ky, dst=filts[i], borderType=cv2.BORDER_REFLECT)
+                            # 2 sigma_xy + C2 = 2 E[xy] - 2 mu_x mu_y + C2
+                            cs_map = cs_maps[i].addcmul_(mus2_t[i][a], mus_t[i][b], value=-1).add_(c2)
+                            torch.add(cs_den_t[i][a], cs_den_t[i][b], out=dens[i])
+                            cs_map.div_(dens[i])
+                            if i == levels - 1:
+                                lum = lums[i]
+                                torch.mul(mus2_t[i][a], mus_t[i][b], out=lum)
+                                lum.add_(c1)
+                                torch.add(lum_den_t[i][a], lum_den_t[i][b], out=dens[i])
+                                cs_map.mul_(lum.div_(dens[i]))
+                            torch.mean(cs_map, (0, 1), out=terms[i, k])
                     bs = stop - start
-                    for i in range(levels):
-                        prod, den, lum = (buf[:bs] for buf in bufs[i])
-                        torch.mul(pyramid[i][a:a + 1], pyramid[i][start:stop], out=prod)
-                        # 2 sigma_xy + C2 = 2 E[xy] - 2 mu_x mu_y + C2 (the doubled filter gives 2 E[xy])
-                        cs_map = filt2(prod).addcmul_(mus2[i][a:a + 1], mus[i][start:stop], value=-1).add_(c2)
-                        torch.add(cs_den[i][a:a + 1], cs_den[i][start:stop], out=den)
-                        cs_map.div_(den)
-                        if i == levels - 1:
-                            torch.mul(mus2[i][a:a + 1], mus[i][start:stop], out=lum)
-                            lum.add_(c1)
-                            torch.add(lum_den[i][a:a + 1], lum_den[i][start:stop], out=den)
-                            cs_map.mul_(lum.div_(den))
-                        torch.mean(cs_map, (2, 3), out=terms[i, :bs])
                     values = torch.prod(torch.relu(terms[:, :bs]) ** w_t, dim=0).mean(1)
                     result[a, start:stop] = values
                     result[start:stop, a] = values
 
         workers = max(1, min(int(workers or torch.get_num_threads()), n - 1))
-        if workers == 1:
-            rows(range(n - 1))
-        else:
-            # One thread per share of the pairs, each running single-threaded kernels (ATen releases
-            # the GIL): on CPU this beats intra-op threading of these small depthwise filters.
-            from concurrent.futures import ThreadPoolExecutor
+        previous_cv, previous_torch = cv2.getNumThreads(), torch.get_num_threads()
+        cv2.setNumThreads(1)  # every worker thread runs single-threaded kernels
+        torch.set_num_threads(1)
+        try:
+            if workers == 1:
+                rows(range(n - 1))
+            else:
+                # One thread per share of the pairs (OpenCV and ATen release the GIL): on CPU this
+                # beats intra-op threading of these small filters.
+                from concurrent.futures import ThreadPoolExecutor
 
-            shares = [list(range(w_, n - 1, workers)) for w_ in range(workers)]  # interleaved: balanced
-            previous = torch.get_num_threads()
-            torch.set_num_threads(1)
-            try:
+                shares = [list(range(w_, n - 1, workers)) for w_ in range(workers)]  # interleaved: balanced
                 with ThreadPoolExecutor(max_workers=workers) as pool:
                     list(pool.map(rows, shares))
-            finally:
-                torch.set_num_threads(previous)
+        finally:
+            cv2.setNumThreads(previous_cv)
+            torch.set_num_threads(previous_torch)
     return result
