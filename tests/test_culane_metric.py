@@ -12,8 +12,8 @@ from scipy.optimize import linear_sum_assignment
 
 from hdlane.datasets.culane import format_lines, parse_lines_text, read_lines_file
 from hdlane.errors import InputError
-from hdlane.metrics.culane import (evaluate_culane, evaluate_culane_lists, match_frame,
-                                   official_assignment, rasterize_lane, spline_points)
+from hdlane.metrics.culane import (_pixels_many, _spans_many, evaluate_culane, evaluate_culane_lists, frames_iou,
+                                   match_frame, official_assignment, rasterize_lane, spline_points, spline_samples)
 
 ROWS = np.arange(590, 250, -10.0)
 
@@ -162,6 +162,96 @@ def test_crop_rasterization_equals_official_full_canvas_drawing():
         if r.mask is not None:
             mine[r.y0:r.y0 + r.mask.shape[0], r.x0:r.x0 + r.mask.shape[1]] = r.mask
         np.testing.assert_array_equal(mine, full)
+
+
+def official_drawing(lane):
+    """The official tool's pixels of one lane: one cv::line of width 30 per pair of samples."""
+    full = np.zeros((590, 1640), np.uint8)
+    if len(lane) < 2:
+        return full
+    pts = spline_points(np.asarray(lane, np.float32))
+    if not np.isfinite(pts).all():
+        return full
+    ipts = np.rint(pts).astype(int)
+    for a, b in zip(ipts[:-1], ipts[1:]):
+        cv2.line(full, (int(a[0]), int(a[1])), (int(b[0]), int(b[1])), 1, 30)
+    return full
+
+
+def assorted_lanes(rng, n):
+    """Road-like lanes from the bottom edge, lanes below and along the edges, near the top edge,
+    zigzags (rows not monotone), vertical lanes with 20-px rows, and lanes within one pixel."""
+    lanes = []
+    for i in range(n):
+        k = i % 7
+        m = int(rng.integers(3, 35))
+        if k == 0:
+            ys = np.arange(590, 590 - 10 * m, -10.0)
+            lane = np.stack([rng.uniform(100, 1500) + np.cumsum(rng.normal(0, 6, m)), ys], 1)
+        elif k == 1:
+            lane = np.stack([rng.uniform(-150, 1800) + np.cumsum(rng.normal(0, 40, m)),
+                             np.sort(rng.uniform(-40, 640, m))[::-1]], 1)
+        elif k == 2:
+            lane = np.stack([rng.uniform(20, 1620) + np.cumsum(rng.normal(0, 2, m)),
+                             rng.uniform(-5, 40) + np.cumsum(rng.uniform(0, 1.5, m))], 1)
+        elif k == 3:
+            lane = np.stack([rng.uniform(100, 1500) + np.cumsum(rng.normal(0, 8, m)), 300 + np.cumsum(rng.normal(0, 8, m))], 1)
+        elif k == 4:
+            ys = np.arange(640, 640 - 10 * m, -10.0)
+            lane = np.stack([rng.uniform(100, 1500) + np.cumsum(rng.normal(0, 3, m)), ys], 1)
+        elif k == 5:
+            ys = np.arange(580, 580 - 20 * m, -20.0)
+            lane = np.stack([np.full(m, rng.uniform(20, 1620)), ys], 1)
+        else:
+            lane = rng.uniform(30, 1600, 2) + rng.uniform(0, 0.4, (m, 2))
+        lanes.append(lane.astype(np.float32))
+    return lanes
+
+
+def test_row_runs_give_the_official_pixels_of_every_lane_they_take():
+    # The fast path: a lane's pixels as one run per row, from stencils of OpenCV's thick line
+    # away from the canvas edges and OpenCV strips along them. Every lane it takes must have
+    # exactly the official pixels; the others are drawn whole (checked above).
+    rng = np.random.default_rng(7)
+    lanes = assorted_lanes(rng, 140)
+    ipts, counts, drawable = _pixels_many(*spline_samples(lanes))
+    spans, ok = _spans_many(ipts, counts, 1640, 590, 30)
+    assert ok.sum() > 50  # the path is taken (edge, tiny and road-like lanes)
+    for k, i in enumerate(np.flatnonzero(drawable)):
+        if not ok[k]:
+            continue
+        mine = np.zeros((590, 1640), np.uint8)
+        for row in np.flatnonzero(spans[k, 0] <= spans[k, 1]):
+            mine[row, spans[k, 0, row]:spans[k, 1, row] + 1] = 1
+        np.testing.assert_array_equal(mine, official_drawing(lanes[i]), err_msg=f"lane {i}")
+
+
+def test_frame_ious_equal_official_pixel_counts():
+    rng = np.random.default_rng(8)
+    frames = []
+    for _ in range(24):
+        gt = assorted_lanes(rng, int(rng.integers(0, 5)))
+        pred = [lane + np.float32(rng.normal(0, 4)) for lane in gt] if rng.random() < 0.5 else \
+            assorted_lanes(rng, int(rng.integers(0, 5)))
+        frames.append((gt, pred))
+    for (gt, pred), sim in zip(frames, frames_iou(frames, 1640, 590, 30)):
+        drawn_gt = [official_drawing(lane) for lane in gt]
+        drawn_pred = [official_drawing(lane) for lane in pred]
+        expected = np.zeros((len(gt), len(pred)))
+        for i, a in enumerate(drawn_gt):
+            for j, b in enumerate(drawn_pred):
+                inter = int((a & b).sum())
+                union = int(a.sum()) + int(b.sum()) - inter
+                expected[i, j] = inter / union if union else 0.0
+        np.testing.assert_array_equal(sim, expected)
+
+
+def test_a_lane_within_one_pixel_is_drawn_as_its_round_cap():
+    # All 50-per-piece samples round to one pixel: the official zero-length lines still draw the
+    # cap there (before, dropping the repeated points left nothing to draw, and IoU 0).
+    lane = np.array([[800.1, 300.2], [800.2, 300.3], [800.3, 300.1]], np.float32)
+    assert rasterize_lane(lane, 1640, 590, 30).area == int(official_drawing(lane).sum()) > 600
+    assert match_frame([lane], [lane]).matched_iou[0] == 1.0
 
 
 def test_opencv_draws_thick_lines_like_the_official_build():
