@@ -124,42 +124,66 @@ def objective(source: RowSource, chosen: list[int]) -> float:
     return float(sum(source.row(i)[idx].sum() for i in idx) / 2.0)
 
 
-def _greedy(source: RowSource, k: int) -> tuple[list[int], list[float]]:
+def _greedy(source: RowSource, k: int, keep_rows: bool = False) -> tuple[list[int], list[float], np.ndarray | None]:
+    """Greedy picks and their gains; with ``keep_rows`` also the picks' rows (K, n), in pick order,
+    for the swap step (fetched once, not twice)."""
     n = source.n
     if k == 1:
-        return [source.farthest_pair()[0] if n > 1 else 0], [0.0]
+        return [source.farthest_pair()[0] if n > 1 else 0], [0.0], None
     a, b = source.farthest_pair()
-    chosen, gains = [a, b], [0.0, float(source.row(a)[b])]
-    sums = source.row(a) + source.row(b)
-    taken = np.zeros(n, bool)
-    taken[[a, b]] = True
+    row_a, row_b = source.row(a), source.row(b)
+    rows = np.empty((k, n), np.float64) if keep_rows else None
+    if rows is not None:
+        rows[0], rows[1] = row_a, row_b
+    chosen, gains = [a, b], [0.0, float(row_a[b])]
+    sums = row_a + row_b
+    masked = sums.copy()  # sums with the chosen set at -inf
+    masked[[a, b]] = -np.inf
     while len(chosen) < k:
-        scores = np.where(taken, -np.inf, sums)
-        v = int(np.argmax(scores))
+        v = int(np.argmax(masked))
         chosen.append(v)
         gains.append(float(sums[v]))
-        taken[v] = True
-        sums = sums + source.row(v)
-    return chosen, gains
+        row = source.row(v)
+        if rows is not None:
+            rows[len(chosen) - 1] = row
+        sums += row
+        masked += row
+        masked[v] = -np.inf
+    return chosen, gains, rows
 
 
-def _swap(source: RowSource, chosen: list[int], max_passes: int, tol: float = 1e-9) -> list[int]:
+SWAP_CHUNK = 64  # rows of the K x N swap gains computed at a time (stays in the CPU cache)
+
+
+def _swap(source: RowSource, chosen: list[int], max_passes: int, tol: float = 1e-9,
+          rows: np.ndarray | None = None) -> list[int]:
     n = source.n
     chosen = list(chosen)
-    rows = np.stack([source.row(q) for q in chosen])  # (K, n)
+    if rows is None:
+        rows = np.stack([source.row(q) for q in chosen])  # (K, n)
     sums = rows.sum(axis=0)  # S(x) = sum over the set of d(x, q)
+    buf = np.empty((min(SWAP_CHUNK, len(chosen)), n))
     for _ in range(max_passes):
-        in_set = np.zeros(n, bool)
-        in_set[chosen] = True
+        masked = sums.copy()
+        masked[chosen] = -np.inf  # v must come from outside the set
         s_u = sums[chosen]  # includes d(u, u) = 0
-        # Swapping u out and v in changes the objective by S(v) - d(u, v) - S(u).
-        delta = sums[None, :] - rows - s_u[:, None]
-        delta[:, in_set] = -np.inf
-        u_pos, v = np.unravel_index(int(np.argmax(delta)), delta.shape)
-        if delta[u_pos, v] <= tol:
+        # Swapping u out and v in changes the objective by S(v) - d(u, v) - S(u); the best swap is
+        # the first maximum in (u, v) order, found chunk by chunk of u.
+        best, u_pos, v = -np.inf, -1, -1
+        for c0 in range(0, len(chosen), SWAP_CHUNK):
+            c1 = min(c0 + SWAP_CHUNK, len(chosen))
+            part = buf[:c1 - c0]
+            np.subtract(masked, rows[c0:c1], out=part)
+            part -= s_u[c0:c1, None]
+            flat = int(np.argmax(part))
+            value = part.flat[flat]
+            if value > best:
+                best, u_pos, v = value, c0 + flat // n, flat % n
+        if best <= tol:
             break
         new_row = source.row(int(v))
-        sums = sums - rows[u_pos] + new_row
+        sums -= rows[u_pos]  # (S - old) + new, in this order: the same sums as before
+        sums += new_row
         rows[u_pos] = new_row
         chosen[u_pos] = int(v)
     return chosen
@@ -182,9 +206,10 @@ def select_diverse(matrix: Any, k: int, kind: str = "distance", method: str = "g
     if method == "random":
         chosen = np.random.default_rng(seed).choice(source.n, size=k, replace=False).tolist()
     elif method in ("greedy", "greedy_swap"):
-        chosen, _ = _greedy(source, k)
-        if method == "greedy_swap" and k > 1:
-            chosen = _swap(source, chosen, max_swap_passes)
+        swap = method == "greedy_swap" and k > 1
+        chosen, _, rows = _greedy(source, k, keep_rows=swap)
+        if swap:
+            chosen = _swap(source, chosen, max_swap_passes, rows=rows)
     elif method == "kcenter":
         a, b = source.farthest_pair() if source.n > 1 else (0, 0)
         chosen = [a]
