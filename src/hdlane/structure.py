@@ -212,11 +212,12 @@ class SceneDistance:
         self.counts = valid.sum(axis=1).astype(np.int64)
         # Centring leaves distances unchanged and keeps the float32 cancellation error small.
         mean = coefficients[valid].mean(axis=0) if valid.any() else np.zeros(coefficients.shape[-1])
-        lanes = [c[v] - mean for c, v in zip(coefficients, valid)]
-        self._rows = []  # per scene: (m, M + 2) [a, |a|^2, 1] of its valid lanes in slot order
-        for lane in lanes:
-            self._rows.append(np.concatenate([lane, (lane ** 2).sum(1, keepdims=True), np.ones((len(lane), 1))],
-                                             1).astype(np.float32))
+        # Every valid lane, scene after scene in slot order (one array, not one per scene).
+        lanes = coefficients[valid] - mean
+        rows = np.concatenate([lanes, (lanes ** 2).sum(1, keepdims=True), np.ones((len(lanes), 1))], 1)
+        # per scene: (m, M + 2) [a, |a|^2, 1] of its valid lanes in slot order (views of one array)
+        self._rows = np.split(rows.astype(np.float32), np.cumsum(self.counts)[:-1])
+        first_lane = np.concatenate([[0], np.cumsum(self.counts)[:-1]])
         self.groups = []  # (lane count g, original indices, (M + 2, g * n_g) [-2b; 1; |b|^2] lane-major)
         for g in range(0, MAX_LANES + 1):
             idx = np.flatnonzero(self.counts == g)
@@ -224,7 +225,7 @@ class SceneDistance:
                 continue
             cols = np.zeros((coefficients.shape[-1] + 2, g * len(idx)), np.float32)
             for l in range(g):
-                b = np.stack([lanes[j][l] for j in idx])
+                b = lanes[first_lane[idx] + l]  # lane l of each scene of the group
                 cols[:, l * len(idx):(l + 1) * len(idx)] = np.concatenate(
                     [-2 * b, np.ones((len(idx), 1)), (b ** 2).sum(1, keepdims=True)], 1).T
             self.groups.append((g, idx, cols))
