@@ -212,9 +212,11 @@ def pairwise_ms_ssim(images, win_size: int = 11, win_sigma: float = 1.5, k: tupl
                         for i in range(levels):
                             cv2.multiply(hwc[i][a], hwc[i][b], dst=prods[i])
                             kx, ky = kernels[i]
-                            cv2.sepFilter2D(prods[i], -1, kx, ky, dst=filts[i], borderType=cv2.BORDER_REFLECT)
-                            # 2 sigma_xy + C2 = 2 E[xy] - 2 mu_x mu_y + C2
-                            cs_map = cs_maps[i].addcmul_(mus2_t[i][a], mus_t[i][b], value=-1).add_(c2)
+                            # 2 E[xy] + C2 (the filter adds C2: one pass fewer) ...
+                            cv2.sepFilter2D(prods[i], -1, kx, ky, dst=filts[i], delta=c2,
+                                            borderType=cv2.BORDER_REFLECT)
+                            # ... - 2 mu_x mu_y = 2 sigma_xy + C2
+                            cs_map = cs_maps[i].addcmul_(mus2_t[i][a], mus_t[i][b], value=-1)
                             torch.add(cs_den_t[i][a], cs_den_t[i][b], out=dens[i])
                             cs_map.div_(dens[i])
                             if i == levels - 1:
