@@ -169,11 +169,11 @@ def official_drawing(lane):
     full = np.zeros((590, 1640), np.uint8)
     if len(lane) < 2:
         return full
-    pts = spline_points(np.asarray(lane, np.float32))
-    if not np.isfinite(pts).all():
-        return full
-    ipts = np.rint(pts).astype(int)
-    for a, b in zip(ipts[:-1], ipts[1:]):
+    with np.errstate(all="ignore"):
+        pts = spline_points(np.asarray(lane, np.float32)).astype(np.float64)
+        # cvRound of a Point2f (SSE2): NaN, inf and out-of-range values become INT_MIN
+        ipts = np.where(np.isfinite(pts) & (np.abs(pts) < 2 ** 31 - 64), np.rint(np.nan_to_num(pts)), -2 ** 31)
+    for a, b in zip(ipts.astype(np.int64)[:-1], ipts.astype(np.int64)[1:]):
         cv2.line(full, (int(a[0]), int(a[1])), (int(b[0]), int(b[1])), 1, 30)
     return full
 
@@ -242,8 +242,8 @@ def test_frame_ious_equal_official_pixel_counts():
             for j, b in enumerate(drawn_pred):
                 inter = int((a & b).sum())
                 union = int(a.sum()) + int(b.sum()) - inter
-                expected[i, j] = inter / union if union else 0.0
-        np.testing.assert_array_equal(sim, expected)
+                expected[i, j] = inter / union if union else np.nan  # 0 / 0, as in the official C++
+        np.testing.assert_array_equal(sim, expected)  # NaN where both are NaN
 
 
 def test_a_lane_within_one_pixel_is_drawn_as_its_round_cap():
@@ -252,6 +252,51 @@ def test_a_lane_within_one_pixel_is_drawn_as_its_round_cap():
     lane = np.array([[800.1, 300.2], [800.2, 300.3], [800.3, 300.1]], np.float32)
     assert rasterize_lane(lane, 1640, 590, 30).area == int(official_drawing(lane).sum()) > 600
     assert match_frame([lane], [lane]).matched_iou[0] == 1.0
+
+
+def test_a_repeated_point_is_drawn_as_the_official_tool_draws_it(tmp_path):
+    # A repeated point makes the spline divide by zero: its samples are NaN, which the official
+    # Point2f -> Point conversion turns into (INT_MIN, INT_MIN), so the lane is drawn as thick lines
+    # from its last point towards the far upper left. Counts of this frame from the official
+    # evaluator (built from its sources): TP 4, FP 0, FN 0 at IoU 0.3. (hdlane drew nothing for such
+    # a lane before, giving 3 / 1 / 1; older code stopped with ZeroDivisionError.)
+    gt = ("1271.2 91.3 179 632\n"
+          "26.10 170.42 154.74 171.2 383.13 172.99 416 174.550 446.360 175 530.2 174.775 565.8 174.5 577.7 "
+          "174.198 613.134 175.35 627.2 172.6 742.4 173 752.482 170.8 782.9 170.845 827 172.170 948 171 1017.400 "
+          "169.0 1052.3 170 1140.0 171.8 1146.7 172.278 1202.808 173.5 1236.6 173 1321.913 173.9 1545.973 175.604 "
+          "1561.863 176.2\n"
+          "149.352 600.000 149.4 580.00 149.352 560.000 149.4 540.00 149 520 149.4 500 149.35 480.0 149.4 460.000 "
+          "149.352 440.000 149.35 420.0 149.35 400.0 149 380.000 149 360.00\n"
+          "722.8 281 722.8 281 722.902 281 723 281.107 722.62 280.32 723.00 280.8 723 280.20 723.516 281\n")
+    pred = ("1271.6 91 179.274 631.5\n"
+            "25.4 170 154 170.439 382.38 172 415.70 174 446 174.45 529.41 174.04 565.066 173.734 577 173.47 612.39 "
+            "174.62 626.457 172 741.7 172.11 751.735 170.1 782.155 170.1 827 171 946.9 170.528 1017 168.2 1051.547 "
+            "170 1139.22 171.048 1146 171.5 1202.1 172.802 1235.9 172 1321.165 173.2 1545.225 175 1561.116 175.5\n"
+            "149 540.0 149.4 360.0 149.4 520 149.4 440.0 149.352 380.000 149.4 420.0 149.352 560 149.35 580.00 "
+            "149.4 400.0 149 500 149.352 600.00 149.4 460.000 149 480.00\n"
+            "728.7 278 729 278.316 728.8 278 729.096 278 728.5 277.34 728.9 278 729.3 277 729.44 278.0\n")
+    write_frame(tmp_path / "gt", "d/f.lines.txt", gt)
+    write_frame(tmp_path / "pred", "d/f.lines.txt", pred)
+    (tmp_path / "list.txt").write_text("/d/f.jpg\n")
+    r = evaluate_culane(tmp_path / "list.txt", tmp_path / "gt", tmp_path / "pred", iou=0.3, workers=1)
+    assert (r["tp"], r["fp"], r["fn"]) == (4, 0, 0)
+
+
+@pytest.mark.parametrize("first_gt, first_pred, counts", [
+    # Both first lanes lie right of the canvas: no pixel, IoU 0 / 0 = NaN in the official tool,
+    # which its assignment passes over, pairing the second GT lane with the empty prediction.
+    ("1742.52 448.99 1798.2 441.753 1793 383 1861.8 -13 1870 -12.893",
+     "1739.816 448.108 1795.508 440.9 1790.7 382 1859.068 -13.56 1867 -13.78", (0, 2, 2)),
+    # One-point lanes are never compared (IoU 0), so the second pair matches.
+    ("500 300", "600 300", (1, 1, 1)),
+])
+def test_lanes_without_pixels_take_part_in_the_assignment_as_officially(tmp_path, first_gt, first_pred, counts):
+    # Counts from the official evaluator (built from its sources) on these two frames.
+    write_frame(tmp_path / "gt", "d/f.lines.txt", first_gt + "\n242.884 29 241.8 30.368 242.8 32.2 238 34.03 236.5 34\n")
+    write_frame(tmp_path / "pred", "d/f.lines.txt", first_pred + "\n236.46 34 238.04 34.032 242.8 32.2 242 30 242.88 28.64\n")
+    (tmp_path / "list.txt").write_text("/d/f.jpg\n")
+    r = evaluate_culane(tmp_path / "list.txt", tmp_path / "gt", tmp_path / "pred", iou=0.5, workers=1)
+    assert (r["tp"], r["fp"], r["fn"]) == counts
 
 
 def test_opencv_draws_thick_lines_like_the_official_build():

@@ -155,16 +155,28 @@ class LaneRaster:
     area: int = 0
 
 
+INT_MIN = -(2 ** 31)
+
+
+def cv_round(values: np.ndarray) -> np.ndarray:
+    """OpenCV's cvRound of float32 values as the official tool's Point2f -> Point conversion does
+    it (SSE2 cvtss2si): nearest, ties to even; NaN, infinities and values outside int32 become
+    INT_MIN. The official tool then draws lines to those far-away points (a lane whose spline
+    divides by zero on a repeated point is drawn as thick lines towards (INT_MIN, INT_MIN)), and so
+    does hdlane."""
+    values = np.asarray(values, np.float32)
+    with np.errstate(invalid="ignore"):
+        rounded = np.rint(values.astype(np.float64))
+        ok = np.isfinite(rounded) & (rounded >= INT_MIN) & (rounded <= 2 ** 31 - 1)
+    return np.where(ok, np.nan_to_num(rounded), INT_MIN).astype(np.int64)
+
+
 def _lane_pixels(lane: np.ndarray, pts: np.ndarray | None) -> np.ndarray | None:
     """The integer points the official tool joins with thick lines (None: nothing is drawn)."""
     if len(lane) < 2:
         return None
     pts = spline_points(lane) if pts is None else pts
-    with np.errstate(invalid="ignore"):
-        finite = np.isfinite(pts).all()
-    if not finite:  # e.g. repeated points make the official spline divide by zero
-        return None
-    ipts = np.rint(pts).astype(np.int64)  # cvRound: nearest, ties to even
+    ipts = cv_round(pts)
     # 50 samples per piece land on the same pixel ~60 % of the time. A zero-length segment of a
     # thick polyline only repeats the round cap already drawn at that pixel, so dropping repeated
     # consecutive points leaves every pixel as it was (checked on the adversarial fixtures and on
@@ -207,13 +219,16 @@ def _rasterize_points(ipts: np.ndarray, width: int, height: int, lane_width: int
 
 
 def _rasterize_full(ipts: np.ndarray, width: int, height: int, lane_width: int) -> LaneRaster:
+    # Points far outside (up to int32, as the official tool passes them) on the whole canvas.
     canvas = np.zeros((height, width), dtype=np.uint8)
-    clipped = np.clip(ipts, -(2 ** 20), 2 ** 20).astype(np.int32).reshape(-1, 1, 2)
-    cv2.polylines(canvas, [clipped], False, 1, thickness=lane_width, lineType=cv2.LINE_8)
+    cv2.polylines(canvas, [ipts.astype(np.int32).reshape(-1, 1, 2)], False, 1, thickness=lane_width,
+                  lineType=cv2.LINE_8)
     return LaneRaster(0, 0, canvas, cv2.countNonZero(canvas))
 
 
 def lane_iou(a: LaneRaster, b: LaneRaster) -> float:
+    if a.mask is None and b.mask is None:
+        return float("nan")
     if a.mask is None or b.mask is None:
         return 0.0
     xa, ya = max(a.x0, b.x0), max(a.y0, b.y0)
@@ -225,7 +240,7 @@ def lane_iou(a: LaneRaster, b: LaneRaster) -> float:
         pb = b.mask[ya - b.y0:yb - b.y0, xa - b.x0:xb - b.x0]
         inter = cv2.countNonZero(cv2.bitwise_and(pa, pb))
     union = a.area + b.area - inter
-    return inter / union if union > 0 else 0.0
+    return inter / union if union > 0 else float("nan")  # 0 / 0 (both drawn off the canvas), as officially
 
 
 # --- Lanes as row spans -------------------------------------------------------------------------
@@ -543,7 +558,7 @@ def spans_iou(gt: np.ndarray, pred: np.ndarray) -> np.ndarray:
     ga = np.clip(gt[:, 1] - gt[:, 0] + 1, 0, None).sum(axis=1)
     pa = np.clip(pred[:, 1] - pred[:, 0] + 1, 0, None).sum(axis=1)
     union = ga[:, None] + pa[None, :] - inter
-    return np.where(union > 0, inter / np.maximum(union, 1), 0.0)
+    return np.where(union > 0, inter / np.maximum(union, 1), np.nan)  # 0 / 0, as the official tool
 
 
 def _pixels_many(samples: np.ndarray, sample_counts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -555,18 +570,8 @@ def _pixels_many(samples: np.ndarray, sample_counts: np.ndarray) -> tuple[np.nda
     pts = samples[keep_pt]
     if len(pts) == 0:
         return np.zeros((0, 2), np.int64), np.zeros(0, np.int64), drawable
-    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    with np.errstate(invalid="ignore"):
-        finite = np.logical_and.reduceat(np.isfinite(pts).all(axis=1), starts)
-    # Lanes with a non-finite sample draw nothing (e.g. repeated points make the spline divide by 0).
-    idx = np.flatnonzero(drawable)
-    drawable[idx[~finite]] = False
-    keep_pt = np.repeat(finite, counts)
-    pts, counts = pts[keep_pt], counts[finite]
     starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
-    if len(pts) == 0:
-        return np.zeros((0, 2), np.int64), counts, drawable
-    ipts = np.rint(pts).astype(np.int64)  # cvRound: nearest, ties to even
+    ipts = cv_round(pts)
     # Repeated consecutive points of lanes with > 2 points are dropped (see _lane_pixels).
     moved = np.ones(len(ipts), bool)
     moved[1:] = np.any(ipts[1:] != ipts[:-1], axis=1)
@@ -614,6 +619,11 @@ def frames_iou(frames: Sequence[tuple[Sequence[np.ndarray], Sequence[np.ndarray]
         else:  # a drawn lane with two runs in a row: count this frame on pixels
             full = [rasters[i] if i in rasters else _raster_of_spans(spans[i]) for i in range(at, at + ng + npred)]
             out.append(np.array([[lane_iou(a, b) for b in full[ng:]] for a in full[:ng]]).reshape(ng, npred))
+        # A lane of < 2 points is never compared (IoU 0); two drawable lanes without a pixel on
+        # the canvas give 0 / 0 = NaN, which the official assignment passes over.
+        if ng and npred:
+            out[-1][~drawable[at:at + ng], :] = 0.0
+            out[-1][:, ~drawable[at + ng:at + ng + npred]] = 0.0
         at += ng + npred
     return out
 
@@ -634,8 +644,17 @@ def official_assignment(similarity: np.ndarray) -> np.ndarray:
     left_match = [-1] * left_n
     right_match = [-1] * right_n
     right_w = [0.0] * right_n
-    left_w = [max(-1e5, float(mat[i].max())) if right_n else -1e5 for i in range(left_n)]
     w = mat.tolist()
+    # Each row's maximum as the C++ loop finds it: `if (lw < w) lw = w` from -1e5, so a NaN IoU
+    # (0 / 0: two lanes that draw no pixel) is passed over; NaN is never a tight edge, and min()
+    # keeps d over NaN, as std::min does.
+    left_w = []
+    for i in range(left_n):
+        best = -1e5
+        for value in w[i]:
+            if best < value:
+                best = value
+        left_w.append(best)
 
     def dfs(u: int, left_used: list[bool], right_used: list[bool]) -> bool:
         left_used[u] = True
@@ -679,7 +698,7 @@ def _finish(left_match: list[int], right_match: list[int], exchange: bool) -> np
 class FrameResult:
     n_gt: int
     n_pred: int
-    matched_iou: np.ndarray  # IoU of each assigned GT lane (unassigned: -1)
+    matched_iou: np.ndarray  # IoU of each assigned GT lane (unassigned: -1; NaN: both lanes draw no pixel)
 
 
 def match_frame(gt: Sequence[np.ndarray], pred: Sequence[np.ndarray], width: int = 1640, height: int = 590,
