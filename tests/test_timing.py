@@ -41,6 +41,30 @@ def test_latest_run_drops_jobs_of_an_earlier_run(run):
     assert sorted(j.rule for j in jobs) == ["a", "b", "c", "d"]
 
 
+def test_outputs_stamped_a_moment_apart_are_one_job(tmp_path):
+    # Seen in a default run: the generator's folder output was stamped 2 ms after its files,
+    # which made two generator jobs (and a third concurrent job on a 2-core timeline).
+    meta = tmp_path / ".snakemake" / "metadata"
+    meta.mkdir(parents=True)
+    for k, (out, end) in enumerate((("results/g/model.pt", 100.0), ("results/g/train.json", 100.0),
+                                    ("results/report/g_training", 100.002))):
+        (meta / base64.b64encode(out.encode()).decode()).write_text(json.dumps(
+            {"rule": "train_generator", "input": [], "log": ["results/logs/g.log"], "starttime": 10.0 + 1e-4 * k,
+             "endtime": end, "job_hash": 42, "incomplete": False}))
+    jobs = read_jobs(meta)
+    assert len(jobs) == 1 and len(jobs[0].outputs) == 3 and jobs[0].end == pytest.approx(100.002)
+
+
+def test_a_long_job_keeps_its_run_together_while_nothing_else_starts():
+    from hdlane.timing import Job
+
+    # Seen in a default run: a 12-minute training job alone at the end; the jobs that started
+    # after it had long finished when it ended, and the next jobs waited for it. All one run.
+    jobs = [Job("early", 0, 30), Job("train", 20, 740), Job("beside", 100, 110), Job("after", 741, 760),
+            Job("last", 760, 770), Job("previous run", -4000, -3900)]
+    assert sorted(j.rule for j in latest_run(jobs)) == ["after", "beside", "early", "last", "train"]
+
+
 def test_critical_path_follows_the_longest_dependent_chain(run):
     jobs = latest_run(read_jobs(run / ".snakemake" / "metadata"))
     length, chain = critical_path(jobs)

@@ -58,7 +58,7 @@ def read_jobs(metadata_dir: str | Path) -> list[Job]:
     metadata_dir = Path(metadata_dir)
     if not metadata_dir.is_dir():
         raise InputError(metadata_dir, "no Snakemake job records here (run the workflow first)")
-    jobs: dict[tuple, Job] = {}
+    jobs: dict[tuple, list[Job]] = {}
     for path in sorted(metadata_dir.iterdir()):
         try:
             record = json.loads(path.read_text())
@@ -67,31 +67,35 @@ def read_jobs(metadata_dir: str | Path) -> list[Job]:
             continue  # not a job record (Snakemake keeps other files here too)
         if not isinstance(record, dict) or record.get("incomplete") or record.get("starttime") is None:
             continue
-        # The outputs of one job share its hash and end time (each gets its own start, µs apart).
-        key = (record.get("rule"), record.get("job_hash"), record.get("endtime"))
-        job = jobs.get(key)
+        # The outputs of one job share its hash; their start and end times differ by micro- to
+        # milliseconds (a folder output is stamped after the files), so records of one rule and
+        # hash that start within a second are one job.
+        start, end = float(record["starttime"]), float(record["endtime"])
+        same = jobs.setdefault((record.get("rule"), record.get("job_hash")), [])
+        job = next((j for j in same if abs(j.start - start) < 1.0), None)
         if job is None:
             logs = record.get("log") or []
-            job = jobs[key] = Job(str(record.get("rule")), float(record["starttime"]), float(record["endtime"]),
-                                  inputs=list(record.get("input") or []), log=logs[0] if logs else None)
-        job.start = min(job.start, float(record["starttime"]))
+            job = Job(str(record.get("rule")), start, end, inputs=list(record.get("input") or []),
+                      log=logs[0] if logs else None)
+            same.append(job)
+        job.start = min(job.start, start)
+        job.end = max(job.end, end)
         job.outputs.append(output)
-    return sorted(jobs.values(), key=lambda j: (j.start, j.rule))
+    return sorted((j for same in jobs.values() for j in same), key=lambda j: (j.start, j.rule))
 
 
 def latest_run(jobs: list[Job], session_gap_s: float = 120.0) -> list[Job]:
-    """The jobs of the most recent run: walking back from the last job, until a gap."""
+    """The jobs of the most recent run: those after the last moment when no job had run for
+    ``session_gap_s`` (a long job keeps its run going while nothing else starts)."""
     if not jobs:
         return []
-    by_end = sorted(jobs, key=lambda j: j.start)
-    keep = [by_end[-1]]
-    earliest_start = by_end[-1].start
-    for job in reversed(by_end[:-1]):
-        if job.end < earliest_start - session_gap_s:
-            break
-        keep.append(job)
-        earliest_start = min(earliest_start, job.start)
-    return sorted(keep, key=lambda j: (j.start, j.rule))
+    ordered = sorted(jobs, key=lambda j: (j.start, j.rule))
+    first, busy_until = 0, ordered[0].end
+    for k, job in enumerate(ordered[1:], start=1):
+        if job.start > busy_until + session_gap_s:
+            first = k  # nothing ran for longer than the gap: an earlier run ended here
+        busy_until = max(busy_until, job.end)
+    return ordered[first:]
 
 
 def read_benchmark(path: str | Path) -> dict[str, float] | None:
@@ -167,8 +171,10 @@ def time_table(root: str | Path, threads_by_rule: dict[str, int], mem_mb_by_rule
                metadata_dir: str | Path | None = None, exclude_rules: tuple[str, ...] = ()) -> dict[str, Any]:
     """Write the per-rule time table (TSV and Markdown), the summary (JSON) and a timeline plot."""
     root = Path(root)
-    jobs = [j for j in latest_run(read_jobs(metadata_dir or root / ".snakemake" / "metadata"))
-            if j.rule not in exclude_rules]
+    # Excluded rules (the time table itself) are dropped first: a later time-table job alone must
+    # not count as the latest run.
+    jobs = latest_run([j for j in read_jobs(metadata_dir or root / ".snakemake" / "metadata")
+                       if j.rule not in exclude_rules])
     if not jobs:
         raise InputError(metadata_dir or root / ".snakemake" / "metadata", "no finished jobs recorded")
     for job in jobs:

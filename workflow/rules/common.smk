@@ -305,7 +305,8 @@ def rule_settings(key, default):
     out = {}
     for r in workflow.rules:
         value = r.resources.get(key)
-        out[r.name] = value if isinstance(value, int) else default
+        value = getattr(value, "value", value)  # Snakemake >= 9 wraps each resource in a Resource
+        out[r.name] = value if isinstance(value, int) and not isinstance(value, bool) else default
     return out
 
 
