@@ -17,7 +17,7 @@ rule training_set:
         "results/benchmarks/training_set/{run}.tsv"
     threads: 1
     resources:
-        mem_mb=1000,
+        mem_mb=500,  # peak 167 MB in the default run, x 1.5
     conda:
         "../../envs/hdlane.yaml"
     script:
@@ -44,7 +44,7 @@ rule train_detector:
         "results/benchmarks/train_detector/{run}.tsv"
     threads: config["detector"]["threads"]
     resources:
-        mem_mb=4000,
+        mem_mb=1250,  # peak 793 MB in the default run, x 1.5
         gpu=0,
     conda:
         "../../envs/hdlane.yaml"
@@ -71,7 +71,7 @@ rule predict:
         "results/benchmarks/predict/{run}_{target}.tsv"
     threads: config["detector"]["threads"]
     resources:
-        mem_mb=3000,
+        mem_mb=750,  # peak 428 MB in the default run, x 1.5
     conda:
         "../../envs/hdlane.yaml"
     script:

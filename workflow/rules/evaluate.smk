@@ -17,7 +17,7 @@ rule evaluate:
         "results/benchmarks/evaluate/{run}_{target}.tsv"
     threads: 1
     resources:
-        mem_mb=2000,
+        mem_mb=500,  # peak 89 MB in the default run, x 1.5
     conda:
         "../../envs/hdlane.yaml"
     script:
@@ -43,7 +43,7 @@ rule error_analysis:
         "results/benchmarks/error_analysis/{run}_{target}.tsv"
     threads: 1
     resources:
-        mem_mb=1500,
+        mem_mb=500,  # peak 139 MB in the default run, x 1.5
     conda:
         "../../envs/hdlane.yaml"
     script:

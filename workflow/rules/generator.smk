@@ -21,7 +21,7 @@ rule train_generator:
     priority: CRITICAL_PATH
     threads: config["generator"]["threads"]
     resources:
-        mem_mb=4000,
+        mem_mb=1250,  # peak 808 MB in the default run, x 1.5
         gpu=0,
     conda:
         "../../envs/hdlane.yaml"

@@ -20,7 +20,7 @@ rule masks_chunk:
     priority: CRITICAL_PATH
     threads: 1
     resources:
-        mem_mb=2000,
+        mem_mb=500,  # peak 226 MB in the default run, x 1.5
     conda:
         "../../envs/hdlane.yaml"
     script:
@@ -43,7 +43,7 @@ rule masks_merge:
     priority: CRITICAL_PATH
     threads: 1
     resources:
-        mem_mb=1000,
+        mem_mb=500,  # peak 186 MB in the default run, x 1.5
     conda:
         "../../envs/hdlane.yaml"
     script:

@@ -20,7 +20,7 @@ rule photos_plan:
     priority: CRITICAL_PATH
     threads: 1
     resources:
-        mem_mb=2000,
+        mem_mb=500,  # peak 230 MB in the default run, x 1.5
     conda:
         "../../envs/hdlane.yaml"
     script:
@@ -48,7 +48,7 @@ rule photos_chunk:
     priority: CRITICAL_PATH
     threads: 1
     resources:
-        mem_mb=3000,
+        mem_mb=750,  # peak 409 MB in the default run, x 1.5
     conda:
         "../../envs/hdlane.yaml"
     script:
@@ -75,7 +75,7 @@ rule source_photos:
     priority: CRITICAL_PATH
     threads: 1
     resources:
-        mem_mb=1000,
+        mem_mb=500,  # peak 191 MB in the default run, x 1.5
     conda:
         "../../envs/hdlane.yaml"
     script:
@@ -102,7 +102,7 @@ rule target_benchmark:
         "results/benchmarks/target_benchmark/{domain}.tsv"
     threads: 1
     resources:
-        mem_mb=2000,
+        mem_mb=500,  # peak 223 MB in the default run, x 1.5
     conda:
         "../../envs/hdlane.yaml"
     script:

@@ -23,7 +23,7 @@ rule lane_statistics:
         "results/benchmarks/lane_statistics/{domain}.tsv"
     threads: 1
     resources:
-        mem_mb=1000,
+        mem_mb=500,  # peak 180 MB in the default run, x 1.5
     conda:
         "../../envs/hdlane.yaml"
     script:
@@ -92,7 +92,7 @@ rule contact_sheets:
         "results/benchmarks/contact_sheets/contact_sheets.tsv"
     threads: 1
     resources:
-        mem_mb=2000,
+        mem_mb=500,  # peak 211 MB in the default run, x 1.5
     conda:
         "../../envs/hdlane.yaml"
     script:
@@ -125,7 +125,7 @@ rule domain_gap:
         "results/benchmarks/domain_gap/domain_gap.tsv"
     threads: 1
     resources:
-        mem_mb=3000,
+        mem_mb=500,  # peak 260 MB in the default run, x 1.5
     conda:
         "../../envs/hdlane.yaml"
     script:

@@ -19,7 +19,7 @@ rule eigenlanes:
     priority: CRITICAL_PATH
     threads: 1
     resources:
-        mem_mb=1000,
+        mem_mb=500,  # peak 152 MB in the default run, x 1.5
     conda:
         "../../envs/hdlane.yaml"
     script:
@@ -45,7 +45,7 @@ rule scene_distance_block:
     priority: CRITICAL_PATH
     threads: 1
     resources:
-        mem_mb=4000,
+        mem_mb=500,  # peak 146 MB in the default run, x 1.5
     conda:
         "../../envs/hdlane.yaml"
     script:
@@ -73,7 +73,7 @@ rule select_scenes:
     priority: CRITICAL_PATH
     threads: config["structure"]["workers"] if config["structure"]["distances"] == "on_demand" else 1
     resources:
-        mem_mb=4000,
+        mem_mb=500,  # peak 130 MB in the default run, x 1.5
     conda:
         "../../envs/hdlane.yaml"
     script:
@@ -114,7 +114,7 @@ rule structure_report:
         "results/benchmarks/structure_report/{domain}.tsv"
     threads: 1
     resources:
-        mem_mb=4000,
+        mem_mb=500,  # peak 203 MB in the default run, x 1.5
     conda:
         "../../envs/hdlane.yaml"
     script:

@@ -23,7 +23,7 @@ rule select_random_scenes:
     priority: CRITICAL_PATH
     threads: 1
     resources:
-        mem_mb=1000,
+        mem_mb=500,  # peak 121 MB in the default run, x 1.5
     conda:
         "../../envs/hdlane.yaml"
     script:
@@ -74,7 +74,7 @@ rule synthesize:
     priority: CRITICAL_PATH
     threads: 1
     resources:
-        mem_mb=2000,
+        mem_mb=750,  # peak 451 MB in the default run, x 1.5
         gpu=0,
     conda:
         "../../envs/hdlane.yaml"
@@ -98,7 +98,7 @@ rule image_similarity:
     priority: CRITICAL_PATH
     threads: 1
     resources:
-        mem_mb=3000,
+        mem_mb=1000,  # peak 547 MB in the default run, x 1.5
     conda:
         "../../envs/hdlane.yaml"
     script:
@@ -179,7 +179,7 @@ rule surroundings_report:
         "results/benchmarks/surroundings_report/{domain}.tsv"
     threads: 1
     resources:
-        mem_mb=2000,
+        mem_mb=750,  # peak 422 MB in the default run, x 1.5
     conda:
         "../../envs/hdlane.yaml"
     script:

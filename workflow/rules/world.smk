@@ -20,7 +20,7 @@ rule world:
     priority: CRITICAL_PATH
     threads: 1
     resources:
-        mem_mb=2000,
+        mem_mb=500,  # peak 150 MB in the default run, x 1.5
     conda:
         "../../envs/hdlane.yaml"
     script:
