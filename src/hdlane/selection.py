@@ -63,8 +63,10 @@ class DenseMatrix:
             what = f"similarity ({i}, {j}) = {m[i, j]:g} is above 1" if kind == "similarity" else \
                 f"entry ({i}, {j}) is {m[i, j]:g}"
             raise InputError("matrix", f"{what}: distances must be >= 0")
-        # A one-sided matrix would make the picks depend on the order rows are read in.
-        asym = np.abs(m - m.T) > 1e-6 * np.maximum(1.0, np.abs(m))
+        # A one-sided matrix would make the picks depend on the order rows are read in. A table
+        # computed in float32 row by row (the scene distances) differs from its transpose by
+        # rounding only: up to ~1e-5 relative, ~2e-3 absolute where two lanes coincide.
+        asym = np.abs(m - m.T) > 1e-2 * np.maximum(1.0, np.abs(m))
         if asym.any():
             i, j = (int(v) for v in np.argwhere(asym)[0])
             raise InputError("matrix", f"is not symmetric: ({i}, {j}) = {m[i, j]:g} but ({j}, {i}) = {m[j, i]:g}")
