@@ -305,7 +305,10 @@ def rule_settings(key, default):
     out = {}
     for r in workflow.rules:
         value = r.resources.get(key)
-        value = getattr(value, "value", value)  # Snakemake >= 9 wraps each resource in a Resource
+        try:  # Snakemake >= 9 wraps each resource in a Resource; an expression has no value yet
+            value = getattr(value, "value", value)
+        except ValueError:  # e.g. "2000 * attempt" from a profile: only known inside a job
+            value = None
         out[r.name] = value if isinstance(value, int) and not isinstance(value, bool) else default
     return out
 
