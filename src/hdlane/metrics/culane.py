@@ -172,22 +172,12 @@ def cv_round(values: np.ndarray) -> np.ndarray:
 
 
 def _lane_pixels(lane: np.ndarray, pts: np.ndarray | None) -> np.ndarray | None:
-    """The integer points the official tool joins with thick lines (None: nothing is drawn)."""
+    """The integer points the official tool joins with thick lines (None: nothing is drawn);
+    ``_pixels_many`` for one lane."""
     if len(lane) < 2:
         return None
-    pts = spline_points(lane) if pts is None else pts
-    ipts = cv_round(pts)
-    # 50 samples per piece land on the same pixel ~60 % of the time. A zero-length segment of a
-    # thick polyline only repeats the round cap already drawn at that pixel, so dropping repeated
-    # consecutive points leaves every pixel as it was (checked on the adversarial fixtures and on
-    # random lanes against the official counts) and draws ~2.5x fewer segments.
-    if len(ipts) > 2:
-        moved = np.empty(len(ipts), bool)
-        moved[0] = True
-        np.any(ipts[1:] != ipts[:-1], axis=1, out=moved[1:])
-        ipts = ipts[moved]
-        if len(ipts) == 1:  # all samples on one pixel: the official zero-length lines draw its cap
-            ipts = np.repeat(ipts, 2, axis=0)
+    pts = spline_points(lane) if pts is None else np.asarray(pts, np.float32)
+    ipts, _, _ = _pixels_many(pts, np.array([len(pts)]))
     return ipts
 
 
@@ -572,7 +562,11 @@ def _pixels_many(samples: np.ndarray, sample_counts: np.ndarray) -> tuple[np.nda
         return np.zeros((0, 2), np.int64), np.zeros(0, np.int64), drawable
     starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
     ipts = cv_round(pts)
-    # Repeated consecutive points of lanes with > 2 points are dropped (see _lane_pixels).
+    # 50 samples per piece land on the same pixel ~60 % of the time. A zero-length segment of a
+    # thick polyline only repeats the round cap already drawn at that pixel, so dropping repeated
+    # consecutive points of lanes with > 2 points leaves every pixel as it was (checked on the
+    # adversarial fixtures and on random lanes against the official counts) and draws ~2.5x fewer
+    # segments.
     moved = np.ones(len(ipts), bool)
     moved[1:] = np.any(ipts[1:] != ipts[:-1], axis=1)
     moved[starts] = True
