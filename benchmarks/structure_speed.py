@@ -1,7 +1,7 @@
 """Scene-distance table and diverse selection at the paper's scale.
 
     python benchmarks/structure_speed.py [--scenes 7184] [--k 1000] [--blocks 8]
-                                         [--large 100000 --large-k 7184 --workers 2]
+                                         [--repeats 5] [--large 100000 --large-k 7184 --workers 2]
 
 Builds lane coefficients for N masks of 1-4 lanes from a seeded synthetic distribution (M = 4),
 times the eq.-5 table (all N^2 pairs, block by block, as the workflow's jobs do) with its peak
@@ -48,6 +48,7 @@ def main() -> None:
     parser.add_argument("--k", type=int, default=1000)
     parser.add_argument("--blocks", type=int, default=8)
     parser.add_argument("--random-subsets", type=int, default=200)
+    parser.add_argument("--repeats", type=int, default=5, help="timed selections per method (median printed)")
     parser.add_argument("--large", type=int, default=0, help="also select from this many scenes on demand")
     parser.add_argument("--large-k", type=int, default=7184)
     parser.add_argument("--workers", type=int, default=2, help="threads of the on-demand streamed pass")
@@ -65,6 +66,11 @@ def main() -> None:
 
     tmp = Path(tempfile.mkdtemp(prefix="structure_bench_"))
     structure.load_scene_lanes = lambda a, b: (scenes, [])  # feed the synthetic scenes to the block writer
+    # pyarrow imports pandas at its first array: once per process, and in the workflow's job already
+    # paid by reading the eigenlanes table, so it is not part of the table's cost.
+    import pyarrow as pa
+
+    pa.array([0])
     start = time.perf_counter()
     paths = [tmp / f"block{b}.parquet" for b in range(args.blocks)]
     for b, path in enumerate(paths):
@@ -81,11 +87,14 @@ def main() -> None:
           f"(~{14 * lane_pairs / 1e9 / 20:.2f} s at 20 GFLOP/s on one core) | | |")
     results = {}
     for method in ("greedy", "greedy_swap", "kcenter"):
-        start = time.perf_counter()
-        chosen = select_diverse(BlockedMatrix(paths), args.k, method=method)
-        results[method] = (time.perf_counter() - start, objective(matrix, chosen))
-        print(f"| select K = {args.k}, {method} (from the blocks on disk, opening included) | "
-              f"{results[method][0]:.2f} | |")
+        times = []
+        for _ in range(args.repeats):
+            start = time.perf_counter()
+            chosen = select_diverse(BlockedMatrix(paths), args.k, method=method)
+            times.append(time.perf_counter() - start)
+        results[method] = (float(np.median(times)), objective(matrix, chosen))
+        print(f"| select K = {args.k}, {method} (from the blocks on disk, opening included; median of "
+              f"{args.repeats}, {min(times):.2f}-{max(times):.2f}) | {results[method][0]:.2f} | |")
     dense = np.stack([matrix.row(i) for i in range(n)])
     for method in ("greedy", "greedy_swap"):
         start = time.perf_counter()

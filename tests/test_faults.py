@@ -178,6 +178,14 @@ def test_select_diverse_refuses_nan_asymmetric_and_empty_matrices():
         with pytest.raises(InputError, match="row 2 has a non-finite entry at column 3"):
             select_diverse(Stored(m), 6, method=method)
 
+    class Huge(DenseMatrix):  # finite rows whose sum overflows: the quick sum check must not refuse them
+        def row(self, i):
+            return self.m[i] * (1.7e308 / self.m.max())  # entries finite, row sums overflow
+
+    from hdlane.selection import _CheckedRows
+
+    assert np.isfinite(_CheckedRows(Huge(m)).row(1)).all()
+
 
 def test_candidates_of_mixed_sizes_name_the_image_and_scene(tmp_path):
     from hdlane.io import write_png, write_table

@@ -253,6 +253,25 @@ def test_on_demand_rows_equal_the_stored_table(tmp_path, monkeypatch):
     np.testing.assert_allclose(on_demand.row_sums(workers=2), stored.row_sums(), rtol=1e-12)
 
 
+def test_rows_do_not_depend_on_batch_or_chunk_size(monkeypatch):
+    """Rows are computed in batches of scenes against chunks of columns; a stored block, a single
+    greedy row and a streamed pass use different batches, so the values must not depend on them."""
+    from hdlane.structure import SceneDistance
+
+    scenes = _random_scenes(700, seed=7)
+    kappa = auto_kappa(scenes)
+    reference = SceneDistance(scenes, kappa).rows(slice(0, 700))
+    one_by_one = np.stack([SceneDistance(scenes, kappa).row32(i) for i in range(0, 700, 37)])
+    assert np.array_equal(one_by_one, reference[::37])
+    for lanes, values in ((1, 64), (4, 1000), (7, 5000), (64, 1 << 22)):
+        monkeypatch.setattr(SceneDistance, "BATCH_LANE_ROWS", lanes)
+        monkeypatch.setattr(SceneDistance, "CHUNK_VALUES", values)
+        source = SceneDistance(scenes, kappa)
+        assert np.array_equal(source.rows(slice(0, 700)), reference), (lanes, values)
+        shuffled = np.random.default_rng(lanes).permutation(700)[:90]
+        assert np.array_equal(source.rows_of(shuffled), reference[shuffled]), (lanes, values)
+
+
 def test_on_demand_selection_equals_the_stored_table_selection_at_3000(tmp_path, monkeypatch):
     """The path for 100,000 frames (no table) picks exactly what the stored-table path picks."""
     from hdlane.structure import SceneDistance

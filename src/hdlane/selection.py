@@ -29,6 +29,10 @@ METHODS = ("greedy", "greedy_swap", "literal", "kcenter", "random")
 
 
 class RowSource(Protocol):
+    """Rows of an n x n distance matrix, read one at a time (float64 arrays of length n). A source
+    may also set ``row_dtype = np.float32`` when its values are float32 numbers: the swap step then
+    keeps the chosen rows in half the memory, with the same values."""
+
     n: int
 
     def row(self, i: int) -> np.ndarray: ...
@@ -92,13 +96,19 @@ class _CheckedRows:
 
     def __init__(self, source: RowSource):
         self.inner, self.n = source, int(source.n)
+        self.row_dtype = getattr(source, "row_dtype", np.float64)  # the precision its values have
         if self.n < 1:
             raise InputError("matrix", "has no rows: nothing to select from")
 
     def _checked(self, values: np.ndarray, what: str) -> np.ndarray:
         if values.shape != (self.n,):
             raise InputError("matrix", f"{what} has shape {values.shape}, expected ({self.n},)")
-        if not np.isfinite(values).all():
+        # The sum is finite when every entry is (for rows from float32 tables it cannot overflow),
+        # and one reduction costs a third of an elementwise isfinite; only a non-finite sum (a bad
+        # entry, or an overflow of huge values) is looked at element by element.
+        with np.errstate(over="ignore", invalid="ignore"):
+            total = values.sum()
+        if not np.isfinite(total) and not np.isfinite(values).all():
             j = int(np.flatnonzero(~np.isfinite(values))[0])
             raise InputError("matrix", f"{what} has a non-finite entry at column {j} ({values[j]})")
         return values
@@ -134,7 +144,8 @@ def _greedy(source: RowSource, k: int, keep_rows: bool = False) -> tuple[list[in
         return [source.farthest_pair()[0] if n > 1 else 0], [0.0], None
     a, b = source.farthest_pair()
     row_a, row_b = source.row(a), source.row(b)
-    rows = np.empty((k, n), np.float64) if keep_rows else None
+    # Rows of a float32 table are kept as float32 (exact: they are float32 values), half the memory
+    rows = np.empty((k, n), getattr(source, "row_dtype", np.float64)) if keep_rows else None
     if rows is not None:
         rows[0], rows[1] = row_a, row_b
     chosen, gains = [a, b], [0.0, float(row_a[b])]

@@ -192,14 +192,26 @@ class SceneDistance:
     """Eq. 5 computed on demand: single rows, row ranges, the farthest pair and row sums, without
     ever holding the N x N table (a RowSource for :func:`hdlane.selection.select_diverse`).
 
-    Scenes are grouped by lane count and a group's lanes are laid out lane by lane, so one row
-    against one group is a single small matrix product (squared lane distances from
-    [a, |a|^2, 1] . [-2b, 1, |b|^2], on coefficients centred on the mean lane so the float32
+    Scenes are grouped by lane count and a group's lanes are laid out lane by lane, so a batch of
+    rows with m lanes against a group with g lanes is one matrix product (squared lane distances
+    from [a, |a|^2, 1] . [-2b, 1, |b|^2], on coefficients centred on the mean lane so the float32
     cancellation error stays ~1e-5 of a typical distance) followed by two minimum reductions, with
-    no padding or masking. A row is always computed by the same calls, whichever path asks for it
-    (a stored block, one row for a greedy pick, a streamed pass), so all paths agree bit for bit.
+    no padding or masking. Rows are computed in batches of scenes with the same lane count (one
+    product per batch and group instead of one per row: the per-call overhead was most of a
+    row's cost); a single row is a batch of one. Every output element goes through the same
+    arithmetic whatever the batch (each product entry is one 6-term dot product, checked equal
+    across batch sizes in the tests; minima, square roots and the lane sums are elementwise), so a
+    stored block, one row for a greedy pick and a streamed pass agree bit for bit.
     Cost: ~10 lane pairs per scene pair on average (lane counts 1-4), memory O(N) per row.
     """
+
+    # A batch is at most BATCH_LANE_ROWS lanes of i against a chunk of at most CHUNK_VALUES / (that x g)
+    # scenes j: its squared distances (<= 768 KB) are made, reduced and summed while in the 1-2 MB
+    # L2 cache. Measured (N = 7,184, one core): 2.2 s for the table at these sizes, 3.6 s with
+    # chunks a quarter as large (call overhead), 2.9 s with one scene per batch and no chunks.
+    BATCH_LANE_ROWS = 32
+    row_dtype = np.float32  # rows are float32 values (returned as float64 by :meth:`row`)
+    CHUNK_VALUES = 192 * 1024
 
     def __init__(self, scenes: SceneLanes, kappa: float, workers: int = 1):
         self.workers = workers  # threads of the streamed passes (farthest pair, row sums)
@@ -214,62 +226,93 @@ class SceneDistance:
         mean = coefficients[valid].mean(axis=0) if valid.any() else np.zeros(coefficients.shape[-1])
         # Every valid lane, scene after scene in slot order (one array, not one per scene).
         lanes = coefficients[valid] - mean
-        rows = np.concatenate([lanes, (lanes ** 2).sum(1, keepdims=True), np.ones((len(lanes), 1))], 1)
-        # per scene: (m, M + 2) [a, |a|^2, 1] of its valid lanes in slot order (views of one array)
-        self._rows = np.split(rows.astype(np.float32), np.cumsum(self.counts)[:-1])
-        first_lane = np.concatenate([[0], np.cumsum(self.counts)[:-1]])
-        self.groups = []  # (lane count g, original indices, (M + 2, g * n_g) [-2b; 1; |b|^2] lane-major)
+        # per lane: [a, |a|^2, 1]; scene i's lanes are rows first_lane[i] : first_lane[i] + counts[i]
+        self._lane_rows = np.concatenate(
+            [lanes, (lanes ** 2).sum(1, keepdims=True), np.ones((len(lanes), 1))], 1).astype(np.float32)
+        self._first_lane = np.concatenate([[0], np.cumsum(self.counts)[:-1]]).astype(np.int64)
+        self.groups = []  # (lane count g, original indices, column chunks (start, stop, (M + 2, g * size)))
         for g in range(0, MAX_LANES + 1):
             idx = np.flatnonzero(self.counts == g)
             if len(idx) == 0:
                 continue
-            cols = np.zeros((coefficients.shape[-1] + 2, g * len(idx)), np.float32)
-            for l in range(g):
-                b = lanes[first_lane[idx] + l]  # lane l of each scene of the group
-                cols[:, l * len(idx):(l + 1) * len(idx)] = np.concatenate(
-                    [-2 * b, np.ones((len(idx), 1)), (b ** 2).sum(1, keepdims=True)], 1).T
-            self.groups.append((g, idx, cols))
+            # columns [-2b; 1; |b|^2] of the group's lanes, lane-major within chunks of scenes
+            step = max(1, self.CHUNK_VALUES // (self.BATCH_LANE_ROWS * max(g, 1)))
+            chunks = []
+            for c0 in range(0, len(idx), step):
+                part = idx[c0:c0 + step]
+                cols = np.zeros((coefficients.shape[-1] + 2, g * len(part)), np.float32)
+                for l in range(g):
+                    b = lanes[self._first_lane[part] + l]  # lane l of each scene of the chunk
+                    cols[:, l * len(part):(l + 1) * len(part)] = np.concatenate(
+                        [-2 * b, np.ones((len(part), 1)), (b ** 2).sum(1, keepdims=True)], 1).T
+                chunks.append((c0, c0 + len(part), cols))
+            self.groups.append((g, idx, chunks))
+        # column k of the group-ordered layout is scene grouped_scenes[k]; this maps back
+        self._column_order = np.argsort(np.concatenate([group[1] for group in self.groups]))
 
-    def _against_group(self, i: int, group) -> np.ndarray:
-        """d(i, j) for every scene j of one lane-count group (float32)."""
-        g, idx, cols = group
-        a = self._rows[i]
-        m, n = len(a), len(idx)
+    def _batch_against_chunk(self, a: np.ndarray, r: int, m: int, g: int, n: int, cols: np.ndarray,
+                             out: np.ndarray) -> None:
+        """out = d(i, j) for r scenes i with m lanes each (their lane rows ``a``, (r * m, M + 2)) and
+        n scenes j with g lanes each (their columns ``cols``, (M + 2, g * n)); out is (r, n) float32."""
         if m == 0 or g == 0:
-            return np.full(n, abs(m - g) * self.kappa, np.float32)
-        d2 = (a @ cols).reshape(m, g, n)  # squared distance, lane of i x lane of j x scene j
+            out[...] = np.float32(abs(m - g) * self.kappa)
+            return
+        d2 = (a @ cols).reshape(r, m, g, n)  # squared distance: scene i, lane of i, lane of j, scene j
         if m <= g:  # each lane of i to its nearest lane of j, summed over i's lanes
-            i_to_j = _sum_rows(_clamped_sqrt(d2.min(axis=1)))
+            i_to_j = _sum_lanes(_clamped_sqrt(d2.min(axis=2)))
         if m >= g:  # each lane of j to its nearest lane of i, summed over j's lanes
-            j_to_i = _sum_rows(_clamped_sqrt(d2.min(axis=0)))
+            j_to_i = _sum_lanes(_clamped_sqrt(d2.min(axis=1)))
         if m < g:
             smaller = i_to_j
         elif m > g:
             smaller = j_to_i
         else:
             smaller = np.float32(0.5) * (i_to_j + j_to_i)
-        return smaller + np.float32(abs(m - g) * self.kappa)
+        np.add(smaller, np.float32(abs(m - g) * self.kappa), out=out)
+
+    def _fill(self, scenes: np.ndarray, out: np.ndarray) -> None:
+        """out[k] = the row of scenes[k] (float32, frame order), batch by batch of equal lane count."""
+        counts = self.counts[scenes]
+        order = np.argsort(counts, kind="stable")  # rows of equal lane count next to each other
+        # Rows in that order, columns group after group (contiguous slices, no scatter per batch);
+        # one gather puts the columns back in frame order at the end.
+        grouped = np.empty((len(scenes), self.n), np.float32)
+        bounds = np.concatenate([[0], np.cumsum([len(group[1]) for group in self.groups])])
+        start = 0
+        for m, size in zip(*np.unique(counts[order], return_counts=True)):
+            step = max(1, self.BATCH_LANE_ROWS // max(int(m), 1))
+            for lo in range(start, start + size, step):
+                hi = min(lo + step, start + size)
+                first = self._first_lane[scenes[order[lo:hi]]]
+                a = self._lane_rows[(first[:, None] + np.arange(m)).ravel()]
+                for (g, _, chunks), offset in zip(self.groups, bounds[:-1]):
+                    for c0, c1, cols in chunks:
+                        self._batch_against_chunk(a, hi - lo, int(m), g, c1 - c0, cols,
+                                                  grouped[lo:hi, offset + c0:offset + c1])
+            start += size
+        out[order] = np.take(grouped, self._column_order, axis=1)
+
+    def rows_of(self, scenes) -> np.ndarray:
+        """The rows of ``scenes`` (indices): (len, N) float32."""
+        scenes = np.asarray(scenes, np.int64).reshape(-1)
+        out = np.empty((len(scenes), self.n), np.float32)
+        self._fill(scenes, out)
+        return out
 
     def row32(self, i: int) -> np.ndarray:
-        out = np.empty(self.n, np.float32)
-        for group in self.groups:
-            out[group[1]] = self._against_group(i, group)
-        return out
+        return self.rows_of([int(i)])[0]
 
     def row(self, i: int) -> np.ndarray:
         return self.row32(int(i)).astype(np.float64)
 
     def rows(self, rows: slice) -> np.ndarray:
-        out = np.empty((rows.stop - rows.start, self.n), np.float32)
-        for k, i in enumerate(range(rows.start, rows.stop)):
-            out[k] = self.row32(i)
-        return out
+        return self.rows_of(np.arange(rows.start, rows.stop))
 
-    def _row_max(self, i: int) -> tuple[float, int]:
-        row = self.row32(i)
-        row[i] = -np.inf
-        j = int(np.argmax(row))
-        return float(row[j]), j
+    def _chunk_max(self, chunk: np.ndarray) -> list[tuple[float, int]]:
+        block = self.rows_of(chunk)
+        block[np.arange(len(chunk)), chunk] = -np.inf
+        j = np.argmax(block, axis=1)
+        return [(float(block[k, j[k]]), int(j[k])) for k in range(len(chunk))]
 
     def farthest_pair(self, workers: int | None = None) -> tuple[int, int]:
         """The most distant pair, by one streamed pass over every row (first row, then first column,
@@ -278,40 +321,49 @@ class SceneDistance:
             return (0, 0)
         if self._farthest is None:  # one streamed pass, remembered (greedy and k-center both start here)
             best, pair = -np.inf, (0, 1)
-            for i, (value, j) in enumerate(_map_rows(self._row_max, range(self.n), workers or self.workers)):
+            maxima = _map_chunks(self._chunk_max, self.n, workers or self.workers)
+            for i, (value, j) in enumerate(maxima):
                 if value > best:
                     best, pair = value, (i, j)
             self._farthest = tuple(sorted(pair))
         return self._farthest
 
     def row_sums(self, workers: int | None = None) -> np.ndarray:
-        return np.array(_map_rows(lambda i: float(self.row32(i).astype(np.float64).sum()), range(self.n),
-                                  workers or self.workers))
+        return np.array(_map_chunks(lambda c: list(self.rows_of(c).astype(np.float64).sum(axis=1)), self.n,
+                                    workers or self.workers))
+
+
+_ZEROS = np.zeros(0, np.float32)
 
 
 def _clamped_sqrt(x: np.ndarray) -> np.ndarray:
-    np.maximum(x, np.float32(0), out=x)  # rounding can leave a tiny negative square
+    global _ZEROS
+    if _ZEROS.size < x.size:
+        _ZEROS = np.zeros(x.size, np.float32)
+    # rounding can leave a tiny negative square; maximum against an array of zeros, not the scalar
+    # 0 (numpy's scalar-broadcast maximum is ~4x slower than the elementwise one)
+    np.maximum(x, _ZEROS[:x.size].reshape(x.shape), out=x)
     return np.sqrt(x, out=x)
 
 
-def _sum_rows(x: np.ndarray) -> np.ndarray:
-    out = x[0].copy()
-    for r in x[1:]:
-        out += r
+def _sum_lanes(x: np.ndarray) -> np.ndarray:
+    """x[:, 0] + x[:, 1] + ... in that order (elementwise, so the same in any batch)."""
+    out = x[:, 0].copy()
+    for l in range(1, x.shape[1]):
+        out += x[:, l]
     return out
 
 
-def _map_rows(fn, items, workers: int) -> list:
-    """``fn`` over ``items`` in order, on ``workers`` threads (numpy releases the GIL in its kernels)."""
+def _map_chunks(fn, n: int, workers: int, size: int = 256) -> list:
+    """``fn`` over consecutive index chunks of range(n), results concatenated in order, on
+    ``workers`` threads (numpy releases the GIL in its kernels)."""
+    chunks = [np.arange(k, min(n, k + size)) for k in range(0, n, size)]
     if workers <= 1:
-        return [fn(i) for i in items]
+        return [r for c in chunks for r in fn(c)]
     from concurrent.futures import ThreadPoolExecutor
 
-    items = list(items)
-    size = max(1, min(256, len(items) // (4 * workers) or 1))
-    chunks = [items[k:k + size] for k in range(0, len(items), size)]
     with ThreadPoolExecutor(max_workers=workers) as pool:
-        return [r for part in pool.map(lambda c: [fn(i) for i in c], chunks) for r in part]
+        return [r for part in pool.map(fn, chunks) for r in part]
 
 
 def scene_distance_rows(scenes: SceneLanes, rows: slice, kappa: float) -> np.ndarray:
@@ -358,6 +410,8 @@ def write_distance_block(eigenlanes_path: str | Path, frames_path: str | Path, k
 class BlockedMatrix:
     """Read-only access to a distance table stored in row blocks (memory-mapped)."""
 
+    row_dtype = np.float32  # rows are float32 values (returned as float64)
+
     def __init__(self, block_paths: Sequence[str | Path]):
         self.blocks, self.starts = [], []
         ids: list[str] = []
@@ -372,7 +426,9 @@ class BlockedMatrix:
             kind = table.schema.field("distance").type
             if not pa.types.is_fixed_size_binary(kind) or kind.byte_width % 4:
                 raise InputError(path, f"distance column is {kind}, expected {DISTANCE_BLOCK_SCHEMA_DOC}")
-            column = table.column("distance").combine_chunks()
+            column = table.column("distance")
+            # one chunk (as the block writer makes it) is used as it is: combining copies the block
+            column = column.chunk(0) if column.num_chunks == 1 else column.combine_chunks()
             values = np.frombuffer(column.buffers()[1], "<f4", count=len(column) * (kind.byte_width // 4),
                                    offset=column.offset * kind.byte_width)
             self.blocks.append(values.reshape(len(column), kind.byte_width // 4))
