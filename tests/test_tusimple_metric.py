@@ -157,3 +157,36 @@ def test_cli(tmp_path):
     out = subprocess.run([sys.executable, "-m", "hdlane.cli", "eval", "tusimple", "--pred", str(pred), "--gt", str(gt)],
                          capture_output=True, text=True, check=True).stdout
     assert json.loads(out)["accuracy"] == 1.0
+
+
+def test_latency_rule_is_official_by_default_and_can_be_left_out(tmp_path):
+    """A frame over 200 ms scores (0, 0, 1) officially; the workflow leaves the rule out (its run
+    times measure the shared machine's load) and still counts those frames."""
+    g1 = TuSimpleFrame("clips/a/20.jpg", [lane(300), lane(700)], H)
+    g2 = TuSimpleFrame("clips/b/20.jpg", [lane(400)], H)
+    p1 = TuSimpleFrame("clips/a/20.jpg", [lane(300), lane(700)], run_time=450.5)
+    p2 = TuSimpleFrame("clips/b/20.jpg", [lane(400)], run_time=200)
+    files = _files(tmp_path, [p1, p2], [g1, g2])
+    official = evaluate_tusimple(*files)
+    assert (official["accuracy"], official["fn"], official["over_run_time"]) == (0.5, 0.5, 1)
+    assert official["run_time_rule"] == "official (200 ms)"
+    relaxed = evaluate_tusimple(*files, max_run_time_ms=None)
+    assert (relaxed["accuracy"], relaxed["fn"], relaxed["over_run_time"]) == (1.0, 0.0, 1)
+    assert relaxed["run_time_rule"] == "not applied"
+
+
+def test_workflow_evaluation_does_not_depend_on_the_measured_run_time(tmp_path):
+    from hdlane.evaluate import evaluate_target
+
+    gts = [TuSimpleFrame(f"clips/{c}/20.jpg", [lane(300), lane(700)], H) for c in "ab"]
+    (tmp_path / "target").mkdir()
+    (tmp_path / "pred").mkdir()
+    write_labels(tmp_path / "target" / "test_label.json", gts)
+    for run_time, name in ((5, "fast"), (900, "slow")):
+        (tmp_path / "pred" / name).mkdir()
+        write_predictions(tmp_path / "pred" / name / "predictions.json",
+                          [TuSimpleFrame(g.raw_file, g.lanes, run_time=run_time) for g in gts])
+    fast = evaluate_target("tusimple", tmp_path / "target", tmp_path / "pred" / "fast")
+    slow = evaluate_target("tusimple", tmp_path / "target", tmp_path / "pred" / "slow")
+    assert fast["accuracy"] == slow["accuracy"] == 1.0
+    assert (fast["over_run_time"], slow["over_run_time"]) == (0, 2)

@@ -21,6 +21,12 @@ def test_dry_run_shows_the_dag_so_far(tmp_path):
     for rule in ("world", "masks_chunk", "masks_merge", "lane_statistics", "photos_chunk", "target_benchmark",
                  "eigenlanes", "select_scenes", "training_set", "train_detector", "predict", "evaluate", "metrics"):
         assert rule in proc.stdout
+    # the source photos feed the generator (the critical path): they go before the target photos
+    chunks = [block for block in proc.stdout.split("\nrule ") if block.startswith("photos_chunk:")]
+    source = [b for b in chunks if "domain=source," in b]
+    targets = [b for b in chunks if "domain=source," not in b]
+    assert source and targets
+    assert all("priority: 1" in b for b in source) and not any("priority:" in b for b in targets)
 
 
 def test_unknown_config_key_fails_the_dry_run_naming_it(tmp_path):

@@ -74,7 +74,8 @@ def _eval_culane(args: argparse.Namespace) -> None:
 def _eval_tusimple(args: argparse.Namespace) -> None:
     from .metrics.tusimple import evaluate_tusimple
 
-    print(json.dumps(evaluate_tusimple(args.pred, args.gt, derived_f1=not args.no_f1),
+    limit = None if args.no_run_time_limit else 200.0
+    print(json.dumps(evaluate_tusimple(args.pred, args.gt, derived_f1=not args.no_f1, max_run_time_ms=limit),
                      indent=None if args.compact else 2))
 
 
@@ -136,6 +137,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--pred", required=True, help="prediction json lines")
     p.add_argument("--gt", required=True, help="label json lines (test_label.json)")
     p.add_argument("--no-f1", action="store_true", help="omit the derived (non-official) F1")
+    p.add_argument("--no-run-time-limit", action="store_true",
+                   help="leave out the official 200 ms latency rule (frames over it are still counted)")
     p.add_argument("--compact", action="store_true", help="one-line JSON")
     p.set_defaults(func=_eval_tusimple)
 

@@ -25,6 +25,10 @@ def evaluate_target(kind: str, target_root: str | Path, predictions: str | Path,
                                        iou=CULANE_IOU, workers=workers, per_frame=True)
         return {"kind": kind, "total": result["total"], "categories": result["categories"],
                 "opencv": result["opencv"], "frames": result["per_frame"]}
-    result = evaluate_tusimple(predictions / "predictions.json", target_root / "test_label.json", per_frame=True)
+    # Without TuSimple's 200 ms latency rule: run times measured on cores shared with other jobs
+    # depend on the machine's load (the same predictions scored 33 vs 11 % accuracy in two runs);
+    # the frames over 200 ms are still counted (over_run_time).
+    result = evaluate_tusimple(predictions / "predictions.json", target_root / "test_label.json", per_frame=True,
+                               max_run_time_ms=None)
     frames = result.pop("per_frame")
     return {"kind": kind, **result, "n_frames": result["frames"], "frames": frames}

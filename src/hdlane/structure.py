@@ -321,7 +321,7 @@ class SceneDistance:
             return (0, 0)
         if self._farthest is None:  # one streamed pass, remembered (greedy and k-center both start here)
             best, pair = -np.inf, (0, 1)
-            maxima = _map_chunks(self._chunk_max, self.n, workers or self.workers)
+            maxima = _map_chunks(self._chunk_max, self.n, workers or self.workers, self._chunk_rows())
             for i, (value, j) in enumerate(maxima):
                 if value > best:
                     best, pair = value, (i, j)
@@ -330,7 +330,12 @@ class SceneDistance:
 
     def row_sums(self, workers: int | None = None) -> np.ndarray:
         return np.array(_map_chunks(lambda c: list(self.rows_of(c).astype(np.float64).sum(axis=1)), self.n,
-                                    workers or self.workers))
+                                    workers or self.workers, self._chunk_rows()))
+
+    def _chunk_rows(self) -> int:
+        """Rows per chunk of a streamed pass: ~16 MB of float32 per buffer (at N = 100,000 a chunk
+        of 256 rows was 100 MB per buffer, and allocating it page by page cost a fifth of the pass)."""
+        return int(max(8, min(256, (1 << 22) // max(self.n, 1))))
 
 
 _ZEROS = np.zeros(0, np.float32)

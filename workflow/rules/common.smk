@@ -22,6 +22,13 @@ RENDERED_TARGETS = [d for d in TARGET_DOMAINS if d not in REAL_TARGETS]
 # critical path (the painted-image experiments wait for it); its rules go first when cores are free,
 # so the target-trained detectors fill the other core while the generator trains.
 CRITICAL_PATH = 1
+
+
+def source_first(wildcards):
+    """Priority of a per-domain job: the source domain's is on the critical path, a target's is
+    not (in the default run's time table the generator waited 3 min for the source photo chunks
+    while the four target chunks rendered first)."""
+    return CRITICAL_PATH if wildcards.domain in SOURCE_DOMAINS else 0
 N_MASK_CHUNKS = config["masks"]["n_chunks"]
 N_SCENE_CHUNKS = config["surroundings"]["n_chunks"]
 

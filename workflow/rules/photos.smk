@@ -17,7 +17,7 @@ rule photos_plan:
         "results/logs/photos_plan/{domain}.log",
     benchmark:
         "results/benchmarks/photos_plan/{domain}.tsv"
-    priority: CRITICAL_PATH
+    priority: source_first
     threads: 1
     resources:
         mem_mb=500,  # peak 230 MB in the default run, x 1.5
@@ -45,7 +45,7 @@ rule photos_chunk:
         "results/logs/photos_chunk/{domain}_{chunk}.log",
     benchmark:
         "results/benchmarks/photos_chunk/{domain}_{chunk}.tsv"
-    priority: CRITICAL_PATH
+    priority: source_first
     threads: 1
     resources:
         mem_mb=750,  # peak 409 MB in the default run, x 1.5

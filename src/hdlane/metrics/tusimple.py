@@ -1,7 +1,7 @@
 """The TuSimple metric with the official rules (``evaluate/lane.py`` of tusimple-benchmark).
 
-Per frame: a frame scores (accuracy 0, FP 0, FN 1) if run_time > 200 ms or it has more than
-GT + 2 predicted lanes. Otherwise each GT lane gets a threshold of 20 px / cos(angle), the angle
+Per frame: a frame scores (accuracy 0, FP 0, FN 1) if run_time > 200 ms (the latency rule; it can
+be left out, see :func:`evaluate_tusimple`) or it has more than GT + 2 predicted lanes. Otherwise each GT lane gets a threshold of 20 px / cos(angle), the angle
 from a least-squares fit x = k y + b to its points with x >= 0 (k = 0 with fewer than 2). A
 predicted lane's accuracy against a GT lane is the share of h_samples where |pred - gt| < threshold,
 after replacing every negative x (absent) by -100 on both sides. Each GT lane takes its best
@@ -51,11 +51,12 @@ def line_accuracy(pred: np.ndarray, gt: np.ndarray, threshold: float) -> float:
 
 
 def bench(pred: Sequence[Sequence[float]], gt: Sequence[Sequence[float]], h_samples: Sequence[float],
-          run_time: float) -> tuple[float, float, float]:
-    """(accuracy, fp rate, fn rate) of one frame."""
+          run_time: float, max_run_time_ms: float | None = MAX_RUN_TIME_MS) -> tuple[float, float, float]:
+    """(accuracy, fp rate, fn rate) of one frame; ``max_run_time_ms=None`` leaves out the latency rule."""
     if any(len(p) != len(h_samples) for p in pred):
         raise ValueError("Format of lanes error.")
-    if run_time > MAX_RUN_TIME_MS or len(gt) + 2 < len(pred):
+    too_slow = max_run_time_ms is not None and run_time > max_run_time_ms
+    if too_slow or len(gt) + 2 < len(pred):
         return 0.0, 0.0, 1.0
     ys = np.asarray(h_samples, dtype=np.float64)
     preds = [np.asarray(p, dtype=np.float64) for p in pred]
@@ -90,8 +91,13 @@ def _json_lines(path: Path, failure: str) -> list[dict]:
 
 
 def evaluate_tusimple(pred_file: str | Path, gt_file: str | Path, derived_f1: bool = True,
-                      per_frame: bool = False) -> dict:
+                      per_frame: bool = False, max_run_time_ms: float | None = MAX_RUN_TIME_MS) -> dict:
     """Official Accuracy / FP / FN of a prediction file against a label file.
+
+    ``over_run_time`` counts the frames whose run_time exceeds the official 200 ms; they score
+    (0, 0, 1) as officially unless ``max_run_time_ms`` is None (the latency rule left out: the
+    workflow does this, because a CPU job's run time on shared cores measures the machine's load,
+    and two runs of one model then differed by 20 accuracy points) or another limit.
 
     Whole-file rejections use the official messages, with the file and line that caused them.
     ``per_frame`` adds ``per_frame``: ``[raw_file, accuracy, fp, fn]`` of every predicted frame (the
@@ -110,7 +116,7 @@ def evaluate_tusimple(pred_file: str | Path, gt_file: str | Path, derived_f1: bo
             raise InputError(gt_file, f"line {number}: needs raw_file, lanes and h_samples")
         gts[g["raw_file"]] = g
     accuracy = fp = fn = 0.0
-    frames = []
+    frames, over_run_time = [], 0
     for number, p in enumerate(preds, start=1):
         if not isinstance(p, dict) or not {"raw_file", "lanes", "run_time"} <= set(p):
             raise SubmissionError(pred_file, f"raw_file or lanes or run_time not in some predictions. (line {number})")
@@ -119,7 +125,8 @@ def evaluate_tusimple(pred_file: str | Path, gt_file: str | Path, derived_f1: bo
                                              f"(line {number}: {p['raw_file']!r})")
         g = gts[p["raw_file"]]
         try:
-            a, f_p, f_n = bench(p["lanes"], g["lanes"], g["h_samples"], p["run_time"])
+            a, f_p, f_n = bench(p["lanes"], g["lanes"], g["h_samples"], p["run_time"], max_run_time_ms)
+            over_run_time += p["run_time"] > MAX_RUN_TIME_MS
         except Exception:  # the official script maps every scoring failure to this message
             raise SubmissionError(pred_file, f"Format of lanes error. (line {number})") from None
         frames.append([p["raw_file"], a, f_p, f_n])
@@ -127,7 +134,9 @@ def evaluate_tusimple(pred_file: str | Path, gt_file: str | Path, derived_f1: bo
         fp += f_p
         fn += f_n
     n = len(gts)
-    out = {"accuracy": accuracy / n, "fp": fp / n, "fn": fn / n, "frames": n}
+    out = {"accuracy": accuracy / n, "fp": fp / n, "fn": fn / n, "frames": n, "over_run_time": over_run_time,
+           "run_time_rule": "official (200 ms)" if max_run_time_ms == MAX_RUN_TIME_MS else
+           "not applied" if max_run_time_ms is None else f"{max_run_time_ms:g} ms"}
     if per_frame:
         out["per_frame"] = frames
     if derived_f1:
