@@ -180,7 +180,7 @@ generator:              # OASIS-style SIS from lane labels only; the paper: 768 
   lr_g: 0.0004
   lr_d_factor: 4.0
   batch_size: 4
-  iterations: 600       # ~7 minutes on 2 cores
+  iterations: 600       # ~20 minutes on one core (1,230 s in the default run of 2026-12-17)
   lambda_labelmix: 5.0
   sample_every: 200
   threads: 1           # one core, so the source and target detectors train beside it on 2 cores
