@@ -72,9 +72,9 @@ def _eval_culane(args: argparse.Namespace) -> None:
 
 
 def _eval_tusimple(args: argparse.Namespace) -> None:
-    from .metrics.tusimple import evaluate_tusimple
+    from .metrics.tusimple import MAX_RUN_TIME_MS, evaluate_tusimple
 
-    limit = None if args.no_run_time_limit else 200.0
+    limit = None if args.no_run_time_limit else MAX_RUN_TIME_MS
     print(json.dumps(evaluate_tusimple(args.pred, args.gt, derived_f1=not args.no_f1, max_run_time_ms=limit),
                      indent=None if args.compact else 2))
 

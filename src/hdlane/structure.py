@@ -196,9 +196,9 @@ class SceneDistance:
     rows with m lanes against a group with g lanes is one matrix product (squared lane distances
     from [a, |a|^2, 1] . [-2b, 1, |b|^2], on coefficients centred on the mean lane so the float32
     cancellation error stays ~1e-5 of a typical distance) followed by two minimum reductions, with
-    no padding or masking. Rows are computed in batches of scenes with the same lane count (one
-    product per batch and group instead of one per row: the per-call overhead was most of a
-    row's cost); a single row is a batch of one. Every output element goes through the same
+    no padding or masking. Rows are computed in batches of scenes with the same lane count, against
+    chunks of each group's columns sized so the products stay in cache; a single row is a batch
+    of one. Every output element goes through the same
     arithmetic whatever the batch (each product entry is one 6-term dot product, checked equal
     across batch sizes in the tests; minima, square roots and the lane sums are elementwise), so a
     stored block, one row for a greedy pick and a streamed pass agree bit for bit.
@@ -210,8 +210,8 @@ class SceneDistance:
     # L2 cache. Measured (N = 7,184, one core): 2.2 s for the table at these sizes, 3.6 s with
     # chunks a quarter as large (call overhead), 2.9 s with one scene per batch and no chunks.
     BATCH_LANE_ROWS = 32
-    row_dtype = np.float32  # rows are float32 values (returned as float64 by :meth:`row`)
     CHUNK_VALUES = 192 * 1024
+    row_dtype = np.float32  # rows are float32 values (returned as float64 by :meth:`row`)
 
     def __init__(self, scenes: SceneLanes, kappa: float, workers: int = 1):
         self.workers = workers  # threads of the streamed passes (farthest pair, row sums)
@@ -247,7 +247,9 @@ class SceneDistance:
                         [-2 * b, np.ones((len(part), 1)), (b ** 2).sum(1, keepdims=True)], 1).T
                 chunks.append((c0, c0 + len(part), cols))
             self.groups.append((g, idx, chunks))
-        # column k of the group-ordered layout is scene grouped_scenes[k]; this maps back
+        # Rows are first filled with the columns group after group (group g from _group_offsets[g]);
+        # _column_order gathers them back into frame order.
+        self._group_offsets = np.concatenate([[0], np.cumsum([len(group[1]) for group in self.groups])])[:-1]
         self._column_order = np.argsort(np.concatenate([group[1] for group in self.groups]))
 
     def _batch_against_chunk(self, a: np.ndarray, r: int, m: int, g: int, n: int, cols: np.ndarray,
@@ -277,7 +279,6 @@ class SceneDistance:
         # Rows in that order, columns group after group (contiguous slices, no scatter per batch);
         # one gather puts the columns back in frame order at the end.
         grouped = np.empty((len(scenes), self.n), np.float32)
-        bounds = np.concatenate([[0], np.cumsum([len(group[1]) for group in self.groups])])
         start = 0
         for m, size in zip(*np.unique(counts[order], return_counts=True)):
             step = max(1, self.BATCH_LANE_ROWS // max(int(m), 1))
@@ -285,7 +286,7 @@ class SceneDistance:
                 hi = min(lo + step, start + size)
                 first = self._first_lane[scenes[order[lo:hi]]]
                 a = self._lane_rows[(first[:, None] + np.arange(m)).ravel()]
-                for (g, _, chunks), offset in zip(self.groups, bounds[:-1]):
+                for (g, _, chunks), offset in zip(self.groups, self._group_offsets):
                     for c0, c1, cols in chunks:
                         self._batch_against_chunk(a, hi - lo, int(m), g, c1 - c0, cols,
                                                   grouped[lo:hi, offset + c0:offset + c1])
@@ -359,7 +360,7 @@ def _sum_lanes(x: np.ndarray) -> np.ndarray:
     return out
 
 
-def _map_chunks(fn, n: int, workers: int, size: int = 256) -> list:
+def _map_chunks(fn, n: int, workers: int, size: int) -> list:
     """``fn`` over consecutive index chunks of range(n), results concatenated in order, on
     ``workers`` threads (numpy releases the GIL in its kernels)."""
     chunks = [np.arange(k, min(n, k + size)) for k in range(0, n, size)]

@@ -29,6 +29,8 @@ def source_first(wildcards):
     not (in the default run's time table the generator waited 3 min for the source photo chunks
     while the four target chunks rendered first)."""
     return CRITICAL_PATH if wildcards.domain in SOURCE_DOMAINS else 0
+
+
 N_MASK_CHUNKS = config["masks"]["n_chunks"]
 N_SCENE_CHUNKS = config["surroundings"]["n_chunks"]
 

@@ -1,8 +1,8 @@
 """The TuSimple metric with the official rules (``evaluate/lane.py`` of tusimple-benchmark).
 
 Per frame: a frame scores (accuracy 0, FP 0, FN 1) if run_time > 200 ms (the latency rule; it can
-be left out, see :func:`evaluate_tusimple`) or it has more than GT + 2 predicted lanes. Otherwise each GT lane gets a threshold of 20 px / cos(angle), the angle
-from a least-squares fit x = k y + b to its points with x >= 0 (k = 0 with fewer than 2). A
+be left out, see :func:`evaluate_tusimple`) or it has more than GT + 2 predicted lanes. Otherwise
+each GT lane gets a threshold of 20 px / cos(angle), the angle from a least-squares fit x = k y + b to its points with x >= 0 (k = 0 with fewer than 2). A
 predicted lane's accuracy against a GT lane is the share of h_samples where |pred - gt| < threshold,
 after replacing every negative x (absent) by -100 on both sides. Each GT lane takes its best
 accuracy over all predicted lanes (not one-to-one); it is matched if that is >= 0.85. FP =
