@@ -1,18 +1,32 @@
 import pytest
 import yaml
 
-from hdlane.config import SCHEMA_PATH, load_config, validate_config
+from hdlane.config import SCHEMA_PATH, SCHEMA_SECTIONS, check_section, load_config, validate_config
 from hdlane.errors import InputError
 
 from conftest import ROOT
 
 
-def _walk(schema, path="config"):
+def _resolve(node, root):
+    """``node`` with its local ``$ref`` (``#/$defs/...``) merged in; the keywords beside the ``$ref``
+    (description, default) win, as they are what the referencing place says."""
+    if "$ref" not in node:
+        return node
+    assert node["$ref"].startswith("#/"), node["$ref"]
+    target = root
+    for step in node["$ref"][2:].split("/"):
+        target = target[step]
+    return {**_resolve(target, root), **{k: v for k, v in node.items() if k != "$ref"}}
+
+
+def _walk(schema, path="config", root=None):
+    root = schema if root is None else root
+    schema = _resolve(schema, root)
     yield path, schema
     for name, sub in schema.get("properties", {}).items():
-        yield from _walk(sub, f"{path}.{name}")
+        yield from _walk(sub, f"{path}.{name}", root)
     if isinstance(schema.get("additionalProperties"), dict):  # named entries (target domains)
-        yield from _walk(schema["additionalProperties"], f"{path}.<name>")
+        yield from _walk(schema["additionalProperties"], f"{path}.<name>", root)
 
 
 def test_every_schema_key_has_description_and_default_and_objects_are_closed():
@@ -24,6 +38,7 @@ def test_every_schema_key_has_description_and_default_and_objects_are_closed():
         assert "default" in node, f"{path} has no default"
         if node.get("type") == "object":
             extra = node.get("additionalProperties")
+            extra = _resolve(extra, schema) if isinstance(extra, dict) else extra
             closed = extra is False or (isinstance(extra, dict) and extra.get("additionalProperties") is False)
             assert closed, f"{path} accepts unknown keys"
 
@@ -57,3 +72,60 @@ def test_empty_config_gets_every_default():
 def test_wrong_config_names_the_key(config, key):
     with pytest.raises(InputError, match=f"config key '{key}'"):
         validate_config(config)
+
+
+def _nodes(node):
+    yield node
+    for value in (node.values() if isinstance(node, dict) else node if isinstance(node, list) else ()):
+        yield from _nodes(value)
+
+
+def test_domain_block_is_defined_once():
+    """Source and target domains share one definition ($defs/domain): a copy of the block would
+    drift (a key added to one copy only)."""
+    schema = yaml.safe_load(SCHEMA_PATH.read_text())
+    domain = schema["$defs"]["domain"]
+    domains = schema["properties"]["domains"]
+    for where, site in (("domains.source", domains["properties"]["source"]),
+                        ("domains.<name>", domains["additionalProperties"])):
+        assert site.get("$ref") == "#/$defs/domain", f"{where} does not reference $defs/domain"
+        assert not {"properties", "additionalProperties", "type"} & set(site), f"{where} redefines the domain block"
+    copies = [node for node in _nodes(schema)
+              if isinstance(node, dict) and node.get("properties") == domain["properties"]]
+    assert len(copies) == 1, f"the domain block is in the schema {len(copies)} times"
+    # The text too (a YAML anchor/alias copy would load as one dict but is still a second place to read).
+    assert SCHEMA_PATH.read_text().count("Seed of everything random in this domain.") == 1
+
+
+def test_source_and_target_domains_get_the_same_defaults():
+    config = validate_config({"domains": {"source": {}, "culane": {"kind": "culane"}}})
+    source, target = config["domains"]["source"], config["domains"]["culane"]
+    keys = set(yaml.safe_load(SCHEMA_PATH.read_text())["$defs"]["domain"]["properties"])
+    assert set(source) == set(target) == keys
+    assert (source["kind"], target["kind"]) == ("source", "culane")
+    assert {k: v for k, v in source.items() if k != "kind"} == {k: v for k, v in target.items() if k != "kind"}
+
+
+def test_snakemake_validate_follows_the_domain_ref():
+    from snakemake.utils import validate
+
+    config = {"domains": {"source": {}, "culane": {"kind": "culane"}}}
+    validate(config, schema=str(SCHEMA_PATH))
+    assert config == validate_config({"domains": {"source": {}, "culane": {"kind": "culane"}}})
+
+
+@pytest.mark.parametrize("domains, key", [
+    ({"source": {"bogus": 1}}, "domains/source"),
+    ({"source": {}, "culane": {"kind": "culane", "bogus": 1}}, "domains/culane"),
+    ({"source": {"camera": {"synthetic": {"bogus": 1}}}}, "domains/source/camera/synthetic"),
+    ({"source": {}, "culane": {"kind": "culane", "render": {"bogus": 1}}}, "domains/culane/render"),
+])
+def test_unknown_domain_key_is_refused_with_its_path(domains, key):
+    with pytest.raises(InputError, match=f"config key '{key}': .*'bogus' was unexpected"):
+        validate_config({"domains": domains})
+
+
+@pytest.mark.parametrize("where", sorted(SCHEMA_SECTIONS))
+def test_schema_sections_point_at_schema_blocks(where):
+    """check_section walks SCHEMA_SECTIONS' paths through the schema's keywords (no $ref)."""
+    check_section({}, where)

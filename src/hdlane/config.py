@@ -180,11 +180,10 @@ def deep_update(base: dict[str, Any], update: dict[str, Any]) -> dict[str, Any]:
 # Values: (the block's config key path, its schema path).
 SCHEMA_SECTIONS = {
     "masks": ("masks", ("properties", "masks")),
-    "world road convention": ("road", ("properties", "domains", "additionalProperties", "properties", "road")),
+    "world road convention": ("road", ("$defs", "domain", "properties", "road")),
     "detector": ("detector", ("properties", "detector")),
     "generator": ("generator", ("properties", "generator")),
-    "render style": ("render.style", ("properties", "domains", "additionalProperties", "properties", "render",
-                                      "properties", "style")),
+    "render style": ("render.style", ("$defs", "domain", "properties", "render", "properties", "style")),
 }
 
 
