@@ -15,6 +15,8 @@ from hdlane.errors import InputError
 from hdlane.metrics.culane import (_pixels_many, _spans_many, evaluate_culane, evaluate_culane_lists, frames_iou,
                                    match_frame, official_assignment, rasterize_lane, spline_points, spline_samples)
 
+from culane_fixtures import write_random_frames
+
 ROWS = np.arange(590, 250, -10.0)
 
 
@@ -325,10 +327,7 @@ def test_official_matching_tolerance_can_differ_from_the_optimum():
 
 
 def test_parallel_counts_equal_serial(tmp_path):
-    sys.path.insert(0, str(__import__("conftest").ROOT / "benchmarks"))
-    from culane_metric_speed import write_fixture
-
-    write_fixture(tmp_path, 150, seed=4)
+    write_random_frames(tmp_path, 150, seed=4)
     one = evaluate_culane(tmp_path / "list" / "test.txt", tmp_path / "gt", tmp_path / "pred", workers=1)
     two = evaluate_culane(tmp_path / "list" / "test.txt", tmp_path / "gt", tmp_path / "pred", workers=2)
     assert (one["tp"], one["fp"], one["fn"]) == (two["tp"], two["fp"], two["fn"])

@@ -1,4 +1,3 @@
-import time
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -82,15 +81,15 @@ def test_lanelet_centerlines_run_between_their_bounds_with_topology(example):
     assert checked > 150
 
 
-def test_billion_laughs_is_rejected_quickly(tmp_path):
+def test_billion_laughs_is_rejected(tmp_path):
+    """Refused for its DTD, before any entity is expanded (an expansion would not finish here: 10^9
+    copies). How fast: benchmarks/lanelet2_reader.py (a timing assert fails on a busy machine)."""
     entities = "".join(f'<!ENTITY l{i} "{"&l%d;" % (i - 1) * 10 if i else "lol"}">' for i in range(10))
     path = tmp_path / "bomb.osm"
     path.write_text(f'<?xml version="1.0"?><!DOCTYPE osm [{entities}]><osm><node id="1" lat="&l9;" lon="0"/></osm>')
-    start = time.perf_counter()
-    with pytest.raises(InputError, match="DTD") as info:
+    with pytest.raises(InputError, match="declares a DTD; DTDs and entities are refused") as info:
         read_lanelet2(path)
-    assert time.perf_counter() - start < 1.0
-    assert str(path) in str(info.value)
+    assert info.value.where == str(path)
 
 
 def test_external_entity_is_rejected(tmp_path):

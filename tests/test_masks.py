@@ -1,8 +1,13 @@
+import errno
+import re
+from pathlib import Path
+
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
 from hdlane.camera import Camera
+from hdlane.errors import InputError, OutputError
 from hdlane.io import read_image
 from hdlane.masks import MaskProjector, MaskSpec, render_mask_chunk
 from hdlane.poses import Poses
@@ -107,10 +112,33 @@ def test_rendering_is_deterministic(tmp_path, synthetic_world):
         assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
 
 
-def test_failed_chunk_leaves_no_output(tmp_path, synthetic_world):
+def test_failed_chunk_leaves_no_output(tmp_path, synthetic_world, monkeypatch):
+    """The disk fills up at the fourth frame, after three masks were written: the chunk fails with
+    the project's error naming the chunk folder, and neither it nor its temporary folder is left."""
+    from hdlane import io
+
     features, poses, cam = synthetic_world
-    broken = Poses(poses.frame_ids, poses.translation, poses.quaternion[:, :3], poses.sequence)  # wrong shape
-    with pytest.raises(Exception):
-        render_mask_chunk(features, broken, cam, MaskSpec(), tmp_path / "chunk", progress=False)
-    assert not (tmp_path / "chunk").exists()
-    assert [p for p in tmp_path.iterdir()] == []
+    written = []
+    real_write_png = io.write_png
+
+    def write_png(path, image):
+        if len(written) == 3:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        real_write_png(path, image)
+        written.append(Path(path))
+
+    monkeypatch.setattr(io, "write_png", write_png)
+    chunk = tmp_path / "chunk"
+    with pytest.raises(OutputError, match=re.escape(f"{chunk}: no space left on device while writing it")):
+        render_mask_chunk(features, poses, cam, MaskSpec(), chunk, progress=False)
+    assert len(written) == 3 and all(p.parent.parent == tmp_path for p in written)  # failed mid-chunk
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_chunk_over_a_file_is_refused_naming_it(tmp_path, synthetic_world):
+    features, poses, cam = synthetic_world
+    chunk = tmp_path / "chunk"
+    chunk.write_text("not a folder")
+    with pytest.raises(InputError, match=re.escape(f"{chunk}: exists and is not a folder")):
+        render_mask_chunk(features, poses, cam, MaskSpec(), chunk, progress=False)
+    assert chunk.read_text() == "not a folder" and list(tmp_path.iterdir()) == [chunk]

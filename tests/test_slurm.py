@@ -8,15 +8,23 @@ byte-identical to a local run of the same config, and every experiment must be s
 import hashlib
 import json
 import os
+import re
 import shutil
 import subprocess
 
 import pytest
 
-from conftest import ROOT, run_snakemake
+from conftest import ROOT
+from snakemake_output import parse_jobs
 
 pytestmark = pytest.mark.skipif(os.environ.get("HDLANE_SLURM") != "1" or shutil.which("sbatch") is None,
                                 reason="SLURM run is opt-in: HDLANE_SLURM=1 after .ci/slurm-up")
+
+# What snakemake-executor-plugin-slurm (1.4) logs: once per run, and per job it passed to sbatch
+# (the Snakemake job id, then the id sbatch returned). Every sbatch call names the job after the run ID.
+RUN_ID = re.compile(r"SLURM run ID: ([0-9a-f-]{36})")
+SUBMITTED = re.compile(r"Job (\d+) has been submitted with SLURM jobid (\d+)\b")
+GPU_RULES = {"train_generator", "synthesize", "train_detector", "predict"}  # profiles/slurm's GPU partition
 
 # Outputs that do not depend on thread counts (the profile gives training 8 threads).
 DETERMINISTIC = ("results/world", "results/masks", "results/photos", "results/targets", "results/structure",
@@ -33,21 +41,35 @@ def _digests(root):
     return out
 
 
-def test_smoke_config_on_slurm_matches_a_local_run(tmp_path):
+def test_smoke_config_on_slurm_matches_a_local_run(tmp_path, snakemake):
     assert subprocess.run(["sinfo"], capture_output=True).returncode == 0, "no SLURM controller answers"
     smoke = ["--configfile", str(ROOT / "config" / "smoke.yaml")]
     local, cluster = tmp_path / "local", tmp_path / "slurm"
     local.mkdir()
     cluster.mkdir()
-    run_snakemake(local, "--cores", "2", "results/metrics.json", *smoke)
-    proc = run_snakemake(cluster, "--profile", str(ROOT / "profiles" / "slurm"), "results/metrics.json", *smoke)
+    snakemake(local, "--cores", "2", "results/metrics.json", *smoke)
+    proc = snakemake(cluster, "--profile", str(ROOT / "profiles" / "slurm"), "results/metrics.json", *smoke)
     log = proc.stdout + proc.stderr
-    assert "sbatch" in log or "SLURM" in log or "slurm" in log
-    # Every job went through the scheduler: its accounting knows the jobs of this run.
-    sacct = subprocess.run(["sacct", "-X", "-n", "--parsable2", "--format=JobName,State,Partition",
-                            "--starttime", "now-2hours"], capture_output=True, text=True).stdout
-    assert sacct.count("COMPLETED") >= 20
-    assert "gpu" in sacct  # detector training / inference asked for the GPU partition
+    # Every job of the run went through sbatch, none ran locally: each job Snakemake started has
+    # the plugin's submission line with its SLURM job id (a retried job has several).
+    [run_id] = RUN_ID.findall(log)
+    submitted: dict[int, list[str]] = {}
+    for job, slurm_id in SUBMITTED.findall(log):
+        submitted.setdefault(int(job), []).append(slurm_id)
+    jobs = {job.jobid: job for job in parse_jobs(log)}
+    assert len(jobs) >= 20 and not [j.rule for j in jobs.values() if j.local]
+    assert set(submitted) == set(jobs), "jobs without an sbatch submission ran locally"
+    # ... and the scheduler's accounting knows exactly those jobs, under this run's name, each
+    # finished, on the partition the profile gives its rule.
+    ids = [i for slurm_ids in submitted.values() for i in slurm_ids]
+    sacct = subprocess.run(["sacct", "-X", "-n", "--parsable2", "--format=JobID,JobName,State,Partition",
+                            "-j", ",".join(ids)], capture_output=True, text=True, check=True).stdout
+    accounted = {row.split("|")[0]: row.split("|")[1:] for row in sacct.splitlines() if row}
+    assert set(accounted) == set(ids)
+    for jobid, job in jobs.items():
+        name, state, partition = accounted[submitted[jobid][-1]]
+        assert (name, state) == (run_id, "COMPLETED"), (job.rule, jobid, name, state)
+        assert partition == ("gpu" if job.rule in GPU_RULES else "cpu"), (job.rule, partition)
     a, b = _digests(local), _digests(cluster)
     assert a and a == b
     ma = json.loads((local / "results" / "metrics.json").read_text())

@@ -9,44 +9,51 @@ import pyarrow.parquet as pq
 import pytest
 import yaml
 
-from conftest import ROOT, run_snakemake
+from conftest import ROOT, snakemake_command
+from snakemake_output import jobs_of, parse_jobs, scheduled
+
+# Every test here runs Snakemake: it requests the `snakemake` fixture (conftest.run_snakemake),
+# which marks it `workflow`. Assertions on what a dry run schedules read the job blocks
+# (snakemake_output), not substrings: rule names also occur in the file paths of the output.
 
 
 def _smoke_args():
     return ["--configfile", str(ROOT / "config" / "smoke.yaml")]
 
 
-def test_dry_run_shows_the_dag_so_far(tmp_path):
-    proc = run_snakemake(tmp_path, "-n", "results/metrics.json", *_smoke_args())
+def test_dry_run_shows_the_dag_so_far(tmp_path, snakemake):
+    out = snakemake(tmp_path, "-n", "results/metrics.json", *_smoke_args()).stdout
+    jobs = scheduled(out)
     for rule in ("world", "masks_chunk", "masks_merge", "lane_statistics", "photos_chunk", "target_benchmark",
                  "eigenlanes", "select_scenes", "training_set", "train_detector", "predict", "evaluate", "metrics"):
-        assert rule in proc.stdout
+        assert jobs[rule] >= 1, rule
+    assert jobs["metrics"] == 1 and jobs["world"] == 3  # one world per domain: source, culane, tusimple
     # the source photos feed the generator (the critical path): they go before the target photos
-    chunks = [block for block in proc.stdout.split("\nrule ") if block.startswith("photos_chunk:")]
-    source = [b for b in chunks if "domain=source," in b]
-    targets = [b for b in chunks if "domain=source," not in b]
+    chunks = jobs_of(out, "photos_chunk")
+    source = [j for j in chunks if j.wildcards["domain"] == "source"]
+    targets = [j for j in chunks if j.wildcards["domain"] != "source"]
     assert source and targets
-    assert all("priority: 1" in b for b in source) and not any("priority:" in b for b in targets)
+    assert all(j.priority == 1 for j in source) and all(j.priority is None for j in targets)
 
 
-def test_unknown_config_key_fails_the_dry_run_naming_it(tmp_path):
+def test_unknown_config_key_fails_the_dry_run_naming_it(tmp_path, snakemake):
     bad = tmp_path / "bad.yaml"
     bad.write_text(yaml.safe_dump({"masks": {"line_widht_px": 3}}))
-    proc = run_snakemake(tmp_path, "-n", "--configfile", str(bad), check=False)
+    proc = snakemake(tmp_path, "-n", "--configfile", str(bad), check=False)
     assert proc.returncode != 0
     assert "line_widht_px" in proc.stdout + proc.stderr
 
 
-def test_lint_is_clean(tmp_path):
-    proc = run_snakemake(tmp_path, "--lint", *_smoke_args(), check=False)
+def test_lint_is_clean(tmp_path, snakemake):
+    proc = snakemake(tmp_path, "--lint", *_smoke_args(), check=False)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "Lints for" not in proc.stdout + proc.stderr
 
 
 @pytest.fixture(scope="module")
-def smoke_run(tmp_path_factory):
+def smoke_run(tmp_path_factory, snakemake):
     workdir = tmp_path_factory.mktemp("smoke")
-    run_snakemake(workdir, "--cores", "2", "results/metrics.json", *_smoke_args())
+    snakemake(workdir, "--cores", "2", "results/metrics.json", *_smoke_args())
     return workdir
 
 
@@ -148,11 +155,11 @@ def test_runs_validate_on_their_own_domain_with_equal_budgets_and_error_analysis
     assert "95 % CI" in (res / "report" / "tables.md").read_text()
 
 
-def test_time_table_and_snakemake_report_of_the_smoke_run(smoke_run, tmp_path):
+def test_time_table_and_snakemake_report_of_the_smoke_run(smoke_run, tmp_path, snakemake):
     """Runs before any test that reruns jobs in the smoke folder (the table times the latest run)."""
     import zipfile
 
-    run_snakemake(smoke_run, "--cores", "1", "results/report/time_table.md", *_smoke_args())
+    snakemake(smoke_run, "--cores", "1", "results/report/time_table.md", *_smoke_args())
     summary = json.loads((smoke_run / "results/report/time_table.json").read_text())
     rules = {r["rule"]: r for r in summary["rules"]}
     # Every rule of the run that does work is timed from its benchmark file, the critical path
@@ -164,7 +171,7 @@ def test_time_table_and_snakemake_report_of_the_smoke_run(smoke_run, tmp_path):
     assert 0 < summary["critical_path_s"] <= summary["makespan_s"] + 1
     assert rules["train_detector"]["peak_rss_mb"] > 100
     report = tmp_path / "report.zip"
-    run_snakemake(smoke_run, "--report", str(report), *_smoke_args())
+    snakemake(smoke_run, "--report", str(report), *_smoke_args())
     names = zipfile.ZipFile(report).namelist()
     for item in ("time_table.md", "timeline.png", "tables.md", "fig4_selection_size.png",
                  "source_selected_masks.png", "domain_gap.png"):
@@ -173,29 +180,30 @@ def test_time_table_and_snakemake_report_of_the_smoke_run(smoke_run, tmp_path):
     assert sheets and all(any(n.endswith("/" + sheet.name) for n in names) for sheet in sheets)
 
 
-def test_rerun_with_nothing_changed_does_nothing(smoke_run):
-    proc = run_snakemake(smoke_run, "-n", "results/metrics.json", *_smoke_args())
+def test_rerun_with_nothing_changed_does_nothing(smoke_run, snakemake):
+    proc = snakemake(smoke_run, "-n", "results/metrics.json", *_smoke_args())
     assert "Nothing to be done" in proc.stdout + proc.stderr
+    assert parse_jobs(proc.stdout + proc.stderr) == []
 
 
-def test_changing_a_mask_parameter_reruns_masks_but_not_the_world(smoke_run, tmp_path):
+def test_changing_a_mask_parameter_reruns_masks_but_not_the_world(smoke_run, tmp_path, snakemake):
     changed = tmp_path / "changed.yaml"
     changed.write_text(yaml.safe_dump({"masks": {"line_width_px": 3}}))
-    proc = run_snakemake(smoke_run, "-n", "results/metrics.json", *_smoke_args(), str(changed))
-    out = proc.stdout
-    assert "masks_chunk" in out and "lane_statistics" in out
-    assert "rule world:" not in out
-    assert "rule photos_chunk:" not in out  # target photos and labels do not depend on mask drawing
-    assert "rule target_benchmark:" not in out
+    proc = snakemake(smoke_run, "-n", "results/metrics.json", *_smoke_args(), str(changed))
+    jobs = scheduled(proc.stdout)
+    assert jobs["masks_chunk"] >= 1 and jobs["masks_merge"] == 1 and jobs["lane_statistics"] == 1
+    assert jobs["world"] == 0
+    assert jobs["photos_chunk"] == 0  # target photos and labels do not depend on mask drawing
+    assert jobs["target_benchmark"] == 0
 
 
-def test_lanelet2_map_gives_plausible_masks(tmp_path, lanelet2_map):
+def test_lanelet2_map_gives_plausible_masks(tmp_path, lanelet2_map, snakemake):
     config = yaml.safe_load((ROOT / "config" / "lanelet2_example.yaml").read_text())
     config["domains"]["source"]["map"]["path"] = str(lanelet2_map)
     config["domains"]["source"]["poses"]["n_frames"] = 60
     path = tmp_path / "ll2.yaml"
     path.write_text(yaml.safe_dump(config))
-    run_snakemake(tmp_path, "--cores", "2", "masks", "--configfile", str(path))
+    snakemake(tmp_path, "--cores", "2", "masks", "--configfile", str(path))
     frames = pq.read_table(tmp_path / "results" / "masks" / "source" / "frames.parquet").to_pandas()
     lanes = pq.read_table(tmp_path / "results" / "masks" / "source" / "lanes.parquet").to_pandas()
     assert len(frames) == 60
@@ -214,13 +222,14 @@ def test_lanelet2_map_gives_plausible_masks(tmp_path, lanelet2_map):
 
 
 @pytest.mark.parametrize("example", ["lanelet2_example", "opendrive_example"])
-def test_the_example_configs_plan_the_whole_chain_from_a_clone(tmp_path, example):
+def test_the_example_configs_plan_the_whole_chain_from_a_clone(tmp_path, example, snakemake):
     """Run from a clone's root (data/ beside the configs), each example plans every stage to the metrics."""
     (tmp_path / "data").symlink_to(ROOT / "data")
-    proc = run_snakemake(tmp_path, "-n", "results/metrics.json", "--configfile", str(ROOT / "config" / f"{example}.yaml"))
+    proc = snakemake(tmp_path, "-n", "results/metrics.json", "--configfile", str(ROOT / "config" / f"{example}.yaml"))
+    jobs = scheduled(proc.stdout)
     for rule in ("world", "masks_merge", "source_photos", "select_scenes", "train_generator", "train_detector",
                  "evaluate", "metrics"):
-        assert f"rule {rule}:" in proc.stdout, rule
+        assert jobs[rule] >= 1, rule
 
 
 def test_target_benchmarks_are_real_layouts_that_score_perfectly_against_themselves(smoke_run):
@@ -267,38 +276,35 @@ def test_contact_sheets_and_domain_gap_report(smoke_run):
     assert set(photos["style_lighting"]) <= {"day", "overcast"}  # the source's narrow range
 
 
-def test_changing_k_scene_reruns_only_the_selection_and_what_depends_on_it(smoke_run, tmp_path):
+def test_changing_k_scene_reruns_only_the_selection_and_what_depends_on_it(smoke_run, tmp_path, snakemake):
     changed = tmp_path / "k.yaml"
     changed.write_text(yaml.safe_dump({"structure": {"K_scene": 5}}))
-    out = run_snakemake(smoke_run, "-n", "results/metrics.json", *_smoke_args(), str(changed)).stdout
-    assert "select_scenes" in out and "structure_report" in out
-    for upstream in ("rule world:", "rule masks_chunk:", "rule eigenlanes:", "rule scene_distance_block:",
-                     "rule photos_chunk:"):
-        assert upstream not in out
+    jobs = scheduled(snakemake(smoke_run, "-n", "results/metrics.json", *_smoke_args(), str(changed)).stdout)
+    assert jobs["select_scenes"] == 1 and jobs["structure_report"] == 1
+    for upstream in ("world", "masks_chunk", "eigenlanes", "scene_distance_block", "photos_chunk"):
+        assert jobs[upstream] == 0, upstream
 
 
-def test_changing_k_image_reruns_image_selection_and_downstream_only(smoke_run, tmp_path):
+def test_changing_k_image_reruns_image_selection_and_downstream_only(smoke_run, tmp_path, snakemake):
     changed = tmp_path / "k.yaml"
     changed.write_text(yaml.safe_dump({"surroundings": {"K_image": 1}}))
-    out = run_snakemake(smoke_run, "-n", "results/metrics.json", *_smoke_args(), str(changed)).stdout
-    for rule in ("select_images", "selected_images", "training_set", "train_detector", "predict", "evaluate", "metrics"):
-        assert f"rule {rule}:" in out, rule
+    out = snakemake(smoke_run, "-n", "results/metrics.json", *_smoke_args(), str(changed)).stdout
+    jobs = scheduled(out)
+    for rule in ("select_images_chunk", "select_images_merge", "training_set", "train_detector", "predict", "evaluate",
+                 "metrics"):
+        assert jobs[rule] >= 1, rule
     for upstream in ("masks_chunk", "photos_chunk", "train_generator", "synthesize", "image_similarity",
                      "select_scenes", "surroundings_scenes"):
-        assert f"rule {upstream}:" not in out, upstream
+        assert jobs[upstream] == 0, upstream
     # Only K = 1 is newly selected, and only the experiments using the default K_image retrain
     # (random images too: their count is K_image); those with their own K_image do not.
-    selections = [j.split("\n\n")[0] for j in out.split("rule select_images:")[1:]]
-    assert selections and all("/K1/" in j for j in selections)
-    trained = out.split("rule train_detector:")[1:]
-    assert any("ours-source-s0" in t.split("\n\n")[0] for t in trained)
-    assert not any("fig4_diverse2" in t.split("\n\n")[0] for t in trained)
-    assert any("random-source-s0" in t.split("\n\n")[0] for t in trained)
-    assert not any("fig4_random10" in t.split("\n\n")[0] or "fig4_diverse10" in t.split("\n\n")[0]
-                   for t in trained)
+    assert {j.wildcards["k"] for j in jobs_of(out, "select_images_chunk")} == {"1"}
+    trained = {j.wildcards["run"] for j in jobs_of(out, "train_detector")}
+    assert {"ours-source-s0", "random-source-s0"} <= trained
+    assert not {"fig4_diverse2-source-s0", "fig4_random10-source-s0", "fig4_diverse10-source-s0"} & trained
 
 
-def test_a_lost_synthesis_chunk_is_redone_alone(smoke_run):
+def test_a_lost_synthesis_chunk_is_redone_alone(smoke_run, snakemake):
     """As after a synthesis job killed before it finished (its atomic output never appeared, nor
     anything downstream of it): only that chunk and what reads it are redone."""
     import shutil
@@ -309,18 +315,18 @@ def test_a_lost_synthesis_chunk_is_redone_alone(smoke_run):
     for src, dst in moved.items():
         shutil.move(src, dst)
     try:
-        out = run_snakemake(smoke_run, "-n", "results/surroundings/source/similarity/chunk1.parquet",
-                            *_smoke_args()).stdout
-        jobs = out.split("rule synthesize:")[1:]
-        assert len(jobs) == 1 and "chunk1" in jobs[0].split("\n\n")[0]
-        assert "rule image_similarity:" in out
-        assert "rule train_generator:" not in out and "rule masks_chunk:" not in out
+        out = snakemake(smoke_run, "-n", "results/surroundings/source/similarity/chunk1.parquet",
+                        *_smoke_args()).stdout
+        jobs = scheduled(out)
+        assert [j.wildcards for j in jobs_of(out, "synthesize")] == [{"domain": "source", "chunk": "1"}]
+        assert [j.wildcards for j in jobs_of(out, "image_similarity")] == [{"domain": "source", "chunk": "1"}]
+        assert set(jobs) == {"synthesize", "image_similarity"}  # no generator, masks or other chunk
     finally:
         for src, dst in moved.items():
             shutil.move(dst, src)
 
 
-def test_a_real_benchmark_root_replaces_the_rendered_target(smoke_run, tmp_path):
+def test_a_real_benchmark_root_replaces_the_rendered_target(smoke_run, tmp_path, snakemake):
     """Point a target at a dataset root (here a copy of the rendered CULane-layout set, standing in
     for a real CULane download): nothing of that domain is rendered and the scores are read from
     the root, equal to those of the rendered original."""
@@ -333,31 +339,35 @@ def test_a_real_benchmark_root_replaces_the_rendered_target(smoke_run, tmp_path)
     work = tmp_path / "work"
     shutil.copytree(smoke_run / "results", work / "results", ignore=shutil.ignore_patterns("evaluation", "predictions"))
     target = "results/evaluation/source_only-source-s0/culane.json"
-    proc = run_snakemake(work, "-n", target, "results/detector/target_only-culane-s0/train.parquet",
-                         *_smoke_args(), str(cfg))
+    proc = snakemake(work, "-n", target, "results/detector/target_only-culane-s0/train.parquet",
+                     *_smoke_args(), str(cfg))
     out = proc.stdout + proc.stderr
-    predict = [j.split("\n\n")[0] for j in out.split("rule predict:")[1:]]
-    assert any(str(root) in j for j in predict)  # predict reads the given root
+    jobs = scheduled(proc.stdout)
+    predict = jobs_of(proc.stdout, "predict")
+    assert predict and all(str(root) in j.files("input") for j in predict)  # predict reads the given root
     assert "results/targets/culane" not in out  # neither rendered nor read
-    assert "rule photos_chunk:" not in out and "rule target_benchmark:" not in out
-    run_snakemake(work, "--cores", "2", target, *_smoke_args(), str(cfg))
+    assert jobs["photos_chunk"] == 0 and jobs["target_benchmark"] == 0
+    snakemake(work, "--cores", "2", target, *_smoke_args(), str(cfg))
     ours = json.loads((work / target).read_text())
     original = json.loads((smoke_run / target).read_text())
     assert ours["total"] == original["total"] and ours["categories"] == original["categories"]
     missing = tmp_path / "missing.yaml"
     missing.write_text(yaml.safe_dump({"domains": {"culane": {"benchmark": {"root": str(tmp_path / "nope")}}}}))
-    proc = run_snakemake(work, "-n", "results/metrics.json", *_smoke_args(), str(missing), check=False)
+    proc = snakemake(work, "-n", "results/metrics.json", *_smoke_args(), str(missing), check=False)
     assert proc.returncode != 0 and "nope" in proc.stdout + proc.stderr
 
 
-def test_slurm_profile_gives_gpus_to_training_and_scales_memory_with_attempts(tmp_path):
-    proc = run_snakemake(tmp_path, "--profile", str(ROOT / "profiles" / "slurm"), "-n", "results/metrics.json",
-                         *_smoke_args())
-    out = proc.stdout
-    train = out[out.index("rule train_detector:"):]
-    train = train[: train.index("\n\n")] if "\n\n" in train else train
-    assert "gpu=1" in train and "slurm_partition=gpu" in train and "mem_mb=16000" in train
-    assert "slurm_partition=cpu" in out  # everything else on the CPU partition
+def test_slurm_profile_gives_gpus_to_training_and_scales_memory_with_attempts(tmp_path, snakemake):
+    proc = snakemake(tmp_path, "--profile", str(ROOT / "profiles" / "slurm"), "-n", "results/metrics.json",
+                     *_smoke_args())
+    jobs = parse_jobs(proc.stdout)
+    train = [j.resources for j in jobs if j.rule == "train_detector"]
+    assert train and all(r["gpu"] == "1" and r["slurm_partition"] == "gpu" and r["mem_mb"] == "16000"  # 16000 * attempt 1
+                         for r in train)
+    gpu_rules = {"train_generator", "synthesize", "train_detector", "predict"}
+    assert {j.rule for j in jobs if j.resources.get("slurm_partition") == "gpu"} == gpu_rules
+    others = [j.resources for j in jobs if j.rule not in gpu_rules]
+    assert others and all(r["slurm_partition"] == "cpu" and "gpu" not in r for r in others)  # everything else
 
 
 SLOW_TARGET = "results/detector/source_only-source-s0/model.pt"
@@ -367,13 +377,12 @@ def _training_run_at_step_4(tmp_path, **popen):
     """Start the smoke workflow towards a 400-step source_only model; return (Snakemake process,
     the config file, the job's log) once the job's log shows step 4."""
     import subprocess
-    import sys
     import time
 
     slow = tmp_path / "slow.yaml"
     slow.write_text(yaml.safe_dump({"experiments": {"source_only": {"steps": 400}}}))
-    args = [sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"), "--directory", str(tmp_path),
-            "--cores", "2", SLOW_TARGET, "--configfile", str(ROOT / "config" / "smoke.yaml"), str(slow)]
+    args = snakemake_command(tmp_path, "--cores", "2", SLOW_TARGET, "--configfile", str(ROOT / "config" / "smoke.yaml"),
+                             str(slow))
     proc = subprocess.Popen(args, start_new_session=True, **popen)
     log = tmp_path / "results" / "logs" / "train_detector" / "source_only-source-s0.log"
     deadline = time.time() + 300
@@ -382,7 +391,7 @@ def _training_run_at_step_4(tmp_path, **popen):
     return proc, slow, log
 
 
-def test_killed_training_resumes_and_leaves_no_partial_model(tmp_path):
+def test_killed_training_resumes_and_leaves_no_partial_model(tmp_path, snakemake):
     import os
     import signal
     import subprocess
@@ -395,80 +404,83 @@ def test_killed_training_resumes_and_leaves_no_partial_model(tmp_path):
     assert not (tmp_path / target).exists()
     # A hard kill leaves Snakemake's lock behind (as after a power loss): unlock, then rerun the same
     # config; only the incomplete job is redone, resuming from its last validated step.
-    run_snakemake(tmp_path, "--unlock", target, "--configfile", str(ROOT / "config" / "smoke.yaml"), str(slow))
-    run_snakemake(tmp_path, "--cores", "2", target, "--rerun-incomplete", "--configfile",
-                  str(ROOT / "config" / "smoke.yaml"), str(slow))
+    snakemake(tmp_path, "--unlock", target, "--configfile", str(ROOT / "config" / "smoke.yaml"), str(slow))
+    snakemake(tmp_path, "--cores", "2", target, "--rerun-incomplete", "--configfile",
+              str(ROOT / "config" / "smoke.yaml"), str(slow))
     text = log.read_text()
     assert "resuming from" in text
     assert (tmp_path / target).exists()
 
 
-def test_source_preselection_puts_a_stage_before_masks_and_photos(tmp_path):
+def test_source_preselection_puts_a_stage_before_masks_and_photos(tmp_path, snakemake):
     cfg = tmp_path / "pre.yaml"
     cfg.write_text(yaml.safe_dump({"source_preselection": {"n_frames": 50}}))
-    out = run_snakemake(tmp_path, "-n", "results/masks/source/lanes.parquet", "results/photos/source/plan.parquet",
-                        *_smoke_args(), "--configfile", str(ROOT / "config" / "smoke.yaml"), str(cfg)).stdout
-    assert "rule preselect_poses:" in out
-    jobs = out.split("rule ")
-    readers = [j for j in jobs if j.startswith(("masks_chunk:", "photos_plan:")) and "wildcards: domain=source" in j]
-    assert readers and all("results/world/source/preselected_poses.parquet" in j for j in readers)
+    out = snakemake(tmp_path, "-n", "results/masks/source/lanes.parquet", "results/photos/source/plan.parquet",
+                    *_smoke_args(), "--configfile", str(ROOT / "config" / "smoke.yaml"), str(cfg)).stdout
+    assert scheduled(out)["preselect_poses"] == 1
+    jobs = parse_jobs(out)
+    readers = [j for j in jobs if j.rule in ("masks_chunk", "photos_plan") and j.wildcards.get("domain") == "source"]
+    assert {j.rule for j in readers} == {"masks_chunk", "photos_plan"}
+    assert all("results/world/source/preselected_poses.parquet" in j.files("input") for j in readers)
     # Targets are never thinned.
-    assert not any("domain=culane" in j and "preselected" in j for j in jobs)
+    assert not any(j.wildcards.get("domain") != "source" and "preselected" in j.fields.get("input", "") for j in jobs)
 
 
-def test_on_demand_distances_need_no_table(tmp_path):
+def test_on_demand_distances_need_no_table(tmp_path, snakemake):
     cfg = tmp_path / "od.yaml"
     cfg.write_text(yaml.safe_dump({"structure": {"distances": "on_demand"}}))
-    out = run_snakemake(tmp_path, "-n", "results/structure/source/selected_scenes.parquet",
-                        "results/structure/source/random_scenes.parquet", *_smoke_args(),
-                        "--configfile", str(ROOT / "config" / "smoke.yaml"), str(cfg)).stdout
-    assert "rule scene_distance_block:" not in out
-    select = next(j for j in out.split("rule ") if j.startswith("select_scenes:"))
-    assert "results/structure/source/eigenlanes.parquet" in select and "distance/block" not in select
+    out = snakemake(tmp_path, "-n", "results/structure/source/selected_scenes.parquet",
+                    "results/structure/source/random_scenes.parquet", *_smoke_args(),
+                    "--configfile", str(ROOT / "config" / "smoke.yaml"), str(cfg)).stdout
+    jobs = scheduled(out)
+    assert jobs["select_scenes"] == 1 and jobs["eigenlanes"] == 1 and jobs["scene_distance_block"] == 0
+    [select] = jobs_of(out, "select_scenes")
+    assert "results/structure/source/eigenlanes.parquet" in select.files("input")
+    assert not any("distance/block" in f for f in select.files("input"))
 
 
-def test_a_cross_key_config_error_fails_the_dry_run_naming_the_keys(tmp_path):
+def test_a_cross_key_config_error_fails_the_dry_run_naming_the_keys(tmp_path, snakemake):
     bad = tmp_path / "bad.yaml"
     bad.write_text(yaml.safe_dump({"surroundings": {"n_candidates": 3, "K_image": 2}}))
-    proc = run_snakemake(tmp_path, "-n", "results/metrics.json", *_smoke_args(), str(bad), check=False)
+    proc = snakemake(tmp_path, "-n", "results/metrics.json", *_smoke_args(), str(bad), check=False)
     assert proc.returncode != 0
     assert "experiments.fig4_random10.K_image: 4 images per scene but surroundings.n_candidates is 3" in \
         proc.stdout + proc.stderr
     assert not (tmp_path / "results").exists()
 
 
-def test_the_reason_a_job_failed_reaches_the_console(tmp_path):
+def test_the_reason_a_job_failed_reaches_the_console(tmp_path, snakemake):
     import pandas as pd
 
     pd.DataFrame({"frame_id": ["a", "b"], "x": [0.0, float("nan")], "y": 0.0, "z": 0.0, "qw": 1.0, "qx": 0.0,
                   "qy": 0.0, "qz": 0.0}).to_parquet(tmp_path / "poses.parquet")
     cfg = tmp_path / "nan.yaml"
     cfg.write_text(yaml.safe_dump({"domains": {"source": {"poses": {"kind": "table", "path": "poses.parquet"}}}}))
-    proc = run_snakemake(tmp_path, "--cores", "1", "results/world/source/poses.parquet", *_smoke_args(), str(cfg),
-                         check=False)
+    proc = snakemake(tmp_path, "--cores", "1", "results/world/source/poses.parquet", *_smoke_args(), str(cfg),
+                     check=False)
     console = proc.stdout + proc.stderr
     assert proc.returncode != 0
     assert "hdlane: error: poses.parquet: row 1 (frame 'b'): x is not finite" in console
     assert not (tmp_path / "results" / "world" / "source").exists()
 
 
-def test_an_unreadable_intermediate_file_names_the_rule_that_redoes_it(tmp_path):
-    run_snakemake(tmp_path, "--cores", "1", "results/world/source/poses.parquet", *_smoke_args())
+def test_an_unreadable_intermediate_file_names_the_rule_that_redoes_it(tmp_path, snakemake):
+    snakemake(tmp_path, "--cores", "1", "results/world/source/poses.parquet", *_smoke_args())
     poses = tmp_path / "results" / "world" / "source" / "poses.parquet"
     poses.write_bytes(poses.read_bytes()[:200])  # a damaged cache file (disk error, copy cut short)
-    proc = run_snakemake(tmp_path, "--cores", "1", "results/masks/source/frames.parquet", *_smoke_args(),
-                         check=False)
+    proc = snakemake(tmp_path, "--cores", "1", "results/masks/source/frames.parquet", *_smoke_args(),
+                     check=False)
     console = proc.stdout + proc.stderr
     assert proc.returncode != 0
     assert "hdlane: error: results/world/source/poses.parquet: not a readable Parquet file" in console
     assert "made by rule 'world'; if it is damaged, redo it with `snakemake --forcerun world`" in console
     assert not (tmp_path / "results" / "masks" / "source").exists()
-    run_snakemake(tmp_path, "--cores", "1", "results/masks/source/frames.parquet", "--forcerun", "world",
-                  *_smoke_args())
+    snakemake(tmp_path, "--cores", "1", "results/masks/source/frames.parquet", "--forcerun", "world",
+              *_smoke_args())
     assert (tmp_path / "results" / "masks" / "source" / "frames.parquet").is_file()
 
 
-def test_sigterm_to_a_training_job_checkpoints_and_the_rerun_resumes(tmp_path):
+def test_sigterm_to_a_training_job_checkpoints_and_the_rerun_resumes(tmp_path, snakemake):
     """As SLURM preempts a job: SIGTERM to the job's own process, not to Snakemake."""
     import os
     import signal
@@ -491,13 +503,13 @@ def test_sigterm_to_a_training_job_checkpoints_and_the_rerun_resumes(tmp_path):
     assert proc.returncode != 0
     assert "hdlane: stopped on SIGTERM; checkpoint" in console and "run the job again to resume" in console
     assert not (tmp_path / target).exists()
-    run_snakemake(tmp_path, "--cores", "2", target, "--configfile", str(ROOT / "config" / "smoke.yaml"), str(slow))
+    snakemake(tmp_path, "--cores", "2", target, "--configfile", str(ROOT / "config" / "smoke.yaml"), str(slow))
     text = log.read_text()
     assert "resuming from" in text and "step 400/400" in text
     assert (tmp_path / target).exists()
 
 
-def test_own_photos_give_the_rendered_routes_masks_index_and_generator(smoke_run, tmp_path):
+def test_own_photos_give_the_rendered_routes_masks_index_and_generator(smoke_run, tmp_path, snakemake):
     """A user's mapping drive: the smoke run's source photos written to a folder as a user has them,
     its poses as a table and its camera as a calibration file (at the photos' size). The masks, the
     photo index and the generator trained on them equal the rendered route's; nothing is rendered."""
@@ -524,8 +536,8 @@ def test_own_photos_give_the_rendered_routes_masks_index_and_generator(smoke_run
         "photos": {"kind": "folder", "path": str(drive / "images"), "pattern": "{frame_id}.png"}}}}))
     work = tmp_path / "work"
     work.mkdir()
-    run_snakemake(work, "--cores", "2", "results/photos/source/photos.parquet", "results/generator/source/model.pt",
-                  *_smoke_args(), str(cfg))
+    snakemake(work, "--cores", "2", "results/photos/source/photos.parquet", "results/generator/source/model.pt",
+              *_smoke_args(), str(cfg))
     own = work / "results"
     assert not list((own / "photos/source").glob("chunk*"))  # nothing rendered for the source
     frames_a = pq.read_table(res / "masks/source/frames.parquet").to_pandas()
@@ -548,7 +560,7 @@ def test_own_photos_give_the_rendered_routes_masks_index_and_generator(smoke_run
     assert all(torch.equal(model_a[k], model_b[k]) for k in model_a)
 
 
-def test_an_opendrive_source_runs_the_whole_chain(tmp_path):
+def test_an_opendrive_source_runs_the_whole_chain(tmp_path, snakemake):
     """config/opendrive_example.yaml's map (esmini e6mini.xodr) as the source at the smoke size:
     world, masks, photos, selection, generator, detectors, metrics."""
     example = yaml.safe_load((ROOT / "config" / "opendrive_example.yaml").read_text())["domains"]["source"]
@@ -556,7 +568,7 @@ def test_an_opendrive_source_runs_the_whole_chain(tmp_path):
     cfg = tmp_path / "xodr.yaml"
     cfg.write_text(yaml.safe_dump({"domains": {"source": {"map": example["map"],
                                                           "frame_prefix": example["frame_prefix"]}}}))
-    run_snakemake(tmp_path, "--cores", "2", "results/metrics.json", *_smoke_args(), str(cfg))
+    snakemake(tmp_path, "--cores", "2", "results/metrics.json", *_smoke_args(), str(cfg))
     res = tmp_path / "results"
     manifest = json.loads((res / "world/source/tiles/manifest.json").read_text())
     assert manifest["source"]["format"] == "opendrive"
@@ -564,4 +576,4 @@ def test_an_opendrive_source_runs_the_whole_chain(tmp_path):
     assert frames["frame_id"].str.startswith("xodr").all()
     assert (frames["n_lanes"] >= 3).mean() > 0.8  # 3 + 3 lanes: the ego lane's two lines and a neighbour
     metrics = json.loads((res / "metrics.json").read_text())
-    assert "source_only" in json.dumps(metrics)
+    assert "culane" in metrics["experiments"]["source_only"]

@@ -105,7 +105,7 @@ rule image_similarity:
         "../scripts/image_similarity.py"
 
 
-rule select_images:
+rule select_images_chunk:
     input:
         similarity="results/surroundings/{domain}/similarity/chunk{chunk}.parquet",
     output:
@@ -116,9 +116,9 @@ rule select_images:
         seed=config["surroundings"]["seed"],
         lib=lib_hash("hdlane.surroundings"),
     log:
-        "results/logs/select_images/{domain}_K{k}_{chunk}.log",
+        "results/logs/select_images_chunk/{domain}_K{k}_{chunk}.log",
     benchmark:
-        "results/benchmarks/select_images/{domain}_K{k}_{chunk}.tsv"
+        "results/benchmarks/select_images_chunk/{domain}_K{k}_{chunk}.tsv"
     priority: CRITICAL_PATH
     threads: 1
     resources:
@@ -126,10 +126,10 @@ rule select_images:
     conda:
         "../../envs/hdlane.yaml"
     script:
-        "../scripts/select_images.py"
+        "../scripts/select_images_chunk.py"
 
 
-rule selected_images:
+rule select_images_merge:
     input:
         parts=selection_chunk_files,
     output:
@@ -138,9 +138,9 @@ rule selected_images:
         made_by=made_by,
         lib=lib_hash("hdlane.surroundings"),
     log:
-        "results/logs/selected_images/{domain}_K{k}.log",
+        "results/logs/select_images_merge/{domain}_K{k}.log",
     benchmark:
-        "results/benchmarks/selected_images/{domain}_K{k}.tsv"
+        "results/benchmarks/select_images_merge/{domain}_K{k}.tsv"
     priority: CRITICAL_PATH
     threads: 1
     resources:
@@ -148,7 +148,7 @@ rule selected_images:
     conda:
         "../../envs/hdlane.yaml"
     script:
-        "../scripts/selected_images.py"
+        "../scripts/select_images_merge.py"
 
 
 rule image_selection:
