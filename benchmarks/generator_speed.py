@@ -2,7 +2,8 @@
 
     python benchmarks/generator_speed.py [--threads 2] [--steps 4]
 
-Times full OASIS training iterations (G step, D step on real + fake, LabelMix, EMA update; batch 4)
+Times full OASIS training iterations — the trainer's own batch drawing (random pairs, flips with
+mirrored slots) and update step (G step, D step on real + fake, LabelMix, EMA update; batch 4) —
 and EMA-generator synthesis (batch 8, no grad) at the default CPU configuration (192 x 64,
 channels 8, 4 blocks) and at the paper's (768 x 256, channels 64, 6 blocks, z 64, SPADE hidden 128,
 D 128/128/256/256/512/512), on random labels (throughput does not depend on the pixels).
@@ -11,12 +12,16 @@ D 128/128/256/256/512/512), on random labels (throughput does not depend on the 
 from __future__ import annotations
 
 import argparse
+import copy
 import time
 
+import numpy as np
 import torch
 
 from hdlane.generator import build_generator
-from hdlane.generator.train import class_balanced_ce, fake_ce, labelmix_mask, one_hot
+from hdlane.generator.inputs import one_hot
+from hdlane.generator.train import gan_step, training_batch
+from hdlane.labels import SLOTS
 
 CONFIGS = (
     ("CPU default", dict(width=192, height=64, channels=8, n_blocks=4, z_dim=16, spade_hidden=16,
@@ -38,38 +43,30 @@ def main() -> None:
     print("| configuration | G / D parameters | train iterations/s | synthesis images/s |")
     print("|---|---|---|---|")
     for name, kw in CONFIGS:
-        g, d = build_generator("oasis", n_classes=5, **kw)
+        g, d = build_generator("oasis", n_classes=SLOTS.n_classes, **kw)
+        ema = copy.deepcopy(g).eval()
         opt_g = torch.optim.Adam(g.parameters(), lr=1e-4, betas=(0.0, 0.999))
         opt_d = torch.optim.Adam(d.parameters(), lr=4e-4, betas=(0.0, 0.999))
         h, w = kw["height"], kw["width"]
-        labels = torch.randint(0, 5, (args.batch, h, w))
-        onehot = one_hot(labels)
-        real = torch.rand(args.batch, 3, h, w) * 2 - 1
-        gen = torch.Generator().manual_seed(0)
+        rng = np.random.default_rng(0)
+        pairs = 2 * args.batch  # a small pool the batches are drawn from, as in training
+        images = rng.integers(0, 256, (pairs, h, w, 3), dtype=np.uint8)
+        labels = rng.integers(0, SLOTS.n_classes, (pairs, h, w), dtype=np.uint8)
         steps = args.steps if name == "CPU default" else 1
         for i in range(steps + 1):
             if i == 1:
                 start = time.perf_counter()
-            opt_g.zero_grad()
-            class_balanced_ce(d(g(onehot)), labels).backward()
-            opt_g.step()
-            opt_d.zero_grad()
-            with torch.no_grad():
-                fake = g(onehot)
-            out_fake, out_real = d(fake), d(real)
-            mask = labelmix_mask(labels, gen)
-            loss = fake_ce(out_fake) + class_balanced_ce(out_real, labels) + 5 * torch.nn.functional.mse_loss(
-                d(mask * real + (1 - mask) * fake), mask * out_real + (1 - mask) * out_fake)
-            loss.backward()
-            opt_d.step()
+            real, lab, z, gen = training_batch(images, labels, i, 0, args.batch, g.noise_shape(), "cpu")
+            gan_step(g, d, ema, opt_g, opt_d, real, lab, z, gen, i, lambda_labelmix=5.0, ema_decay=0.999)
         train = steps / (time.perf_counter() - start)
         g.eval()
-        batch = onehot[:1].expand(8, -1, -1, -1)
+        z = torch.randn(8, *g.noise_shape())
+        batch = one_hot(torch.from_numpy(labels[:1])).expand(8, -1, -1, -1)
         with torch.no_grad():
-            g(batch)
+            g(batch, z)
             start = time.perf_counter()
             for _ in range(steps):
-                g(batch)
+                g(batch, z)
         synth = 8 * steps / (time.perf_counter() - start)
         ng = sum(p.numel() for p in g.parameters()) / 1e6
         nd = sum(p.numel() for p in d.parameters()) / 1e6

@@ -75,3 +75,11 @@ def test_culane_list_naming_a_missing_image_is_an_error_at_prediction(tmp_path):
         predict_culane(tmp_path / "m.pt", tmp_path, tmp_path / "list.txt", tmp_path / "pred",
                        {"existence_threshold": 0.5, "point_threshold": 0.3, "blur": 3}, cut_top=0.4)
     assert not (tmp_path / "pred").exists()
+
+
+def test_a_benchmark_layout_of_an_unknown_kind_is_refused(tmp_path):
+    from hdlane.photos import assemble_target
+
+    with pytest.raises(InputError, match="plan.parquet: no benchmark layout for domain kind 'kitti'"):
+        assemble_target("kitti", tmp_path / "plan.parquet", [], None, None, None, {}, tmp_path / "out")
+    assert not (tmp_path / "out").exists()

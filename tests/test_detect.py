@@ -128,3 +128,14 @@ def test_onnx_export_equals_pytorch_and_detects_the_same_lanes(model, images, tm
         b = (tmp_path / "onnx" / rel).read_text().split()
         assert len(a) == len(b) > 0
         np.testing.assert_allclose(np.array(a, float), np.array(b, float), atol=0.01)
+
+
+def test_inference_runs_on_the_device_it_is_given_not_the_training_one(model):
+    """The workflow's predict rule passes detector.device (what the SLURM profile's GPU is for);
+    a model trained with device 'cpu' then runs where it is told."""
+    from hdlane.detector.infer import load_predictor
+
+    assert load_predictor(model).device.type == "cpu"  # the training config's device
+    assert load_predictor(model, device="auto").device.type == ("cuda" if torch.cuda.is_available() else "cpu")
+    predictor = load_predictor(model, device="meta")  # a device no CPU fallback could pass as
+    assert predictor.device.type == "meta" and next(predictor.model.parameters()).device.type == "meta"

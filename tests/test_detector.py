@@ -11,7 +11,7 @@ import torch
 from hdlane.datasets.culane import format_lines
 from hdlane.detector import build_detector, known_detectors
 from hdlane.detector.checkpoint import load_detector
-from hdlane.detector.data import FLIP_SLOTS, augment, load_cached, source_val_frames
+from hdlane.detector.data import augment, load_cached, source_val_frames
 from hdlane.detector.infer import CULANE_ROWS, LanePredictor, probabilities_to_lanes, sample_rows
 from hdlane.detector.train import batch_indices, learning_rate, train_detector
 from hdlane.errors import InputError
@@ -217,7 +217,7 @@ def test_label_values_above_the_slots_are_an_error_naming_the_file(tmp_path):
     mask = cv2.imread(str(tmp_path / "train1_m.png"), cv2.IMREAD_UNCHANGED)
     mask[5, 5] = 7
     cv2.imwrite(str(tmp_path / "train1_m.png"), mask)
-    with pytest.raises(InputError, match=r"train1_m.png: label values must be 0..4.*found 7"):
+    with pytest.raises(InputError, match=r"train1_m.png: lane label has value 7; values are 0..4"):
         load_cached(manifest, (96, 32), with_labels=True)
 
 
@@ -225,7 +225,7 @@ def test_flip_mirrors_the_slots_so_their_order_stays_left_to_right():
     rng = np.random.default_rng(0)
     img, mask, exists = _lane_image(rng)
     flipped_img, flipped, flipped_exists = augment(img, mask, np.array(exists, np.float32), rng, 0.0, 1.0)
-    assert (flipped == FLIP_SLOTS[mask[:, ::-1]]).all()
+    assert np.array_equal(flipped > 0, mask[:, ::-1] > 0)  # the same lanes, mirrored
     cols = {s: np.nonzero(flipped == s)[1].mean() for s in range(1, 5)}
     assert sorted(cols, key=cols.get) == [1, 2, 3, 4]
 

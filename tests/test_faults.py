@@ -227,7 +227,7 @@ def _bad_model_files(tmp_path, good: Path) -> dict[str, tuple[Path, str]]:
 def test_every_model_loader_refuses_bad_files_the_same_way(tmp_path):
     from hdlane.detector import build_detector
     from hdlane.detector.checkpoint import load_detector
-    from hdlane.generator.train import load_generator
+    from hdlane.generator import load_generator
     from hdlane.model_files import load_model_file
 
     cfg = {"name": "erfnet", "input_height": 32, "input_width": 96, "width": 0.25}
@@ -271,7 +271,7 @@ def test_resume_from_a_damaged_latest_checkpoint_names_it(tmp_path):
     ({"structure": {"K_scene": 700}}, "structure.K_scene"),
     ({"source_preselection": {"n_frames": 50}, "structure": {"K_scene": 60}}, "structure.K_scene"),
     ({"surroundings": {"n_chunks": 100}, "structure": {"K_scene": 20}}, "surroundings.n_chunks"),
-    ({"masks": {"max_left": 3, "max_right": 1}}, "masks.max_left/masks.max_right"),
+    ({"masks": {"max_left": 3, "max_right": 1}}, "config key 'masks/max_left'"),  # the label contract, in the schema
     ({"structure": {"rank": 12}, "masks": {"n_rows": 10}}, "structure.rank"),
     ({"detector": {"source_val_block": 700}}, "detector.source_val_block"),
     ({"generator": {"width": 196, "n_blocks": 4}}, "generator.width"),

@@ -9,10 +9,10 @@ import pytest
 import torch
 
 from hdlane.errors import InputError
-from hdlane.generator import build_generator, known_generators
+from hdlane.generator import build_generator, known_generators, load_generator
+from hdlane.generator.inputs import load_label, one_hot
 from hdlane.generator.synthesize import candidate_seed, synthesize_chunk, synthesize_images
-from hdlane.generator.train import (FLIP_SLOTS, class_balanced_ce, labelmix_mask, load_generator, load_label,
-                                    train_generator)
+from hdlane.generator.train import class_balanced_ce, gan_step, labelmix_mask, train_generator, training_batch
 from hdlane.io import write_png, write_table
 
 TINY = dict(name="oasis", width=64, height=32, channels=2, n_blocks=3, z_dim=8, spade_hidden=8, spatial_noise=False,
@@ -97,36 +97,52 @@ def test_labelmix_mask_is_constant_per_class():
             assert len(values) == 1 and values.item() in (0.0, 1.0)
 
 
-def test_flip_mirrors_slots():
-    assert list(FLIP_SLOTS) == [0, 4, 3, 2, 1]
+def test_training_batches_flip_images_with_their_slots_mirrored():
+    """A flipped pair is the mirror image of its photo, and its lanes still run 1..4 left to right."""
+    source = _label(32, 64, shift=3)  # asymmetric: a flip moves the lanes
+    labels = np.stack([source] * 4)
+    ramp = np.tile(np.arange(0, 256, 4, dtype=np.uint8), (32, 1))  # x ramp: rises unless flipped
+    images = np.stack([np.dstack([ramp, ramp, ramp])] * 4)
+    seen = set()
+    for it in range(6):
+        real, lab, _, _ = training_batch(images, labels, it, 0, 4, (4,), "cpu")
+        for img, lab_one in zip(real.numpy(), lab.numpy()):
+            flipped = bool(img[0, 0, 0] > img[0, 0, -1])
+            seen.add(flipped)
+            assert np.array_equal((lab_one[:, ::-1] if flipped else lab_one) > 0, source > 0)
+            bottom = lab_one[len(lab_one) // 2]  # every lane is in the image there
+            order = [int(v) for v in bottom[bottom > 0]]
+            assert order == sorted(order) and set(order) == {1, 2, 3, 4}
+    assert seen == {True, False}
 
 
 def test_training_steps_update_both_networks_and_lower_the_loss():
-    """On one fixed tiny batch, a few steps change G and D and lower D's real-image loss."""
+    """On one fixed tiny batch, the trainer's update step changes G, D and the EMA copy and
+    lowers D's real-image loss."""
     torch.manual_seed(0)
     g, d = build_generator("oasis", n_classes=5, width=64, height=32, channels=2, n_blocks=3, z_dim=4,
                            spade_hidden=8, d_channels=[8, 8, 16])
+    ema = build_generator("oasis", n_classes=5, width=64, height=32, channels=2, n_blocks=3, z_dim=4,
+                          spade_hidden=8, d_channels=[8, 8, 16])[0]
+    ema.load_state_dict(g.state_dict())
     labels = torch.from_numpy(np.stack([_label(32, 64), _label(32, 64, 2)])).long()
-    onehot = torch.nn.functional.one_hot(labels, 5).permute(0, 3, 1, 2).float()
     real = torch.where(labels[:, None] > 0, 0.9, -0.3).float().expand(-1, 3, -1, -1).contiguous()
     opt_g = torch.optim.Adam(g.parameters(), lr=1e-3, betas=(0.0, 0.999))
     opt_d = torch.optim.Adam(d.parameters(), lr=4e-3, betas=(0.0, 0.999))
     g0 = [p.detach().clone() for p in g.parameters()]
     d0 = [p.detach().clone() for p in d.parameters()]
-    first = None
-    for _ in range(8):
-        opt_g.zero_grad()
-        class_balanced_ce(d(g(onehot)), labels).backward()
-        opt_g.step()
-        opt_d.zero_grad()
-        loss_real = class_balanced_ce(d(real), labels)
-        (loss_real + torch.nn.functional.cross_entropy(d(g(onehot).detach()),
-                                                       torch.zeros_like(labels))).backward()
-        opt_d.step()
-        first = loss_real.item() if first is None else first
+    e0 = [p.detach().clone() for p in ema.parameters()]
+    first = class_balanced_ce(d(real), labels).item()
+    for it in range(8):
+        gen = torch.Generator().manual_seed(it)
+        z = torch.randn(2, *g.noise_shape(), generator=gen)
+        losses = gan_step(g, d, ema, opt_g, opt_d, real, labels, z, gen, it, lambda_labelmix=5.0, ema_decay=0.999)
+        assert set(losses) == {"loss_g", "loss_d_real", "loss_d_fake"} and all(np.isfinite(list(losses.values())))
     assert any(not torch.equal(a, b) for a, b in zip(g0, g.parameters()))
     assert any(not torch.equal(a, b) for a, b in zip(d0, d.parameters()))
+    assert any(not torch.equal(a, b) for a, b in zip(e0, ema.parameters()))
     assert class_balanced_ce(d(real), labels).item() < first
+    assert one_hot(labels).shape == (2, 5, 32, 64)
 
 
 def test_train_resume_restores_optimizer_state(source_pairs, tmp_path):
@@ -153,7 +169,7 @@ def test_checkpoint_from_another_config_is_refused(source_pairs, tmp_path):
     state = torch.load(latest, weights_only=True)
     state["config"] = json.dumps({"other": 1})
     torch.save(state, latest)
-    with pytest.raises(InputError, match="another generator config"):
+    with pytest.raises(InputError, match="another generator training config"):
         train_generator(source_pairs, TINY, 0, tmp_path / "a.pt", ck)
 
 

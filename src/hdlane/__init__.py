@@ -53,8 +53,12 @@ def _local_imports(path: Path, package: str) -> set[str]:
             else:
                 mod = node.module or ""
             if mod.startswith("hdlane"):
-                found.add(mod)
-                found.update(f"{mod}.{a.name}" for a in node.names)
+                # ``from . import oasis`` needs the submodule, not the package's own code;
+                # ``from . import build_generator`` needs the package.
+                subs = {f"{mod}.{a.name}" for a in node.names if _module_file(f"{mod}.{a.name}") is not None}
+                found.update(subs)
+                if len(subs) < len(node.names):
+                    found.add(mod)
     return found
 
 

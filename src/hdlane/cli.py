@@ -96,6 +96,24 @@ def _export(args: argparse.Namespace) -> None:
     print(json.dumps(export_onnx(args.model, args.onnx)))
 
 
+def _digest(args: argparse.Namespace) -> int:
+    from .digest import compare_digests, output_digests, read_digests, write_digests
+
+    if args.against is None:
+        n = write_digests(args.results, args.out) if args.out else None
+        if n is None:
+            for path, digest in output_digests(args.results).items():
+                print(f"{digest}  {path}")
+        return 0
+    diff = compare_digests(read_digests(args.against), output_digests(args.results))
+    for kind in ("missing", "new", "changed"):
+        for path in diff[kind]:
+            print(f"{kind}\t{path}")
+    total = sum(len(v) for v in diff.values())
+    print(f"{total} difference(s) between {args.against} and {args.results}", file=sys.stderr)
+    return 1 if total else 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from .metrics.culane import MAX_CANVAS
 
@@ -166,6 +184,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--model", required=True, help="a detector checkpoint")
     p.add_argument("--onnx", required=True, help="the .onnx file to write")
     p.set_defaults(func=_export)
+
+    p = sub.add_parser("digest", help="digests of a run's result files (timings left out), or their differences "
+                                      "from an earlier run's")
+    p.add_argument("results", help="a results folder (e.g. results)")
+    p.add_argument("--out", help="write '<sha256>  <path>' lines here instead of printing them")
+    p.add_argument("--against", help="an earlier run's digest file: print what differs, exit 1 if anything does")
+    p.set_defaults(func=_digest)
     return parser
 
 
@@ -173,7 +198,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        args.func(args)
+        code = args.func(args)
     except InputError as exc:
         print(f"hdlane: error: {exc}", file=sys.stderr)
         return 2
@@ -184,7 +209,7 @@ def main(argv: list[str] | None = None) -> int:
         where = exc.filename or "hdlane"
         print(f"hdlane: error: {where}: {exc.strerror or exc}", file=sys.stderr)
         return 1
-    return 0
+    return code or 0
 
 
 if __name__ == "__main__":

@@ -64,14 +64,12 @@ def check_consistency(config: dict[str, Any]) -> None:
     fails on it), so a run does not stop hours in, after the generator has trained. Each refusal
     names the keys involved. Expects a validated config (defaults filled)."""
     from .experiments import check_experiments, source_domains
+    from .labels import slots_from_config
 
     check_experiments(config)
     domains = config["domains"]
     masks = config["masks"]
-    if (masks["max_left"], masks["max_right"]) != (2, 2):
-        raise InputError("masks.max_left/masks.max_right",
-                         f"{masks['max_left']} + {masks['max_right']} lane slots asked for, but the detector and "
-                         "the generator's mirror augmentation have 2 + 2 slots (CULane's four lanes)")
+    slots_from_config(masks)  # the schema holds them to the label contract too
     gen = config["generator"]
     scale = 2 ** (gen["n_blocks"] - 1)
     for key in ("width", "height"):

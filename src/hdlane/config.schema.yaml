@@ -63,16 +63,18 @@ properties:
         exclusiveMinimum: 0
       max_left:
         type: integer
-        description: Lanes kept left of the vehicle.
+        description: Lane slots left of the vehicle. Held at 2 by the label contract (hdlane.labels) -- CULane's four
+          lanes are the slots of the detector's heads and the generator's classes, and a flip mirrors 2 + 2.
         default: 2
-        minimum: 0
-        maximum: 4
+        minimum: 2
+        maximum: 2
       max_right:
         type: integer
-        description: Lanes kept right of the vehicle.
+        description: Lane slots right of the vehicle. Held at 2 by the label contract (hdlane.labels) -- CULane's four
+          lanes are the slots of the detector's heads and the generator's classes, and a flip mirrors 2 + 2.
         default: 2
-        minimum: 0
-        maximum: 4
+        minimum: 2
+        maximum: 2
       near_m:
         type: number
         description: Near clipping distance in front of the camera, metres.
@@ -378,7 +380,8 @@ properties:
         minimum: 0
       device:
         type: string
-        description: '''auto'' (CUDA if available), ''cpu'' or a torch device string.'
+        description: 'Where the detector trains and predicts (rules train_detector and predict): ''auto'' (CUDA if
+          available), ''cpu'' or a torch device string.'
         default: auto
       threads:
         type: integer

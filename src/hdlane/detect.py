@@ -63,13 +63,14 @@ def default_post() -> dict[str, Any]:
 def culane_rows(height: int, cut_top: float) -> list[int]:
     from .detector.infer import sample_rows
 
-    return sample_rows(height, cut_top, step=20)
+    return sample_rows(height, cut_top)
 
 
 def tusimple_rows(height: int, cut_top: float) -> list[int]:
     from .detector.data import crop_rows
+    from .labels import tusimple_output_rows
 
-    return list(range(crop_rows(height, cut_top), height, 10))
+    return tusimple_output_rows(height, crop_rows(height, cut_top))
 
 
 class OnnxPredictor:

@@ -28,6 +28,7 @@ from .config import from_mapping
 from .errors import InputError
 from .geometry import resample_polyline, vertex_runs
 from .io import atomic_dir, read_table, write_table
+from .labels import culane_label_rows
 from .poses import Poses
 from .tiles import MapFeatures
 
@@ -189,8 +190,7 @@ class MaskProjector:
         self.planes = camera.clip_planes(spec.near_m, spec.max_range_m)
         self.scale = np.array([spec.width / camera.width, spec.height / camera.height])
         self.rows = spec.sample_rows()
-        first = camera.height - spec.culane_row_step * np.arange(0, camera.height // spec.culane_row_step + 1)
-        self.culane_rows = first[first >= 0].astype(float)
+        self.culane_rows = culane_label_rows(camera.height, spec.culane_row_step)
 
     def select_lanes(self, rotation: np.ndarray, translation: np.ndarray) -> list[tuple[int, list[tuple[int, np.ndarray]]]]:
         """Slots and the (feature, vehicle-frame points) runs of each chosen lane."""
@@ -319,13 +319,13 @@ def render_mask_chunk(features: MapFeatures, poses: Poses, camera: Camera, spec:
             frame_rows["slots"].append(result.slots)
             frame_rows["mask"].append(f"{fid}.png")
             frame_rows["lines"].append(f"{fid}.lines.txt")
-            for slot, xs, feats, kappa in zip(result.slots, result.lane_x, result.feature_ids, result.curvature):
+            for slot, xs, feats, lane_curv in zip(result.slots, result.lane_x, result.feature_ids, result.curvature):
                 lane_rows["frame_id"].append(fid)
                 lane_rows["slot"].append(slot)
                 lane_rows["lane_x"].append(xs.astype(np.float32))
                 lane_rows["n_visible"].append(int(np.isfinite(xs).sum()))
                 lane_rows["feature_ids"].append(feats)
-                lane_rows["curvature_per_m"].append(kappa)
+                lane_rows["curvature_per_m"].append(lane_curv)
                 for k, col in enumerate(("pose_x", "pose_y", "pose_z")):
                     lane_rows[col].append(float(poses.translation[i, k]))
                 for k, col in enumerate(("pose_qw", "pose_qx", "pose_qy", "pose_qz")):

@@ -33,6 +33,7 @@ from .datasets import culane as culane_ds
 from .datasets.tusimple import TuSimpleFrame, write_labels
 from .errors import InputError
 from .io import atomic_dir, not_a_file, read_image, read_table, write_jpeg, write_png, write_table
+from .labels import SLOTS, TUSIMPLE_GT_SLOTS, TUSIMPLE_H_SAMPLES, culane_label_rows, tusimple_label_rows
 from .masks import MaskProjector, MaskSpec, chunk_slice
 from .poses import load_poses
 from .render import SceneRenderer, Style, StyleSpace, sample_style
@@ -50,7 +51,6 @@ CATEGORY_STYLE = {
     "cross": {},
     "night": {"lighting": {"night": 1.0}},
 }
-TUSIMPLE_H_SAMPLES = list(range(160, 720, 10))
 STYLE_FIELDS = [f.name for f in fields(Style)]
 
 
@@ -104,20 +104,17 @@ def plan_photos(domain: dict[str, Any], tiles_dir: str | Path, poses_path: str |
 
     bench = domain["benchmark"]
     features = read_tiles(tiles_dir)
+    gt_slots = SLOTS if kind == "culane" else TUSIMPLE_GT_SLOTS
     label_spec = MaskSpec.from_dict({**mask_spec, "width": camera.width, "height": camera.height,
-                                     "max_left": 2, "max_right": 2 if kind == "culane" else 3})
+                                     "max_left": gt_slots.left, "max_right": gt_slots.right})
     projector = MaskProjector(features, camera, label_spec)
-    if kind == "culane":
-        label_rows = camera.height - 10.0 * np.arange(0, camera.height // 10 + 1)
-        label_rows = label_rows[label_rows >= 0]
-    else:
-        label_rows = np.array(TUSIMPLE_H_SAMPLES, float) * camera.height / 720.0
+    label_rows = culane_label_rows(camera.height) if kind == "culane" else tusimple_label_rows(camera.height)
     rotations = poses.rotation
     labels, curvature = [], []
     for i in range(len(poses)):
         lanes = projector.camera_lanes(rotations[i], poses.translation[i], label_rows)
         labels.append(lanes)
-        k = [abs(c) for s, _, c in lanes if s in (2, 3) and np.isfinite(c)]
+        k = [abs(c) for s, _, c in lanes if s in SLOTS.ego and np.isfinite(c)]
         curvature.append(max(k) if k else 0.0)
     order = rng.permutation(len(poses))
     usable = [i for i in order if len(labels[i]) >= 1]
@@ -225,6 +222,17 @@ def culane_entry(row: dict[str, Any]) -> str:
     return f"/driver_{row['split']}_30frame/{index // 50:05d}.MP4/{row['frame_id']}.jpg"
 
 
+def assemble_target(kind: str, plan_path: str | Path, chunk_dirs: list[str | Path], camera_path: str | Path,
+                    tiles_dir: str | Path, poses_path: str | Path, mask_spec: dict[str, Any], out_root: str | Path) -> dict:
+    """A rendered target benchmark in its dataset's layout (``kind`` 'culane' or 'tusimple'); the
+    number of frames per split."""
+    if kind == "culane":
+        return assemble_culane(plan_path, chunk_dirs, camera_path, tiles_dir, poses_path, mask_spec, out_root)
+    if kind == "tusimple":
+        return assemble_tusimple(plan_path, chunk_dirs, out_root)
+    raise InputError(plan_path, f"no benchmark layout for domain kind {kind!r} (culane or tusimple)")
+
+
 def assemble_culane(plan_path: str | Path, chunk_dirs: list[str | Path], camera_path: str | Path,
                     tiles_dir: str | Path, poses_path: str | Path, mask_spec: dict[str, Any], out_root: str | Path) -> dict:
     """Write the CULane layout: images + ``.lines.txt``, lists, test_split categories, train/val
@@ -258,7 +266,7 @@ def assemble_culane(plan_path: str | Path, chunk_dirs: list[str | Path], camera_
                 path = tmp / label.lstrip("/")
                 path.parent.mkdir(parents=True, exist_ok=True)
                 write_png(path, seg.mask)
-                exists = tuple(int(s in seg.slots) for s in (1, 2, 3, 4))
+                exists = tuple(SLOTS.exists(seg.slots))
                 train_entries[row["split"]].append(culane_ds.TrainEntry(entry, label, exists))
         (tmp / "list" / "test_split").mkdir(parents=True, exist_ok=True)
         culane_ds.write_list(tmp / "list" / "test.txt", lists["test"])
@@ -300,13 +308,13 @@ def assemble_tusimple(plan_path: str | Path, chunk_dirs: list[str | Path], out_r
                 slots = json.loads(row["slots"])
                 for slot, xs in zip(slots, lanes):
                     pts = [(x, y) for x, y in zip(xs, TUSIMPLE_H_SAMPLES) if x >= 0]
-                    if slot <= 4 and len(pts) >= 2:
+                    if slot in SLOTS.ids and len(pts) >= 2:  # the detector has no slot for a fifth lane
                         cv2.polylines(seg, [np.round(np.array(pts)).astype(np.int32).reshape(-1, 1, 2)], False,
                                       int(slot), seg_width)
                 label = f"seg_label/{row['split']}/{row['frame_id']}.png"
                 (tmp / label).parent.mkdir(parents=True, exist_ok=True)
                 write_png(tmp / label, seg)
-                exists = tuple(int(s in slots) for s in (1, 2, 3, 4))
+                exists = tuple(SLOTS.exists(slots))
                 seg_lists[row["split"]].append(culane_ds.TrainEntry("/" + raw, "/" + label, exists))
         culane_ds.write_train_list(tmp / "train_gt.txt", seg_lists["train"])
         culane_ds.write_train_list(tmp / "val_gt.txt", seg_lists["val"])

@@ -9,14 +9,15 @@ from typing import Any
 import numpy as np
 
 from .io import atomic_path, read_table, write_json
+from .labels import SLOT_COLOURS, slot_colour
 
 
 def lane_statistics(lanes_path: str | Path, frames_path: str | Path) -> dict[str, Any]:
     lanes = read_table(lanes_path, {"frame_id": "frame", "curvature_per_m": "lane curvature"}).to_pandas()
     frames = read_table(frames_path, {"n_lanes": "lanes per frame"}).to_pandas()
     counts = frames["n_lanes"].to_numpy()
-    kappa = lanes["curvature_per_m"].to_numpy(dtype=float)
-    kappa = kappa[np.isfinite(kappa)]
+    curvature = lanes["curvature_per_m"].to_numpy(dtype=float)
+    curvature = curvature[np.isfinite(curvature)]
     hist = {int(k): int((counts == k).sum()) for k in range(int(counts.max(initial=0)) + 1)}
     return {
         "frames": int(len(frames)),
@@ -25,9 +26,9 @@ def lane_statistics(lanes_path: str | Path, frames_path: str | Path) -> dict[str
         "lane_count_histogram": hist,
         "lanes_per_slot": {int(s): int(n) for s, n in lanes["slot"].value_counts().sort_index().items()},
         "abs_curvature_per_m": {
-            "median": float(np.median(np.abs(kappa))) if len(kappa) else float("nan"),
-            "p95": float(np.percentile(np.abs(kappa), 95)) if len(kappa) else float("nan"),
-            "max": float(np.abs(kappa).max()) if len(kappa) else float("nan"),
+            "median": float(np.median(np.abs(curvature))) if len(curvature) else float("nan"),
+            "p95": float(np.percentile(np.abs(curvature), 95)) if len(curvature) else float("nan"),
+            "max": float(np.abs(curvature).max()) if len(curvature) else float("nan"),
         },
     }
 
@@ -49,9 +50,9 @@ def plot_lane_statistics(lanes_path: str | Path, frames_path: str | Path, out_pn
     ax1.set_xlabel("lanes per frame")
     ax1.set_ylabel("frames")
     ax1.set_xticks(values)
-    kappa = lanes["curvature_per_m"].to_numpy(dtype=float)
-    kappa = kappa[np.isfinite(kappa)]
-    ax2.hist(kappa * 1000.0, bins=curvature_bins, color="#cc6677")
+    curvature = lanes["curvature_per_m"].to_numpy(dtype=float)
+    curvature = curvature[np.isfinite(curvature)]
+    ax2.hist(curvature * 1000.0, bins=curvature_bins, color="#cc6677")
     ax2.set_xlabel("lane curvature (1/km, > 0 bends left)")
     ax2.set_ylabel("lanes")
     fig.suptitle(f"{title}: {len(frames)} frames, {len(lanes)} lanes")
@@ -79,7 +80,6 @@ def write_metrics(out: str | Path, statistics: dict[str, dict[str, Any]], experi
                      "comparisons": comparisons or []})
 
 
-SLOT_COLOURS = {1: (60, 60, 255), 2: (60, 220, 60), 3: (255, 160, 60), 4: (60, 230, 230), 5: (230, 60, 230)}
 
 
 def _photo_entries(kind: str, plan_path: str | Path, source_index: str | Path | None, target_root: str | Path | None):
@@ -87,7 +87,8 @@ def _photo_entries(kind: str, plan_path: str | Path, source_index: str | Path | 
     import json
 
     from .datasets.tusimple import lane_points
-    from .photos import TUSIMPLE_H_SAMPLES, culane_entry, tusimple_raw_file
+    from .labels import TUSIMPLE_H_SAMPLES
+    from .photos import culane_entry, tusimple_raw_file
 
     plan = read_table(plan_path).to_pandas()
     out = []
@@ -128,7 +129,7 @@ def _overlay(image: np.ndarray, labels) -> np.ndarray:
     for slot, pts in labels:
         if len(pts) >= 2:
             cv2.polylines(out, [np.round(pts).astype(np.int32).reshape(-1, 1, 2)], False,
-                          SLOT_COLOURS.get(slot, (255, 255, 255)), thickness, cv2.LINE_AA)
+                          slot_colour(slot), thickness, cv2.LINE_AA)
     return out
 
 
@@ -229,22 +230,22 @@ def domain_gap(domains, kinds, plans, source_index, target_roots, cameras, sourc
             frames = read_table(frames_path).to_pandas()
             lanes = lanes_table.to_pandas()
             n_lanes = frames["n_lanes"].to_numpy()
-            kappa = lanes["curvature_per_m"].to_numpy(float)
+            curvature = lanes["curvature_per_m"].to_numpy(float)
             width = _ego_width_masks(lanes, int(lanes_table.schema.metadata[b"hdlane:mask_width"]))
         else:
             camera = Camera.load(camera_path)
             test = table[table["category"] != "cross"] if kind == "culane" else table
             n_lanes = np.array([len(json.loads(g)) for g in test["gt"]])
-            kappa = test["curvature_per_m"].to_numpy(float)
+            curvature = test["curvature_per_m"].to_numpy(float)
             width = _ego_width_plan(test, kind, camera.width)
-        kappa = kappa[np.isfinite(kappa)]
+        curvature = curvature[np.isfinite(curvature)]
         summary[domain] = {
             "kind": kind, "images_analysed": len(pick),
             "mean_brightness": float(np.mean([cc.mean() for cc in c])),
             "brightness_std": float(np.std([cc.mean() for cc in c])),
             "mean_bgr": [float(v) for v in np.mean(c, axis=0)],
             "lanes_per_frame": float(n_lanes.mean()) if len(n_lanes) else float("nan"),
-            "median_abs_curvature_per_km": float(np.median(np.abs(kappa)) * 1000) if len(kappa) else float("nan"),
+            "median_abs_curvature_per_km": float(np.median(np.abs(curvature)) * 1000) if len(curvature) else float("nan"),
             "ego_lane_width_share": float(np.median(width)) if len(width) else float("nan"),
         }
     x = np.concatenate(feats)

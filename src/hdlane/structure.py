@@ -29,8 +29,9 @@ import pyarrow.parquet as pq
 
 from .errors import InputError
 from .io import read_table, table_metadata, write_table
+from .labels import SLOTS, label_colours
 
-MAX_LANES = 4
+MAX_LANES = SLOTS.count  # a scene has at most one lane per slot
 EXTRAPOLATION_WINDOW = 5
 
 
@@ -590,11 +591,11 @@ def structure_report(block_paths: Sequence[str | Path] | None, manifest_path: st
 
     base = Path(frames_path).parent
     paths = frames.set_index("frame_id")["mask"]
-    colours = np.array([[0, 0, 0], [60, 60, 255], [60, 220, 60], [255, 160, 60], [60, 230, 230]], np.uint8)
+    colours = label_colours()
     tiles = []
     for fid in manifest["frame_id"][:24]:
         m = read_image(base / paths[fid])
-        tile = cv2.resize(colours[np.clip(m, 0, 4)], (192, 64), interpolation=cv2.INTER_NEAREST)
+        tile = cv2.resize(colours[m], (192, 64), interpolation=cv2.INTER_NEAREST)
         tiles.append(cv2.copyMakeBorder(tile, 1, 1, 1, 1, cv2.BORDER_CONSTANT, value=(90, 90, 90)))
     while len(tiles) % 6:
         tiles.append(np.zeros_like(tiles[0]))

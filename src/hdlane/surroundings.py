@@ -208,7 +208,7 @@ def surroundings_report(scenes: str | Path, chunk_dirs: Sequence[str | Path], si
     lane contrast of painted images vs source photos."""
     import torch
 
-    from .generator.train import load_label
+    from .generator.inputs import label_tile, load_label
     from .similarity import pairwise_ms_ssim
 
     table = read_table(scenes).to_pandas()
@@ -242,12 +242,11 @@ def surroundings_report(scenes: str | Path, chunk_dirs: Sequence[str | Path], si
     iu = np.triu_indices(len(src_images), 1)
 
     # The grid: the scenes spread over the table, the first n_seeds candidates of each.
-    palette = np.array([[40, 40, 40], [80, 80, 255], [0, 220, 255], [255, 220, 0], [255, 120, 80]], np.uint8)
     rows = []
     shown = table.iloc[np.linspace(0, len(table) - 1, min(n_scenes, len(table))).astype(int)]
     for r in shown.itertuples():
         label = load_label(base / r.mask, w, h)
-        tiles = [palette[label]]
+        tiles = [label_tile(label)]
         for e in index[index["scene_id"] == r.frame_id].sort_values("candidate").head(n_seeds).itertuples():
             tiles.append(read_image(Path(e.root) / e.path, cv2.IMREAD_COLOR))
         while len(tiles) < n_seeds + 1:

@@ -69,7 +69,7 @@ class RoadConvention:
 
 def _curvature_profile(length: float, conv: RoadConvention, rng: np.random.Generator) -> np.ndarray:
     n = int(round(length / STEP_M)) + 1
-    kappa = np.zeros(n)
+    curvature = np.zeros(n)
     i = 0
     while i < n:
         straight = int(rng.uniform(*conv.straight_length_m) / STEP_M)
@@ -81,24 +81,24 @@ def _curvature_profile(length: float, conv: RoadConvention, rng: np.random.Gener
         arc = int(rng.uniform(*conv.arc_length_m) / STEP_M)
         for j, value in enumerate(np.linspace(0, k, ramp, endpoint=False)):
             if i + j < n:
-                kappa[i + j] = value
+                curvature[i + j] = value
         i += ramp
-        kappa[i:i + arc] = k
+        curvature[i:i + arc] = k
         i += arc
         for j, value in enumerate(np.linspace(k, 0, ramp, endpoint=False)):
             if i + j < n:
-                kappa[i + j] = value
+                curvature[i + j] = value
         i += ramp
-    return kappa[:n]
+    return curvature[:n]
 
 
 def _reference_line(length: float, start: np.ndarray, heading: float, conv: RoadConvention,
                     rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    kappa = _curvature_profile(length, conv, rng)
-    theta = heading + np.concatenate([[0.0], np.cumsum(0.5 * (kappa[1:] + kappa[:-1]) * STEP_M)])
+    curvature = _curvature_profile(length, conv, rng)
+    theta = heading + np.concatenate([[0.0], np.cumsum(0.5 * (curvature[1:] + curvature[:-1]) * STEP_M)])
     x = start[0] + np.concatenate([[0.0], np.cumsum(0.5 * (np.cos(theta[1:]) + np.cos(theta[:-1])) * STEP_M)])
     y = start[1] + np.concatenate([[0.0], np.cumsum(0.5 * (np.sin(theta[1:]) + np.sin(theta[:-1])) * STEP_M)])
-    s = np.arange(len(kappa)) * STEP_M
+    s = np.arange(len(curvature)) * STEP_M
     z = np.zeros_like(s)
     for _ in range(2):  # two hill components, each at most half the grade budget
         wavelength = rng.uniform(200.0, 700.0)

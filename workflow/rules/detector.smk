@@ -64,6 +64,7 @@ rule predict:
         kind=target_kind,
         cut=target_cut_spec,
         post=postprocess_config(),
+        device=config["detector"]["device"],
         lib=lib_hash("hdlane.detector.infer"),
     log:
         "results/logs/predict/{run}_{target}.log",

@@ -9,4 +9,5 @@ explain_failures(snakemake.params.made_by)
 from hdlane.detector.infer import predict_target
 
 predict_target(snakemake.params.kind, snakemake.input.model, snakemake.input.target, snakemake.output.predictions,
-               snakemake.params.post, snakemake.params.cut, snakemake.input.get("camera"), threads=snakemake.threads)
+               snakemake.params.post, snakemake.params.cut, snakemake.input.get("camera"), threads=snakemake.threads,
+               device=snakemake.params.device)

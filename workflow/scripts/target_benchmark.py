@@ -6,12 +6,9 @@ from hdlane.errors import explain_failures
 
 explain_failures(snakemake.params.made_by)
 
-from hdlane.photos import assemble_culane, assemble_tusimple
+from hdlane.photos import assemble_target
 
-if snakemake.params.kind == "culane":
-    counts = assemble_culane(snakemake.input.plan, list(snakemake.input.chunks), snakemake.input.camera,
-                             snakemake.input.tiles, snakemake.input.poses, snakemake.params.mask_spec,
-                             snakemake.output.root)
-else:
-    counts = assemble_tusimple(snakemake.input.plan, list(snakemake.input.chunks), snakemake.output.root)
+counts = assemble_target(snakemake.params.kind, snakemake.input.plan, list(snakemake.input.chunks),
+                         snakemake.input.camera, snakemake.input.tiles, snakemake.input.poses,
+                         snakemake.params.mask_spec, snakemake.output.root)
 print(f"{snakemake.wildcards.domain}: {counts}")

@@ -1,13 +1,14 @@
-"""Lane detectors by config name (a small registry, so a second detector can be added by name)."""
+"""Lane detectors by config name (a small registry, so a second detector can be added by name).
+
+The models register in :mod:`.registry`; their loader is :func:`.checkpoint.load_detector`,
+training :mod:`.train`, inference :mod:`.infer` (which does not import the trainer).
+"""
 
 from __future__ import annotations
 
 from typing import Any
 
-from ..registry import Registry
-
-DETECTORS = Registry("detector.name")
-register = DETECTORS.register
+from .registry import DETECTORS
 
 
 def build_detector(name: str, **kwargs: Any):

@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 from ..errors import InputError
+from ..labels import SLOTS
 from ..model_files import load_model_file
 from . import build_detector
 
@@ -28,7 +29,7 @@ def detector_from_state(state: dict, path: str | Path):
     if missing:
         raise InputError(path, f"not a hdlane detector checkpoint (its config is unreadable: KeyError {missing[0]!r})")
     model = build_detector(cfg["name"], input_height=cfg["input_height"], input_width=cfg["input_width"],
-                           width=cfg["width"])
+                           width=cfg["width"], num_lanes=SLOTS.count)
     try:
         model.load_state_dict(state["model"])
     except RuntimeError as exc:

@@ -35,10 +35,10 @@ from ..datasets.culane import lines_name, read_lines_file, read_train_list
 from ..datasets.tusimple import lane_points, read_labels
 from ..errors import InputError
 from ..io import atomic_path, read_image, read_table, write_table
+from ..labels import SLOTS
 
 # Caffe-style BGR means of the reference ERFNet setup; inputs are (BGR - mean) / 255.
 BGR_MEAN = np.array([103.939, 116.779, 123.68], np.float32)
-N_SLOTS = 4
 CACHE_VERSION = 1
 
 
@@ -69,8 +69,7 @@ def _rel(path: Path, base_out: Path) -> str:
 
 
 def _exists(slots) -> list[int]:
-    slots = set(int(s) for s in slots)
-    return [int(s in slots) for s in range(1, N_SLOTS + 1)]
+    return SLOTS.exists(slots)
 
 
 def manifest_from_source(photos_index: str | Path, frames_path: str | Path, out: str | Path, cut_top: float,
@@ -186,13 +185,7 @@ def prepare_image(image: np.ndarray, size: tuple[int, int], cut_top: float) -> n
 
 
 def prepare_label(label: np.ndarray, size: tuple[int, int], cut_top: float, where: str | Path) -> np.ndarray:
-    if label.ndim != 2:
-        raise InputError(where, "label mask must be single-channel")
-    if label.dtype != np.uint8:
-        raise InputError(where, f"label mask must be 8-bit, got {label.dtype}")
-    bad = (label > N_SLOTS) & (label != 255)
-    if bad.any():
-        raise InputError(where, f"label values must be 0..{N_SLOTS} (or 255 = ignore); found {int(label[bad].max())}")
+    SLOTS.check_label(label, where, allow_ignore=True)
     return cv2.resize(label[crop_rows(label.shape[0], cut_top):], size, interpolation=cv2.INTER_NEAREST)
 
 
@@ -223,9 +216,9 @@ def load_cached(manifest: str | Path, size: tuple[int, int], with_labels: bool,
     rows = read_table(manifest, cols).to_pandas()
     flags = {}
     if with_labels:
-        bad = [i for i, r in enumerate(rows["exists"]) if len(r) != N_SLOTS]
+        bad = [i for i, r in enumerate(rows["exists"]) if len(r) != SLOTS.count]
         if bad:
-            raise InputError(manifest, f"row {bad[0]}: exists needs {N_SLOTS} flags")
+            raise InputError(manifest, f"row {bad[0]}: exists needs {SLOTS.count} flags (one per lane slot)")
         flags["exists"] = np.stack([np.asarray(r, np.float32) for r in rows["exists"]])
     base = manifest.parent
     images = [base / p for p in rows["image"]]
@@ -259,13 +252,13 @@ def to_input(image_bgr: np.ndarray) -> np.ndarray:
     return x.transpose(2, 0, 1) if x.ndim == 3 else x.transpose(0, 3, 1, 2)
 
 
-FLIP_SLOTS = np.array([0, 4, 3, 2, 1] + [0] * 250 + [255], np.uint8)  # label lookup for a mirrored image
+MIRROR = SLOTS.mirror_lookup()  # label lookup of a mirrored image (ignore stays ignore)
 
 
 def augment(image: np.ndarray, label: np.ndarray, exists: np.ndarray, rng: np.random.Generator,
             rotation_deg: float, flip_probability: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Rotation by up to ``rotation_deg`` (the paper's only augmentation) and, optionally, a
-    horizontal flip that also mirrors the slots (1 <-> 4, 2 <-> 3) so slot order stays left to right."""
+    horizontal flip that also mirrors the slots (1 <-> 4, 2 <-> 3 with 2 + 2) so slot order stays left to right."""
     h, w = label.shape
     if rotation_deg > 0:
         angle = rng.uniform(-rotation_deg, rotation_deg)
@@ -273,5 +266,5 @@ def augment(image: np.ndarray, label: np.ndarray, exists: np.ndarray, rng: np.ra
         image = cv2.warpAffine(image, m, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
         label = cv2.warpAffine(label, m, (w, h), flags=cv2.INTER_NEAREST, borderValue=255)
     if flip_probability > 0 and rng.random() < flip_probability:
-        image, label, exists = image[:, ::-1], FLIP_SLOTS[label[:, ::-1]], exists[::-1]
+        image, label, exists = image[:, ::-1], MIRROR[label[:, ::-1]], exists[::-1]
     return np.ascontiguousarray(image), np.ascontiguousarray(label), np.ascontiguousarray(exists)

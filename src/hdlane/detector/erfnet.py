@@ -15,7 +15,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from . import register
+from .registry import register
 
 
 class Downsampler(nn.Module):

@@ -24,15 +24,15 @@ import numpy as np
 from ..datasets import culane as culane_ds
 from ..datasets.tusimple import TuSimpleFrame, read_labels, write_predictions
 from ..io import atomic_dir, read_image
+from ..labels import CULANE_OUTPUT_ROW_STEP, CULANE_OUTPUT_ROWS, culane_output_rows
 from .data import crop_rows, prepare_image, to_input
 
-CULANE_ROWS = [589 - 20 * m for m in range(18)]
+CULANE_ROWS = CULANE_OUTPUT_ROWS
 
 
-def sample_rows(height: int, cut_top: float, step: int = 20) -> list[int]:
+def sample_rows(height: int, cut_top: float, step: int = CULANE_OUTPUT_ROW_STEP) -> list[int]:
     """CULane's row rule for any image height: every ``step`` rows from the bottom up to the cut."""
-    cut = crop_rows(height, cut_top)
-    return [height - 1 - step * m for m in range((height - 1 - cut) // step + 1)]
+    return culane_output_rows(height, crop_rows(height, cut_top), step)
 
 
 def lane_maps(prob: np.ndarray, mode: str) -> np.ndarray:
@@ -138,16 +138,20 @@ class LanePredictor:
                 for p, e, r, (w, h) in zip(prob, exist, rows, sizes)]
 
 
-def load_predictor(model_path: str | Path, threads: int = 1) -> LanePredictor:
+def load_predictor(model_path: str | Path, threads: int = 1, device: str | None = None) -> LanePredictor:
+    """The detector of ``model_path`` on ``device`` ('auto' = CUDA when available; None = the
+    device its training config names)."""
+    from ..registry import pick_device
     from .checkpoint import load_detector
 
     model, cfg = load_detector(model_path)
-    return LanePredictor(model, cfg, threads=threads)
+    return LanePredictor(model, cfg, device=pick_device(device) if device is not None else None, threads=threads)
 
 
 def predict_culane(model_path: str | Path, root: str | Path, list_file: str | Path, out_dir: str | Path,
-                   post: dict[str, Any], cut_top: float, batch: int = 8, threads: int = 1) -> int:
-    predictor = load_predictor(model_path, threads)
+                   post: dict[str, Any], cut_top: float, batch: int = 8, threads: int = 1,
+                   device: str | None = None) -> int:
+    predictor = load_predictor(model_path, threads, device)
     entries = culane_ds.read_list(list_file)
     root = Path(root)
     with atomic_dir(out_dir) as tmp:
@@ -164,10 +168,10 @@ def predict_culane(model_path: str | Path, root: str | Path, list_file: str | Pa
 
 
 def predict_tusimple(model_path: str | Path, root: str | Path, label_file: str | Path, out_json: str | Path,
-                     post: dict[str, Any], cut_top: float, threads: int = 1) -> int:
+                     post: dict[str, Any], cut_top: float, threads: int = 1, device: str | None = None) -> int:
     """TuSimple predictions with the measured per-image run time (ms) of network + post-processing
     (one image at a time, as the benchmark's run-time rule assumes)."""
-    predictor = load_predictor(model_path, threads)
+    predictor = load_predictor(model_path, threads, device)
     frames = []
     for gt in read_labels(label_file):
         image = read_image(Path(root) / gt.raw_file, cv2.IMREAD_COLOR)
@@ -184,15 +188,18 @@ def predict_tusimple(model_path: str | Path, root: str | Path, label_file: str |
 
 
 def predict_target(kind: str, model_path: str | Path, root: str | Path, out_dir: str | Path, post: dict[str, Any],
-                   cut_spec: dict[str, Any], camera: str | Path | None = None, threads: int = 1) -> int:
+                   cut_spec: dict[str, Any], camera: str | Path | None = None, threads: int = 1,
+                   device: str = "auto") -> int:
     """Predictions on a target's test split in its own format (a CULane ``.lines.txt`` tree, or
-    ``predictions.json`` for TuSimple) under ``out_dir``, cut as the target's camera says."""
+    ``predictions.json`` for TuSimple) under ``out_dir``, cut as the target's camera says, run on
+    ``device`` (the config's ``detector.device``: 'auto' = CUDA when available)."""
     from ..experiments import camera_cut
 
     cut = camera_cut(cut_spec["cut_top"], kind, str(camera) if camera else None, cut_spec["horizon_margin"])
     root = Path(root)
     if kind == "culane":
-        return predict_culane(model_path, root, root / "list" / "test.txt", out_dir, post, cut, threads=threads)
+        return predict_culane(model_path, root, root / "list" / "test.txt", out_dir, post, cut, threads=threads,
+                              device=device)
     with atomic_dir(out_dir) as tmp:
         return predict_tusimple(model_path, root, root / "test_label.json", Path(tmp) / "predictions.json", post, cut,
-                                threads=threads)
+                                threads=threads, device=device)

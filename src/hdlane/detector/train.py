@@ -11,7 +11,8 @@ checkpoint selection on the validation split of the training domain.
   manifest (CULane F1 with the run's post-processing); ``model.pt`` holds the best-scoring weights,
   ``train.json`` the step chosen and every score. No test split is ever read.
 * **Resume.** ``checkpoint_dir/<config hash>/latest.pt`` (model, optimizer, step, best weights,
-  history) is written at every validation; the same config resumes from it.
+  history) is written at every validation; the same config resumes from it
+  (:class:`~hdlane.resumable.ResumableRun`, shared with the generator's trainer).
 """
 
 from __future__ import annotations
@@ -27,16 +28,17 @@ import numpy as np
 from ..checks import check_number
 from ..errors import InputError
 from ..io import read_table, write_json
-from ..model_files import load_model_file, save_model_file
-from ..preemption import stop_on_sigterm
+from ..labels import SLOTS
+from ..model_files import save_model_file
 from ..registry import autocast, pick_device, resolve_precision
+from ..resumable import ResumableRun, history_of, load_states
 from . import build_detector
-from .data import N_SLOTS, augment, load_cached, to_input
+from .data import augment, load_cached, to_input
 from .infer import LanePredictor
 from .validate import ValidationSet
 
-# What a resumable checkpoint (``latest.pt``) holds.
-RESUME_KEYS = ("model", "optimizer", "step", "config", "history", "best_step", "best_f1", "best_model", "torch_rng")
+# What a resumable checkpoint (``latest.pt``) holds besides its config text.
+RESUME_KEYS = ("model", "optimizer", "step", "history", "losses", "best_step", "best_f1", "best_model", "torch_rng")
 
 
 def learning_rate(step: int, cfg: dict[str, Any]) -> float:
@@ -60,7 +62,7 @@ def batch_indices(n: int, batch: int, step: int, seed: int) -> np.ndarray:
 
 
 def class_weights(cfg: dict[str, Any]) -> list[float]:
-    return [cfg["background_weight"]] + [1.0] * N_SLOTS
+    return [cfg["background_weight"]] + [1.0] * SLOTS.count
 
 
 def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_model: str | Path,
@@ -89,7 +91,8 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
     exists = data["exists"]
     val = ValidationSet(val_manifest, size)
     prep_seconds = time.perf_counter() - t0
-    model = build_detector(cfg["name"], input_height=size[1], input_width=size[0], width=cfg["width"]).to(device)
+    model = build_detector(cfg["name"], input_height=size[1], input_width=size[0], width=cfg["width"],
+                           num_lanes=SLOTS.count).to(device)
     if cfg["channels_last"]:
         model = model.to(memory_format=torch.channels_last)
     if cfg["optimizer"] == "sgd":  # the reference setup (it starts from ImageNet weights)
@@ -100,34 +103,23 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
     weights = torch.tensor(class_weights(cfg), device=device)
     steps, batch, n = cfg["steps"], cfg["batch_size"], len(exists)
     config_text = json.dumps({**cfg, "seed": seed}, sort_keys=True)
-    # One checkpoint folder per training config: a changed config starts afresh, the same config
-    # resumes where an interrupted job stopped.
-    from ..config import config_hash
-
-    checkpoint_dir = Path(checkpoint_dir) / config_hash(config_text)
-    latest = checkpoint_dir / "latest.pt"
+    run = ResumableRun(checkpoint_dir, config_text, "detector", RESUME_KEYS)
     start_step, history, best, losses = 0, [], {"step": -1, "f1": -1.0, "state": None}, []
-    if latest.is_file():
-        state = load_model_file(latest, "detector training checkpoint", RESUME_KEYS, device,
-                                remedy="delete it to start training over")
-        if state["config"] != config_text:
-            raise InputError(latest, "checkpoint was made with another training config; delete it to start over")
-        model.load_state_dict(state["model"])
-        optimizer.load_state_dict(state["optimizer"])
-        start_step, history = int(state["step"]), json.loads(state["history"])
-        losses[:] = json.loads(state.get("losses", "[]"))  # losses since the last validation
+    state = run.restore(device)
+    if state is not None:
+        load_states(state, {"model": model, "optimizer": optimizer})
+        start_step, history = int(state["step"]), history_of(state)
+        losses[:] = history_of(state, "losses")  # losses since the last validation
         best = {"step": int(state["best_step"]), "f1": float(state["best_f1"]), "state": state["best_model"]}
         torch.set_rng_state(state["torch_rng"])  # dropout continues as in an uninterrupted run
-        print(f"resuming from {latest} after step {start_step}", flush=True)
+        print(f"resuming from {run.latest} after step {start_step}", flush=True)
     predictor = LanePredictor(model, cfg, device=device, precision=precision, channels_last=cfg["channels_last"])
     start_time, seen = time.perf_counter(), 0
 
     def save_checkpoint(step: int) -> None:
-        checkpoint_dir.mkdir(parents=True, exist_ok=True)
-        save_model_file(latest, {"model": model.state_dict(), "optimizer": optimizer.state_dict(), "step": step,
-                                 "config": config_text, "history": json.dumps(history),
-                                 "losses": json.dumps(losses), "best_step": best["step"], "best_f1": best["f1"],
-                                 "best_model": best["state"], "torch_rng": torch.get_rng_state()})
+        run.save({"model": model.state_dict(), "optimizer": optimizer.state_dict(), "step": step,
+                  "history": json.dumps(history), "losses": json.dumps(losses), "best_step": best["step"],
+                  "best_f1": best["f1"], "best_model": best["state"], "torch_rng": torch.get_rng_state()})
 
     def validate(step: int) -> None:
         score = val.score(predictor, post)
@@ -172,15 +164,9 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
             validate(step + 1)
 
     model.train()
-    with stop_on_sigterm() as stop:
-        for step in range(start_step, steps):
-            if stop_after_steps is not None and step - start_step >= stop_after_steps:
-                save_checkpoint(step)
-                return {"interrupted_after_step": step, "history": history}
-            if stop.requested:  # preempted: the state after `step` steps is saved, the rerun resumes there
-                save_checkpoint(step)
-                raise stop.stop(f"checkpoint {latest} holds step {step} of {steps}")
-            train_step(step)
+    stopped = run.loop(start_step, steps, train_step, save_checkpoint, stop_after_steps)
+    if stopped is not None:
+        return {"interrupted_after_step": stopped, "history": history}
     train_seconds = time.perf_counter() - start_time
     final = history[-1]
     chosen = best["state"] if best["state"] is not None else model.state_dict()

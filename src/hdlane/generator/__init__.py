@@ -1,17 +1,22 @@
 """Surroundings generators: semantic image synthesis from lane label maps.
 
 Models are built by config name from a registry (``oasis`` now); every model takes a one-hot label
-map (background + lane slots) and a noise tensor, and paints an RGB image in [-1, 1].
+map (background + lane slots) and a noise tensor, and paints an RGB image in [-1, 1]. The package
+is split so each workflow rule hashes only the code it runs: the models and their loader here,
+label and noise inputs in :mod:`.inputs`, training in :mod:`.train`, synthesis in
+:mod:`.synthesize` (which does not import the trainer).
 """
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
 from typing import Any
 
-from ..registry import Registry
-
-GENERATORS = Registry("generator.name")
-register = GENERATORS.register
+from ..errors import InputError
+from ..labels import SLOTS
+from ..model_files import load_model_file
+from .registry import GENERATORS
 
 
 def build_generator(name: str, **kwargs: Any):
@@ -25,3 +30,27 @@ def known_generators() -> list[str]:
     from . import oasis  # noqa: F401
 
     return GENERATORS.names()
+
+
+def generator_kwargs(cfg: dict[str, Any]) -> dict[str, Any]:
+    """The model arguments of a ``generator`` config block (recorded in the model file)."""
+    keys = ("channels", "n_blocks", "z_dim", "spade_hidden", "spatial_noise", "d_channels")
+    return {"n_classes": SLOTS.n_classes, "width": cfg["width"], "height": cfg["height"], **{k: cfg[k] for k in keys}}
+
+
+def load_generator(path: str | Path, device: str = "cpu"):
+    """The trained EMA generator of a model file written by ``train_generator``, in eval mode,
+    and its training config."""
+    state = load_model_file(path, "generator checkpoint", ("ema", "config", "name", "kwargs"), device)
+    try:
+        g, _ = build_generator(state["name"], **json.loads(state["kwargs"]))
+        cfg = json.loads(state["config"])
+    except (TypeError, ValueError, KeyError) as exc:
+        raise InputError(path, f"not a hdlane generator checkpoint (its config is unreadable: "
+                               f"{type(exc).__name__} {exc})") from None
+    try:
+        g.load_state_dict(state["ema"])
+    except RuntimeError as exc:
+        raise InputError(path, f"checkpoint does not fit its recorded generator config: "
+                               f"{str(exc).splitlines()[0]}") from None
+    return g.to(device).eval(), cfg

@@ -14,7 +14,7 @@ from torch import nn
 from torch.nn import functional as F
 from torch.nn.utils.parametrizations import spectral_norm
 
-from . import register
+from .registry import register
 
 # OASIS's channel multipliers, outermost first; a model with B blocks uses the last B + 1.
 CHANNEL_MULTIPLIERS = (16, 16, 16, 8, 4, 2, 1)

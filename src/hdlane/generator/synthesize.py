@@ -22,7 +22,8 @@ from ..ids import check_frame_id
 from ..io import atomic_dir, read_table, write_png, write_table, write_text
 from ..preemption import stop_on_sigterm
 from ..registry import pick_device
-from .train import load_generator, load_label, one_hot, to_uint8
+from . import load_generator
+from .inputs import load_label, noise_for_seed, one_hot, to_uint8
 
 
 def candidate_seed(global_seed: int, scene_id: str, index: int) -> int:
@@ -30,14 +31,8 @@ def candidate_seed(global_seed: int, scene_id: str, index: int) -> int:
     return int.from_bytes(digest[:8], "little") >> 1  # 63 bits: a valid torch seed
 
 
-def noise_for_seed(seed: int, shape: tuple[int, ...]):
-    import torch
-
-    return torch.randn(*shape, generator=torch.Generator().manual_seed(int(seed)))
-
-
 def synthesize_images(generator, label: np.ndarray, seeds: list[int], device="cpu", batch_size: int = 8) -> np.ndarray:
-    """RGB uint8 images, one per seed, painted around one label map (H x W, values 0..4)."""
+    """RGB uint8 images, one per seed, painted around one label map (H x W, background and slot ids)."""
     import torch
 
     onehot = one_hot(torch.from_numpy(label)[None]).to(device)

@@ -5,7 +5,7 @@ copy of G whose batch-norm statistics are recomputed before it samples or is sav
 progress printed; ``latest.pt`` (G, D, EMA, both optimizers, iteration, config text) every
 ``checkpoint_every`` iterations plus a kept ``iter_<n>.pt`` snapshot; a sample grid of fixed
 labels and seeds every ``sample_every`` iterations. Training with the same config resumes from the
-latest checkpoint; the final EMA generator is written with its config, loadable with
+latest checkpoint (:class:`~hdlane.resumable.ResumableRun`); the final EMA generator is written with its config, loadable with
 ``weights_only=True``.
 """
 
@@ -21,40 +21,19 @@ from typing import Any
 import cv2
 import numpy as np
 
-from ..config import config_hash
 from ..checks import check_number
 from ..errors import InputError
-from ..model_files import load_model_file, save_model_file
-from ..preemption import stop_on_sigterm
-from ..io import atomic_dir, atomic_path, read_image, read_table, write_json, write_png
+from ..io import atomic_dir, read_image, read_table, write_json, write_png
+from ..labels import SLOTS
+from ..model_files import save_model_file
 from ..registry import pick_device
-from . import build_generator
+from ..resumable import ResumableRun, history_of, load_states
+from . import build_generator, generator_kwargs
+from .inputs import label_tile, load_label, noise_for_seed, one_hot, to_tensor_images, to_uint8
 
-N_SLOTS = 4
-N_CLASSES = N_SLOTS + 1           # background + lane slots 1..4
-FLIP_SLOTS = np.array([0, 4, 3, 2, 1])  # a horizontal flip mirrors the slots left <-> right
-# What a resumable checkpoint holds.
-RESUME_KEYS = ("g", "d", "ema", "opt_g", "opt_d", "iteration", "config", "history")
-
-
-def generator_kwargs(cfg: dict[str, Any]) -> dict[str, Any]:
-    keys = ("channels", "n_blocks", "z_dim", "spade_hidden", "spatial_noise", "d_channels")
-    return {"n_classes": N_CLASSES, "width": cfg["width"], "height": cfg["height"], **{k: cfg[k] for k in keys}}
-
-
-def load_label(path: str | Path, width: int, height: int) -> np.ndarray:
-    label = read_image(path, cv2.IMREAD_UNCHANGED)
-    if label.ndim != 2:
-        raise InputError(path, "lane mask must be single-channel")
-    if label.max() > N_SLOTS:
-        raise InputError(path, f"lane mask has value {int(label.max())}; slots are 0..{N_SLOTS}")
-    # Area-resize the one-hot planes and take the argmax, so thin lanes survive downscaling.
-    if label.shape != (height, width):
-        planes = np.stack([(label == c).astype(np.float32) for c in range(N_CLASSES)], -1)
-        planes = cv2.resize(planes, (width, height), interpolation=cv2.INTER_AREA)
-        planes[..., 1:] *= 4.0  # a lane covering a quarter of a pixel still claims it
-        label = planes.argmax(-1).astype(np.uint8)
-    return label
+# What a resumable checkpoint holds (besides its config text).
+RESUME_KEYS = ("g", "d", "ema", "opt_g", "opt_d", "iteration", "history")
+MIRROR = SLOTS.mirror_lookup()  # label lookup of a horizontally flipped image
 
 
 def load_training_pairs(photos_index: str | Path, width: int, height: int):
@@ -71,30 +50,13 @@ def load_training_pairs(photos_index: str | Path, width: int, height: int):
     return np.stack(images), np.stack(labels), list(table["frame_id"])
 
 
-def one_hot(labels, n_classes: int = N_CLASSES):
-    import torch
-
-    return torch.nn.functional.one_hot(labels.long(), n_classes).permute(0, 3, 1, 2).float()
-
-
-def to_tensor_images(images: np.ndarray):
-    import torch
-
-    return torch.from_numpy(images).permute(0, 3, 1, 2).float() / 127.5 - 1.0
-
-
-def to_uint8(images) -> np.ndarray:
-    """N x 3 x H x W in [-1, 1] -> N x H x W x 3 uint8 RGB."""
-    return ((images.clamp(-1, 1) + 1) * 127.5).round().byte().permute(0, 2, 3, 1).cpu().numpy()
-
-
 def class_balanced_ce(logits, labels):
     """OASIS's real/generator loss: cross-entropy to class label + 1, each pixel weighted by
     numel / (#present classes x count of its class) over the batch (lanes are ~2 % of pixels)."""
     import torch
     from torch.nn import functional as F
 
-    counts = torch.bincount(labels.flatten(), minlength=N_CLASSES).float()
+    counts = torch.bincount(labels.flatten(), minlength=SLOTS.n_classes).float()
     present = (counts > 0).sum()
     coeff = torch.where(counts > 0, labels.numel() / (present * counts.clamp(min=1)), torch.zeros_like(counts))
     loss = F.cross_entropy(logits, labels + 1, reduction="none")
@@ -144,22 +106,83 @@ def refresh_batch_norm(ema, labels_onehot_batches) -> None:
 
 
 def sample_grid(ema, labels: np.ndarray, seeds: list[int], device) -> np.ndarray:
-    """Rows = labels, columns = seeds; the label itself drawn as the first column."""
+    """Rows = labels, columns = seeds; the label itself drawn as the first column (RGB)."""
     import torch
 
-    from .synthesize import noise_for_seed
-
     rows = []
-    palette = np.array([[40, 40, 40], [255, 80, 80], [255, 220, 0], [0, 220, 255], [80, 120, 255]], np.uint8)
     with torch.no_grad():
         for label in labels:
             onehot = one_hot(torch.from_numpy(label)[None]).to(device)
-            tiles = [palette[label]]
+            tiles = [label_tile(label)[..., ::-1]]
             for s in seeds:
                 z = noise_for_seed(s, ema.noise_shape())[None].to(device)
                 tiles.append(to_uint8(ema(onehot, z))[0])
             rows.append(np.concatenate(tiles, axis=1))
     return np.concatenate(rows, axis=0)
+
+
+def training_batch(images: np.ndarray, labels: np.ndarray, iteration: int, seed: int, batch_size: int,
+                   noise_shape: tuple[int, ...], device):
+    """The batch of one iteration, a function of (seed, iteration) alone so a resumed run draws
+    the same: ``batch_size`` random pairs, each flipped with probability 1/2 (slots mirrored),
+    their noise, and the torch generator LabelMix draws from. Returns (real images in [-1, 1],
+    labels as long, noise, generator)."""
+    import torch
+
+    rng = np.random.default_rng([seed, iteration])
+    idx = rng.choice(len(images), size=min(batch_size, len(images)), replace=False)
+    img, lab = images[idx], labels[idx]
+    flip = rng.random(len(idx)) < 0.5
+    img = np.where(flip[:, None, None, None], img[:, :, ::-1], img)
+    lab = np.where(flip[:, None, None], MIRROR[lab[:, :, ::-1]], lab)
+    real = to_tensor_images(np.ascontiguousarray(img)).to(device)
+    lab_t = torch.from_numpy(np.ascontiguousarray(lab)).long().to(device)
+    gen = torch.Generator().manual_seed(int(rng.integers(2**62)))
+    z = torch.randn(len(idx), *noise_shape, generator=gen).to(device)
+    return real, lab_t, z, gen
+
+
+def gan_step(g, d, ema, opt_g, opt_d, real, labels, z, gen, iteration: int, lambda_labelmix: float,
+             ema_decay: float) -> dict[str, float]:
+    """One OASIS iteration: a G step, a D step (real pixels -> their class, fake -> class 0, plus
+    LabelMix), and the EMA update. The one update step the trainer, the benchmark and the tests
+    run. Returns the losses."""
+    import torch
+
+    device = real.device
+    onehot = one_hot(labels)
+
+    # Generator step: fool the segmenter into seeing the right lane classes.
+    g.train()
+    opt_g.zero_grad(set_to_none=True)
+    fake = g(onehot, z)
+    loss_g = class_balanced_ce(d(fake), labels)
+    loss_g.backward()
+    opt_g.step()
+
+    # Discriminator step: real pixels -> their class, fake pixels -> class 0, LabelMix.
+    opt_d.zero_grad(set_to_none=True)
+    with torch.no_grad():
+        fake = g(onehot, z)
+    out_fake, out_real = d(fake), d(real)
+    loss_d_fake, loss_d_real = fake_ce(out_fake), class_balanced_ce(out_real, labels)
+    loss_d = loss_d_fake + loss_d_real
+    if lambda_labelmix > 0:
+        mask = labelmix_mask(labels.cpu(), gen).to(device)
+        mixed = mask * real + (1 - mask) * fake
+        target = mask * out_real + (1 - mask) * out_fake
+        loss_d = loss_d + lambda_labelmix * torch.nn.functional.mse_loss(d(mixed), target)
+    loss_d.backward()
+    opt_d.step()
+
+    # EMA with a warm-up, so a short CPU run does not sample from near-initial weights.
+    decay = min(ema_decay, (1 + iteration) / (10 + iteration))
+    with torch.no_grad():
+        for pe, p in zip(ema.parameters(), g.parameters()):
+            pe.lerp_(p, 1 - decay)
+        for be, b in zip(ema.buffers(), g.buffers()):
+            be.copy_(b)
+    return {"loss_g": loss_g.item(), "loss_d_real": loss_d_real.item(), "loss_d_fake": loss_d_fake.item()}
 
 
 def train_generator(photos_index: str | Path, cfg: dict[str, Any], seed: int, out_model: str | Path,
@@ -188,24 +211,16 @@ def train_generator(photos_index: str | Path, cfg: dict[str, Any], seed: int, ou
     opt_g = torch.optim.Adam(g.parameters(), lr=cfg["lr_g"], betas=(0.0, 0.999))
     opt_d = torch.optim.Adam(d.parameters(), lr=cfg["lr_d_factor"] * cfg["lr_g"], betas=(0.0, 0.999))
     config_text = json.dumps({**cfg, "seed": seed}, sort_keys=True)
-    checkpoint_dir = Path(checkpoint_dir) / config_hash(config_text)
-    latest = checkpoint_dir / "latest.pt"
+    run = ResumableRun(checkpoint_dir, config_text, "generator", RESUME_KEYS, unit="iteration")
+    nets = {"g": g, "d": d, "ema": ema, "opt_g": opt_g, "opt_d": opt_d}
     start, history = 0, []
-    if latest.is_file():
-        state = load_model_file(latest, "generator training checkpoint", RESUME_KEYS, device,
-                                remedy="delete it to start training over")
-        if state["config"] != config_text:
-            raise InputError(latest, "checkpoint was made with another generator config; delete it to start over")
-        g.load_state_dict(state["g"])
-        d.load_state_dict(state["d"])
-        ema.load_state_dict(state["ema"])
-        opt_g.load_state_dict(state["opt_g"])
-        opt_d.load_state_dict(state["opt_d"])
-        start, history = int(state["iteration"]), json.loads(state["history"])
-        print(f"resuming from {latest} after iteration {start}", flush=True)
-    checkpoint_dir.mkdir(parents=True, exist_ok=True)
-    samples_dir = checkpoint_dir / "samples"
-    samples_dir.mkdir(exist_ok=True)
+    state = run.restore(device)
+    if state is not None:
+        load_states(state, nets)
+        start, history = int(state["iteration"]), history_of(state)
+        print(f"resuming from {run.latest} after iteration {start}", flush=True)
+    samples_dir = run.dir / "samples"
+    samples_dir.mkdir(parents=True, exist_ok=True)
     # Fixed labels (spread over the training set) and seeds for the progress grids.
     grid_labels = labels[np.linspace(0, len(labels) - 1, min(4, len(labels))).astype(int)]
     grid_seeds = [1000 + i for i in range(4)]
@@ -217,83 +232,35 @@ def train_generator(photos_index: str | Path, cfg: dict[str, Any], seed: int, ou
             yield one_hot(torch.from_numpy(labels[chunk])).to(device)
 
     def save_checkpoint(iteration: int):
-        state = {"g": g.state_dict(), "d": d.state_dict(), "ema": ema.state_dict(), "opt_g": opt_g.state_dict(),
-                 "opt_d": opt_d.state_dict(), "iteration": iteration, "config": config_text,
-                 "history": json.dumps(history)}
-        save_model_file(latest, state)
+        run.save({**{k: v.state_dict() for k, v in nets.items()}, "iteration": iteration,
+                  "history": json.dumps(history)})
         if cfg["keep_every"] and iteration % cfg["keep_every"] == 0:
-            with atomic_path(checkpoint_dir / f"iter_{iteration:06d}.pt") as tmp:
-                shutil.copyfile(latest, tmp)
+            run.keep(f"iter_{iteration:06d}.pt")
 
     total = cfg["iterations"]
-    batch = cfg["batch_size"]
     t0 = time.perf_counter()
-    with stop_on_sigterm() as stop:
-        for it in range(start, total):
-            if stop_after_iterations is not None and it - start >= stop_after_iterations:
-                save_checkpoint(it)
-                return {"interrupted_after_iteration": it, "history": history}
-            if stop.requested:  # preempted: save the state after `it` iterations; the rerun resumes there
-                save_checkpoint(it)
-                raise stop.stop(f"checkpoint {latest} holds iteration {it} of {total}")
-            rng = np.random.default_rng([seed, it])
-            idx = rng.choice(len(images), size=min(batch, len(images)), replace=False)
-            img, lab = images[idx], labels[idx]
-            flip = rng.random(len(idx)) < 0.5
-            img = np.where(flip[:, None, None, None], img[:, :, ::-1], img)
-            lab = np.where(flip[:, None, None], FLIP_SLOTS[lab[:, :, ::-1]], lab)
-            real = to_tensor_images(np.ascontiguousarray(img)).to(device)
-            lab_t = torch.from_numpy(np.ascontiguousarray(lab)).long().to(device)
-            onehot = one_hot(lab_t)
-            gen = torch.Generator().manual_seed(int(rng.integers(2**62)))
-            z = torch.randn(len(idx), *g.noise_shape(), generator=gen).to(device)
 
-            # Generator step: fool the segmenter into seeing the right lane classes.
-            g.train()
-            opt_g.zero_grad(set_to_none=True)
-            fake = g(onehot, z)
-            loss_g = class_balanced_ce(d(fake), lab_t)
-            loss_g.backward()
-            opt_g.step()
+    def iteration_step(it: int) -> None:
+        real, lab_t, z, gen = training_batch(images, labels, it, seed, cfg["batch_size"], g.noise_shape(), device)
+        losses = gan_step(g, d, ema, opt_g, opt_d, real, lab_t, z, gen, it, cfg["lambda_labelmix"], cfg["ema_decay"])
+        done = it + 1
+        if done % cfg["log_every"] == 0 or done == total:
+            rate = (done - start) / (time.perf_counter() - t0)
+            history.append({"iteration": done, **losses, "iterations_per_s": rate})
+            print(f"iteration {done}/{total}  G {losses['loss_g']:.3f}  D real {losses['loss_d_real']:.3f} "
+                  f"fake {losses['loss_d_fake']:.3f}  {rate:.2f} it/s", flush=True)
+        if cfg["sample_every"] and (done % cfg["sample_every"] == 0 or done == total):
+            # Sample from a refreshed copy: the training EMA keeps its own statistics.
+            sampler = copy.deepcopy(ema)
+            refresh_batch_norm(sampler, bn_batches())
+            write_png(samples_dir / f"iter_{done:06d}.png",
+                      cv2.cvtColor(sample_grid(sampler, grid_labels, grid_seeds, device), cv2.COLOR_RGB2BGR))
+        if done % cfg["checkpoint_every"] == 0 or done == total:
+            save_checkpoint(done)
 
-            # Discriminator step: real pixels -> their class, fake pixels -> class 0, LabelMix.
-            opt_d.zero_grad(set_to_none=True)
-            with torch.no_grad():
-                fake = g(onehot, z)
-            out_fake, out_real = d(fake), d(real)
-            loss_d_fake, loss_d_real = fake_ce(out_fake), class_balanced_ce(out_real, lab_t)
-            loss_d = loss_d_fake + loss_d_real
-            if cfg["lambda_labelmix"] > 0:
-                mask = labelmix_mask(lab_t.cpu(), gen).to(device)
-                mixed = mask * real + (1 - mask) * fake
-                target = mask * out_real + (1 - mask) * out_fake
-                loss_lm = cfg["lambda_labelmix"] * torch.nn.functional.mse_loss(d(mixed), target)
-                loss_d = loss_d + loss_lm
-            loss_d.backward()
-            opt_d.step()
-
-            # EMA with a warm-up, so a short CPU run does not sample from near-initial weights.
-            decay = min(cfg["ema_decay"], (1 + it) / (10 + it))
-            with torch.no_grad():
-                for pe, p in zip(ema.parameters(), g.parameters()):
-                    pe.lerp_(p, 1 - decay)
-                for be, b in zip(ema.buffers(), g.buffers()):
-                    be.copy_(b)
-            done = it + 1
-            if done % cfg["log_every"] == 0 or done == total:
-                rate = (done - start) / (time.perf_counter() - t0)
-                history.append({"iteration": done, "loss_g": loss_g.item(), "loss_d_real": loss_d_real.item(),
-                                "loss_d_fake": loss_d_fake.item(), "iterations_per_s": rate})
-                print(f"iteration {done}/{total}  G {loss_g.item():.3f}  D real {loss_d_real.item():.3f} "
-                      f"fake {loss_d_fake.item():.3f}  {rate:.2f} it/s", flush=True)
-            if cfg["sample_every"] and (done % cfg["sample_every"] == 0 or done == total):
-                # Sample from a refreshed copy: the training EMA keeps its own statistics.
-                sampler = copy.deepcopy(ema)
-                refresh_batch_norm(sampler, bn_batches())
-                write_png(samples_dir / f"iter_{done:06d}.png",
-                          cv2.cvtColor(sample_grid(sampler, grid_labels, grid_seeds, device), cv2.COLOR_RGB2BGR))
-            if done % cfg["checkpoint_every"] == 0 or done == total:
-                save_checkpoint(done)
+    stopped = run.loop(start, total, iteration_step, save_checkpoint, stop_after_iterations)
+    if stopped is not None:
+        return {"interrupted_after_iteration": stopped, "history": history}
 
     sampler = copy.deepcopy(ema)
     refresh_batch_norm(sampler, bn_batches())
@@ -309,20 +276,3 @@ def train_generator(photos_index: str | Path, cfg: dict[str, Any], seed: int, ou
     if out_log is not None:
         write_json(out_log, summary)
     return summary
-
-
-def load_generator(path: str | Path, device: str = "cpu"):
-    """The trained EMA generator, in eval mode."""
-    state = load_model_file(path, "generator checkpoint", ("ema", "config", "name", "kwargs"), device)
-    try:
-        g, _ = build_generator(state["name"], **json.loads(state["kwargs"]))
-        cfg = json.loads(state["config"])
-    except (TypeError, ValueError, KeyError) as exc:
-        raise InputError(path, f"not a hdlane generator checkpoint (its config is unreadable: "
-                               f"{type(exc).__name__} {exc})") from None
-    try:
-        g.load_state_dict(state["ema"])
-    except RuntimeError as exc:
-        raise InputError(path, f"checkpoint does not fit its recorded generator config: "
-                               f"{str(exc).splitlines()[0]}") from None
-    return g.to(device).eval(), cfg

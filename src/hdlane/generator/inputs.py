@@ -1,0 +1,57 @@
+"""What a generator is fed and what it paints: label maps at its resolution, one-hot planes,
+seeded noise, and conversions between image arrays and tensors. Shared by training, synthesis
+and the surroundings report, so none of them imports another."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from ..io import read_image
+from ..labels import SLOTS, label_colours
+
+# Background of a label drawn beside painted images (dark grey, so black paint stays visible).
+LABEL_TILE_BACKGROUND = (40, 40, 40)
+
+
+def load_label(path: str | Path, width: int, height: int) -> np.ndarray:
+    """A lane mask (0 background, 1..n slots) resized to ``width`` x ``height``."""
+    label = SLOTS.check_label(read_image(path, cv2.IMREAD_UNCHANGED), path)
+    # Area-resize the one-hot planes and take the argmax, so thin lanes survive downscaling.
+    if label.shape != (height, width):
+        planes = np.stack([(label == c).astype(np.float32) for c in range(SLOTS.n_classes)], -1)
+        planes = cv2.resize(planes, (width, height), interpolation=cv2.INTER_AREA)
+        planes[..., 1:] *= 4.0  # a lane covering a quarter of a pixel still claims it
+        label = planes.argmax(-1).astype(np.uint8)
+    return label
+
+
+def label_tile(label: np.ndarray) -> np.ndarray:
+    """A label map drawn in the slot palette (BGR), to sit beside painted images."""
+    return label_colours(LABEL_TILE_BACKGROUND)[label]
+
+
+def one_hot(labels, n_classes: int = SLOTS.n_classes):
+    import torch
+
+    return torch.nn.functional.one_hot(labels.long(), n_classes).permute(0, 3, 1, 2).float()
+
+
+def noise_for_seed(seed: int, shape: tuple[int, ...]):
+    import torch
+
+    return torch.randn(*shape, generator=torch.Generator().manual_seed(int(seed)))
+
+
+def to_tensor_images(images: np.ndarray):
+    """N x H x W x 3 uint8 -> N x 3 x H x W float in [-1, 1]."""
+    import torch
+
+    return torch.from_numpy(images).permute(0, 3, 1, 2).float() / 127.5 - 1.0
+
+
+def to_uint8(images) -> np.ndarray:
+    """N x 3 x H x W in [-1, 1] -> N x H x W x 3 uint8 RGB."""
+    return ((images.clamp(-1, 1) + 1) * 127.5).round().byte().permute(0, 2, 3, 1).cpu().numpy()

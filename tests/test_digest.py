@@ -1,0 +1,50 @@
+"""Run digests (hdlane digest): what shows two runs made the same results."""
+
+import json
+
+import pytest
+
+from hdlane.cli import main
+from hdlane.digest import compare_digests, output_digests, read_digests, write_digests
+from hdlane.errors import InputError
+
+
+def _run(root, accuracy=0.5, seconds=12.0, run_time=31.0):
+    (root / "logs").mkdir(parents=True)
+    (root / "logs" / "x.log").write_text(f"took {seconds}")
+    (root / "detector" / "r" / "cache").mkdir(parents=True)
+    (root / "detector" / "r" / "cache" / f"train-{int(seconds)}.npz").write_bytes(b"cache")
+    (root / "detector" / "r" / "train.json").write_text(json.dumps(
+        {"selected_step": 40, "train_seconds": seconds, "history": [{"step": 40, "iterations_per_s": 1 / seconds}]}))
+    (root / "predictions.json").write_text("\n".join(json.dumps({"raw_file": f"{i}.jpg", "lanes": [[1, 2]],
+                                                                 "run_time": run_time + i}) for i in range(3)) + "\n")
+    (root / "evaluation.json").write_text(json.dumps({"accuracy": accuracy, "over_run_time": int(run_time > 200)}))
+    (root / "mask.png").write_bytes(b"\x89PNG...")
+
+
+def test_timings_logs_and_caches_do_not_count_but_results_do(tmp_path):
+    _run(tmp_path / "a")
+    _run(tmp_path / "b", seconds=99.0, run_time=250.0)  # a slower run of the same results
+    a, b = output_digests(tmp_path / "a"), output_digests(tmp_path / "b")
+    assert a == b and sorted(a) == ["detector/r/train.json", "evaluation.json", "mask.png", "predictions.json"]
+    _run(tmp_path / "c", accuracy=0.51)
+    assert compare_digests(a, output_digests(tmp_path / "c")) == {"missing": [], "new": [],
+                                                                   "changed": ["evaluation.json"]}
+
+
+def test_digest_file_round_trip_and_cli_exit_codes(tmp_path, capsys):
+    _run(tmp_path / "a")
+    _run(tmp_path / "c", accuracy=0.9)
+    assert write_digests(tmp_path / "a", tmp_path / "a.txt") == 4
+    assert read_digests(tmp_path / "a.txt") == output_digests(tmp_path / "a")
+    assert main(["digest", str(tmp_path / "a"), "--against", str(tmp_path / "a.txt")]) == 0
+    assert main(["digest", str(tmp_path / "c"), "--against", str(tmp_path / "a.txt")]) == 1
+    assert "changed\tevaluation.json" in capsys.readouterr().out
+
+
+def test_a_bad_digest_file_is_named(tmp_path):
+    (tmp_path / "d.txt").write_text("not a digest line\n")
+    with pytest.raises(InputError, match="d.txt: line 1: expected"):
+        read_digests(tmp_path / "d.txt")
+    with pytest.raises(InputError, match="is not a results folder"):
+        output_digests(tmp_path / "none")
