@@ -118,7 +118,7 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
 
     def save_checkpoint(step: int) -> None:
         run.save({"model": model.state_dict(), "optimizer": optimizer.state_dict(), "step": step,
-                  "history": json.dumps(history), "losses": json.dumps(losses), "best_step": best["step"],
+                  "config": config_text, "history": json.dumps(history), "losses": json.dumps(losses), "best_step": best["step"],
                   "best_f1": best["f1"], "best_model": best["state"], "torch_rng": torch.get_rng_state()})
 
     def validate(step: int) -> None:

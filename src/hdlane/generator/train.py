@@ -232,7 +232,7 @@ def train_generator(photos_index: str | Path, cfg: dict[str, Any], seed: int, ou
             yield one_hot(torch.from_numpy(labels[chunk])).to(device)
 
     def save_checkpoint(iteration: int):
-        run.save({**{k: v.state_dict() for k, v in nets.items()}, "iteration": iteration,
+        run.save({**{k: v.state_dict() for k, v in nets.items()}, "iteration": iteration, "config": config_text,
                   "history": json.dumps(history)})
         if cfg["keep_every"] and iteration % cfg["keep_every"] == 0:
             run.keep(f"iter_{iteration:06d}.pt")
