@@ -20,7 +20,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
-from dataclasses import fields
+from dataclasses import fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -105,8 +105,10 @@ def plan_photos(domain: dict[str, Any], tiles_dir: str | Path, poses_path: str |
     bench = domain["benchmark"]
     features = read_tiles(tiles_dir)
     gt_slots = SLOTS if kind == "culane" else TUSIMPLE_GT_SLOTS
-    label_spec = MaskSpec.from_dict({**mask_spec, "width": camera.width, "height": camera.height,
-                                     "max_left": gt_slots.left, "max_right": gt_slots.right})
+    # The config's masks are the models' slots (the schema holds them there); a benchmark's ground
+    # truth keeps the lanes its dataset annotates (TuSimple: up to 2 + 3).
+    label_spec = replace(MaskSpec.from_dict({**mask_spec, "width": camera.width, "height": camera.height}),
+                         max_left=gt_slots.left, max_right=gt_slots.right)
     projector = MaskProjector(features, camera, label_spec)
     label_rows = culane_label_rows(camera.height) if kind == "culane" else tusimple_label_rows(camera.height)
     rotations = poses.rotation
