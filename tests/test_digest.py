@@ -48,3 +48,20 @@ def test_a_bad_digest_file_is_named(tmp_path):
         read_digests(tmp_path / "d.txt")
     with pytest.raises(InputError, match="is not a results folder"):
         output_digests(tmp_path / "none")
+
+
+def test_model_files_are_byte_identical_for_equal_states_and_digested_by_content(tmp_path):
+    import torch
+
+    from hdlane.digest import file_digest
+    from hdlane.model_files import save_model_file
+
+    state = {"model": {"w": torch.arange(6.0).view(2, 3)}, "config": "{}"}
+    save_model_file(tmp_path / "a.pt", state)
+    save_model_file(tmp_path / "b" / "a.pt", state)  # another folder, another temporary name
+    assert (tmp_path / "a.pt").read_bytes() == (tmp_path / "b" / "a.pt").read_bytes()
+    torch.save(state, tmp_path / "old.pt")  # how files were written before: named inner folder
+    assert (tmp_path / "old.pt").read_bytes() != (tmp_path / "a.pt").read_bytes()
+    assert file_digest(tmp_path / "old.pt") == file_digest(tmp_path / "a.pt")
+    save_model_file(tmp_path / "c.pt", {**state, "config": "{\"x\": 1}"})
+    assert file_digest(tmp_path / "c.pt") != file_digest(tmp_path / "a.pt")

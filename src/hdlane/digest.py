@@ -6,7 +6,8 @@ results: logs, Snakemake benchmark files, the time table and its timeline, and t
 decoded-image caches (named by their images' modification times; their content is the images'). JSON and JSON-lines files are
 hashed after dropping the keys that hold measured times (``*_s``, ``*_seconds``, ``*_per_s``,
 ``*_ms``, TuSimple's ``run_time`` and the frames over its limit), so a training summary or a
-TuSimple prediction file compares by what it says about lanes, not by how long it took.
+TuSimple prediction file compares by what it says about lanes, not by how long it took; a torch
+model file (a zip) is hashed by its members, whatever its inner folder is called.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from __future__ import annotations
 import hashlib
 import json
 import re
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -34,7 +36,25 @@ def _without_timing(value: Any) -> Any:
     return value
 
 
+def _zip_digest(path: Path) -> str | None:
+    """Digest of a torch model file (a zip) by its members without the archive's inner folder name
+    (files written before model files were saved deterministically carry a random one)."""
+    try:
+        with zipfile.ZipFile(path) as archive:
+            h = hashlib.sha256()
+            for info in sorted(archive.infolist(), key=lambda i: i.filename.split("/", 1)[-1]):
+                h.update(info.filename.split("/", 1)[-1].encode() + b"\0")
+                h.update(archive.read(info))
+            return h.hexdigest()
+    except zipfile.BadZipFile:
+        return None
+
+
 def file_digest(path: Path) -> str:
+    if path.suffix == ".pt":
+        digest = _zip_digest(path)
+        if digest is not None:
+            return digest
     data = path.read_bytes()
     if path.suffix == ".json":
         try:

@@ -53,8 +53,11 @@ def load_model_file(path: str | Path, what: str, required: Sequence[str] = (), d
 
 
 def save_model_file(path: str | Path, state: dict[str, Any]) -> None:
-    """Write ``state`` atomically: a reader sees the old file or the whole new one."""
+    """Write ``state`` atomically: a reader sees the old file or the whole new one. Equal states
+    give equal bytes: torch names the zip's inner folder after the file it is given a path to (the
+    temporary file's random name here), but "archive" when given a file object."""
     import torch
 
     with atomic_path(path) as tmp:
-        torch.save(state, tmp)
+        with open(tmp, "wb") as fh:
+            torch.save(state, fh)
