@@ -1,5 +1,5 @@
-"""CULane-layout test data that tests generate (no import from benchmarks/: the tests own their
-fixtures; benchmarks/culane_metric_speed.py keeps its own generator of the same kind of frames)."""
+"""CULane-layout test data that tests generate (the tests own their fixtures; no import from
+benchmarks/ — benchmarks/culane_metric_speed.py times the metric on these same frames)."""
 
 from __future__ import annotations
 

@@ -46,11 +46,11 @@ class ResumableRun:
 
     def save(self, state: dict[str, Any]) -> None:
         """Write ``state`` as ``latest.pt``, atomically. It holds the run's config text under
-        ``config`` (where the trainer put it: the file's bytes follow the dict's order)."""
-        if state.get("config", self.config_text) != self.config_text:
+        ``config``, placed by the trainer (the file's bytes follow the dict's order)."""
+        if state.get("config") != self.config_text:
             raise ValueError("a checkpoint of this run must hold this run's config text")
         self.dir.mkdir(parents=True, exist_ok=True)
-        save_model_file(self.latest, state if "config" in state else {**state, "config": self.config_text})
+        save_model_file(self.latest, state)
 
     def keep(self, name: str) -> Path:
         """A copy of ``latest.pt`` under ``name`` in the run's folder (a kept snapshot)."""
