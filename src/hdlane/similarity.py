@@ -7,10 +7,12 @@ separably with *valid* filtering, K = (0.01, 0.03), statistics per channel, ReLU
 contrast-structure term and on the final SSIM, product of powers, mean over channels.
 
 Why it is fast: of the five filtered maps a pair needs (mu_x, mu_y, E[x^2], E[y^2], E[xy]), four
-belong to one image each. They (and the 2x average-pooled pyramid) are computed once per image;
-only the cross term E[xy] is filtered per pair, with OpenCV's separable filter (about 3x faster on
-CPU than torch's depthwise convolutions, same values to ~1e-7), into buffers reused by every pair,
-and pairs are shared by threads that each run single-threaded kernels.
+belong to one image each. They (and the 2x average-pooled pyramid) are computed once per image, by
+the worker threads in parallel; only the cross term E[xy] is filtered per pair. Every filter is
+OpenCV's separable filter (about 3x faster on CPU than torch's depthwise convolutions, same values
+to ~1e-7) writing into buffers reused by every pair, and the pairs are shared by threads that each
+run single-threaded kernels. Per pair and scale that leaves one product, one filter and four
+element-wise passes (the SSIM fraction and a row-then-column sum for its mean).
 
 Small images: MS-SSIM needs a shorter side > (win - 1) * 2^(scales - 1) (160 px for 5 scales).
 Smaller images use the largest number of scales that fits, with the leading weights renormalized
@@ -53,35 +55,6 @@ def _gauss_1d(size: int, sigma: float):
     return g / g.sum()
 
 
-class _Filter:
-    """Valid separable Gaussian on N x C x H x W, as pytorch_msssim applies it (H pass, then W).
-
-    The depthwise convolutions run on channels-last tensors: on CPU that path is about 5x faster
-    than the NCHW grouped convolution and gives the same numbers."""
-
-    def __init__(self, win, channels: int):
-        self.channels = channels
-        self.size = win.numel()
-        self.w_h = win.view(1, 1, -1, 1).repeat(channels, 1, 1, 1)
-        self.w_w = win.view(1, 1, 1, -1).repeat(channels, 1, 1, 1)
-
-    def __call__(self, x):
-        import torch
-        from torch.nn import functional as F
-
-        x = x.contiguous(memory_format=torch.channels_last)
-        if x.shape[2] >= self.size:
-            x = F.conv2d(x, self.w_h.to(x.dtype), groups=self.channels)
-        if x.shape[3] >= self.size:
-            x = F.conv2d(x, self.w_w.to(x.dtype), groups=self.channels)
-        return x
-
-
-def _hwc(image):
-    """One C x H x W channels-last tensor as an H x W x C numpy view (no copy)."""
-    return image.permute(1, 2, 0).numpy()
-
-
 def _image_batch(images):
     """``images`` as one float N x C x H x W tensor, checked: a tensor or a sequence of C x H x W
     tensors / arrays of one size, at least one image, finite values in [0, 1]."""
@@ -111,11 +84,15 @@ def _image_batch(images):
     if images.dtype.is_complex or images.dtype == torch.bool:
         raise InputError("images", f"must be real-valued, got dtype {images.dtype}")
     x = images.float()
+    # One pass over the batch: NaN makes both bounds NaN, so any bad value fails this comparison;
+    # only then is the batch searched for what is wrong and where.
+    lo, hi = (float(v) for v in torch.aminmax(x))
+    if 0.0 <= lo and hi <= 1.0:
+        return x
     finite = torch.isfinite(x)
     if not bool(finite.all()):
         first = int((~finite).flatten(1).any(1).nonzero()[0])
         raise InputError(f"images[{first}]", "has NaN or infinite values")
-    lo, hi = float(x.min()), float(x.max())
     if lo < 0.0 or hi > 1.0:
         bad = int(((x < 0) | (x > 1)).flatten(1).any(1).nonzero()[0])
         raise InputError(f"images[{bad}]", f"values must lie in [0, 1] (the batch spans {lo:g} .. {hi:g}; "
@@ -158,95 +135,119 @@ def pairwise_ms_ssim(images, win_size: int = 11, win_sigma: float = 1.5, k: tupl
             raise InputError("weights", f"needs at least one positive scale weight, got {weights!r}")
     levels = len(weights)
     c1, c2 = k[0] ** 2, k[1] ** 2
-    filt = _Filter(_gauss_1d(win_size, win_sigma), c)
+    g = _gauss_1d(win_size, win_sigma).numpy().astype(np.float32)
 
-    # Per-image work, once: pyramid, filtered means, and the parts of the SSIM fractions that
-    # belong to one image (2 mu, mu^2 + C1/2, sigma^2 + C2/2), so a pair costs one filtered
-    # product and a few fused element-wise passes.
-    pyramid, mus, mus2, lum_den, cs_den = [], [], [], [], []
-    with torch.no_grad():
-        level = x
-        for i in range(levels):
-            mu = filt(level)
-            mu_sq = mu.pow(2)
-            sigma_sq = filt(level * level) - mu_sq
-            pyramid.append(level.contiguous(memory_format=torch.channels_last))
-            mus.append(mu)
-            mus2.append(2 * mu)
-            lum_den.append(mu_sq + c1 / 2)
-            cs_den.append(sigma_sq + c2 / 2)
-            if i < levels - 1:
-                level = F.avg_pool2d(level, kernel_size=2, padding=[s % 2 for s in level.shape[2:]])
+    # Level sizes (2x average pooling, odd sides padded as pytorch_msssim pads them), the separable
+    # kernels per level (an axis shorter than the window is left unfiltered) and the valid region
+    # of OpenCV's full-size filter output: the part that never reads the border.
+    shapes = [(h, w)]
+    for _ in range(levels - 1):
+        hh, ww = shapes[-1]
+        shapes.append(((hh + hh % 2) // 2, (ww + ww % 2) // 2))
+    kernels, valid = [], []
+    one = np.array([1.0], np.float32)
+    for hh, ww in shapes:
+        kernels.append((g if ww >= win_size else one, g if hh >= win_size else one))
+        valid.append((slice(win_size // 2, hh - win_size // 2) if hh >= win_size else slice(None),
+                      slice(win_size // 2, ww - win_size // 2) if ww >= win_size else slice(None)))
+    valid_shapes = [(len(range(hh)[vy]), len(range(ww)[vx])) for (hh, ww), (vy, vx) in zip(shapes, valid)]
 
-        w_t = torch.tensor(weights, dtype=torch.float32).view(-1, 1, 1)
-        result = torch.ones(n, n, dtype=torch.float32)
-        # Per pair only the cross term is filtered, with OpenCV's separable filter: ~3x faster on
-        # CPU than torch's depthwise convolutions (same valid-region values to ~1e-7). Its output
-        # is full size; the valid region is the part that never reads the border.
-        shapes = [tuple(level.shape[2:]) for level in pyramid]
-        hwc = [[_hwc(level[j]) for j in range(n)] for level in pyramid]  # numpy views for OpenCV
-        mus_t, mus2_t, cs_den_t, lum_den_t = ([[t[j].permute(1, 2, 0) for j in range(n)] for t in terms_]
-                                              for terms_ in (mus, mus2, cs_den, lum_den))
-        g = _gauss_1d(win_size, win_sigma).numpy().astype(np.float32)
-        kernels, valid = [], []
-        for hh, ww in shapes:
-            ky = 2.0 * g if hh >= win_size else np.array([2.0], np.float32)  # 2 E[xy]: doubling is exact
-            kx = g if ww >= win_size else np.array([1.0], np.float32)
-            kernels.append((kx, ky))
-            valid.append((slice(win_size // 2, hh - win_size // 2) if hh >= win_size else slice(None),
-                          slice(win_size // 2, ww - win_size // 2) if ww >= win_size else slice(None)))
+    # Per-image work, once: the pyramid (H x W x C per image, as OpenCV reads it), the filtered
+    # mean and the parts of the SSIM fractions that belong to one image (sigma^2 + C2/2, and
+    # mu^2 + C1/2 at the last level), so a pair costs one filtered product and a few fused
+    # element-wise passes.
+    pyramid = [np.empty((n, hh, ww, c), np.float32) for hh, ww in shapes]
+    mus = [np.empty((n, hv, wv, c), np.float32) for hv, wv in valid_shapes]
+    cs_den = [np.empty((n, hv, wv, c), np.float32) for hv, wv in valid_shapes]
+    lum_den = np.empty((n, *valid_shapes[-1], c), np.float32)
 
-        def rows(first_images: Sequence[int]) -> None:
-            # Per-level work buffers, reused by every pair: on CPU a fresh multi-MB array per
-            # element-wise step costs page faults that take longer than the arithmetic.
-            prods = [np.empty((hh, ww, c), np.float32) for hh, ww in shapes]
-            filts = [np.empty((hh, ww, c), np.float32) for hh, ww in shapes]
-            cs_maps = [torch.from_numpy(f)[v] for f, v in zip(filts, valid)]
-            dens = [torch.empty_like(m) for m in cs_maps]
-            lums = [torch.empty_like(m) for m in cs_maps]
-            terms = torch.empty(levels, batch_size, c)
-            for a in first_images:
-                for start in range(a + 1, n, batch_size):
-                    stop = min(n, start + batch_size)
-                    for k, b in enumerate(range(start, stop)):
-                        for i in range(levels):
-                            cv2.multiply(hwc[i][a], hwc[i][b], dst=prods[i])
-                            kx, ky = kernels[i]
-                            # 2 E[xy] + C2 (the filter adds C2: one pass fewer) ...
-                            cv2.sepFilter2D(prods[i], -1, kx, ky, dst=filts[i], delta=c2,
-                                            borderType=cv2.BORDER_REFLECT)
-                            # ... - 2 mu_x mu_y = 2 sigma_xy + C2
-                            cs_map = cs_maps[i].addcmul_(mus2_t[i][a], mus_t[i][b], value=-1)
-                            torch.add(cs_den_t[i][a], cs_den_t[i][b], out=dens[i])
-                            cs_map.div_(dens[i])
-                            if i == levels - 1:
-                                lum = lums[i]
-                                torch.mul(mus2_t[i][a], mus_t[i][b], out=lum)
-                                lum.add_(c1)
-                                torch.add(lum_den_t[i][a], lum_den_t[i][b], out=dens[i])
-                                cs_map.mul_(lum.div_(dens[i]))
-                            torch.mean(cs_map, (0, 1), out=terms[i, k])
-                    bs = stop - start
-                    values = torch.prod(torch.relu(terms[:, :bs]) ** w_t, dim=0).mean(1)
-                    result[a, start:stop] = values
-                    result[start:stop, a] = values
+    def image_statistics(images_: Sequence[int]) -> None:
+        filtered = [np.empty((hh, ww, c), np.float32) for hh, ww in shapes]
+        squares = [np.empty((hh, ww, c), np.float32) for hh, ww in shapes]
+        for j in images_:
+            level = x[j:j + 1]
+            for i in range(levels):
+                if i:
+                    level = F.avg_pool2d(level, kernel_size=2, padding=[s % 2 for s in level.shape[2:]])
+                image = pyramid[i][j]
+                np.copyto(image, level[0].permute(1, 2, 0).numpy())
+                kx, ky = kernels[i]
+                mu = mus[i][j]
+                cv2.sepFilter2D(image, -1, kx, ky, dst=filtered[i], borderType=cv2.BORDER_REFLECT)
+                np.copyto(mu, filtered[i][valid[i]])
+                cv2.multiply(image, image, dst=squares[i])
+                cv2.sepFilter2D(squares[i], -1, kx, ky, dst=filtered[i], borderType=cv2.BORDER_REFLECT)
+                mu_sq = mu * mu
+                # sigma^2 + C2/2 = E[x^2] - mu^2 + C2/2
+                np.add(np.subtract(filtered[i][valid[i]], mu_sq, out=cs_den[i][j]), c2 / 2, out=cs_den[i][j])
+                if i == levels - 1:
+                    np.add(mu_sq, c1 / 2, out=lum_den[j])
 
-        workers = max(1, min(int(workers or torch.get_num_threads()), n - 1))
-        previous_cv, previous_torch = cv2.getNumThreads(), torch.get_num_threads()
-        cv2.setNumThreads(1)  # every worker thread runs single-threaded kernels
-        torch.set_num_threads(1)
-        try:
+    w_t = torch.tensor(weights, dtype=torch.float32).view(-1, 1, 1)
+    result = torch.ones(n, n, dtype=torch.float32)
+    as_torch = [[torch.from_numpy(t[i]) for i in range(levels)] for t in (mus, cs_den)]
+    mus_t, cs_den_t = ([[level[j] for j in range(n)] for level in t] for t in as_torch)
+    lum_den_t = torch.from_numpy(lum_den)
+    pair_kernels = [(kx, 2.0 * ky) for kx, ky in kernels]  # 2 E[xy]: doubling is exact
+
+    def rows(first_images: Sequence[int]) -> None:
+        # Per-level work buffers, reused by every pair: on CPU a fresh multi-MB array per
+        # element-wise step costs page faults that take longer than the arithmetic.
+        prods = [np.empty((hh, ww, c), np.float32) for hh, ww in shapes]
+        filts = [np.empty((hh, ww, c), np.float32) for hh, ww in shapes]
+        cs_maps = [torch.from_numpy(f)[v] for f, v in zip(filts, valid)]
+        dens = [torch.empty_like(m) for m in cs_maps]
+        lum = torch.empty_like(cs_maps[-1])
+        # The mean over a map is a sum over its rows (one vectorized pass of row additions, ~3x
+        # faster than a reduction over both axes of a strided H x W x C view), then over columns.
+        row_sums = [torch.empty(m.shape[1], c) for m in cs_maps]
+        pixels = [m.shape[0] * m.shape[1] for m in cs_maps]
+        terms = torch.empty(levels, batch_size, c)
+        for a in first_images:
+            for start in range(a + 1, n, batch_size):
+                stop = min(n, start + batch_size)
+                for k, b in enumerate(range(start, stop)):
+                    for i in range(levels):
+                        cv2.multiply(pyramid[i][a], pyramid[i][b], dst=prods[i])
+                        kx, ky = pair_kernels[i]
+                        # 2 E[xy] + C2 (the filter adds C2: one pass fewer) ...
+                        cv2.sepFilter2D(prods[i], -1, kx, ky, dst=filts[i], delta=c2,
+                                        borderType=cv2.BORDER_REFLECT)
+                        # ... - 2 mu_x mu_y = 2 sigma_xy + C2
+                        cs_map = cs_maps[i].addcmul_(mus_t[i][a], mus_t[i][b], value=-2)
+                        torch.add(cs_den_t[i][a], cs_den_t[i][b], out=dens[i])
+                        cs_map.div_(dens[i])
+                        if i == levels - 1:
+                            torch.mul(mus_t[i][a], mus_t[i][b], out=lum)
+                            lum.mul_(2).add_(c1)
+                            torch.add(lum_den_t[a], lum_den_t[b], out=dens[i])
+                            cs_map.mul_(lum.div_(dens[i]))
+                        torch.sum(torch.sum(cs_map, 0, out=row_sums[i]), 0, out=terms[i, k])
+                        terms[i, k].div_(pixels[i])
+                bs = stop - start
+                values = torch.prod(torch.relu(terms[:, :bs]) ** w_t, dim=0).mean(1)
+                result[a, start:stop] = values
+                result[start:stop, a] = values
+
+    workers = max(1, min(int(workers or torch.get_num_threads()), n))
+    previous_cv, previous_torch = cv2.getNumThreads(), torch.get_num_threads()
+    cv2.setNumThreads(1)  # every worker thread runs single-threaded kernels
+    torch.set_num_threads(1)
+    try:
+        with torch.no_grad():
             if workers == 1:
+                image_statistics(range(n))
                 rows(range(n - 1))
             else:
-                # One thread per share of the pairs (OpenCV and ATen release the GIL): on CPU this
-                # beats intra-op threading of these small filters.
+                # One thread per share of the images, then of the pairs (OpenCV and ATen release
+                # the GIL): on CPU this beats intra-op threading of these small filters.
                 from concurrent.futures import ThreadPoolExecutor
 
-                shares = [list(range(w_, n - 1, workers)) for w_ in range(workers)]  # interleaved: balanced
                 with ThreadPoolExecutor(max_workers=workers) as pool:
+                    list(pool.map(image_statistics, [range(w_, n, workers) for w_ in range(workers)]))
+                    shares = [list(range(w_, n - 1, workers)) for w_ in range(workers)]  # interleaved: balanced
                     list(pool.map(rows, shares))
-        finally:
-            cv2.setNumThreads(previous_cv)
-            torch.set_num_threads(previous_torch)
+    finally:
+        cv2.setNumThreads(previous_cv)
+        torch.set_num_threads(previous_torch)
     return result
