@@ -40,7 +40,7 @@ def test_full_width_erfnet_matches_the_reference_size():
     model = build_detector("erfnet", input_height=256, input_width=768, width=1.0)
     assert model.exist_fc[0].in_features == 3840
     assert 2.5e6 < sum(p.numel() for p in model.parameters()) < 2.7e6  # reference: 2.59M at 768x256
-    assert known_detectors() == ["erfnet"]
+    assert known_detectors() == ["erfnet", "ganet_small"]
     with pytest.raises(InputError, match="detector.name.*unknown model"):
         build_detector("lanenet", input_height=32, input_width=96)
 

@@ -255,7 +255,9 @@ properties:
         type: string
         enum:
         - erfnet
-        description: Detector from the registry.
+        - ganet_small
+        description: 'Detector from the registry: erfnet (segmentation into 4 lane slots + existence) or ganet_small
+          (keypoints associated with their lane''s start point; its own options under detector.ganet).'
         default: erfnet
       width:
         type: number
@@ -264,7 +266,7 @@ properties:
         exclusiveMinimum: 0
       input_width:
         type: integer
-        description: 'Network input width (multiple of 16; the paper: 768).'
+        description: 'Network input width (multiple of 16; of 32 for ganet_small; the paper: 768).'
         default: 384
         minimum: 16
         multipleOf: 16
@@ -428,6 +430,51 @@ properties:
         maximum: 1
         description: Tracking window as a share of the map width.
         default: 0.06
+      ganet:
+        type: object
+        description: 'GANet-small only (detector.name ganet_small; an erfnet run ignores this block, so changing it
+          reruns nothing of erfnet): neck, LFA, targets and decoding. Input sizes must be multiples of 32.'
+        default: {}
+        additionalProperties: false
+        properties:
+          neck_channels:
+            type: integer
+            minimum: 4
+            description: 'FPN channels at strides 8/16/32 (the reference: 64).'
+            default: 64
+          lfa_points:
+            type: integer
+            minimum: 1
+            description: 'Sampling points of the LFA deformable convolution (the reference uses 7/5/3 by level; its aux
+              loss pulls them onto the lane''s keypoints on the rows around).'
+            default: 7
+          heatmap_radius:
+            type: integer
+            minimum: 0
+            description: Radius (cells of the 1/8 map) of the Gaussian around each keypoint in the heatmap target.
+            default: 2
+          keypoint_threshold:
+            type: number
+            exclusiveMinimum: 0
+            exclusiveMaximum: 1
+            description: 'A heatmap peak (1 x 3 horizontal maximum) above this is a keypoint (the reference: 0.4).'
+            default: 0.4
+          start_radius:
+            type: number
+            exclusiveMinimum: 0
+            description: 'Start points closer than this (cells of the 1/8 map) are one lane''s (the reference: 5 px at
+              input resolution).'
+            default: 1.5
+          assign_radius:
+            type: number
+            exclusiveMinimum: 0
+            description: A keypoint joins the start point its offset points at when it lands within this many cells.
+            default: 1.5
+          min_points:
+            type: integer
+            minimum: 2
+            description: 'Lanes with fewer keypoints are dropped (the reference: 10 at its 40-row map).'
+            default: 4
   generator:
     type: object
     description: 'Surroundings generator (OASIS-style semantic image synthesis from lane labels only): size and training.

@@ -55,9 +55,12 @@ def default_post() -> dict[str, Any]:
     """The post-processing the workflow uses by default (the schema's detector defaults)."""
     from .config import validate_config
 
+    from .detector import KEYPOINT_POSTPROCESS_KEYS, SLOT_POSTPROCESS_KEYS
+
     detector = validate_config({})["detector"]
-    keys = ("existence_threshold", "point_threshold", "blur", "lane_probability", "point_search", "track_window")
-    return {k: detector[k] for k in keys}
+    # Both kinds' options: a slot model takes its own, a keypoint model (ganet_small) its own.
+    return {**{k: detector[k] for k in SLOT_POSTPROCESS_KEYS},
+            **{k: detector["ganet"][k] for k in KEYPOINT_POSTPROCESS_KEYS}}
 
 
 def culane_rows(height: int, cut_top: float) -> list[int]:
@@ -106,6 +109,17 @@ class OnnxPredictor:
         prob = np.exp(seg)
         prob /= prob.sum(axis=1, keepdims=True)
         return prob.astype(np.float32), exist.astype(np.float32)
+
+    keypoints = False  # exported models are slot models (export_onnx refuses keypoint models)
+
+    def outputs(self, inputs_uint8: np.ndarray) -> dict[str, np.ndarray]:
+        prob, exist = self.probabilities(inputs_uint8)
+        return {"prob": prob, "exist": exist}
+
+    def lanes_of_inputs(self, inputs_uint8, rows, native_sizes, cuts, post):
+        from .detector.infer import LanePredictor
+
+        return LanePredictor.lanes_of_inputs(self, inputs_uint8, rows, native_sizes, cuts, post)
 
     def lanes(self, images, rows, cut_top, post, native_sizes=None):
         from .detector.infer import LanePredictor
@@ -217,7 +231,12 @@ def export_onnx(model: str | Path, out: str | Path, opset: int = ONNX_OPSET) -> 
         import onnxscript  # noqa: F401
     except ImportError:
         raise InputError(out, "ONNX export needs onnx and onnxscript: pip install 'hdlane[export]'") from None
+    from .detector import KEYPOINT_DETECTORS
+
     net, cfg, cut = load_checkpoint(model)
+    if cfg["name"] in KEYPOINT_DETECTORS:
+        raise InputError(model, f"ONNX export writes slot models (erfnet) only; this is a {cfg['name']} checkpoint "
+                                "(its deformable sampling and keypoint heads are not exported): run it with --model")
     h, w = cfg["input_height"], cfg["input_width"]
     example = torch.rand(2, 3, h, w)
     batch_dim = torch.export.Dim("batch", min=1, max=4096)

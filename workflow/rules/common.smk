@@ -5,6 +5,8 @@ from snakemake.utils import validate
 
 import hdlane
 from hdlane.config import check_consistency, config_hash
+from hdlane.detector import postprocess_config as detector_postprocess_config
+from hdlane.detector import training_config as detector_training_config
 from hdlane.experiments import (evaluations, experiment_runs, image_k, source_domains,
                                 target_domains)
 
@@ -250,20 +252,15 @@ def run_seed(wildcards):
 
 
 def detector_config(wildcards):
-    """The training config of a run (the experiment may set its own steps)."""
-    cfg = {k: v for k, v in config["detector"].items() if k not in POSTPROCESS_KEYS + NOT_TRAINING_KEYS}
+    """The training config of a run (the experiment may set its own steps); only the run's own
+    detector's options (hdlane.detector.training_config)."""
+    cfg = detector_training_config(config["detector"])
     cfg["steps"] = RUN_BY_ID[wildcards.run]["steps"]
     return cfg
 
 
-POSTPROCESS_KEYS = ("existence_threshold", "point_threshold", "blur", "lane_probability", "point_search",
-                    "track_window")
-# Keys that shape the data or the job, not the training itself.
-NOT_TRAINING_KEYS = ("threads", "horizon_margin", "source_val_fraction", "source_val_block")
-
-
 def postprocess_config():
-    return {k: config["detector"][k] for k in POSTPROCESS_KEYS}
+    return detector_postprocess_config(config["detector"])
 
 
 def target_cut_spec(wildcards):

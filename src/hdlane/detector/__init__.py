@@ -10,14 +10,50 @@ from typing import Any
 
 from .registry import DETECTORS
 
+# Post-processing options by how a model outputs lanes: per-slot probability maps (erfnet) or
+# keypoints with start-point offsets (ganet_small, options under ``detector.ganet``).
+SLOT_POSTPROCESS_KEYS = ("existence_threshold", "point_threshold", "blur", "lane_probability", "point_search",
+                         "track_window")
+KEYPOINT_POSTPROCESS_KEYS = ("keypoint_threshold", "start_radius", "assign_radius", "min_points")
+KEYPOINT_DETECTORS = ("ganet_small",)
+# Options of the run, not of the training itself (they do not enter the checkpoint's config hash).
+NOT_TRAINING_KEYS = ("threads", "horizon_margin", "source_val_fraction", "source_val_block")
+
+
+def _register_all() -> None:
+    from . import erfnet, ganet  # noqa: F401  (they register "erfnet" and "ganet_small")
+
 
 def build_detector(name: str, **kwargs: Any):
-    from . import erfnet  # noqa: F401  (registers "erfnet")
-
+    _register_all()
     return DETECTORS.build(name, **kwargs)
 
 
 def known_detectors() -> list[str]:
-    from . import erfnet  # noqa: F401
-
+    _register_all()
     return DETECTORS.names()
+
+
+def detector_kwargs(cfg: dict[str, Any]) -> dict[str, Any]:
+    """The builder arguments of a training config (``train.json`` / a checkpoint's config text)."""
+    kwargs = {"input_height": cfg["input_height"], "input_width": cfg["input_width"], "width": cfg["width"]}
+    if cfg["name"] in KEYPOINT_DETECTORS:
+        kwargs.update({k: cfg["ganet"][k] for k in ("neck_channels", "lfa_points")})
+    return kwargs
+
+
+def training_config(detector: dict[str, Any]) -> dict[str, Any]:
+    """A run's training config from the config's ``detector`` section: without post-processing and
+    run options, and with only its own model's block (an erfnet run's config — hence its
+    checkpoint hash and its rule's params — does not change with ``detector.ganet``)."""
+    cfg = {k: v for k, v in detector.items() if k not in SLOT_POSTPROCESS_KEYS + NOT_TRAINING_KEYS + ("ganet",)}
+    if detector["name"] in KEYPOINT_DETECTORS:
+        cfg["ganet"] = {k: v for k, v in detector["ganet"].items() if k not in KEYPOINT_POSTPROCESS_KEYS}
+    return cfg
+
+
+def postprocess_config(detector: dict[str, Any]) -> dict[str, Any]:
+    """The post-processing options of the config's detector (validation during training and predict)."""
+    if detector["name"] in KEYPOINT_DETECTORS:
+        return {k: detector["ganet"][k] for k in KEYPOINT_POSTPROCESS_KEYS}
+    return {k: detector[k] for k in SLOT_POSTPROCESS_KEYS}

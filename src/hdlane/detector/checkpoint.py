@@ -9,7 +9,7 @@ from pathlib import Path
 from ..errors import InputError
 from ..labels import SLOTS
 from ..model_files import load_model_file
-from . import build_detector
+from . import KEYPOINT_DETECTORS, build_detector, detector_kwargs
 
 
 def load_detector(path: str | Path, device: str = "cpu"):
@@ -28,8 +28,9 @@ def detector_from_state(state: dict, path: str | Path):
     missing = [k for k in ("name", "input_height", "input_width", "width") if not isinstance(cfg, dict) or k not in cfg]
     if missing:
         raise InputError(path, f"not a hdlane detector checkpoint (its config is unreadable: KeyError {missing[0]!r})")
-    model = build_detector(cfg["name"], input_height=cfg["input_height"], input_width=cfg["input_width"],
-                           width=cfg["width"], num_lanes=SLOTS.count)
+    if cfg["name"] in KEYPOINT_DETECTORS and not isinstance(cfg.get("ganet"), dict):
+        raise InputError(path, "not a hdlane detector checkpoint (a ganet_small config without its 'ganet' block)")
+    model = build_detector(cfg["name"], num_lanes=SLOTS.count, **detector_kwargs(cfg))
     try:
         model.load_state_dict(state["model"])
     except RuntimeError as exc:

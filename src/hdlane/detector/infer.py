@@ -4,12 +4,17 @@ The network sees the image below its cut (``cut_top``: the rows above the horizo
 CULane's reference cut of 240 of 590 rows) resized to its input; output rows and columns map back
 linearly to the native resolution below the cut.
 
-Per lane slot whose existence probability exceeds ``existence_threshold``: its probability map
+**Slot models** (erfnet). Per lane slot whose existence probability exceeds ``existence_threshold``: its probability map
 (the slot's softmax output, or see :func:`lane_maps` for the ``argmax`` variant) (x 255) is
 box-blurred (``blur`` x ``blur``, the reference 9 x 9), and at each output row the arg-max column is
 kept when its value exceeds ``point_threshold`` x 255; a lane needs at least 2 points. CULane rows
 are y = 589 - 20 m (m = 0..17) below the cut; TuSimple rows are the label file's h_samples, with -2
 where a lane has no point.
+
+**Keypoint models** (ganet_small): heatmap peaks grouped by the start point their offsets point at
+(:func:`.ganet.decode_keypoints`), each lane interpolated at the same rows within its span. Both
+kinds go through :meth:`LanePredictor.lanes_of_inputs`, so validation, ``predict`` and ``hdlane
+detect`` decode every model the same way, and the prediction writers never see which one it was.
 """
 
 from __future__ import annotations
@@ -25,6 +30,7 @@ from ..datasets import culane as culane_ds
 from ..datasets.tusimple import TuSimpleFrame, read_labels, write_predictions
 from ..io import atomic_dir, read_image
 from ..labels import CULANE_OUTPUT_ROW_STEP, CULANE_OUTPUT_ROWS, culane_output_rows
+from . import KEYPOINT_DETECTORS, KEYPOINT_POSTPROCESS_KEYS, SLOT_POSTPROCESS_KEYS
 from .data import crop_rows, prepare_image, to_input
 
 CULANE_ROWS = CULANE_OUTPUT_ROWS
@@ -92,9 +98,35 @@ def probabilities_to_lanes(prob: np.ndarray, exist: np.ndarray, rows: Sequence[f
     return lanes
 
 
+def keypoints_to_lanes(heatmap: np.ndarray, start_offset: np.ndarray, sub_offset: np.ndarray,
+                       rows: Sequence[float], input_size: tuple[int, int], native_w: int, native_h: int,
+                       cut_top: float = 0.0, keypoint_threshold: float = 0.4, start_radius: float = 1.5,
+                       assign_radius: float = 1.5, min_points: int = 4
+                       ) -> list[tuple[int, list[tuple[float, float]]]]:
+    """(lane number, [(x, y) native pixels]) of one image from a keypoint model's head outputs
+    (heatmap probabilities (H8, W8) and offsets (2, H8, W8) of the image below the cut)."""
+    from .ganet import decode_keypoints, lanes_at_rows
+
+    lanes = decode_keypoints(heatmap, start_offset, sub_offset, score_threshold=keypoint_threshold,
+                             start_radius=start_radius, assign_radius=assign_radius, min_points=min_points)
+    return lanes_at_rows(lanes, rows, input_size, native_w, native_h, crop_rows(native_h, cut_top))
+
+
+def decode_lanes(keypoints: bool, outputs: dict[str, np.ndarray], k: int, rows: Sequence[float], native_w: int,
+                 native_h: int, cut_top: float, post: dict[str, Any], input_size: tuple[int, int]):
+    """Lanes of image ``k`` of a batch's numpy ``outputs``, for either kind of model; ``post`` may
+    hold both kinds' options (each kind takes its own, defaults for the rest)."""
+    if keypoints:
+        return keypoints_to_lanes(outputs["heatmap"][k], outputs["start_offset"][k], outputs["sub_offset"][k], rows,
+                                  input_size, native_w, native_h, cut_top=cut_top,
+                                  **{key: post[key] for key in KEYPOINT_POSTPROCESS_KEYS if key in post})
+    return probabilities_to_lanes(outputs["prob"][k], outputs["exist"][k], rows, native_w, native_h, cut_top=cut_top,
+                                  **{key: post[key] for key in SLOT_POSTPROCESS_KEYS if key in post})
+
+
 class LanePredictor:
     """A loaded detector with its input size, device, precision and memory layout, turning batches
-    of images into per-slot probabilities. Inference uses the speed-ups the run trained with."""
+    of images into lanes. Inference uses the speed-ups the run trained with."""
 
     def __init__(self, model, cfg: dict[str, Any], device=None, precision: str | None = None,
                  channels_last: bool | None = None, threads: int | None = None):
@@ -108,13 +140,12 @@ class LanePredictor:
         self.precision = resolve_precision(precision or cfg.get("precision", "fp32"), self.device)
         self.channels_last = cfg.get("channels_last", False) if channels_last is None else channels_last
         self.size = (cfg["input_width"], cfg["input_height"])
+        self.keypoints = cfg.get("name") in KEYPOINT_DETECTORS
         self.model = model.to(self.device).eval()
         if self.channels_last:
             self.model = self.model.to(memory_format=torch.channels_last)
 
-    def probabilities(self, inputs_uint8: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(N, H, W, 3) uint8 BGR network inputs (already cut and resized) -> softmax (N, 5, H, W)
-        and existence (N, 4), float32."""
+    def _forward(self, inputs_uint8: np.ndarray):
         import torch
 
         from ..registry import autocast
@@ -124,18 +155,46 @@ class LanePredictor:
         if self.channels_last:
             x = x.contiguous(memory_format=torch.channels_last)
         with torch.no_grad(), autocast(self.device, self.precision):
-            seg, exist = self.model(x)
+            return self.model(x)
+
+    def probabilities(self, inputs_uint8: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(N, H, W, 3) uint8 BGR network inputs (already cut and resized) -> softmax (N, 5, H, W)
+        and existence (N, 4), float32 (slot models)."""
+        import torch
+
+        if self.keypoints:
+            raise TypeError("a keypoint model has no slot probabilities; use outputs()")
+        seg, exist = self._forward(inputs_uint8)
         prob = torch.softmax(seg.float(), dim=1)
         return prob.cpu().numpy(), exist.float().cpu().numpy()
+
+    def outputs(self, inputs_uint8: np.ndarray) -> dict[str, np.ndarray]:
+        """What the decoder needs, as float32 numpy: ``prob`` + ``exist`` (slot models) or
+        ``heatmap`` (probabilities) + ``start_offset`` + ``sub_offset`` (keypoint models)."""
+        import torch
+
+        if not self.keypoints:
+            prob, exist = self.probabilities(inputs_uint8)
+            return {"prob": prob, "exist": exist}
+        out = self._forward(inputs_uint8)
+        return {"heatmap": torch.sigmoid(out["heatmap"].float())[:, 0].cpu().numpy(),
+                "start_offset": out["start_offset"].float().cpu().numpy(),
+                "sub_offset": out["sub_offset"].float().cpu().numpy()}
+
+    def lanes_of_inputs(self, inputs_uint8: np.ndarray, rows: Sequence[Sequence[float]],
+                        native_sizes: Sequence[tuple[int, int]], cuts: Sequence[float], post: dict[str, Any]):
+        """Lanes of network inputs (already cut and resized), each mapped to its native frame."""
+        out = self.outputs(inputs_uint8)
+        input_size = (self.size[1], self.size[0])
+        return [decode_lanes(self.keypoints, out, k, r, w, h, cut, post, input_size)
+                for k, (r, (w, h), cut) in enumerate(zip(rows, native_sizes, cuts))]
 
     def lanes(self, images: Sequence[np.ndarray], rows: Sequence[Sequence[float]], cut_top: float,
               post: dict[str, Any], native_sizes: Sequence[tuple[int, int]] | None = None):
         """Lanes of full native images (cut and resized here)."""
         batch = np.stack([prepare_image(im, self.size, cut_top) for im in images])
         sizes = native_sizes or [(im.shape[1], im.shape[0]) for im in images]
-        prob, exist = self.probabilities(batch)
-        return [probabilities_to_lanes(p, e, r, w, h, cut_top=cut_top, **post)
-                for p, e, r, (w, h) in zip(prob, exist, rows, sizes)]
+        return self.lanes_of_inputs(batch, rows, sizes, [cut_top] * len(images), post)
 
 
 def load_predictor(model_path: str | Path, threads: int = 1, device: str | None = None) -> LanePredictor:

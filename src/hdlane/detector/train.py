@@ -1,5 +1,7 @@
-"""Training: a fixed number of optimizer steps on weighted cross-entropy + existence BCE, with
-checkpoint selection on the validation split of the training domain.
+"""Training: a fixed number of optimizer steps on the model's own loss — weighted cross-entropy +
+existence BCE for slot models (erfnet), heatmap focal loss + offsets + LFA for keypoint models
+(ganet_small, :func:`.ganet.ganet_loss`) — with checkpoint selection on the validation split of
+the training domain. Both kinds share everything else below.
 
 * **Budget.** Training length is ``steps`` optimizer steps of ``batch_size`` images, whatever the
   size of the training set, so experiments that train on different data get the same budget.
@@ -32,7 +34,7 @@ from ..labels import SLOTS
 from ..model_files import save_model_file
 from ..registry import autocast, pick_device, resolve_precision
 from ..resumable import ResumableRun, history_of, load_states
-from . import build_detector
+from . import KEYPOINT_DETECTORS, build_detector, detector_kwargs
 from .data import augment, load_cached, to_input
 from .infer import LanePredictor
 from .validate import ValidationSet
@@ -91,8 +93,10 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
     exists = data["exists"]
     val = ValidationSet(val_manifest, size)
     prep_seconds = time.perf_counter() - t0
-    model = build_detector(cfg["name"], input_height=size[1], input_width=size[0], width=cfg["width"],
-                           num_lanes=SLOTS.count).to(device)
+    model = build_detector(cfg["name"], num_lanes=SLOTS.count, **detector_kwargs(cfg)).to(device)
+    keypoints = cfg["name"] in KEYPOINT_DETECTORS
+    if keypoints:
+        from .ganet import ganet_loss, keypoint_targets, stack_targets
     if cfg["channels_last"]:
         model = model.to(memory_format=torch.channels_last)
     if cfg["optimizer"] == "sgd":  # the reference setup (it starts from ImageNet weights)
@@ -149,9 +153,15 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
         y = torch.from_numpy(np.stack([b for _, b, _ in items]).astype(np.int64)).to(device)
         e = torch.from_numpy(np.stack([c for _, _, c in items])).to(device)
         with autocast(device, precision):
-            seg, exist = model(x)
-        loss = F.cross_entropy(seg.float(), y, weight=weights, ignore_index=255) + \
-            cfg["existence_weight"] * F.binary_cross_entropy(exist.float(), e)
+            outputs = model(x)
+        if keypoints:  # targets from the augmented labels; losses in fp32
+            targets = stack_targets([keypoint_targets(b, cfg["ganet"]["lfa_points"], cfg["ganet"]["heatmap_radius"])
+                                     for _, b, _ in items], device)
+            loss, _ = ganet_loss(outputs, targets)
+        else:
+            seg, exist = outputs
+            loss = F.cross_entropy(seg.float(), y, weight=weights, ignore_index=255) + \
+                cfg["existence_weight"] * F.binary_cross_entropy(exist.float(), e)
         if not torch.isfinite(loss):
             raise InputError(manifest, f"training loss became {loss.item()} at step {step + 1}; lower detector.lr "
                                        "or use detector.precision: fp32")

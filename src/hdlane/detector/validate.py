@@ -14,7 +14,7 @@ import numpy as np
 from ..io import read_table
 from ..metrics.culane import counts_at, match_frame
 from .data import load_cached, read_val_lanes
-from .infer import LanePredictor, probabilities_to_lanes, sample_rows
+from .infer import LanePredictor, sample_rows
 
 
 class ValidationSet:
@@ -30,11 +30,12 @@ class ValidationSet:
     def score(self, predictor: LanePredictor, post: dict[str, Any], batch: int = 16) -> dict[str, float]:
         results = []
         for start in range(0, len(self), batch):
-            prob, exist = predictor.probabilities(self.inputs[start:start + batch])
-            for k, (p, e) in enumerate(zip(prob, exist)):
-                row = self.rows.iloc[start + k]
-                w, h, cut = int(row["gt_width"]), int(row["gt_height"]), float(row["cut_top"])
-                lanes = probabilities_to_lanes(p, e, sample_rows(h, cut), w, h, cut_top=cut, **post)
+            rows = self.rows.iloc[start:start + batch]
+            sizes = [(int(w), int(h)) for w, h in zip(rows["gt_width"], rows["gt_height"])]
+            cuts = [float(c) for c in rows["cut_top"]]
+            found = predictor.lanes_of_inputs(self.inputs[start:start + batch],
+                                              [sample_rows(h, cut) for (_, h), cut in zip(sizes, cuts)], sizes, cuts, post)
+            for k, ((w, h), lanes) in enumerate(zip(sizes, found)):
                 results.append(match_frame(self.gt[start + k], [np.array(pts) for _, pts in lanes], w, h))
         counts = counts_at(results, 0.5)
         return {"f1": counts.f1, "precision": counts.precision, "recall": counts.recall, "tp": counts.tp,
