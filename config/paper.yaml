@@ -1,8 +1,9 @@
 # The paper's full comparison, used on top of config/config.yaml:
 #   snakemake --cores N results/metrics.json --configfile config/paper.yaml
 # Adds Fig. 4's K_image ablation and runs every experiment with 3 seeds, so each difference in the
-# report carries a paired-bootstrap interval combined over seeds. On 2 CPU cores this is about
-# 25 detector runs (~2.5 min each); with a GPU, also raise the sizes below towards the paper's
+# report carries a paired-bootstrap interval combined over seeds, and trains ERFNet and GANet-small
+# for every experiment of Tables I and II (Fig. 4: ERFNet). On 2 CPU cores this is about 60 detector
+# runs (~2.5 min each); with a GPU, also raise the sizes below towards the paper's
 # (commented values: 768 x 256 masks and painted images, ERFNet width 1.0, 100 candidates).
 masks:
   width: 384            # paper: 768
@@ -11,8 +12,12 @@ detector:
   width: 0.5            # paper: 1.0
   input_width: 384      # paper: 768 (the image below the cut)
   input_height: 96      # paper: 192
+  ganet:
+    width: 0.5          # paper: 1.0 (ResNet-18; it starts from ImageNet weights, here from scratch)
 surroundings:
   n_candidates: 20      # paper: 100
+# Tables I and II: one row per experiment and detector ("Source only - ERFNet", "Ours - GANet", ...)
+detectors: [erfnet, ganet_small]
 experiments:
   source_only: {train: source, seeds: [0, 1, 2]}
   target_only: {train: target, seeds: [0, 1, 2]}
@@ -21,6 +26,6 @@ experiments:
   images_only: {train: synthetic, scenes: random,  images: diverse, seeds: [0, 1, 2]}
   ours:        {train: synthetic, scenes: diverse, images: diverse, seeds: [0, 1, 2]}
   # Fig. 4: random 10 of the candidates vs diverse 2 / 5 (= ours) / 10, on the diverse scenes
-  fig4_random10:  {train: synthetic, scenes: diverse, images: random,  K_image: 10, seeds: [0, 1, 2]}
-  fig4_diverse2:  {train: synthetic, scenes: diverse, images: diverse, K_image: 2,  seeds: [0, 1, 2]}
-  fig4_diverse10: {train: synthetic, scenes: diverse, images: diverse, K_image: 10, seeds: [0, 1, 2]}
+  fig4_random10:  {train: synthetic, scenes: diverse, images: random,  K_image: 10, seeds: [0, 1, 2], detectors: [erfnet]}
+  fig4_diverse2:  {train: synthetic, scenes: diverse, images: diverse, K_image: 2,  seeds: [0, 1, 2], detectors: [erfnet]}
+  fig4_diverse10: {train: synthetic, scenes: diverse, images: diverse, K_image: 10, seeds: [0, 1, 2], detectors: [erfnet]}

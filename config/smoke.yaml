@@ -42,8 +42,9 @@ detector:
   steps: 4
   val_every: 2
   input_width: 192
-  input_height: 48
+  input_height: 64      # a multiple of 32 for ganet_small
   width: 0.25
+  ganet: {neck_channels: 16, lfa_points: 5}
 generator:
   width: 96
   height: 32
@@ -61,9 +62,10 @@ generator:
 surroundings:
   n_candidates: 4
   K_image: 3
+detectors: [erfnet, ganet_small]   # both families in Tables I and II (the ablations: erfnet only)
 experiments:
-  random: {train: synthetic, scenes: random, images: random, seeds: [0, 1]}
+  random: {train: synthetic, scenes: random, images: random, seeds: [0, 1], detectors: [erfnet]}
   ours: {train: synthetic, scenes: diverse, images: diverse, seeds: [0, 1]}
-  fig4_random10: {train: synthetic, scenes: diverse, images: random, K_image: 4, seeds: [0]}
-  fig4_diverse2: {train: synthetic, scenes: diverse, images: diverse, K_image: 2, seeds: [0]}
-  fig4_diverse10: {train: synthetic, scenes: diverse, images: diverse, K_image: 4, seeds: [0]}
+  fig4_random10: {train: synthetic, scenes: diverse, images: random, K_image: 4, seeds: [0], detectors: [erfnet]}
+  fig4_diverse2: {train: synthetic, scenes: diverse, images: diverse, K_image: 2, seeds: [0], detectors: [erfnet]}
+  fig4_diverse10: {train: synthetic, scenes: diverse, images: diverse, K_image: 4, seeds: [0], detectors: [erfnet]}

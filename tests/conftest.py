@@ -115,6 +115,10 @@ SLOW: dict[str, str] = {  # key: what takes the time (seconds measured on 2026-1
         "generator training, then synthesis interrupted and resumed (6.4 s)",
     "test_detector.py::test_checkpoint_selection_uses_validation_and_is_recorded": "detector training (5.6 s)",
     "test_generator.py::test_synthesis_same_seed_same_image": "generator training + synthesis (4.6 s)",
+    "test_ganet.py::test_ganet_trains_through_the_detector_trainer_and_finds_the_lanes":
+        "trains GANet-small until it finds the lanes (39 s)",
+    "test_ganet.py::test_one_training_step_lowers_the_loss_on_a_fixed_batch": "GANet-small step (7.2 s)",
+    "test_ganet.py::test_a_checkpoint_of_one_detector_is_refused_by_the_other": "three short trainings (4.8 s)",
 }
 
 _CURRENT_ITEM = None

@@ -47,6 +47,38 @@ def test_equal_budget_unless_an_experiment_says_otherwise():
     assert steps.pop("ours") == 7 and set(steps.values()) == {config["detector"]["steps"]}
 
 
+def test_every_experiment_trains_each_of_its_detectors_on_the_same_data_and_budget():
+    from hdlane.detector import postprocess_config, training_config
+
+    config = _config(detectors=["erfnet", "ganet_small"], experiments={"target_only": {"detectors": ["erfnet"]}},
+                     detector={"ganet": {"lr": 0.002}})
+    runs = experiment_runs(config)
+    by_id = {r["id"]: r for r in runs}
+    # detector.name keeps the short ids (paths of existing runs do not move); the other is named
+    assert by_id["ours-source-s0"]["detector"] == "erfnet" and by_id["ours-source-s0"]["label"] == "ours"
+    g = by_id["ours-ganet_small-source-s0"]
+    assert g["detector"] == "ganet_small" and g["label"] == "ours - ganet_small"
+    same = ("experiment", "train_domain", "val_domain", "seed", "train", "scenes", "images", "K_image", "steps")
+    assert {k: g[k] for k in same} == {k: by_id["ours-source-s0"][k] for k in same}
+    assert not any(r["detector"] == "ganet_small" for r in runs if r["experiment"] == "target_only")
+    assert {r["experiment"] for r in runs if r["detector"] == "ganet_small"} == set(config["experiments"]) - {"target_only"}
+    # each detector's own options: ganet's lr and block, erfnet's config untouched by detector.ganet
+    cfg_g, cfg_e = training_config(config["detector"], "ganet_small"), training_config(config["detector"], "erfnet")
+    assert cfg_g["name"] == "ganet_small" and cfg_g["lr"] == 0.002 and set(cfg_g["ganet"]) == {
+        "neck_channels", "lfa_points", "heatmap_radius"}
+    assert "ganet" not in cfg_e and cfg_e["lr"] == config["detector"]["lr"]
+    assert cfg_e == training_config(_config()["detector"], "erfnet")  # a ganet block changes no erfnet run
+    assert set(postprocess_config(config["detector"], "ganet_small")) == {
+        "keypoint_threshold", "start_radius", "assign_radius", "min_points"}
+    assert "existence_threshold" in postprocess_config(config["detector"], "erfnet")
+
+
+def test_ganet_needs_input_sizes_divisible_by_32():
+    with pytest.raises(InputError, match=r"detector.input_height.*80 is not a multiple of 32.*ganet_small.*ours"):
+        _config(detector={"input_height": 80}, experiments={"ours": {"detectors": ["ganet_small"]}})
+    assert _config(detector={"input_height": 80})["detector"]["input_height"] == 80  # erfnet alone: fine
+
+
 def test_k_image_above_the_candidates_fails_before_any_job_naming_the_key():
     config = _config()
     config["experiments"]["big"] = {**config["experiments"]["ours"], "K_image": 50}

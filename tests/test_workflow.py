@@ -36,6 +36,17 @@ def test_dry_run_shows_the_dag_so_far(tmp_path, snakemake):
     assert all(j.priority == 1 for j in source) and all(j.priority is None for j in targets)
 
 
+def test_paper_config_trains_both_detectors_in_every_table_experiment(tmp_path, snakemake):
+    out = snakemake(tmp_path, "-n", "results/metrics.json", "--configfile", str(ROOT / "config" / "paper.yaml")).stdout
+    trained = {j.wildcards["run"] for j in jobs_of(out, "train_detector")}
+    for experiment in ("source_only", "random", "scenes_only", "images_only", "ours"):
+        for seed in (0, 1, 2):
+            assert {f"{experiment}-source-s{seed}", f"{experiment}-ganet_small-source-s{seed}"} <= trained
+    for target in ("culane", "tusimple"):
+        assert {f"target_only-{target}-s0", f"target_only-ganet_small-{target}-s0"} <= trained
+    assert not any(r.startswith("fig4_") and "ganet" in r for r in trained)
+
+
 def test_unknown_config_key_fails_the_dry_run_naming_it(tmp_path, snakemake):
     bad = tmp_path / "bad.yaml"
     bad.write_text(yaml.safe_dump({"masks": {"line_widht_px": 3}}))
@@ -71,8 +82,18 @@ def test_smoke_run_writes_masks_tables_plots_and_metrics(smoke_run):
     assert metrics["run"]["config_hash"]
     experiments = metrics["experiments"]
     declared = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())["experiments"]
-    declared.update(yaml.safe_load((ROOT / "config" / "smoke.yaml").read_text())["experiments"])
-    assert set(experiments) == set(declared)
+    smoke = yaml.safe_load((ROOT / "config" / "smoke.yaml").read_text())
+    declared.update(smoke["experiments"])
+    both = [e for e in declared if "detectors" not in smoke["experiments"].get(e, {})]
+    assert set(experiments) == set(declared) | {f"{e} - ganet_small" for e in both}
+    # both detector families are scored, on every target their experiment is scored on
+    for e in both:
+        assert set(experiments[f"{e} - ganet_small"]) == set(experiments[e])
+        for target, entry in experiments[f"{e} - ganet_small"].items():
+            assert all(r["detector"] == "ganet_small" for r in entry["runs"].values())
+            assert "total_f1" in entry["summary"] or "accuracy" in entry["summary"]
+    tables = (smoke_run / "results" / "report" / "tables.md").read_text()
+    assert "| ours - ganet_small | culane |" in tables and "| ours - ganet_small | tusimple |" in tables
     categories = {"normal", "crowd", "hlight", "shadow", "noline", "arrow", "curve", "cross", "night"}
     for name, targets in experiments.items():
         assert set(targets) == {"culane", "tusimple"}, name

@@ -432,11 +432,27 @@ properties:
         default: 0.06
       ganet:
         type: object
-        description: 'GANet-small only (detector.name ganet_small; an erfnet run ignores this block, so changing it
-          reruns nothing of erfnet): neck, LFA, targets and decoding. Input sizes must be multiples of 32.'
+        description: 'GANet-small only (runs of ganet_small; an erfnet run ignores this block, so changing it reruns
+          nothing of erfnet): its own width and learning rate, neck, LFA, targets and decoding; every other training
+          option is the detector section''s. Input sizes must be multiples of 32.'
         default: {}
         additionalProperties: false
         properties:
+          width:
+            type:
+            - number
+            - 'null'
+            exclusiveMinimum: 0
+            description: 'Channel-width multiplier of the ResNet-18 backbone (1.0 = 64-128-256-512, 11.2M parameters;
+              null = detector.width).'
+            default: null
+          lr:
+            type:
+            - number
+            - 'null'
+            exclusiveMinimum: 0
+            description: 'Peak learning rate of ganet_small runs (null = detector.lr).'
+            default: null
           neck_channels:
             type: integer
             minimum: 4
@@ -719,6 +735,35 @@ properties:
           description: Optimizer steps of this experiment's runs (null = detector.steps); set it only to break the equal
             budget on purpose.
           default: null
+        detectors:
+          type:
+          - array
+          - 'null'
+          items:
+            type: string
+            enum:
+            - erfnet
+            - ganet_small
+          minItems: 1
+          uniqueItems: true
+          description: 'Detectors this experiment trains, each with the same data, seeds and budget (null = the
+            top-level detectors).'
+          default: null
+  detectors:
+    type:
+    - array
+    - 'null'
+    items:
+      type: string
+      enum:
+      - erfnet
+      - ganet_small
+    minItems: 1
+    uniqueItems: true
+    description: 'Detectors every experiment trains (null = [detector.name]), so Tables I and II get one row per
+      experiment and detector, as the paper''s. Runs of detector.name keep the id <experiment>-<domain>-s<seed>;
+      the others are <experiment>-<detector>-<domain>-s<seed>, and their rows read ''<experiment> - <detector>''.'
+    default: null
   report:
     type: object
     description: Report plots.

@@ -2,7 +2,11 @@
 scored on which targets. Snakemake's rules read it from here, so the matrix can be tested without
 running the workflow.
 
-* A **run** is one (experiment, training domain, seed): ``<experiment>-<domain>-s<seed>``.
+* A **run** is one (experiment, detector, training domain, seed): ``<experiment>-<domain>-s<seed>``
+  for the config's ``detector.name``, ``<experiment>-<detector>-<domain>-s<seed>`` for the other
+  detectors an experiment trains (``experiments.<name>.detectors``, else the top-level
+  ``detectors``, else ``[detector.name]``); its **label** in the tables is the experiment's name,
+  or ``<experiment> - <detector>`` for the other detectors.
 * Its **validation split** is that *of the domain it trains on*: the held-out source frames for
   ``source`` and ``synthetic`` runs (painted images have no photos of their own; their labels come
   from the source map), the target's own ``val`` split for ``target`` runs. Never a test split,
@@ -42,18 +46,28 @@ def experiment_runs(config: dict[str, Any]) -> list[dict[str, Any]]:
     sources, targets = source_domains(config), target_domains(config)
     if len(sources) != 1:
         raise InputError("domains", f"needs exactly one domain of kind 'source', found {len(sources)}")
+    primary = config["detector"]["name"]
     runs = []
     for name in sorted(config["experiments"]):
         exp = config["experiments"][name]
         domains = targets if exp["train"] == "target" else sources
-        for domain in domains:
-            val_domain = domain if exp["train"] == "target" else sources[0]
-            for seed in exp["seeds"]:
-                runs.append({"id": f"{name}-{domain}-s{seed}", "experiment": name, "train_domain": domain,
-                             "val_domain": val_domain, "val_kind": config["domains"][val_domain]["kind"],
-                             "seed": seed, "train": exp["train"], "scenes": exp["scenes"], "images": exp["images"],
-                             "K_image": image_k(config, exp), "steps": exp["steps"] or config["detector"]["steps"]})
+        for detector in experiment_detectors(config, exp):
+            other = "" if detector == primary else f"-{detector}"
+            for domain in domains:
+                val_domain = domain if exp["train"] == "target" else sources[0]
+                for seed in exp["seeds"]:
+                    runs.append({"id": f"{name}{other}-{domain}-s{seed}", "experiment": name, "detector": detector,
+                                 "label": name if not other else f"{name} - {detector}", "train_domain": domain,
+                                 "val_domain": val_domain, "val_kind": config["domains"][val_domain]["kind"],
+                                 "seed": seed, "train": exp["train"], "scenes": exp["scenes"],
+                                 "images": exp["images"], "K_image": image_k(config, exp),
+                                 "steps": exp["steps"] or config["detector"]["steps"]})
     return runs
+
+
+def experiment_detectors(config: dict[str, Any], exp: dict[str, Any]) -> list[str]:
+    """The detectors an experiment trains: its own list, else the config's, else detector.name."""
+    return list(exp.get("detectors") or config.get("detectors") or [config["detector"]["name"]])
 
 
 def evaluations(config: dict[str, Any], runs: list[dict[str, Any]] | None = None) -> list[dict[str, Any]]:
@@ -66,6 +80,13 @@ def evaluations(config: dict[str, Any], runs: list[dict[str, Any]] | None = None
 def check_experiments(config: dict[str, Any]) -> None:
     """What the config alone decides, checked before any job runs (names the key)."""
     n_cand = config["surroundings"]["n_candidates"]
+    det = config["detector"]
+    keypoint_runs = sorted(name for name, exp in config["experiments"].items()
+                           if "ganet_small" in experiment_detectors(config, exp))
+    for key in ("input_height", "input_width"):
+        if keypoint_runs and det[key] % 32:
+            raise InputError(f"detector.{key}", f"{det[key]} is not a multiple of 32, which ganet_small needs "
+                                                f"(trained by experiments {', '.join(keypoint_runs)})")
     for name, exp in config["experiments"].items():
         if exp["train"] == "synthetic" and image_k(config, exp) > n_cand:
             key = f"experiments.{name}.K_image" if exp["K_image"] else \

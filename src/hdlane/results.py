@@ -32,9 +32,9 @@ def collect_metrics(runs: Sequence[dict[str, Any]], evaluation_paths: Sequence[s
     for run, path in zip(runs, evaluation_paths):
         result = {k: v for k, v in read_json(path).items() if k != "frames"}
         log = read_json(train_logs[run["id"]])
-        entry = out.setdefault(run["experiment"], {}).setdefault(run["target"], {"runs": {}})
+        entry = out.setdefault(run.get("label", run["experiment"]), {}).setdefault(run["target"], {"runs": {}})
         entry["runs"][run["id"]] = {
-            "seed": run["seed"], "trained_on": run["train_domain"], "validated_on": run.get("val_domain"),
+            "experiment": run["experiment"], "detector": run.get("detector"), "seed": run["seed"], "trained_on": run["train_domain"], "validated_on": run.get("val_domain"),
             "result": result, "train_seconds": log["train_seconds"], "train_images": log["images"],
             "steps": log["steps"], "batch_size": log["batch_size"], "images_seen": log["images_seen"],
             "selected_step": log["selected_step"], "selected_val_f1": log["selected_val"]["f1"],
@@ -128,10 +128,15 @@ COMPARISONS = (
 
 def comparisons(runs: Sequence[dict[str, Any]], evaluation_paths: Sequence[str | Path],
                 fig4: dict[str, str] | None = None, n_boot: int = 2000, seed: int = 0) -> list[dict[str, Any]]:
-    """Every stated difference with its paired-bootstrap interval, per target."""
+    """Every stated difference with its paired-bootstrap interval, per target and detector (both
+    sides trained by the same detector; ``a`` / ``b`` are the rows' labels)."""
     by: dict[tuple[str, str], list[dict]] = {}
+    labels: dict[tuple[str, str | None], str] = {}
     for run, path in zip(runs, evaluation_paths):
-        by.setdefault((run["experiment"], run["target"]), []).append(read_json(path))
+        detector = run.get("detector")
+        labels[(run["experiment"], detector)] = run.get("label", run["experiment"])
+        by.setdefault((labels[(run["experiment"], detector)], run["target"]), []).append(read_json(path))
+    detectors = list(dict.fromkeys(d for _, d in labels))
     fig4 = fig4 or {}
     pairs = list(COMPARISONS)
     if fig4.get("random_10"):
@@ -139,11 +144,14 @@ def comparisons(runs: Sequence[dict[str, Any]], evaluation_paths: Sequence[str |
                   for k in ("diverse_2", "diverse_5", "diverse_10") if fig4.get(k)]
     targets = sorted({t for _, t in by})
     out = []
-    for a, b, claim in pairs:
-        for t in targets:
-            if (a, t) in by and (b, t) in by:
-                stat = paired_bootstrap(by[(a, t)], by[(b, t)], n_boot=n_boot, seed=seed)
-                out.append({"a": a, "b": b, "target": t, "kind": by[(a, t)][0]["kind"], "claim": claim, **stat})
+    for detector in detectors:
+        for a_exp, b_exp, claim in pairs:
+            a, b = labels.get((a_exp, detector)), labels.get((b_exp, detector))
+            for t in targets:
+                if (a, t) in by and (b, t) in by:
+                    stat = paired_bootstrap(by[(a, t)], by[(b, t)], n_boot=n_boot, seed=seed)
+                    out.append({"a": a, "b": b, "target": t, "kind": by[(a, t)][0]["kind"], "claim": claim,
+                                "detector": detector, **stat})
     return out
 
 

@@ -252,15 +252,16 @@ def run_seed(wildcards):
 
 
 def detector_config(wildcards):
-    """The training config of a run (the experiment may set its own steps); only the run's own
-    detector's options (hdlane.detector.training_config)."""
-    cfg = detector_training_config(config["detector"])
-    cfg["steps"] = RUN_BY_ID[wildcards.run]["steps"]
+    """The training config of a run: its detector's options only (hdlane.detector.training_config);
+    the experiment may set its own steps."""
+    run = RUN_BY_ID[wildcards.run]
+    cfg = detector_training_config(config["detector"], run["detector"])
+    cfg["steps"] = run["steps"]
     return cfg
 
 
-def postprocess_config():
-    return detector_postprocess_config(config["detector"])
+def postprocess_config(wildcards):
+    return detector_postprocess_config(config["detector"], RUN_BY_ID[wildcards.run]["detector"])
 
 
 def target_cut_spec(wildcards):
@@ -291,7 +292,7 @@ def target_kind(wildcards):
 
 def evaluation_runs():
     """Run records, in the order of evaluation_files(), passed to the report."""
-    keys = ("id", "experiment", "train", "train_domain", "val_domain", "seed", "target")
+    keys = ("id", "experiment", "detector", "label", "train", "train_domain", "val_domain", "seed", "target")
     return [{k: e[k] for k in keys} for e in EVALUATIONS]
 
 

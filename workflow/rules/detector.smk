@@ -35,7 +35,7 @@ rule train_detector:
         made_by=made_by,
         cfg=detector_config,
         seed=run_seed,
-        post=postprocess_config(),
+        post=postprocess_config,
         checkpoints="results/detector/{run}/checkpoints",
         lib=lib_hash("hdlane.detector.train"),
     log:
@@ -63,7 +63,7 @@ rule predict:
         made_by=made_by,
         kind=target_kind,
         cut=target_cut_spec,
-        post=postprocess_config(),
+        post=postprocess_config,
         device=config["detector"]["device"],
         lib=lib_hash("hdlane.detector.infer"),
     log:

@@ -42,18 +42,24 @@ def detector_kwargs(cfg: dict[str, Any]) -> dict[str, Any]:
     return kwargs
 
 
-def training_config(detector: dict[str, Any]) -> dict[str, Any]:
-    """A run's training config from the config's ``detector`` section: without post-processing and
-    run options, and with only its own model's block (an erfnet run's config — hence its
-    checkpoint hash and its rule's params — does not change with ``detector.ganet``)."""
+def training_config(detector: dict[str, Any], name: str | None = None) -> dict[str, Any]:
+    """The training config of a run of detector ``name`` (default ``detector.name``) from the
+    config's ``detector`` section: without post-processing and run options, and with only its own
+    model's block (an erfnet run's config — hence its checkpoint hash and its rule's params — does
+    not change with ``detector.ganet``). ganet_small takes its own ``width`` / ``lr`` when set."""
+    name = name or detector["name"]
     cfg = {k: v for k, v in detector.items() if k not in SLOT_POSTPROCESS_KEYS + NOT_TRAINING_KEYS + ("ganet",)}
-    if detector["name"] in KEYPOINT_DETECTORS:
-        cfg["ganet"] = {k: v for k, v in detector["ganet"].items() if k not in KEYPOINT_POSTPROCESS_KEYS}
+    cfg["name"] = name
+    if name in KEYPOINT_DETECTORS:
+        own = detector["ganet"]
+        cfg["ganet"] = {k: v for k, v in own.items() if k not in KEYPOINT_POSTPROCESS_KEYS + ("width", "lr")}
+        cfg.update({k: own[k] for k in ("width", "lr") if own.get(k) is not None})
     return cfg
 
 
-def postprocess_config(detector: dict[str, Any]) -> dict[str, Any]:
-    """The post-processing options of the config's detector (validation during training and predict)."""
-    if detector["name"] in KEYPOINT_DETECTORS:
+def postprocess_config(detector: dict[str, Any], name: str | None = None) -> dict[str, Any]:
+    """The post-processing options of detector ``name`` (default ``detector.name``): validation
+    during training and ``predict``."""
+    if (name or detector["name"]) in KEYPOINT_DETECTORS:
         return {k: detector["ganet"][k] for k in KEYPOINT_POSTPROCESS_KEYS}
     return {k: detector[k] for k in SLOT_POSTPROCESS_KEYS}
