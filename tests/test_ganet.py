@@ -309,3 +309,27 @@ def test_a_checkpoint_of_one_detector_is_refused_by_the_other(tmp_path):
     shutil.copy(erfnet_latest, ganet_folder / "latest.pt")
     with pytest.raises(InputError, match="checkpoint was made with another detector training config"):
         train_detector(manifest, {**GANET_CFG, "steps": 2}, 0, tmp_path / "g2.pt", tmp_path / "ck_g", val, GANET_POST)
+
+
+def test_hdlane_detect_runs_a_ganet_checkpoint_and_export_refuses_it(tmp_path):
+    from hdlane.datasets.culane import read_lines_file
+    from hdlane.detect import detect_folder, export_onnx
+    from hdlane.detector.train import train_detector
+    from hdlane.errors import InputError
+
+    manifest, val = _road_set(tmp_path / "set", n=8)
+    train_detector(manifest, {**GANET_CFG, "steps": 2}, 0, tmp_path / "g.pt", tmp_path / "ck", val, GANET_POST)
+    images = tmp_path / "images"
+    images.mkdir()
+    for i in range(3):
+        (images / f"{i}.jpg").write_bytes(cv2.imencode(".jpg", cv2.imread(str(tmp_path / "set" / f"{i}.png")))[1])
+    # the keypoint decoder's options, all keypoints kept: every written lane is a CULane lines file entry
+    summary = detect_folder(images, tmp_path / "out", model=tmp_path / "g.pt", cut_top=0.0,
+                            post={"keypoint_threshold": 0.01, "min_points": 2}, overlay=True)
+    assert summary["images"] == 3 and summary["post"]["keypoint_threshold"] == 0.01
+    written = sorted((tmp_path / "out").glob("*.lines.txt"))
+    assert len(written) == 3 and sum(len(read_lines_file(p)) for p in written) == summary["lanes"]
+    assert len(list((tmp_path / "out" / "overlay").glob("*.jpg"))) == 3
+    with pytest.raises(InputError, match=r"g\.pt.*ONNX export writes slot models \(erfnet\) only"):
+        export_onnx(tmp_path / "g.pt", tmp_path / "g.onnx")
+    assert not (tmp_path / "g.onnx").exists()
