@@ -136,3 +136,21 @@ def test_roadside_objects_never_stand_on_a_lane_of_a_crossing_road():
         nearest = np.min(np.hypot(x.ravel()[:, None] - dense[None, :, 0], yy.ravel()[:, None] - dense[None, :, 1]))
         assert nearest > 1.75, (obj["kind"], obj["x"], obj["y"], nearest)
     assert (np.abs(objects["x"] - 140.0) < 20.0).any()  # away from the crossing the edge is still lined
+
+
+def test_roadside_objects_across_the_horizon_are_lit_as_a_whole():
+    """An object is lit by the light where it stands, not by the sky's light above the horizon and
+    the ground's below it (that split drew a hard line across every building at dusk and night)."""
+    features = _road()
+    style = Style(**{**CLEAN.record(), "lighting": "dusk", "sun": 0.45, "ambient": 0.55, "roadside_density": 1.0})
+    renderer = SceneRenderer(features, CAM, CAM.width, CAM.height, seed=1)
+    image = renderer.render(np.eye(3), np.zeros(3), style).astype(float).mean(axis=2)
+    day = renderer.render(np.eye(3), np.zeros(3), Style(**{**style.record(), "lighting": "day", "sun": 1.0,
+                                                           "ambient": 1.0})).astype(float).mean(axis=2)
+    covered = renderer._object_light >= 0
+    horizon = int(round(renderer.horizon))
+    above, below = horizon - 4, horizon + 3
+    cols = covered[above] & covered[below] & (np.abs(day[above] - day[below]) < 2)  # one face, same paint
+    assert cols.sum() > 10
+    ratio = np.median(image[below, cols] / np.maximum(image[above, cols], 1))
+    assert 0.9 < ratio < 1.1, ratio

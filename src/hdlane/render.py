@@ -197,6 +197,7 @@ class SceneRenderer:
         self.ss = supersample
         self.camera = camera.scaled(width * supersample, height * supersample)
         self.max_range = max_range_m
+        self._canvas, self._object_light, self._object_light_value = None, None, None  # see _cover
         self.planes = self.camera.clip_planes(0.5, max_range_m, margin=0.3)
         self.seed = seed
         self._index_features(features)
@@ -322,8 +323,18 @@ class SceneRenderer:
         if found is None:
             return None
         uv, depth = found
-        cv2.fillPoly(img, [np.round(uv * (1 << SHIFT)).astype(np.int32)], colour, lineType=cv2.LINE_AA, shift=SHIFT)
+        pts = [np.round(uv * (1 << SHIFT)).astype(np.int32)]
+        cv2.fillPoly(img, pts, colour, lineType=cv2.LINE_AA, shift=SHIFT)
+        self._cover(img, lambda target, value: cv2.fillPoly(target, pts, value, lineType=cv2.LINE_8, shift=SHIFT))
         return depth
+
+    def _cover(self, img: np.ndarray, draw) -> None:
+        """While an object is drawn on the canvas, ``draw(target, value)`` also writes its light into
+        the object-light map, so the object is lit as a whole: by the light where it stands, not
+        by the per-pixel light of the ground or the sky behind it (which put a hard edge at the
+        horizon across every building and tree at night, dusk and overcast)."""
+        if self._object_light_value is not None and img is self._canvas:
+            draw(self._object_light, float(self._object_light_value))
 
     def _alpha(self, poly: np.ndarray) -> tuple[int, int, np.ndarray] | None:
         """Anti-aliased coverage (0..1) of a polygon on a crop around it: (x0, y0, alpha)."""
@@ -370,6 +381,8 @@ class SceneRenderer:
         h, w = self.camera.height, self.camera.width
         img = self._sky_and_ground(style, rng)  # uint8 canvas: OpenCV anti-aliases fills on it
         light_layer = np.zeros((h, w, 3), np.uint8)  # emissive, added after lighting
+        self._canvas = img
+        self._object_light = np.full((h, w), -1.0, np.float32)  # light of the object covering a pixel; -1: none
         self._road(img, style, rng)
         if style.crossroad:
             self._crossroad(img, style, rng)
@@ -381,8 +394,18 @@ class SceneRenderer:
         self._objects_and_vehicles(img, light_layer, style, rng)
 
         # Lighting: ground lit by sun (minus shadows) or headlights/lamps; the sky keeps its colour.
+        # Ground far enough to be haze fades into the sky's light over 2-4x the range (the sky mask
+        # starts at 4x: a step there was a line under the horizon), and every roadside object or
+        # vehicle takes the light where it stands.
+        sky_factor = self._sky_factor(style)
         factor = self._light_map(style) * (1.0 - shadow)
-        factor[self.sky] = self._sky_factor(style)
+        far = np.clip((np.nan_to_num(self.ground_forward, posinf=4 * self.max_range) - 2 * self.max_range)
+                      / (2 * self.max_range), 0, 1).astype(np.float32)
+        factor = factor * (1 - far) + sky_factor * far
+        factor[self.sky] = sky_factor
+        covered = self._object_light >= 0
+        factor[covered] = self._object_light[covered]
+        self._canvas = None
         out = img.astype(np.float32) * factor[..., None]
         glow = light_layer.astype(np.float32)
         if style.glare > 0:
@@ -507,26 +530,37 @@ class SceneRenderer:
         return shadow
 
     def _light_map(self, style: Style) -> np.ndarray:
-        ground = self.ground
+        return self._light_at(self.ground_forward, self.ground_lateral, self.ground, style)
+
+    def _light_at(self, fwd, lat, ground, style: Style) -> np.ndarray:
+        """Light falling on the ground at (forward, lateral) metres from the vehicle: the sun, or
+        at night ambient + the headlight cone + street-lamp pools (``ground``: where the point is
+        on the ground at all)."""
+        fwd, lat, ground = np.asarray(fwd, float), np.asarray(lat, float), np.asarray(ground, bool)
         if style.lighting != "night":
             return np.full(ground.shape, style.sun, np.float32)
-        fwd, lat = self.ground_forward, self.ground_lateral
         with np.errstate(invalid="ignore"):
             cone = np.clip(1.2 - np.abs(lat) / (0.35 * np.maximum(fwd, 0.1) + 1.5), 0, 1)
             beam = np.where(ground, 1.6 * cone * np.exp(-np.maximum(fwd, 0) / 28.0), 0)
         light = style.ambient + beam
         # Street-lamp pools: lamps near the road within range light the ground below them.
-        if self.object_tree is not None:
-            for k in self.object_tree.query_ball_point(self.pose_t[:2], 90):
-                o = self.objects[k]
-                if o["kind"] != "lamp":
-                    continue
-                v = (np.array([o["x"], o["y"], o["z"]]) - self.pose_t) @ self.pose_R
-                if v[0] < 0:
-                    continue
-                dist2 = (fwd - v[0]) ** 2 + (lat - v[1]) ** 2
-                light = light + np.where(ground, 1.2 * np.exp(-dist2 / 60.0), 0)
+        for v in self._lamps_ahead():
+            dist2 = (fwd - v[0]) ** 2 + (lat - v[1]) ** 2
+            light = light + np.where(ground, 1.2 * np.exp(-dist2 / 60.0), 0)
         return light.astype(np.float32)
+
+    def _lamps_ahead(self) -> list[np.ndarray]:
+        """Vehicle-frame positions of the street lamps within 90 m that are not behind the camera."""
+        if self.object_tree is None:
+            return []
+        out = []
+        for k in self.object_tree.query_ball_point(self.pose_t[:2], 90):
+            o = self.objects[k]
+            if o["kind"] == "lamp":
+                v = (np.array([o["x"], o["y"], o["z"]]) - self.pose_t) @ self.pose_R
+                if v[0] >= 0:
+                    out.append(v)
+        return out
 
     def _objects_and_vehicles(self, img: np.ndarray, light_layer: np.ndarray, style: Style,
                               rng: np.random.Generator) -> None:
@@ -544,10 +578,14 @@ class SceneRenderer:
             items.append((vehicle[0][0], ("vehicle", vehicle)))
         night = style.lighting == "night"
         for _, (kind, item) in sorted(items, key=lambda it: -it[0]):
+            base = np.array([item["x"], item["y"], item["z"]]) if kind == "object" else item[1]
+            v = (base - self.pose_t) @ self.pose_R
+            self._object_light_value = float(self._light_at(v[0], v[1], True, style))
             if kind == "object":
                 self._draw_object(img, light_layer, item, night)
             else:
                 self._draw_vehicle(img, light_layer, item, night)
+        self._object_light_value = None
 
     def _box_faces(self, centre: np.ndarray, heading: float, size: tuple[float, float, float], z0: float = 0.0):
         L, W, H = size
@@ -592,7 +630,9 @@ class SceneRenderer:
                 uv = self.camera.project(top[None])[0]
                 radius = self.camera.fx * (1.5 + 1.5 * o["r"]) / top[2]
                 green = (40 + 30 * o["colour"], 95 + 40 * o["r"], 50)
-                cv2.circle(img, tuple(np.round(uv * 16).astype(int)), int(radius * 16), green, -1, cv2.LINE_8, 4)
+                centre_px, r16 = tuple(np.round(uv * 16).astype(int)), int(radius * 16)
+                cv2.circle(img, centre_px, r16, green, -1, cv2.LINE_8, 4)
+                self._cover(img, lambda target, value: cv2.circle(target, centre_px, r16, value, -1, cv2.LINE_8, 4))
         elif kind == "lamp":
             self._draw_box(img, centre, o["heading"], (0.18, 0.18, o["height"]), (120, 125, 130))
             head = centre + [0, 0, o["height"]] - np.array([o["ox"], o["oy"], 0]) * 1.2
