@@ -141,6 +141,14 @@ def test_synthesis_selection_and_training_sets_of_the_experiments(smoke_run):
     assert (res / "report" / "source_generated_samples.png").stat().st_size > 2000
     quality = json.loads((res / "report" / "source_surroundings.json").read_text())
     assert 0 < quality["ms_ssim_within_scene_mean"] <= 1
+    # label consistency: the source-only detector reads every painted candidate (4 per scene, fewer
+    # than consistency_candidates) and the held-out source photos it was selected on
+    consistency = quality["label_consistency"]
+    assert consistency["detector_run"] == "source_only-source-s0"
+    assert consistency["painted"]["frames"] == len(index)
+    val = pd.read_parquet(res / "detector" / "source_only-source-s0" / "val.parquet")
+    assert consistency["source_photos"]["frames"] == len(val)
+    assert "## Painted surroundings" in (res / "report" / "tables.md").read_text()
 
 
 def test_runs_validate_on_their_own_domain_with_equal_budgets_and_error_analysis(smoke_run):

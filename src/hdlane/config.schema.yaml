@@ -667,6 +667,13 @@ properties:
           side above 160 px for its 5 scales; smaller images use fewer scales with renormalized weights.
         default: null
         minimum: 11
+      consistency_candidates:
+        type: integer
+        description: Painted candidates per scene (the first by index) the source-only detector reads for the label
+          consistency figure (its F1 against the scene's lanes vs on held-out source photos); needs an experiment that
+          trains detector.name on the source photos, else the figure is left out.
+        default: 5
+        minimum: 1
   experiments:
     type: object
     description: 'Experiments by name: what each detector is trained on, with which seeds.'

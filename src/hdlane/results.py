@@ -324,15 +324,38 @@ def claims_paragraph(experiments: dict[str, Any], stated: Sequence[dict[str, Any
 
 def write_report(runs: Sequence[dict[str, Any]], evaluation_paths: Sequence[str | Path], train_logs: dict[str, str],
                  out_tables: str | Path, table3: Sequence[str] = (), fig4: dict[str, str] | None = None,
-                 out_fig4: str | Path | None = None, seed: int = 0) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+                 out_fig4: str | Path | None = None, seed: int = 0,
+                 surroundings: dict[str, dict[str, Any]] | None = None) -> tuple[dict[str, Any], list[dict[str, Any]]]:
     experiments = collect_metrics(runs, evaluation_paths, train_logs)
     stated = comparisons(runs, evaluation_paths, fig4, seed=seed)
     text = tables_markdown(experiments) + "\n" + training_markdown(experiments)
+    if surroundings:
+        text += "\n" + surroundings_markdown(surroundings)
     text += "\n" + ablation_markdown(experiments, table3, fig4 or {}) + "\n" + claims_paragraph(experiments, stated, fig4)
     write_text(out_tables, text)
     if out_fig4 is not None:
         fig4_plot(experiments, fig4 or {}, out_fig4)
     return experiments, stated
+
+
+def surroundings_markdown(surroundings: dict[str, dict[str, Any]]) -> str:
+    """Label consistency and diversity of the painted surroundings, per source domain and generator
+    (``results/report/<domain>_surroundings.json``)."""
+    from .label_consistency import consistency_table
+
+    def fmt(v, spec=".3f"):
+        return "-" if v is None or (isinstance(v, float) and not np.isfinite(v)) else format(v, spec)
+
+    lines = ["## Painted surroundings (label consistency and diversity)", "",
+             "Label consistency: CULane F1 of the source-only detector on painted candidates against their own "
+             "labels, and on held-out source photos; target ratio >= 0.8. Diversity: mean MS-SSIM of the "
+             "candidates of one scene (target <= 0.5) and of random source photos.", "",
+             "| domain | generator | F1 painted | F1 source photos | ratio | MS-SSIM within scene | "
+             "MS-SSIM source photos |", "|---|---|---|---|---|---|---|"]
+    for r in consistency_table(surroundings).itertuples():
+        lines.append(f"| {r.domain} | {r.generator or '-'} | {fmt(r.painted_f1)} | {fmt(r.source_f1)} | "
+                     f"{fmt(r.f1_ratio, '.2f')} | {fmt(r.ms_ssim_within_scene)} | {fmt(r.ms_ssim_between_source)} |")
+    return "\n".join(lines) + "\n"
 
 
 def training_markdown(experiments: dict[str, Any]) -> str:

@@ -23,7 +23,7 @@ import pyarrow as pa
 
 from .checks import check_number
 from .errors import InputError
-from .io import read_image, read_table, write_json, write_png, write_table
+from .io import read_image, read_json, read_table, write_json, write_png, write_table
 
 
 def scene_table(diverse_manifest: str | Path, random_manifest: str | Path, photos_index: str | Path,
@@ -202,10 +202,12 @@ def lane_contrast(image_rgb: np.ndarray, label: np.ndarray, band: int = 3) -> fl
 
 def surroundings_report(scenes: str | Path, chunk_dirs: Sequence[str | Path], similarity: Sequence[str | Path],
                         photos_index: str | Path, out_grid: str | Path, out_json: str | Path,
-                        n_scenes: int = 6, n_seeds: int = 6, n_source_pairs: int = 30, seed: int = 0) -> dict:
+                        n_scenes: int = 6, n_seeds: int = 6, n_source_pairs: int = 30, seed: int = 0,
+                        label_consistency: str | Path | None = None, generator: str = "") -> dict:
     """Fig. 5-like grid (scenes x seeds, label first) and download-free quality numbers:
-    mean pairwise MS-SSIM within a scene's candidates vs between random source photos, and the
-    lane contrast of painted images vs source photos."""
+    mean pairwise MS-SSIM within a scene's candidates vs between random source photos, the
+    lane contrast of painted images vs source photos and, given its JSON
+    (:func:`hdlane.label_consistency.label_consistency`), the label consistency."""
     import torch
 
     from .generator.inputs import label_tile, load_label
@@ -255,7 +257,7 @@ def surroundings_report(scenes: str | Path, chunk_dirs: Sequence[str | Path], si
     write_png(out_grid, np.concatenate(rows, axis=0))
 
     stats = {
-        "n_scenes": int(len(table)), "n_images": int(len(index)), "image_size": [w, h],
+        "generator": generator, "n_scenes": int(len(table)), "n_images": int(len(index)), "image_size": [w, h],
         "ms_ssim_within_scene_mean": float(per_scene.mean()),
         "ms_ssim_within_scene_range": [float(per_scene.min()), float(per_scene.max())],
         "ms_ssim_between_source_photos_mean": float(src_matrix[iu].mean()),
@@ -266,5 +268,7 @@ def surroundings_report(scenes: str | Path, chunk_dirs: Sequence[str | Path], si
                 "photos is the reference spread of the real source. Lane contrast: luminance on the lane label minus "
                 "the 3-px band beside it (markings brighter than asphalt give a positive value).",
     }
+    if label_consistency is not None:
+        stats["label_consistency"] = read_json(label_consistency)
     write_json(out_json, stats)
     return stats

@@ -303,6 +303,30 @@ def surroundings_domains():
     return []
 
 
+def consistency_run(domain):
+    """The run whose detector reads the painted images for the label consistency figure: the first
+    that trains detector.name on this domain's source photos (None: no such experiment)."""
+    runs = [r for r in RUNS if r["train"] == "source" and r["train_domain"] == domain
+            and r["detector"] == config["detector"]["name"]]
+    return runs[0]["id"] if runs else None
+
+
+def consistency_inputs(wildcards):
+    run = consistency_run(wildcards.domain)
+    return {"label_consistency": f"results/surroundings/{wildcards.domain}/label_consistency.json"} if run else {}
+
+
+def consistency_detector(wildcards):
+    run = consistency_run(wildcards.domain)
+    if run is None:
+        raise ValueError(f"no experiment trains {config['detector']['name']} on the source photos of {wildcards.domain}")
+    return {"model": f"results/detector/{run}/model.pt", "val": f"results/detector/{run}/val.parquet"}
+
+
+def consistency_post(wildcards):
+    return detector_postprocess_config(config["detector"], config["detector"]["name"])
+
+
 def generator_summaries():
     return expand("results/generator/{domain}/train.json", domain=surroundings_domains())
 

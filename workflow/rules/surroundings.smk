@@ -157,8 +157,37 @@ rule image_selection:
                k=image_selection_sizes()),
 
 
+rule label_consistency:
+    input:
+        unpack(consistency_detector),
+        scenes="results/surroundings/{domain}/scenes.parquet",
+        candidates=scene_chunk_files("results/surroundings/{domain}/candidates/chunk{chunk}"),
+        frames="results/masks/{domain}/frames.parquet",
+    output:
+        stats="results/surroundings/{domain}/label_consistency.json",
+    params:
+        made_by=made_by,
+        run=lambda wildcards: consistency_run(wildcards.domain),
+        post=consistency_post,
+        candidates_per_scene=config["surroundings"]["consistency_candidates"],
+        device=config["detector"]["device"],
+        lib=lib_hash("hdlane.label_consistency", "hdlane.detector.infer"),
+    log:
+        "results/logs/label_consistency/{domain}.log",
+    benchmark:
+        "results/benchmarks/label_consistency/{domain}.tsv"
+    threads: config["detector"]["threads"]
+    resources:
+        mem_mb=1000,
+    conda:
+        "../../envs/hdlane.yaml"
+    script:
+        "../scripts/label_consistency.py"
+
+
 rule surroundings_report:
     input:
+        unpack(consistency_inputs),
         scenes="results/surroundings/{domain}/scenes.parquet",
         images=scene_chunk_files("results/surroundings/{domain}/candidates/chunk{chunk}"),
         similarity=scene_chunk_files("results/surroundings/{domain}/similarity/chunk{chunk}.parquet"),
@@ -172,6 +201,7 @@ rule surroundings_report:
         stats="results/report/{domain}_surroundings.json",
     params:
         made_by=made_by,
+        generator=config["generator"]["name"],
         lib=lib_hash("hdlane.surroundings"),
     log:
         "results/logs/surroundings_report/{domain}.log",

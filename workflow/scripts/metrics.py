@@ -14,13 +14,16 @@ statistics = {d: read_json(p) for d, p in zip(snakemake.params.domains, snakemak
 statistics["domain_gap"] = read_json(snakemake.input.gap)
 for d, p in zip(snakemake.params.domains, snakemake.input.selection):
     statistics[d]["selection"] = read_json(p)["objective"]
+surroundings = {}
 for d, g, s in zip(snakemake.params.surroundings_domains, snakemake.input.generator, snakemake.input.surroundings):
     summary = read_json(g)
+    surroundings[d] = read_json(s)
     statistics[d]["generator"] = {"iterations": summary["iterations"], "history": summary["history"][-1:],
-                                  "quality": read_json(s)}
+                                  "quality": surroundings[d]}
 logs = dict(zip(snakemake.params.run_ids, snakemake.input.train_logs))
 experiments, stated = write_report(snakemake.params.runs, list(snakemake.input.evaluations), logs,
                                    snakemake.output.tables, snakemake.params.table3, snakemake.params.fig4,
-                                   snakemake.output.fig4, seed=snakemake.params.seed)
+                                   snakemake.output.fig4, seed=snakemake.params.seed,
+                                   surroundings=surroundings)
 write_metrics(snakemake.output.metrics, statistics, experiments=experiments, comparisons=stated,
               metadata=run_metadata(snakemake.params.config_hash, snakemake.params.seed))

@@ -9,4 +9,6 @@ explain_failures(snakemake.params.made_by)
 from hdlane.surroundings import surroundings_report
 
 print(surroundings_report(snakemake.input.scenes, list(snakemake.input.images), list(snakemake.input.similarity),
-                          snakemake.input.photos, snakemake.output.grid, snakemake.output.stats))
+                          snakemake.input.photos, snakemake.output.grid, snakemake.output.stats,
+                          label_consistency=snakemake.input.get("label_consistency"),
+                          generator=snakemake.params.generator))

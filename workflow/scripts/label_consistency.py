@@ -1,0 +1,17 @@
+import sys
+
+sys.stderr = sys.stdout = open(snakemake.log[0], "w", buffering=1)
+
+from hdlane.errors import explain_failures
+
+explain_failures(snakemake.params.made_by)
+
+from hdlane.label_consistency import label_consistency
+
+stats = label_consistency(snakemake.input.model, snakemake.input.val, snakemake.input.scenes,
+                          list(snakemake.input.candidates), snakemake.input.frames, snakemake.output.stats,
+                          snakemake.params.post, snakemake.params.candidates_per_scene,
+                          detector_run=snakemake.params.run, threads=snakemake.threads,
+                          device=snakemake.params.device)
+print(f"F1 painted {stats['painted']['f1']:.3f}, source photos {stats['source_photos']['f1']:.3f}, "
+      f"ratio {stats['f1_ratio']:.2f}")
