@@ -6,7 +6,10 @@ Times full OASIS training iterations — the trainer's own batch drawing (random
 mirrored slots) and update step (G step, D step on real + fake, LabelMix, EMA update; batch 4) —
 and EMA-generator synthesis (batch 8, no grad) at the default CPU configuration (192 x 64,
 channels 8, 4 blocks) and at the paper's (768 x 256, channels 64, 6 blocks, z 64, SPADE hidden 128,
-D 128/128/256/256/512/512), on random labels (throughput does not depend on the pixels).
+D 128/128/256/256/512/512), on random labels (throughput does not depend on the pixels); then the
+same for pix2pixHD (its LSGAN + feature-matching step, two PatchGANs) at the CPU default and at the
+reference global generator's widths (ngf 64, 4 downsamplings, 9 residual blocks, D 64/128/256/512)
+at the paper's 768 x 256.
 """
 
 from __future__ import annotations
@@ -24,10 +27,14 @@ from hdlane.generator.train import gan_step, training_batch
 from hdlane.labels import SLOTS
 
 CONFIGS = (
-    ("CPU default", dict(width=192, height=64, channels=8, n_blocks=4, z_dim=16, spade_hidden=16,
-                         d_channels=[16, 32, 32, 64])),
-    ("paper", dict(width=768, height=256, channels=64, n_blocks=6, z_dim=64, spade_hidden=128,
-                   d_channels=[128, 128, 256, 256, 512, 512])),
+    ("oasis", "CPU default", dict(width=192, height=64, channels=8, n_blocks=4, z_dim=16, spade_hidden=16,
+                                  d_channels=[16, 32, 32, 64])),
+    ("oasis", "paper", dict(width=768, height=256, channels=64, n_blocks=6, z_dim=64, spade_hidden=128,
+                            d_channels=[128, 128, 256, 256, 512, 512])),
+    ("pix2pixhd", "CPU default", dict(width=192, height=64, channels=8, n_blocks=4, n_downsample=3, z_dim=16,
+                                      d_channels=[16, 32, 32, 64], n_discriminators=2)),
+    ("pix2pixhd", "reference", dict(width=768, height=256, channels=64, n_blocks=9, n_downsample=4, z_dim=16,
+                                    d_channels=[64, 128, 256, 512], n_discriminators=2)),
 )
 
 
@@ -40,10 +47,10 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
     print(f"torch {torch.__version__}, {args.threads} threads, training batch {args.batch}, synthesis batch 8\n")
-    print("| configuration | G / D parameters | train iterations/s | synthesis images/s |")
-    print("|---|---|---|---|")
-    for name, kw in CONFIGS:
-        g, d = build_generator("oasis", n_classes=SLOTS.n_classes, **kw)
+    print("| generator | configuration | G / D parameters | train iterations/s | synthesis images/s |")
+    print("|---|---|---|---|---|")
+    for model, name, kw in CONFIGS:
+        g, d = build_generator(model, n_classes=SLOTS.n_classes, **kw)
         ema = copy.deepcopy(g).eval()
         opt_g = torch.optim.Adam(g.parameters(), lr=1e-4, betas=(0.0, 0.999))
         opt_d = torch.optim.Adam(d.parameters(), lr=4e-4, betas=(0.0, 0.999))
@@ -70,7 +77,7 @@ def main() -> None:
         synth = 8 * steps / (time.perf_counter() - start)
         ng = sum(p.numel() for p in g.parameters()) / 1e6
         nd = sum(p.numel() for p in d.parameters()) / 1e6
-        print(f"| {name}: {w} x {h}, ch {kw['channels']}, {kw['n_blocks']} blocks | {ng:.2f}M / {nd:.2f}M | "
+        print(f"| {model} | {name}: {w} x {h}, ch {kw['channels']}, {kw['n_blocks']} blocks | {ng:.2f}M / {nd:.2f}M | "
               f"{train:.2f} | {synth:.1f} |", flush=True)
 
 

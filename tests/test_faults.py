@@ -275,6 +275,8 @@ def test_resume_from_a_damaged_latest_checkpoint_names_it(tmp_path):
     ({"structure": {"rank": 12}, "masks": {"n_rows": 10}}, "structure.rank"),
     ({"detector": {"source_val_block": 700}}, "detector.source_val_block"),
     ({"generator": {"width": 196, "n_blocks": 4}}, "generator.width"),
+    ({"generator": {"name": "pix2pixhd", "height": 64, "n_downsample": 4, "width": 200}}, "generator.width"),
+    ({"generator": {"n_blocks": 9}}, "generator.n_blocks"),
     ({"generator": {"keep_every": 150, "checkpoint_every": 100}}, "generator.keep_every"),
     ({"domains": {"culane": {"benchmark": {"n_test": 600, "n_val": 100}}}}, "domains.culane.benchmark"),
     ({"domains": {"tusimple": {"benchmark": {"root": "/no/such/root"}}}}, "/no/such/root"),
@@ -294,6 +296,23 @@ def test_cross_key_errors_are_found_from_the_config_alone(tmp_path, override, ke
     with pytest.raises(InputError) as info:
         load_config(path)
     assert str(info.value).startswith(f"{path}: {key}: ")
+
+
+def test_pix2pixhd_sizes_follow_its_downsamplings_not_the_oasis_blocks(tmp_path):
+    import yaml
+
+    from hdlane.config import deep_update, load_config
+
+    base = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())
+    path = tmp_path / "c.yaml"
+    # 2^(n_blocks - 1) = 32 does not divide 48, but pix2pixHD's 2^n_downsample = 16 does
+    path.write_text(yaml.safe_dump(deep_update(base, {"generator": {"name": "pix2pixhd", "height": 48, "n_blocks": 6,
+                                                                    "n_downsample": 4}})))
+    assert load_config(path)["generator"]["name"] == "pix2pixhd"
+    path.write_text(yaml.safe_dump(deep_update(base, {"generator": {"name": "pix2pixhd", "height": 48,
+                                                                    "n_downsample": 5}})))
+    with pytest.raises(InputError, match="2\\^\\(generator.n_downsample\\) = 32"):
+        load_config(path)
 
 
 def test_detector_input_sizes_must_be_multiples_of_16():

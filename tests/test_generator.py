@@ -232,3 +232,104 @@ def test_synthesis_killed_mid_chunk_leaves_no_output(source_pairs, tmp_path, mon
         synthesize_chunk(tmp_path / "g.pt", source_pairs.parent / "scenes.parquet", 0, 3, 0, out)
     assert not out.exists()
     assert list((tmp_path / "synth").iterdir()) == []
+
+
+# --- pix2pixHD ---------------------------------------------------------------------------------
+
+TINY_P2P = {**TINY, "name": "pix2pixhd", "n_blocks": 2, "n_downsample": 2, "n_discriminators": 2,
+            "lambda_feat": 10.0, "d_channels": [8, 16]}
+
+
+@pytest.mark.parametrize("size,down", [((64, 32), 2), ((192, 64), 3), ((384, 96), 3)])
+def test_pix2pixhd_shapes_and_multiscale_feature_maps(size, down):
+    w, h = size
+    g, d = build_generator("pix2pixhd", n_classes=5, width=w, height=h, channels=2, n_blocks=2, z_dim=3,
+                           n_downsample=down, d_channels=[4, 8, 8], n_discriminators=3)
+    labels = one_hot(torch.from_numpy(np.stack([_label(h, w)] * 2)).long())
+    with torch.no_grad():
+        img = g(labels, torch.randn(2, *g.noise_shape()))
+        maps = d(labels, img)
+    assert img.shape == (2, 3, h, w) and img.abs().max() <= 1
+    assert len(maps) == 3 and all(len(m) == 4 for m in maps)  # 3 convs + the patch map, per scale
+    assert maps[0][-1].shape[1] == 1
+    # each scale sees the pair at half the resolution of the one before (4 x 4 convs, padding 2)
+    assert [m[0].shape[-1] for m in maps] == [w // 2 + 1, w // 4 + 1, w // 8 + 1]
+    with pytest.raises(ValueError, match="multiples of 2\\^n_downsample"):
+        build_generator("pix2pixhd", n_classes=5, width=100, height=32, n_downsample=3)
+    assert "pix2pixhd" in known_generators()
+
+
+def test_pix2pixhd_noise_makes_candidates_differ_and_z_dim_0_is_deterministic():
+    labels = one_hot(torch.from_numpy(_label(32, 64)[None]).long())
+    g, _ = build_generator("pix2pixhd", n_classes=5, width=64, height=32, channels=2, n_blocks=1, z_dim=4,
+                           n_downsample=2, d_channels=[4, 8])
+    assert g.noise_shape() == (4, 8, 16)  # a field on the bottleneck grid: it survives the instance norms
+    a, b = g(labels, torch.randn(1, *g.noise_shape())), g(labels, torch.randn(1, *g.noise_shape()))
+    assert (a - b).abs().mean() > 1e-3
+    g0, _ = build_generator("pix2pixhd", n_classes=5, width=64, height=32, channels=2, n_blocks=1, z_dim=0,
+                            n_downsample=2, d_channels=[4, 8])
+    assert torch.equal(g0(labels, torch.randn(1, *g0.noise_shape())), g0(labels, torch.randn(1, *g0.noise_shape())))
+
+
+def test_pix2pixhd_update_steps_lower_its_discriminator_loss_on_a_fixed_batch():
+    """On one fixed batch, pix2pixHD's step (LSGAN + feature matching) changes G, D and the EMA and
+    its discriminator separates real pairs from fake ones better than at the start."""
+    from hdlane.generator.train import _lsgan
+
+    torch.manual_seed(0)
+    kw = dict(n_classes=5, width=64, height=32, channels=4, n_blocks=2, z_dim=4, n_downsample=2,
+              d_channels=[8, 16], n_discriminators=2)
+    g, d = build_generator("pix2pixhd", **kw)
+    ema = build_generator("pix2pixhd", **kw)[0]
+    ema.load_state_dict(g.state_dict())
+    labels = torch.from_numpy(np.stack([_label(32, 64), _label(32, 64, 2)])).long()
+    onehot = one_hot(labels)
+    real = torch.where(labels[:, None] > 0, 0.9, -0.3).float().expand(-1, 3, -1, -1).contiguous()
+    opt_g = torch.optim.Adam(g.parameters(), lr=2e-4, betas=(0.5, 0.999))
+    opt_d = torch.optim.Adam(d.parameters(), lr=2e-4, betas=(0.5, 0.999))
+    z = torch.randn(2, *g.noise_shape(), generator=torch.Generator().manual_seed(1))
+
+    def d_loss():
+        with torch.no_grad():
+            return (_lsgan(d(onehot, g(onehot, z)), 0.0) + _lsgan(d(onehot, real), 1.0)).item()
+
+    g0, e0 = [p.detach().clone() for p in g.parameters()], [p.detach().clone() for p in ema.parameters()]
+    first = d_loss()
+    for it in range(10):
+        losses = gan_step(g, d, ema, opt_g, opt_d, real, labels, z, torch.Generator().manual_seed(it), it,
+                          lambda_labelmix=5.0, ema_decay=0.999, lambda_feat=10.0)
+        assert {"loss_g", "loss_d_real", "loss_d_fake", "loss_g_feat"} == set(losses)
+        assert all(np.isfinite(list(losses.values())))
+    assert d_loss() < first
+    assert any(not torch.equal(a, b) for a, b in zip(g0, g.parameters()))
+    assert any(not torch.equal(a, b) for a, b in zip(e0, ema.parameters()))
+
+
+def test_pix2pixhd_trains_resumes_to_the_same_weights_and_synthesizes_by_seed(source_pairs, tmp_path):
+    ck = tmp_path / "ck"
+    out = train_generator(source_pairs, TINY_P2P, 0, tmp_path / "a.pt", ck, stop_after_iterations=2)
+    assert out["interrupted_after_iteration"] == 2
+    train_generator(source_pairs, TINY_P2P, 0, tmp_path / "a.pt", ck)
+    train_generator(source_pairs, TINY_P2P, 0, tmp_path / "b.pt", tmp_path / "ck_b")
+    a = torch.load(tmp_path / "a.pt", weights_only=True)
+    b = torch.load(tmp_path / "b.pt", weights_only=True)
+    assert a["name"] == "pix2pixhd"
+    assert all(torch.allclose(a["ema"][k].float(), b["ema"][k].float(), atol=1e-5) for k in a["ema"])
+    g, cfg = load_generator(tmp_path / "a.pt")
+    label = load_label(source_pairs.parent / "m0.png", cfg["width"], cfg["height"])
+    x, y = synthesize_images(g, label, [5, 6]), synthesize_images(g, label, [6])
+    assert np.array_equal(x[1], y[0]) and not np.array_equal(x[0], x[1])
+
+
+def test_a_model_of_one_generator_is_refused_by_the_other(source_pairs, tmp_path):
+    ck = tmp_path / "ck"
+    train_generator(source_pairs, TINY, 0, tmp_path / "a.pt", ck)
+    # another generator in the same checkpoint folder trains in its own run folder, never from OASIS's
+    train_generator(source_pairs, TINY_P2P, 0, tmp_path / "b.pt", ck, stop_after_iterations=1)
+    assert len(list(ck.glob("*/latest.pt"))) == 2
+    state = torch.load(tmp_path / "a.pt", weights_only=True)
+    state["name"] = "pix2pixhd"
+    torch.save(state, tmp_path / "swapped.pt")
+    with pytest.raises(InputError, match="does not fit its recorded generator config") as err:
+        load_generator(tmp_path / "swapped.pt")
+    assert "swapped.pt" in str(err.value)

@@ -71,10 +71,15 @@ def check_consistency(config: dict[str, Any]) -> None:
     masks = config["masks"]
     slots_from_config(masks)  # the schema holds them to the label contract too
     gen = config["generator"]
-    scale = 2 ** (gen["n_blocks"] - 1)
+    if gen["name"] == "oasis" and gen["n_blocks"] > 6:
+        raise InputError("generator.n_blocks", f"{gen['n_blocks']} SPADE blocks, but oasis has widths for at most 6")
+    # OASIS upsamples n_blocks - 1 times from its latent grid; pix2pixHD downsamples n_downsample times.
+    depth, depth_key = ((gen["n_downsample"], "generator.n_downsample") if gen["name"] == "pix2pixhd"
+                        else (gen["n_blocks"] - 1, "generator.n_blocks - 1"))
+    scale = 2 ** depth
     for key in ("width", "height"):
         if gen[key] % scale:
-            raise InputError(f"generator.{key}", f"{gen[key]} is not a multiple of 2^(generator.n_blocks - 1) = "
+            raise InputError(f"generator.{key}", f"{gen[key]} is not a multiple of 2^({depth_key}) = "
                                                  f"{scale} (the latent grid is the image size / {scale})")
     if gen["keep_every"] and gen["keep_every"] % gen["checkpoint_every"]:
         raise InputError("generator.keep_every", f"{gen['keep_every']} is not a multiple of "
@@ -200,6 +205,17 @@ def check_section(data: dict[str, Any], where: str) -> None:
         err = errors[0]
         key = ".".join(str(p) for p in err.absolute_path)
         raise InputError(f"{prefix}.{key}" if key else prefix, err.message)
+
+
+def with_section_defaults(data: dict[str, Any], where: str) -> dict[str, Any]:
+    """``data`` with the schema defaults of section ``where`` for its missing top-level keys (a
+    hand-made config written before a key existed keeps working)."""
+    _, steps = SCHEMA_SECTIONS[where]
+    schema = _schema()
+    for step in steps:
+        schema = schema[step]
+    defaults = {k: copy.deepcopy(v["default"]) for k, v in schema.get("properties", {}).items() if "default" in v}
+    return {**defaults, **data}
 
 
 def from_mapping(cls, data: dict[str, Any] | None, where: str):

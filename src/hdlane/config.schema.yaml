@@ -502,34 +502,57 @@ properties:
         type: string
         enum:
         - oasis
-        description: Generator from the registry.
+        - pix2pixhd
+        description: Generator from the registry (oasis = OASIS, the paper's; pix2pixhd = pix2pixHD without its VGG loss).
         default: oasis
       width:
         type: integer
-        description: Width of the painted images (a multiple of 2^(n_blocks-1); the paper 768).
+        description: Width of the painted images (a multiple of 2^(n_blocks-1) for oasis, 2^n_downsample for pix2pixhd;
+          the paper 768).
         default: 192
         minimum: 8
       height:
         type: integer
-        description: Height of the painted images (a multiple of 2^(n_blocks-1); the paper 256).
+        description: Height of the painted images (a multiple of 2^(n_blocks-1) for oasis, 2^n_downsample for pix2pixhd;
+          the paper 256).
         default: 64
         minimum: 8
       channels:
         type: integer
-        description: Base channel width ch of the generator (OASIS 64); block widths are 16/16/16/8/4/2/1 x ch.
+        description: Base channel width ch of the generator (OASIS 64; block widths 16/16/16/8/4/2/1 x ch). pix2pixhd
+          - its stem width, doubled at each downsampling (reference 64).
         default: 8
         minimum: 1
       n_blocks:
         type: integer
-        description: SPADE residual blocks (OASIS 6); the latent grid is the image size / 2^(n_blocks-1).
+        description: SPADE residual blocks (OASIS 6); the latent grid is the image size / 2^(n_blocks-1). pix2pixhd - its
+          residual blocks at the bottleneck (reference 9). At most 6 for oasis.
         default: 4
         minimum: 2
+        maximum: 9
+      n_downsample:
+        type: integer
+        description: pix2pixhd only - stride-2 convolutions before the residual blocks (reference 4).
+        default: 3
+        minimum: 1
         maximum: 6
+      n_discriminators:
+        type: integer
+        description: pix2pixhd only - PatchGAN discriminators at full, 1/2, 1/4 ... resolution (reference 2).
+        default: 2
+        minimum: 1
+        maximum: 4
+      lambda_feat:
+        type: number
+        description: pix2pixhd only - weight of the discriminator feature-matching loss (reference 10).
+        default: 10.0
+        minimum: 0
       z_dim:
         type: integer
-        description: Noise channels fed to every SPADE layer with the labels (OASIS 64).
+        description: Noise channels fed to every SPADE layer with the labels (OASIS 64). pix2pixhd - stacked onto its
+          one-hot label input (0 = the deterministic reference, one image per label).
         default: 16
-        minimum: 1
+        minimum: 0
       spade_hidden:
         type: integer
         description: Hidden channels of each SPADE's label+noise network (OASIS 128).
@@ -546,7 +569,8 @@ properties:
           type: integer
           minimum: 1
         minItems: 2
-        description: Widths of the U-Net discriminator's encoder blocks (OASIS 128,128,256,256,512,512).
+        description: Widths of the U-Net discriminator's encoder blocks (OASIS 128,128,256,256,512,512). pix2pixhd - the
+          4 x 4 conv widths of each PatchGAN (reference 64,128,256,512).
         default:
         - 16
         - 32

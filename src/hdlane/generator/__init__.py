@@ -1,6 +1,6 @@
 """Surroundings generators: semantic image synthesis from lane label maps.
 
-Models are built by config name from a registry (``oasis`` now); every model takes a one-hot label
+Models are built by config name from a registry (``oasis``, ``pix2pixhd``); every model takes a one-hot label
 map (background + lane slots) and a noise tensor, and paints an RGB image in [-1, 1]. The package
 is split so each workflow rule hashes only the code it runs: the models and their loader here,
 label and noise inputs in :mod:`.inputs`, training in :mod:`.train`, synthesis in
@@ -21,20 +21,21 @@ from .registry import GENERATORS
 
 def build_generator(name: str, **kwargs: Any):
     """(generator, discriminator) pair for the named model."""
-    from . import oasis  # noqa: F401  (registers "oasis")
+    from . import oasis, pix2pixhd  # noqa: F401  (register "oasis", "pix2pixhd")
 
     return GENERATORS.build(name, **kwargs)
 
 
 def known_generators() -> list[str]:
-    from . import oasis  # noqa: F401
+    from . import oasis, pix2pixhd  # noqa: F401
 
     return GENERATORS.names()
 
 
 def generator_kwargs(cfg: dict[str, Any]) -> dict[str, Any]:
     """The model arguments of a ``generator`` config block (recorded in the model file)."""
-    keys = ("channels", "n_blocks", "z_dim", "spade_hidden", "spatial_noise", "d_channels")
+    keys = ("channels", "n_blocks", "z_dim", "spade_hidden", "spatial_noise", "d_channels", "n_downsample",
+            "n_discriminators")
     return {"n_classes": SLOTS.n_classes, "width": cfg["width"], "height": cfg["height"], **{k: cfg[k] for k in keys}}
 
 

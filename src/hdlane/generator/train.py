@@ -1,4 +1,5 @@
-"""Training the surroundings generator on source photos + their lane masks (OASIS recipe).
+"""Training the surroundings generator on source photos + their lane masks (the model's own recipe:
+OASIS's segmenter losses with LabelMix, or pix2pixHD's LSGAN + feature matching).
 
 One G step then one D step per iteration; Adam(0, 0.999) with lr_D = 4 lr_G (from config); an EMA
 copy of G whose batch-norm statistics are recomputed before it samples or is saved. Seeded;
@@ -143,10 +144,76 @@ def training_batch(images: np.ndarray, labels: np.ndarray, iteration: int, seed:
 
 
 def gan_step(g, d, ema, opt_g, opt_d, real, labels, z, gen, iteration: int, lambda_labelmix: float,
-             ema_decay: float) -> dict[str, float]:
-    """One OASIS iteration: a G step, a D step (real pixels -> their class, fake -> class 0, plus
-    LabelMix), and the EMA update. The one update step the trainer, the benchmark and the tests
-    run. Returns the losses."""
+             ema_decay: float, lambda_feat: float = 10.0) -> dict[str, float]:
+    """One iteration of the model's own recipe (OASIS: a G step, a D step with real pixels -> their
+    class, fake -> class 0, plus LabelMix; pix2pixHD: :func:`pix2pixhd_losses`), and the EMA update.
+    The one update step the trainer, the benchmark and the tests run. Returns the losses."""
+    if getattr(g, "family", "oasis") == "pix2pixhd":
+        losses = pix2pixhd_update(g, d, opt_g, opt_d, real, one_hot(labels), z, lambda_feat)
+    else:
+        losses = oasis_update(g, d, opt_g, opt_d, real, labels, z, gen, lambda_labelmix)
+    update_ema(ema, g, iteration, ema_decay)
+    return losses
+
+
+def update_ema(ema, g, iteration: int, ema_decay: float) -> None:
+    """EMA with a warm-up, so a short CPU run does not sample from near-initial weights."""
+    import torch
+
+    decay = min(ema_decay, (1 + iteration) / (10 + iteration))
+    with torch.no_grad():
+        for pe, p in zip(ema.parameters(), g.parameters()):
+            pe.lerp_(p, 1 - decay)
+        for be, b in zip(ema.buffers(), g.buffers()):
+            be.copy_(b)
+
+
+def _lsgan(maps, target: float):
+    """LSGAN loss of the last (patch) map of every discriminator scale, averaged over scales."""
+    import torch
+
+    return sum(torch.mean((feats[-1].float() - target) ** 2) for feats in maps) / len(maps)
+
+
+def feature_matching(fake_maps, real_maps):
+    """pix2pixHD's discriminator feature matching: L1 between the intermediate maps of fake and real
+    pairs, weighted 4 / (layers + 1) per layer and 1 / scales per scale."""
+    import torch
+
+    total = 0.0
+    for fake, real in zip(fake_maps, real_maps):
+        for f, r in zip(fake[:-1], real[:-1]):
+            total = total + torch.nn.functional.l1_loss(f.float(), r.detach().float()) * 4.0 / len(fake)
+    return total / len(fake_maps)
+
+
+def pix2pixhd_update(g, d, opt_g, opt_d, real, onehot, z, lambda_feat: float) -> dict[str, float]:
+    """A G step (LSGAN towards "real" + lambda_feat x feature matching; no VGG term) then a D step
+    (LSGAN: real pairs -> 1, fake pairs -> 0, halved as in the reference)."""
+    import torch
+
+    g.train()
+    opt_g.zero_grad(set_to_none=True)
+    fake = g(onehot, z)
+    fake_maps = d(onehot, fake)
+    with torch.no_grad():
+        real_maps = d(onehot, real)
+    loss_gan = _lsgan(fake_maps, 1.0)
+    loss_feat = feature_matching(fake_maps, real_maps)
+    loss_g = loss_gan + lambda_feat * loss_feat
+    loss_g.backward()
+    opt_g.step()
+
+    opt_d.zero_grad(set_to_none=True)
+    loss_d_fake = _lsgan(d(onehot, fake.detach()), 0.0)
+    loss_d_real = _lsgan(d(onehot, real), 1.0)
+    (0.5 * (loss_d_fake + loss_d_real)).backward()
+    opt_d.step()
+    return {"loss_g": loss_g.item(), "loss_d_real": loss_d_real.item(), "loss_d_fake": loss_d_fake.item(),
+            "loss_g_feat": float(loss_feat.detach()) if torch.is_tensor(loss_feat) else float(loss_feat)}
+
+
+def oasis_update(g, d, opt_g, opt_d, real, labels, z, gen, lambda_labelmix: float) -> dict[str, float]:
     import torch
 
     device = real.device
@@ -174,14 +241,6 @@ def gan_step(g, d, ema, opt_g, opt_d, real, labels, z, gen, iteration: int, lamb
         loss_d = loss_d + lambda_labelmix * torch.nn.functional.mse_loss(d(mixed), target)
     loss_d.backward()
     opt_d.step()
-
-    # EMA with a warm-up, so a short CPU run does not sample from near-initial weights.
-    decay = min(ema_decay, (1 + iteration) / (10 + iteration))
-    with torch.no_grad():
-        for pe, p in zip(ema.parameters(), g.parameters()):
-            pe.lerp_(p, 1 - decay)
-        for be, b in zip(ema.buffers(), g.buffers()):
-            be.copy_(b)
     return {"loss_g": loss_g.item(), "loss_d_real": loss_d_real.item(), "loss_d_fake": loss_d_fake.item()}
 
 
@@ -193,9 +252,10 @@ def train_generator(photos_index: str | Path, cfg: dict[str, Any], seed: int, ou
     iterations with a checkpoint and no final model, as a preempted job would."""
     import torch
 
-    from ..config import check_section
+    from ..config import check_section, with_section_defaults
 
     check_section(cfg, "generator")  # a hand-made config gets the schema's ranges too
+    cfg = with_section_defaults(cfg, "generator")
     check_number("seed", seed, 0, integer=True)
     check_number("threads", threads, 1, integer=True)
     if stop_after_iterations is not None:
@@ -242,7 +302,8 @@ def train_generator(photos_index: str | Path, cfg: dict[str, Any], seed: int, ou
 
     def iteration_step(it: int) -> None:
         real, lab_t, z, gen = training_batch(images, labels, it, seed, cfg["batch_size"], g.noise_shape(), device)
-        losses = gan_step(g, d, ema, opt_g, opt_d, real, lab_t, z, gen, it, cfg["lambda_labelmix"], cfg["ema_decay"])
+        losses = gan_step(g, d, ema, opt_g, opt_d, real, lab_t, z, gen, it, cfg["lambda_labelmix"], cfg["ema_decay"],
+                          cfg["lambda_feat"])
         done = it + 1
         if done % cfg["log_every"] == 0 or done == total:
             rate = (done - start) / (time.perf_counter() - t0)

@@ -1,0 +1,142 @@
+"""pix2pixHD (Wang et al., CVPR 2018), the global generator and its multi-scale PatchGAN critics,
+sized by config for CPU.
+
+Generator: 7 x 7 conv stem, ``n_downsample`` stride-2 convs doubling the width, ``n_blocks``
+residual blocks, as many transposed convs back, 7 x 7 conv to RGB, tanh; instance norm (no affine)
+and reflection padding as in the reference. pix2pixHD paints one image per label; the reference
+gets its variety from an instance-wise feature encoder trained on instance maps, which lane labels
+do not have, so here a noise field of ``z_dim`` channels on the bottleneck grid (nearest-upsampled,
+each cell owning a patch) is stacked onto the one-hot label (``z_dim: 0`` is the deterministic
+reference). It is always a field: a vector broadcast over the image would add a constant to each
+channel of the first convolution, which the instance norm after it subtracts again.
+
+Discriminator: ``n_discriminators`` PatchGANs on the (label, image) pair at full, 1/2, 1/4 ...
+resolution (3 x 3 average pool, stride 2, between them), each conv 4 x 4 with the widths of
+``d_channels`` (stride 2 except the last), instance norm after the first, LeakyReLU 0.2, then a
+1-channel patch map; every intermediate map is returned for the feature-matching loss. The
+reference's VGG perceptual loss needs ImageNet weights, which cannot be downloaded here: it is left
+out (the training step uses the LSGAN and feature-matching terms only)."""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from .registry import register
+
+
+class ResidualBlock(nn.Module):
+    def __init__(self, channels: int):
+        super().__init__()
+        self.body = nn.Sequential(
+            nn.ReflectionPad2d(1), nn.Conv2d(channels, channels, 3), nn.InstanceNorm2d(channels), nn.ReLU(True),
+            nn.ReflectionPad2d(1), nn.Conv2d(channels, channels, 3), nn.InstanceNorm2d(channels))
+
+    def forward(self, x):
+        return x + self.body(x)
+
+
+class Pix2PixHDGenerator(nn.Module):
+    family = "pix2pixhd"
+
+    def __init__(self, n_classes: int, width: int, height: int, channels: int = 8, n_blocks: int = 4,
+                 z_dim: int = 16, n_downsample: int = 3):
+        super().__init__()
+        if n_downsample < 1 or n_blocks < 1:
+            raise ValueError("n_downsample and n_blocks must be at least 1")
+        scale = 2 ** n_downsample
+        if width % scale or height % scale:
+            raise ValueError(f"width and height must be multiples of 2^n_downsample = {scale}")
+        self.n_classes, self.z_dim = n_classes, z_dim
+        self.latent = (height // scale, width // scale)
+        layers: list[nn.Module] = [nn.ReflectionPad2d(3), nn.Conv2d(n_classes + z_dim, channels, 7),
+                                   nn.InstanceNorm2d(channels), nn.ReLU(True)]
+        ch = channels
+        for _ in range(n_downsample):
+            layers += [nn.Conv2d(ch, 2 * ch, 3, stride=2, padding=1), nn.InstanceNorm2d(2 * ch), nn.ReLU(True)]
+            ch *= 2
+        layers += [ResidualBlock(ch) for _ in range(n_blocks)]
+        for _ in range(n_downsample):
+            layers += [nn.ConvTranspose2d(ch, ch // 2, 3, stride=2, padding=1, output_padding=1),
+                       nn.InstanceNorm2d(ch // 2), nn.ReLU(True)]
+            ch //= 2
+        layers += [nn.ReflectionPad2d(3), nn.Conv2d(ch, 3, 7), nn.Tanh()]
+        self.body = nn.Sequential(*layers)
+
+    def noise_shape(self) -> tuple[int, ...]:
+        return (self.z_dim, *self.latent)
+
+    def forward(self, labels_onehot, z=None):
+        b, _, h, w = labels_onehot.shape
+        x = labels_onehot
+        if self.z_dim:
+            if z is None:
+                z = torch.randn(b, *self.noise_shape(), device=labels_onehot.device)
+            x = torch.cat([labels_onehot, F.interpolate(z, size=(h, w), mode="nearest")], dim=1)
+        return self.body(x)
+
+
+class PatchDiscriminator(nn.Module):
+    """One PatchGAN; returns every intermediate map, the patch map last."""
+
+    def __init__(self, in_channels: int, channels: tuple[int, ...]):
+        super().__init__()
+        blocks, fin = [], in_channels
+        for i, fout in enumerate(channels):
+            stride = 1 if i == len(channels) - 1 and len(channels) > 1 else 2
+            layer: list[nn.Module] = [nn.Conv2d(fin, fout, 4, stride=stride, padding=2)]
+            if i > 0:
+                layer.append(nn.InstanceNorm2d(fout))
+            layer.append(nn.LeakyReLU(0.2, True))
+            blocks.append(nn.Sequential(*layer))
+            fin = fout
+        blocks.append(nn.Conv2d(fin, 1, 4, stride=1, padding=2))
+        self.blocks = nn.ModuleList(blocks)
+
+    def forward(self, x):
+        out = []
+        for block in self.blocks:
+            x = block(x)
+            out.append(x)
+        return out
+
+
+class MultiscaleDiscriminator(nn.Module):
+    family = "pix2pixhd"
+
+    def __init__(self, n_classes: int, channels: tuple[int, ...] = (64, 128, 256, 512), n_discriminators: int = 2):
+        super().__init__()
+        if n_discriminators < 1:
+            raise ValueError("n_discriminators must be at least 1")
+        self.scales = nn.ModuleList(PatchDiscriminator(n_classes + 3, tuple(channels)) for _ in range(n_discriminators))
+
+    def forward(self, labels_onehot, image):
+        """Feature lists of each scale (full resolution first) for the (label, image) pair."""
+        x = torch.cat([labels_onehot, image], dim=1)
+        out = []
+        for i, d in enumerate(self.scales):
+            if i:
+                x = F.avg_pool2d(x, 3, stride=2, padding=1, count_include_pad=False)
+            out.append(d(x))
+        return out
+
+
+def init_weights(module: nn.Module) -> None:
+    """The reference initialisation: conv weights N(0, 0.02), biases zero."""
+    for m in module.modules():
+        if isinstance(m, (nn.Conv2d, nn.ConvTranspose2d)):
+            nn.init.normal_(m.weight, 0.0, 0.02)
+            if m.bias is not None:
+                nn.init.zeros_(m.bias)
+
+
+@register("pix2pixhd")
+def build_pix2pixhd(n_classes: int, width: int, height: int, channels: int = 8, n_blocks: int = 4, z_dim: int = 16,
+                    n_downsample: int = 3,
+                    d_channels: tuple[int, ...] = (64, 128, 256, 512), n_discriminators: int = 2, **_: object):
+    g = Pix2PixHDGenerator(n_classes, width, height, channels, n_blocks, z_dim, n_downsample)
+    d = MultiscaleDiscriminator(n_classes, tuple(d_channels), n_discriminators)
+    init_weights(g)
+    init_weights(d)
+    return g, d
