@@ -142,3 +142,73 @@ def test_chunk_over_a_file_is_refused_naming_it(tmp_path, synthetic_world):
     with pytest.raises(InputError, match=re.escape(f"{chunk}: exists and is not a folder")):
         render_mask_chunk(features, poses, cam, MaskSpec(), chunk, progress=False)
     assert chunk.read_text() == "not a folder" and list(tmp_path.iterdir()) == [chunk]
+
+
+def _marked_road():
+    """A flat straight road along +x (features start at x = -50 m) with four kinds of marking."""
+    from hdlane.tiles import MapFeatures
+
+    features = MapFeatures(frame={"type": "enu", "origin_lat": None, "origin_lon": None, "origin_h": None,
+                                  "h_datum": "local"}, source={"format": "test"})
+    x = np.arange(-50.0, 200.0 + 1e-9, 2.0)
+    lines = {"double": (5.4, dict(pattern="solid_solid", color="white")),
+             "dashed": (1.8, dict(pattern="dashed", color="white", dash_length_m=3.0, gap_length_m=6.0,
+                                  dash_phase_m=1.0)),
+             "yellow": (-1.8, dict(pattern="solid", color="yellow")),
+             "blue": (-5.4, dict(pattern="dashed", color="blue"))}
+    for name, (y, attrs) in lines.items():
+        features.add(np.stack([x, np.full_like(x, y), np.zeros_like(x)], axis=1), feature_id=f"t:{name}",
+                     layer="marking", kind="lane_line", **attrs)
+    return features
+
+
+def test_attribute_map_follows_the_tile_attributes_and_the_dash_pattern():
+    from hdlane.markings import ATTRIBUTE_NAMES
+
+    cam = Camera.from_convention(1000, 500, 90.0, H_M, 0.0, forward_m=0.0)
+    spec = MaskSpec(width=500, height=250, attributes=True)
+    result = MaskProjector(_marked_road(), cam, spec).frame("p0", np.eye(3), np.zeros(3))
+    assert result.slots == [1, 2, 3, 4]
+    attrs, mask = result.attributes, result.mask
+    cls = {name: ATTRIBUTE_NAMES.index(name) for name in ATTRIBUTE_NAMES}
+
+    def pixel(x, y):
+        u, v = cam.project(cam.vehicle_to_camera(np.array([[x, y, 0.0]])))[0] * 0.5
+        return int(round(v)), int(round(u))
+
+    # the dashed line (arc length s = x + 50, dashes over [1 + 9k, 4 + 9k]): painted at a dash's
+    # centre, a gap in the attribute map at a gap's centre while the slot mask stays continuous
+    for x in (4.0, 6.0, 8.0, 10.0):
+        s = x + 50.0
+        in_dash = (s - 1.0) % 9.0 < 3.0
+        r, c = pixel(x if in_dash else x, 1.8)
+        if in_dash and 0.5 < (s - 1.0) % 9.0 < 2.5:
+            assert attrs[r, c] == cls["white_dashed"] and mask[r, c] == 2, x
+        elif not in_dash and 4.5 < (s - 1.0) % 9.0 < 8.5:
+            assert attrs[r, c] == 0 and mask[r, c] == 2, x
+    r, c = pixel(6.0, -1.8)
+    assert attrs[r, c] == cls["yellow_solid"] and mask[r, c] == 3
+    r, c = pixel(6.0, 5.4)
+    assert attrs[r, c] == cls["white_double"] and mask[r, c] == 1
+    # over the visible stretch, the dashed line is painted about 3 / 9 of its length
+    lane2 = mask == 2
+    share = (attrs[lane2] == cls["white_dashed"]).mean()
+    assert 0.2 < share < 0.5, share
+    assert set(np.unique(attrs[mask == 4])) <= {0, cls["other"]} and (attrs[mask == 4] == cls["other"]).any()
+    # attribute pixels are lane pixels of the slot mask (same line, same width)
+    assert ((attrs > 0) & (mask == 0)).sum() <= 0.02 * (attrs > 0).sum()
+
+
+def test_attribute_maps_are_written_beside_the_masks_only_when_asked(tmp_path):
+    cam = Camera.from_convention(1000, 500, 90.0, H_M, 0.0, forward_m=0.0)
+    features = _marked_road()
+    render_mask_chunk(features, _identity_poses(2), cam, MaskSpec(width=500, height=250), tmp_path / "plain")
+    frames = pq.read_table(tmp_path / "plain" / "frames.parquet").to_pandas()
+    assert "attributes" not in frames.columns and not list((tmp_path / "plain").glob("*.attributes.png"))
+    render_mask_chunk(features, _identity_poses(2), cam, MaskSpec(width=500, height=250, attributes=True),
+                      tmp_path / "attr")
+    frames = pq.read_table(tmp_path / "attr" / "frames.parquet").to_pandas()
+    assert list(frames["attributes"]) == ["p0.attributes.png", "p1.attributes.png"]
+    plain = read_image(tmp_path / "plain" / "p0.png")
+    assert np.array_equal(read_image(tmp_path / "attr" / "p0.png"), plain)  # the labels do not change
+    assert read_image(tmp_path / "attr" / "p0.attributes.png").max() > 0

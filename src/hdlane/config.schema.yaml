@@ -36,6 +36,13 @@ properties:
     default: {}
     additionalProperties: false
     properties:
+      attributes:
+        type: boolean
+        description: Also write an attribute map beside each mask (<frame>.attributes.png, the frames table's
+          attributes column) - the lane lines in the class of their marking (white / yellow x solid / dashed / double,
+          other colours), with the gaps of dashed lines where the map's dash pattern puts them. The slot masks, and so
+          the detector's labels, do not change.
+        default: false
       n_chunks:
         type: integer
         description: Number of shards the frames are split into (fixed, so the DAG is known).

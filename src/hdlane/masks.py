@@ -10,7 +10,12 @@ clipped to the camera frustum, projected (with distortion), and written as
 * a PNG mask at the training resolution (0 background, 1..4 slots, ``line_width_px`` thick),
 * one row in ``lanes.parquet``: the x of the lane at ``n_rows`` fixed mask rows (NaN where the
   lane is not visible) plus the frame's pose, and
-* a CULane ``.lines.txt`` in the camera's own resolution (points every 10 rows from the bottom).
+* a CULane ``.lines.txt`` in the camera's own resolution (points every 10 rows from the bottom), and
+* optionally (``attributes``), an attribute map beside the mask: the same lane lines, each pixel the
+  class of its marking (:data:`hdlane.markings.ATTRIBUTE_NAMES`: white / yellow x solid / dashed /
+  double), drawn only where the line is painted — a dashed line has its gaps where the map's dash
+  length, gap and phase put them along the feature, as the renderer paints it. The slot mask does
+  not change (the detector's labels stay continuous lanes).
 """
 
 from __future__ import annotations
@@ -26,9 +31,10 @@ from scipy.spatial import cKDTree
 from .camera import Camera, clip_polyline
 from .config import from_mapping
 from .errors import InputError
-from .geometry import resample_polyline, vertex_runs
+from .geometry import polyline_lengths, resample_polyline, vertex_runs
 from .io import atomic_dir, read_table, write_table
 from .labels import culane_label_rows
+from .markings import attribute_class, painted_stretches
 from .poses import Poses
 from .tiles import MapFeatures
 
@@ -53,6 +59,7 @@ class MaskSpec:
     n_rows: int = 50
     row_top: float = 0.3
     culane_row_step: int = 10
+    attributes: bool = False
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> "MaskSpec":
@@ -83,6 +90,7 @@ class FrameLanes:
     feature_ids: list[list[str]]
     curvature: list[float]
     culane: list[list[tuple[float, int]]]  # per lane: (x, y) in camera pixels
+    attributes: np.ndarray | None = None  # (H, W) uint8 attribute classes, when MaskSpec.attributes
 
 
 class MarkingIndex:
@@ -93,13 +101,16 @@ class MarkingIndex:
                 for r in features.records]
         kept = features.select(keep)
         self.feature_ids = kept.column("feature_id")
-        points, owner = [], []
+        self.records = list(kept.records)
+        points, owner, arclength = [], [], []
         for i, coords in enumerate(kept.coords):
             dense = resample_polyline(coords, VERTEX_SPACING_M)
             points.append(dense)
             owner.append(np.full(len(dense), i, dtype=np.int64))
+            arclength.append(polyline_lengths(dense))  # as the renderer measures it, for the dashes
         self.points = np.concatenate(points) if points else np.zeros((0, 3))
         self.owner = np.concatenate(owner) if owner else np.zeros(0, dtype=np.int64)
+        self.arclength = np.concatenate(arclength) if arclength else np.zeros(0)
         self.tree = cKDTree(self.points[:, :2]) if len(self.points) else None
 
     def nearby_runs(self, xy: np.ndarray, radius: float) -> list[tuple[int, np.ndarray]]:
@@ -193,11 +204,12 @@ class MaskProjector:
         self.culane_rows = culane_label_rows(camera.height, spec.culane_row_step)
 
     def select_lanes(self, rotation: np.ndarray, translation: np.ndarray) -> list[tuple[int, list[tuple[int, np.ndarray]]]]:
-        """Slots and the (feature, vehicle-frame points) runs of each chosen lane."""
+        """Slots and the (feature, vehicle-frame points) runs of each chosen lane; each run's
+        points carry the feature's arc length of the vertex as a fourth column."""
         spec = self.spec
         candidates = []  # (offset, crosses, feature, pts_vehicle)
         for feature, run in self.index.nearby_runs(translation[:2], spec.max_range_m + spec.lookahead_m):
-            pts = (self.index.points[run] - translation) @ rotation
+            pts = np.column_stack([(self.index.points[run] - translation) @ rotation, self.index.arclength[run]])
             found = _lane_run(pts, spec)
             if found is not None and abs(found[0]) <= spec.max_lateral_m:
                 candidates.append((found[0], found[1], feature, found[2]))
@@ -222,7 +234,7 @@ class MaskProjector:
         """Vehicle-frame runs -> clipped, projected pieces: (uv in camera pixels, depth)."""
         out = []
         for _, pts in runs:
-            cam = self.camera.vehicle_to_camera(pts)
+            cam = self.camera.vehicle_to_camera(pts[:, :3])
             for piece in clip_polyline(cam, self.planes):
                 out.append((self.camera.project(piece), piece[:, 2]))
         return out
@@ -245,6 +257,7 @@ class MaskProjector:
 
         spec = self.spec
         mask = np.zeros((spec.height, spec.width), dtype=np.uint8)
+        attributes = np.zeros_like(mask) if spec.attributes else None
         slots, lane_x, fids, curv, culane = [], [], [], [], []
         for slot, runs in self.select_lanes(rotation, translation):
             pieces = self.project_runs(runs)
@@ -262,7 +275,28 @@ class MaskProjector:
             fids.append(sorted({self.index.feature_ids[f] for f, _ in runs}))
             curv.append(lane_curvature(runs, spec.near_m))
             culane.append([(float(x), int(y)) for x, y in zip(xc, self.culane_rows) if np.isfinite(x)])
-        return FrameLanes(frame_id, mask, slots, lane_x, fids, curv, culane)
+            if attributes is not None:
+                self._draw_attributes(attributes, runs)
+        return FrameLanes(frame_id, mask, slots, lane_x, fids, curv, culane, attributes)
+
+    def _draw_attributes(self, attributes: np.ndarray, runs: list[tuple[int, np.ndarray]]) -> None:
+        """Each run's painted stretches, in its marking's attribute class, with the mask's line width."""
+        import cv2
+
+        for feature, pts in runs:
+            record = self.index.records[feature]
+            value = attribute_class(record)
+            if pts[-1, 3] < pts[0, 3]:
+                pts = pts[::-1]
+            s = pts[:, 3]
+            pieces = []
+            for a, b in painted_stretches(record, s):
+                ss = np.concatenate([[a], s[(s > a) & (s < b)], [b]])
+                pieces.append((feature, np.stack([np.interp(ss, s, pts[:, j]) for j in range(4)], 1)))
+            for uv, _ in self.project_runs(pieces):
+                poly = np.round(uv * self.scale * 8).astype(np.int32).reshape(-1, 1, 2)
+                cv2.polylines(attributes, [poly], False, value, thickness=self.spec.line_width_px,
+                              lineType=cv2.LINE_8, shift=3)
 
 
 def format_culane_lines(lanes: Iterable[list[tuple[float, int]]]) -> str:
@@ -309,10 +343,14 @@ def render_mask_chunk(features: MapFeatures, poses: Poses, camera: Camera, spec:
     lane_rows: dict[str, list] = {f.name: [] for f in LANES_SCHEMA}
     frame_rows: dict[str, list] = {f.name: [] for f in FRAMES_SCHEMA}
     rotations = poses.rotation
+    attribute_paths: list[str] = []
     with atomic_dir(out_dir) as tmp:
         for i, fid in enumerate(poses.frame_ids):
             result = projector.frame(fid, rotations[i], poses.translation[i])
             write_png(tmp / f"{fid}.png", result.mask)
+            if result.attributes is not None:
+                write_png(tmp / f"{fid}.attributes.png", result.attributes)
+                attribute_paths.append(f"{fid}.attributes.png")
             (tmp / f"{fid}.lines.txt").write_text(format_culane_lines(result.culane))
             frame_rows["frame_id"].append(fid)
             frame_rows["n_lanes"].append(len(result.slots))
@@ -334,7 +372,10 @@ def render_mask_chunk(features: MapFeatures, poses: Poses, camera: Camera, spec:
                 print(f"masks: {i + 1}/{len(poses)} frames", flush=True)
         meta = lanes_metadata(spec, camera)
         write_table(tmp / "lanes.parquet", pa.Table.from_pydict(lane_rows, schema=LANES_SCHEMA), meta)
-        write_table(tmp / "frames.parquet", pa.Table.from_pydict(frame_rows, schema=FRAMES_SCHEMA), meta)
+        frames = pa.Table.from_pydict(frame_rows, schema=FRAMES_SCHEMA)
+        if spec.attributes:  # the column exists only when the maps do, so masks without them stay as they were
+            frames = frames.append_column("attributes", pa.array(attribute_paths, pa.string()))
+        write_table(tmp / "frames.parquet", frames, meta)
     return len(poses), len(lane_rows["frame_id"])
 
 
@@ -351,7 +392,7 @@ def merge_chunks(chunk_dirs: list[str | Path], lanes_out: str | Path, frames_out
         ft = read_table(chunk / "frames.parquet")
         rel = Path(chunk).resolve().relative_to(base.resolve()) if Path(chunk).resolve().is_relative_to(base.resolve()) \
             else Path(chunk).resolve()
-        for col in ("mask", "lines"):
+        for col in [c for c in ("mask", "lines", "attributes") if c in ft.column_names]:
             ft = ft.set_column(ft.column_names.index(col), col, pc.binary_join_element_wise(str(rel), ft[col], "/"))
         lanes.append(lt)
         frames.append(ft)

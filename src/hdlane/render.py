@@ -32,6 +32,7 @@ from .camera import Camera, clip_polygon
 from .config import from_mapping
 from .errors import InputError
 from .geometry import polyline_lengths, resample_polyline, vertex_runs
+from .markings import dash_intervals, dash_pattern, line_kinds
 from .tiles import MapFeatures
 
 LIGHTINGS = ("day", "overcast", "dusk", "night")
@@ -150,36 +151,22 @@ def painted_pieces(coords: np.ndarray, record: dict[str, Any], s0: np.ndarray) -
     """Ground polygons of a marking's paint (dashes, double lines) for a run of its vertices.
 
     ``s0`` is the arc length of each vertex from the feature's start, so dash positions follow
-    ``dash_phase_m`` along the whole feature and do not move between frames.
+    ``dash_phase_m`` along the whole feature and do not move between frames (the rules are
+    :mod:`hdlane.markings`', shared with the masks stage's attribute map).
     """
-    pattern = record["pattern"]
-    if pattern == "none" or len(coords) < 2:
+    kinds = line_kinds(record["pattern"])
+    if not kinds or len(coords) < 2:
         return []
     w = float(record["width_m"] or 0.15)
     sep = 0.5 * w + 0.06  # half distance between the two lines of a double marking
-    if pattern in ("solid", "dashed", "dotted"):
-        lines = [(0.0, pattern)]
-    else:
-        left_kind, right_kind = pattern.split("_")
-        lines = [(sep, left_kind), (-sep, right_kind)]
-    dash = float(record["dash_length_m"] or 3.0)
-    gap = float(record["gap_length_m"] or 6.0)
-    phase = float(record["dash_phase_m"] or 0.0)
-    if pattern == "dotted":
-        dash, gap = 0.3, 0.9
+    lines = [(0.0, kinds[0])] if len(kinds) == 1 else [(sep, kinds[0]), (-sep, kinds[1])]
+    dash, gap, phase = dash_pattern(record)
     out = []
     for offset, kind in lines:
         if kind == "solid":
             out.append(_ribbon(coords, offset + w / 2, offset - w / 2))
             continue
-        period = dash + gap
-        first = np.floor((s0[0] - phase) / period)
-        last = np.ceil((s0[-1] - phase) / period)
-        for k in np.arange(first, last + 1):
-            a, b = phase + k * period, phase + k * period + dash
-            a, b = max(a, s0[0]), min(b, s0[-1])
-            if b - a < 0.05:
-                continue
+        for a, b in dash_intervals(s0[0], s0[-1], dash, gap, phase):
             ss = np.concatenate([[a], s0[(s0 > a) & (s0 < b)], [b]])
             piece = np.stack([np.interp(ss, s0, coords[:, j]) for j in range(3)], 1)
             out.append(_ribbon(piece, offset + w / 2, offset - w / 2))
