@@ -333,3 +333,116 @@ def test_a_model_of_one_generator_is_refused_by_the_other(source_pairs, tmp_path
     with pytest.raises(InputError, match="does not fit its recorded generator config") as err:
         load_generator(tmp_path / "swapped.pt")
     assert "swapped.pt" in str(err.value)
+
+
+# --- conditioning on marking attributes ----------------------------------------------------------
+
+def _attributes_of(label, dashed_slot=2):
+    """Attribute classes on a label's lanes: the dashed slot white_dashed with gaps, the rest white_solid."""
+    from hdlane.markings import ATTRIBUTE_NAMES
+
+    attrs = np.where(label > 0, ATTRIBUTE_NAMES.index("white_solid"), 0).astype(np.uint8)
+    rows = np.arange(label.shape[0])[:, None]
+    dashed = (label == dashed_slot) & ((rows // 4) % 2 == 0)
+    attrs[label == dashed_slot] = 0
+    attrs[dashed] = ATTRIBUTE_NAMES.index("white_dashed")
+    return attrs
+
+
+@pytest.fixture()
+def source_pairs_with_attributes(source_pairs):
+    table = pd.read_parquet(source_pairs)
+    base = source_pairs.parent
+    paths = []
+    for r in table.itertuples():
+        label = np.asarray(__import__("cv2").imread(str(base / r.mask), -1))
+        write_png(base / f"a_{r.mask}", _attributes_of(label))
+        paths.append(f"a_{r.mask}")
+    table["attributes"] = paths
+    write_table(base / "photos_attr.parquet", pa.Table.from_pandas(table, preserve_index=False))
+    return base / "photos_attr.parquet"
+
+
+@pytest.mark.parametrize("name", ["oasis", "pix2pixhd"])
+def test_generators_conditioned_on_attributes_paint_differently_for_other_attributes(name):
+    from hdlane.generator.inputs import condition_planes
+    from hdlane.markings import N_ATTRIBUTES
+
+    torch.manual_seed(0)
+    kw = dict(n_classes=5, width=64, height=32, channels=2, n_blocks=2, z_dim=4, spade_hidden=4, d_channels=[4, 8],
+              n_downsample=2)
+    g, d = build_generator(name, n_attributes=N_ATTRIBUTES, **kw)
+    label = _label(32, 64)
+    dashed, solid = _attributes_of(label), _attributes_of(label, dashed_slot=0)
+    stacked = torch.from_numpy(np.stack([np.stack([label, dashed]), np.stack([label, solid])])).long()
+    planes = condition_planes(stacked)
+    assert planes.shape == (2, 5 + N_ATTRIBUTES, 32, 64)
+    z = torch.randn(1, *g.noise_shape()).expand(2, *g.noise_shape())
+    with torch.no_grad():
+        img = g(planes, z)
+    # same lanes, same noise: only the attributes differ, and so does the image
+    assert (img[0] - img[1]).abs().max() > 1e-4
+    lanes_only, _ = build_generator(name, **kw)
+    with pytest.raises(RuntimeError):
+        lanes_only(planes, z)  # a lanes-only generator cannot take the attribute planes
+
+
+def test_training_batches_flip_stacked_attributes_without_mirroring_them():
+    label = _label(32, 64, shift=3)
+    attrs = _attributes_of(label)
+    labels = np.stack([np.stack([label, attrs])] * 4)
+    images = np.zeros((4, 32, 64, 3), np.uint8)
+    images[:, :, :32] = 255  # bright left half: dark on the left after a flip
+    flips = set()
+    for it in range(6):
+        real, lab, _, _ = training_batch(images, labels, it, 0, 4, (4,), "cpu")
+        for img, one in zip(real.numpy(), lab.numpy()):
+            flipped = bool(img[0, 0, 0] < 0)
+            flips.add(flipped)
+            expect_attrs = attrs[:, ::-1] if flipped else attrs
+            assert np.array_equal(one[1], expect_attrs)
+            assert np.array_equal(one[0] > 0, (label[:, ::-1] if flipped else label) > 0)
+    assert flips == {True, False}
+
+
+def test_an_attribute_conditioned_generator_trains_and_paints_scenes_with_their_attributes(
+        source_pairs_with_attributes, tmp_path):
+    cfg = {**TINY, "condition": "lanes_attributes"}
+    train_generator(source_pairs_with_attributes, cfg, 0, tmp_path / "g.pt", tmp_path / "ck")
+    g, loaded = load_generator(tmp_path / "g.pt")
+    assert g.n_attributes > 0 and loaded["condition"] == "lanes_attributes"
+    base = source_pairs_with_attributes.parent
+    scenes = pd.DataFrame({"frame_id": ["src000000", "src000001"], "mask": ["m0.png", "m1.png"], "chunk": [0, 0]})
+    write_table(base / "scenes.parquet", pa.Table.from_pandas(scenes))
+    with pytest.raises(InputError, match="missing column 'attributes'"):
+        synthesize_chunk(tmp_path / "g.pt", base / "scenes.parquet", 0, 2, 0, tmp_path / "out")
+    scenes["attributes"] = ["a_m0.png", "a_m1.png"]
+    write_table(base / "scenes.parquet", pa.Table.from_pandas(scenes))
+    assert synthesize_chunk(tmp_path / "g.pt", base / "scenes.parquet", 0, 2, 0, tmp_path / "out") == 4
+    # a photo index without attribute maps cannot train it
+    with pytest.raises(InputError, match="missing column 'attributes'"):
+        train_generator(base / "photos.parquet", cfg, 0, tmp_path / "h.pt", tmp_path / "ck2")
+
+
+def test_scene_tables_carry_the_attribute_maps_of_their_photos(source_pairs_with_attributes, tmp_path):
+    from hdlane.photos import _with_attributes
+    from hdlane.surroundings import scene_table
+
+    base = source_pairs_with_attributes.parent
+    for name, ids in (("diverse", ["src000001", "src000003"]), ("random", ["src000002"])):
+        write_table(tmp_path / f"{name}.parquet", pa.Table.from_pandas(pd.DataFrame({"frame_id": ids})))
+    out = tmp_path / "sub" / "scenes.parquet"
+    out.parent.mkdir()
+    assert scene_table(tmp_path / "diverse.parquet", tmp_path / "random.parquet", source_pairs_with_attributes, 2,
+                       out) == 3
+    scenes = pd.read_parquet(out)
+    assert all((out.parent / p).is_file() for p in scenes["attributes"])
+    assert [p.split("/")[-1] for p in scenes["attributes"]] == ["a_m1.png", "a_m2.png", "a_m3.png"]
+    # the photo index takes the maps from the masks' frames table when it has them
+    frames = pd.DataFrame({"frame_id": ["src000000"], "mask": ["m0.png"], "attributes": ["a_m0.png"]})
+    write_table(base / "frames.parquet", pa.Table.from_pandas(frames))
+    index = _with_attributes(pd.DataFrame({"frame_id": ["src000000"]}), base / "frames.parquet", tmp_path)
+    assert (tmp_path / index["attributes"][0]).resolve() == (base / "a_m0.png").resolve()
+    write_table(base / "frames.parquet", pa.Table.from_pandas(frames.drop(columns=["attributes"])))
+    assert "attributes" not in _with_attributes(pd.DataFrame({"frame_id": ["src000000"]}), base / "frames.parquet",
+                                                tmp_path).columns

@@ -212,3 +212,9 @@ def test_attribute_maps_are_written_beside_the_masks_only_when_asked(tmp_path):
     plain = read_image(tmp_path / "plain" / "p0.png")
     assert np.array_equal(read_image(tmp_path / "attr" / "p0.png"), plain)  # the labels do not change
     assert read_image(tmp_path / "attr" / "p0.attributes.png").max() > 0
+    # merged tables point at the chunk's maps, as they do at its masks
+    from hdlane.masks import merge_chunks
+
+    merge_chunks([tmp_path / "attr"], tmp_path / "lanes.parquet", tmp_path / "frames.parquet")
+    merged = pq.read_table(tmp_path / "frames.parquet").to_pandas()
+    assert all((tmp_path / p).is_file() for p in merged["attributes"])

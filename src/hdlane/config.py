@@ -71,6 +71,9 @@ def check_consistency(config: dict[str, Any]) -> None:
     masks = config["masks"]
     slots_from_config(masks)  # the schema holds them to the label contract too
     gen = config["generator"]
+    if gen["condition"] == "lanes_attributes" and not masks["attributes"]:
+        raise InputError("generator.condition", "lanes_attributes conditions the generator on the marking-attribute "
+                                                "maps, which masks.attributes: true writes (it is false)")
     if gen["name"] == "oasis" and gen["n_blocks"] > 6:
         raise InputError("generator.n_blocks", f"{gen['n_blocks']} SPADE blocks, but oasis has widths for at most 6")
     # OASIS upsamples n_blocks - 1 times from its latent grid; pix2pixHD downsamples n_downsample times.

@@ -512,6 +512,15 @@ properties:
         - pix2pixhd
         description: Generator from the registry (oasis = OASIS, the paper's; pix2pixhd = pix2pixHD without its VGG loss).
         default: oasis
+      condition:
+        type: string
+        enum:
+        - lanes
+        - lanes_attributes
+        description: What the generator paints around - the lane slots only (the paper's), or the slots plus the HD
+          map's marking attributes (white / yellow x solid / dashed / double, dashes where the map puts them; needs
+          masks.attributes). The detector's labels are the slots either way.
+        default: lanes
       width:
         type: integer
         description: Width of the painted images (a multiple of 2^(n_blocks-1) for oasis, 2^n_downsample for pix2pixhd;

@@ -45,6 +45,8 @@ def scene_table(diverse_manifest: str | Path, random_manifest: str | Path, photo
         "diverse": [f in set(diverse) for f in ids],
         "random": [f in set(random) for f in ids],
     })
+    if "attributes" in photos.columns:  # marking-attribute maps, for an attribute-conditioned generator
+        df["attributes"] = [os.path.relpath(base_in / photos.loc[f, "attributes"], base_out) for f in ids]
     write_table(out, pa.Table.from_pandas(df, preserve_index=False))
     return len(df)
 

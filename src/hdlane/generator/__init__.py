@@ -34,9 +34,13 @@ def known_generators() -> list[str]:
 
 def generator_kwargs(cfg: dict[str, Any]) -> dict[str, Any]:
     """The model arguments of a ``generator`` config block (recorded in the model file)."""
+    from ..markings import N_ATTRIBUTES
+
     keys = ("channels", "n_blocks", "z_dim", "spade_hidden", "spatial_noise", "d_channels", "n_downsample",
             "n_discriminators")
-    return {"n_classes": SLOTS.n_classes, "width": cfg["width"], "height": cfg["height"], **{k: cfg[k] for k in keys}}
+    n_attributes = N_ATTRIBUTES if cfg.get("condition", "lanes") == "lanes_attributes" else 0
+    return {"n_classes": SLOTS.n_classes, "width": cfg["width"], "height": cfg["height"],
+            "n_attributes": n_attributes, **{k: cfg[k] for k in keys}}
 
 
 def load_generator(path: str | Path, device: str = "cpu"):

@@ -28,6 +28,41 @@ def load_label(path: str | Path, width: int, height: int) -> np.ndarray:
     return label
 
 
+def load_attributes(path: str | Path, width: int, height: int) -> np.ndarray:
+    """A marking-attribute map (0 none, 1.. :data:`hdlane.markings.ATTRIBUTE_NAMES`) resized to
+    ``width`` x ``height`` the way :func:`load_label` resizes a mask, so both keep the same lines."""
+    from ..errors import InputError
+    from ..markings import N_ATTRIBUTES
+
+    attributes = read_image(path, cv2.IMREAD_UNCHANGED)
+    if attributes.ndim != 2 or attributes.max(initial=0) >= N_ATTRIBUTES:
+        raise InputError(path, f"not an attribute map (one channel of classes 0..{N_ATTRIBUTES - 1})")
+    if attributes.shape != (height, width):
+        planes = np.stack([(attributes == c).astype(np.float32) for c in range(N_ATTRIBUTES)], -1)
+        planes = cv2.resize(planes, (width, height), interpolation=cv2.INTER_AREA)
+        planes[..., 1:] *= 4.0
+        attributes = planes.argmax(-1).astype(np.uint8)
+    return attributes
+
+
+def condition_planes(labels):
+    """What a generator is conditioned on, from its labels: (N, H, W) lane slots -> their one-hot
+    planes; (N, 2, H, W) slots stacked with marking attributes (``generator.condition:
+    lanes_attributes``) -> the slot planes followed by the attribute planes."""
+    import torch
+
+    from ..markings import N_ATTRIBUTES
+
+    if labels.dim() == 3:
+        return one_hot(labels)
+    return torch.cat([one_hot(labels[:, 0]), one_hot(labels[:, 1], N_ATTRIBUTES)], dim=1)
+
+
+def slot_labels(labels):
+    """The lane slots of (N, H, W) or stacked (N, 2, H, W) labels (arrays or tensors)."""
+    return labels[:, 0] if labels.ndim == 4 else labels
+
+
 def label_tile(label: np.ndarray) -> np.ndarray:
     """A label map drawn in the slot palette (BGR), to sit beside painted images."""
     return label_colours(LABEL_TILE_BACKGROUND)[label]

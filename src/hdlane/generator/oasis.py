@@ -62,7 +62,7 @@ class SPADEResBlock(nn.Module):
 
 class OASISGenerator(nn.Module):
     def __init__(self, n_classes: int, width: int, height: int, channels: int = 8, n_blocks: int = 5,
-                 z_dim: int = 32, spade_hidden: int = 32, spatial_noise: bool = False):
+                 z_dim: int = 32, spade_hidden: int = 32, spatial_noise: bool = False, n_attributes: int = 0):
         super().__init__()
         if not 2 <= n_blocks <= len(CHANNEL_MULTIPLIERS) - 1:
             raise ValueError(f"n_blocks must be in 2..{len(CHANNEL_MULTIPLIERS) - 1}")
@@ -72,7 +72,8 @@ class OASISGenerator(nn.Module):
         self.n_classes, self.z_dim, self.spatial_noise = n_classes, z_dim, spatial_noise
         self.latent = (height // scale, width // scale)
         widths = [m * channels for m in CHANNEL_MULTIPLIERS[-(n_blocks + 1):]]
-        cond = n_classes + z_dim
+        self.n_attributes = n_attributes  # marking-attribute planes after the slot planes (0 = lanes only)
+        cond = n_classes + n_attributes + z_dim
         self.fc = nn.Conv2d(cond, widths[0], 3, padding=1)
         self.body = nn.ModuleList(SPADEResBlock(widths[i], widths[i + 1], cond, spade_hidden)
                                   for i in range(n_blocks))
@@ -170,8 +171,8 @@ def init_weights(module: nn.Module, gain: float = 0.02) -> None:
 @register("oasis")
 def build_oasis(n_classes: int, width: int, height: int, channels: int = 8, n_blocks: int = 5, z_dim: int = 32,
                 spade_hidden: int = 32, spatial_noise: bool = False,
-                d_channels: tuple[int, ...] = (32, 32, 64, 64, 128), **_: object):
-    g = OASISGenerator(n_classes, width, height, channels, n_blocks, z_dim, spade_hidden, spatial_noise)
+                d_channels: tuple[int, ...] = (32, 32, 64, 64, 128), n_attributes: int = 0, **_: object):
+    g = OASISGenerator(n_classes, width, height, channels, n_blocks, z_dim, spade_hidden, spatial_noise, n_attributes)
     d = OASISDiscriminator(n_classes, tuple(d_channels))
     init_weights(g)
     init_weights(d)

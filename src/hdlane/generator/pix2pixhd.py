@@ -41,16 +41,16 @@ class Pix2PixHDGenerator(nn.Module):
     family = "pix2pixhd"
 
     def __init__(self, n_classes: int, width: int, height: int, channels: int = 8, n_blocks: int = 4,
-                 z_dim: int = 16, n_downsample: int = 3):
+                 z_dim: int = 16, n_downsample: int = 3, n_attributes: int = 0):
         super().__init__()
         if n_downsample < 1 or n_blocks < 1:
             raise ValueError("n_downsample and n_blocks must be at least 1")
         scale = 2 ** n_downsample
         if width % scale or height % scale:
             raise ValueError(f"width and height must be multiples of 2^n_downsample = {scale}")
-        self.n_classes, self.z_dim = n_classes, z_dim
+        self.n_classes, self.z_dim, self.n_attributes = n_classes, z_dim, n_attributes
         self.latent = (height // scale, width // scale)
-        layers: list[nn.Module] = [nn.ReflectionPad2d(3), nn.Conv2d(n_classes + z_dim, channels, 7),
+        layers: list[nn.Module] = [nn.ReflectionPad2d(3), nn.Conv2d(n_classes + n_attributes + z_dim, channels, 7),
                                    nn.InstanceNorm2d(channels), nn.ReLU(True)]
         ch = channels
         for _ in range(n_downsample):
@@ -105,11 +105,14 @@ class PatchDiscriminator(nn.Module):
 class MultiscaleDiscriminator(nn.Module):
     family = "pix2pixhd"
 
-    def __init__(self, n_classes: int, channels: tuple[int, ...] = (64, 128, 256, 512), n_discriminators: int = 2):
+    def __init__(self, n_classes: int, channels: tuple[int, ...] = (64, 128, 256, 512), n_discriminators: int = 2,
+                 n_attributes: int = 0):
         super().__init__()
         if n_discriminators < 1:
             raise ValueError("n_discriminators must be at least 1")
-        self.scales = nn.ModuleList(PatchDiscriminator(n_classes + 3, tuple(channels)) for _ in range(n_discriminators))
+        # The critics judge the image against the whole condition (slots and, if used, attributes).
+        self.scales = nn.ModuleList(PatchDiscriminator(n_classes + n_attributes + 3, tuple(channels))
+                                    for _ in range(n_discriminators))
 
     def forward(self, labels_onehot, image):
         """Feature lists of each scale (full resolution first) for the (label, image) pair."""
@@ -134,9 +137,10 @@ def init_weights(module: nn.Module) -> None:
 @register("pix2pixhd")
 def build_pix2pixhd(n_classes: int, width: int, height: int, channels: int = 8, n_blocks: int = 4, z_dim: int = 16,
                     n_downsample: int = 3,
-                    d_channels: tuple[int, ...] = (64, 128, 256, 512), n_discriminators: int = 2, **_: object):
-    g = Pix2PixHDGenerator(n_classes, width, height, channels, n_blocks, z_dim, n_downsample)
-    d = MultiscaleDiscriminator(n_classes, tuple(d_channels), n_discriminators)
+                    d_channels: tuple[int, ...] = (64, 128, 256, 512), n_discriminators: int = 2,
+                    n_attributes: int = 0, **_: object):
+    g = Pix2PixHDGenerator(n_classes, width, height, channels, n_blocks, z_dim, n_downsample, n_attributes)
+    d = MultiscaleDiscriminator(n_classes, tuple(d_channels), n_discriminators, n_attributes)
     init_weights(g)
     init_weights(d)
     return g, d

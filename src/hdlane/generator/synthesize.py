@@ -23,7 +23,7 @@ from ..io import atomic_dir, read_table, write_png, write_table, write_text
 from ..preemption import stop_on_sigterm
 from ..registry import pick_device
 from . import load_generator
-from .inputs import load_label, noise_for_seed, one_hot, to_uint8
+from .inputs import condition_planes, load_attributes, load_label, noise_for_seed, to_uint8
 
 
 def candidate_seed(global_seed: int, scene_id: str, index: int) -> int:
@@ -32,10 +32,11 @@ def candidate_seed(global_seed: int, scene_id: str, index: int) -> int:
 
 
 def synthesize_images(generator, label: np.ndarray, seeds: list[int], device="cpu", batch_size: int = 8) -> np.ndarray:
-    """RGB uint8 images, one per seed, painted around one label map (H x W, background and slot ids)."""
+    """RGB uint8 images, one per seed, painted around one label map (H x W, background and slot
+    ids; 2 x H x W with the marking attributes stacked, for an attribute-conditioned generator)."""
     import torch
 
-    onehot = one_hot(torch.from_numpy(label)[None]).to(device)
+    onehot = condition_planes(torch.from_numpy(label)[None]).to(device)
     out = []
     with torch.no_grad():
         for start in range(0, len(seeds), batch_size):
@@ -60,7 +61,11 @@ def synthesize_chunk(model: str | Path, scenes: str | Path, chunk: int, n_candid
     torch.set_num_threads(max(1, threads))
     device = pick_device(device)
     generator, cfg = load_generator(model, device)
-    table = read_table(scenes, {"frame_id": "scene id", "mask": "mask path", "chunk": "chunk"}).to_pandas()
+    with_attributes = getattr(generator, "n_attributes", 0) > 0
+    columns = {"frame_id": "scene id", "mask": "mask path", "chunk": "chunk"}
+    if with_attributes:
+        columns["attributes"] = "attribute map path (the generator is conditioned on marking attributes)"
+    table = read_table(scenes, columns).to_pandas()
     mine = table[table["chunk"] == chunk]
     base = Path(scenes).parent
     rows = []
@@ -83,6 +88,8 @@ def synthesize_chunk(model: str | Path, scenes: str | Path, chunk: int, n_candid
             seeds = [candidate_seed(global_seed, r.frame_id, i) for i in range(n_candidates)]
             if r.frame_id not in resumed:
                 label = load_label(base / r.mask, cfg["width"], cfg["height"])
+                if with_attributes:
+                    label = np.stack([label, load_attributes(base / r.attributes, cfg["width"], cfg["height"])])
                 images = synthesize_images(generator, label, seeds, device)
                 (Path(tmp) / r.frame_id).mkdir()
                 for i, img in enumerate(images):

@@ -30,16 +30,21 @@ from ..model_files import save_model_file
 from ..registry import pick_device
 from ..resumable import ResumableRun, history_of, load_states
 from . import build_generator, generator_kwargs
-from .inputs import label_tile, load_label, noise_for_seed, one_hot, to_tensor_images, to_uint8
+from .inputs import (condition_planes, label_tile, load_attributes, load_label, noise_for_seed, slot_labels,
+                     to_tensor_images, to_uint8)
 
 # What a resumable checkpoint holds (besides its config text).
 RESUME_KEYS = ("g", "d", "ema", "opt_g", "opt_d", "iteration", "history")
 MIRROR = SLOTS.mirror_lookup()  # label lookup of a horizontally flipped image
 
 
-def load_training_pairs(photos_index: str | Path, width: int, height: int):
-    """(images uint8 N x H x W x 3 RGB, labels uint8 N x H x W) of every source photo + mask."""
-    table = read_table(photos_index, {"photo": "photo path", "mask": "mask path"}).to_pandas()
+def load_training_pairs(photos_index: str | Path, width: int, height: int, attributes: bool = False):
+    """(images uint8 N x H x W x 3 RGB, labels uint8 N x H x W) of every source photo + mask; with
+    ``attributes`` the labels are N x 2 x H x W, the slots stacked with the marking attributes."""
+    columns = {"photo": "photo path", "mask": "mask path"}
+    if attributes:
+        columns["attributes"] = "attribute map path (generator.condition lanes_attributes needs masks.attributes)"
+    table = read_table(photos_index, columns).to_pandas()
     if table.empty:
         raise InputError(photos_index, "no source photos to train the generator on")
     base = Path(photos_index).parent
@@ -47,7 +52,10 @@ def load_training_pairs(photos_index: str | Path, width: int, height: int):
     for r in table.itertuples():
         bgr = read_image(base / r.photo, cv2.IMREAD_COLOR)
         images.append(cv2.cvtColor(cv2.resize(bgr, (width, height), interpolation=cv2.INTER_AREA), cv2.COLOR_BGR2RGB))
-        labels.append(load_label(base / r.mask, width, height))
+        label = load_label(base / r.mask, width, height)
+        if attributes:
+            label = np.stack([label, load_attributes(base / r.attributes, width, height)])
+        labels.append(label)
     return np.stack(images), np.stack(labels), list(table["frame_id"])
 
 
@@ -113,8 +121,8 @@ def sample_grid(ema, labels: np.ndarray, seeds: list[int], device) -> np.ndarray
     rows = []
     with torch.no_grad():
         for label in labels:
-            onehot = one_hot(torch.from_numpy(label)[None]).to(device)
-            tiles = [label_tile(label)[..., ::-1]]
+            onehot = condition_planes(torch.from_numpy(label)[None]).to(device)
+            tiles = [label_tile(slot_labels(label[None])[0])[..., ::-1]]
             for s in seeds:
                 z = noise_for_seed(s, ema.noise_shape())[None].to(device)
                 tiles.append(to_uint8(ema(onehot, z))[0])
@@ -125,7 +133,8 @@ def sample_grid(ema, labels: np.ndarray, seeds: list[int], device) -> np.ndarray
 def training_batch(images: np.ndarray, labels: np.ndarray, iteration: int, seed: int, batch_size: int,
                    noise_shape: tuple[int, ...], device):
     """The batch of one iteration, a function of (seed, iteration) alone so a resumed run draws
-    the same: ``batch_size`` random pairs, each flipped with probability 1/2 (slots mirrored),
+    the same: ``batch_size`` random pairs, each flipped with probability 1/2 (slots mirrored;
+    stacked attributes, which have no side, flipped as they are),
     their noise, and the torch generator LabelMix draws from. Returns (real images in [-1, 1],
     labels as long, noise, generator)."""
     import torch
@@ -135,7 +144,12 @@ def training_batch(images: np.ndarray, labels: np.ndarray, iteration: int, seed:
     img, lab = images[idx], labels[idx]
     flip = rng.random(len(idx)) < 0.5
     img = np.where(flip[:, None, None, None], img[:, :, ::-1], img)
-    lab = np.where(flip[:, None, None], MIRROR[lab[:, :, ::-1]], lab)
+    if lab.ndim == 4:
+        flipped = lab[..., ::-1].copy()
+        flipped[:, 0] = MIRROR[flipped[:, 0]]
+        lab = np.where(flip[:, None, None, None], flipped, lab)
+    else:
+        lab = np.where(flip[:, None, None], MIRROR[lab[:, :, ::-1]], lab)
     real = to_tensor_images(np.ascontiguousarray(img)).to(device)
     lab_t = torch.from_numpy(np.ascontiguousarray(lab)).long().to(device)
     gen = torch.Generator().manual_seed(int(rng.integers(2**62)))
@@ -149,7 +163,7 @@ def gan_step(g, d, ema, opt_g, opt_d, real, labels, z, gen, iteration: int, lamb
     class, fake -> class 0, plus LabelMix; pix2pixHD: :func:`pix2pixhd_losses`), and the EMA update.
     The one update step the trainer, the benchmark and the tests run. Returns the losses."""
     if getattr(g, "family", "oasis") == "pix2pixhd":
-        losses = pix2pixhd_update(g, d, opt_g, opt_d, real, one_hot(labels), z, lambda_feat)
+        losses = pix2pixhd_update(g, d, opt_g, opt_d, real, condition_planes(labels), z, lambda_feat)
     else:
         losses = oasis_update(g, d, opt_g, opt_d, real, labels, z, gen, lambda_labelmix)
     update_ema(ema, g, iteration, ema_decay)
@@ -217,7 +231,8 @@ def oasis_update(g, d, opt_g, opt_d, real, labels, z, gen, lambda_labelmix: floa
     import torch
 
     device = real.device
-    onehot = one_hot(labels)
+    onehot = condition_planes(labels)
+    labels = slot_labels(labels)  # the segmenter's classes are the lane slots, whatever G is conditioned on
 
     # Generator step: fool the segmenter into seeing the right lane classes.
     g.train()
@@ -264,7 +279,8 @@ def train_generator(photos_index: str | Path, cfg: dict[str, Any], seed: int, ou
     torch.set_num_threads(max(1, threads))
     device = pick_device(cfg["device"])
     width, height = cfg["width"], cfg["height"]
-    images, labels, _ = load_training_pairs(photos_index, width, height)
+    images, labels, _ = load_training_pairs(photos_index, width, height,
+                                            attributes=cfg["condition"] == "lanes_attributes")
     g, d = build_generator(cfg["name"], **generator_kwargs(cfg))
     g, d = g.to(device), d.to(device)
     ema = copy.deepcopy(g).eval()
@@ -289,7 +305,7 @@ def train_generator(photos_index: str | Path, cfg: dict[str, Any], seed: int, ou
         picks = np.random.default_rng(seed).choice(len(labels), size=min(len(labels), cfg["bn_refresh_batches"]
                                                                          * cfg["batch_size"]), replace=False)
         for chunk in np.array_split(picks, max(1, len(picks) // cfg["batch_size"])):
-            yield one_hot(torch.from_numpy(labels[chunk])).to(device)
+            yield condition_planes(torch.from_numpy(labels[chunk])).to(device)
 
     def save_checkpoint(iteration: int):
         run.save({**{k: v.state_dict() for k, v in nets.items()}, "iteration": iteration, "config": config_text,
