@@ -77,6 +77,15 @@ def test_ganet_needs_input_sizes_divisible_by_32():
     with pytest.raises(InputError, match=r"detector.input_height.*80 is not a multiple of 32.*ganet_small.*ours"):
         _config(detector={"input_height": 80}, experiments={"ours": {"detectors": ["ganet_small"]}})
     assert _config(detector={"input_height": 80})["detector"]["input_height"] == 80  # erfnet alone: fine
+    # ganet_small's own input size is the one checked, and the one its runs train at
+    with pytest.raises(InputError, match=r"detector.ganet.input_height.*100 is not a multiple of 32"):
+        _config(detector={"ganet": {"input_height": 100}}, experiments={"ours": {"detectors": ["ganet_small"]}})
+    from hdlane.detector import training_config
+
+    config = _config(detector={"input_height": 80, "ganet": {"input_height": 128}},
+                     experiments={"ours": {"detectors": ["ganet_small"]}})
+    assert training_config(config["detector"], "ganet_small")["input_height"] == 128
+    assert training_config(config["detector"], "erfnet")["input_height"] == 80
 
 
 def test_k_image_above_the_candidates_fails_before_any_job_naming_the_key():

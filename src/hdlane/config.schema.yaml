@@ -460,6 +460,21 @@ properties:
             exclusiveMinimum: 0
             description: 'Peak learning rate of ganet_small runs (null = detector.lr).'
             default: null
+          input_width:
+            type:
+            - integer
+            - 'null'
+            minimum: 32
+            description: 'Input width of ganet_small runs (null = detector.input_width); a multiple of 32.'
+            default: null
+          input_height:
+            type:
+            - integer
+            - 'null'
+            minimum: 32
+            description: 'Input height of ganet_small runs (null = detector.input_height); a multiple of 32. Its heads
+              work at 1/8 of it: 96 px give 12 keypoint rows, the reference''s 320 give 40.'
+            default: null
           neck_channels:
             type: integer
             minimum: 4

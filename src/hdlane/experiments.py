@@ -84,9 +84,11 @@ def check_experiments(config: dict[str, Any]) -> None:
     keypoint_runs = sorted(name for name, exp in config["experiments"].items()
                            if "ganet_small" in experiment_detectors(config, exp))
     for key in ("input_height", "input_width"):
-        if keypoint_runs and det[key] % 32:
-            raise InputError(f"detector.{key}", f"{det[key]} is not a multiple of 32, which ganet_small needs "
-                                                f"(trained by experiments {', '.join(keypoint_runs)})")
+        own = det.get("ganet", {}).get(key)
+        value, where = (own, f"detector.ganet.{key}") if own is not None else (det[key], f"detector.{key}")
+        if keypoint_runs and value % 32:
+            raise InputError(where, f"{value} is not a multiple of 32, which ganet_small needs "
+                                    f"(trained by experiments {', '.join(keypoint_runs)})")
     for name, exp in config["experiments"].items():
         if exp["train"] == "synthetic" and image_k(config, exp) > n_cand:
             key = f"experiments.{name}.K_image" if exp["K_image"] else \

@@ -46,15 +46,20 @@ def training_config(detector: dict[str, Any], name: str | None = None) -> dict[s
     """The training config of a run of detector ``name`` (default ``detector.name``) from the
     config's ``detector`` section: without post-processing and run options, and with only its own
     model's block (an erfnet run's config — hence its checkpoint hash and its rule's params — does
-    not change with ``detector.ganet``). ganet_small takes its own ``width`` / ``lr`` when set."""
+    not change with ``detector.ganet``). ganet_small takes its own ``width`` / ``lr`` /
+    ``input_width`` / ``input_height`` when set (as the paper trains each detector at its own size)."""
     name = name or detector["name"]
     cfg = {k: v for k, v in detector.items() if k not in SLOT_POSTPROCESS_KEYS + NOT_TRAINING_KEYS + ("ganet",)}
     cfg["name"] = name
     if name in KEYPOINT_DETECTORS:
         own = detector["ganet"]
-        cfg["ganet"] = {k: v for k, v in own.items() if k not in KEYPOINT_POSTPROCESS_KEYS + ("width", "lr")}
-        cfg.update({k: own[k] for k in ("width", "lr") if own.get(k) is not None})
+        cfg["ganet"] = {k: v for k, v in own.items() if k not in KEYPOINT_POSTPROCESS_KEYS + OWN_OVERRIDES}
+        cfg.update({k: own[k] for k in OWN_OVERRIDES if own.get(k) is not None})
     return cfg
+
+
+# detector.ganet keys that replace the detector section's value for ganet_small runs when set.
+OWN_OVERRIDES = ("width", "lr", "input_width", "input_height")
 
 
 def postprocess_config(detector: dict[str, Any], name: str | None = None) -> dict[str, Any]:
