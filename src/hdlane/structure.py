@@ -189,6 +189,19 @@ def auto_kappa(scenes: SceneLanes, seed: int = 0, pairs: int = 20000, percentile
     return float(np.percentile(d[a != b], percentile))
 
 
+def _gemm(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a @ b through BLAS's matrix-matrix product whatever the shapes: numpy hands a product with
+    one row or one column to gemv, whose rounding differs from gemm's in the last bit on some CPUs
+    (measured: AMD EPYC with OpenBLAS), which would make a single greedy row differ from the same
+    row of a stored block. A lone row or column is doubled and the copy dropped."""
+    if a.shape[0] > 1 and b.shape[1] > 1:
+        return a @ b
+    rows, cols = a.shape[0], b.shape[1]
+    a2 = a if rows > 1 else np.concatenate([a, a])
+    b2 = b if cols > 1 else np.concatenate([b, b], 1)
+    return (a2 @ b2)[:rows, :cols]
+
+
 class SceneDistance:
     """Eq. 5 computed on demand: single rows, row ranges, the farthest pair and row sums, without
     ever holding the N x N table (a RowSource for :func:`hdlane.selection.select_diverse`).
@@ -260,7 +273,7 @@ class SceneDistance:
         if m == 0 or g == 0:
             out[...] = np.float32(abs(m - g) * self.kappa)
             return
-        d2 = (a @ cols).reshape(r, m, g, n)  # squared distance: scene i, lane of i, lane of j, scene j
+        d2 = _gemm(a, cols).reshape(r, m, g, n)  # squared distance: scene i, lane of i, lane of j, scene j
         if m <= g:  # each lane of i to its nearest lane of j, summed over i's lanes
             i_to_j = _sum_lanes(_clamped_sqrt(d2.min(axis=2)))
         if m >= g:  # each lane of j to its nearest lane of i, summed over j's lanes
