@@ -506,8 +506,10 @@ properties:
           assign_radius:
             type: number
             exclusiveMinimum: 0
-            description: A keypoint joins the start point its offset points at when it lands within this many cells.
-            default: 1.5
+            description: A keypoint joins the start point its offset points at when it lands within this many cells
+              (2.5 chosen on the validation splits of both targets, 2026-12-17 - the offsets of far keypoints are less
+              exact than 1.5 cells at a 12-row map - over 1.5 and 4.0, with min_points 3 and 4).
+            default: 2.5
           min_points:
             type: integer
             minimum: 2

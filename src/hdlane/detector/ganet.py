@@ -293,7 +293,7 @@ def ganet_loss(outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor
 # --- decoding -----------------------------------------------------------------------------------
 
 def decode_keypoints(heatmap: np.ndarray, start_offset: np.ndarray, sub_offset: np.ndarray,
-                     score_threshold: float = 0.4, start_radius: float = 1.5, assign_radius: float = 1.5,
+                     score_threshold: float = 0.4, start_radius: float = 1.5, assign_radius: float = 2.5,
                      min_points: int = 4) -> list[np.ndarray]:
     """Lanes of one image from its head outputs (heatmap probabilities (H8, W8), offsets (2, H8, W8)):
     each an (n, 2) array of (x, y) in feature index coordinates, bottom point first, ordered left

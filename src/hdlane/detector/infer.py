@@ -101,7 +101,7 @@ def probabilities_to_lanes(prob: np.ndarray, exist: np.ndarray, rows: Sequence[f
 def keypoints_to_lanes(heatmap: np.ndarray, start_offset: np.ndarray, sub_offset: np.ndarray,
                        rows: Sequence[float], input_size: tuple[int, int], native_w: int, native_h: int,
                        cut_top: float = 0.0, keypoint_threshold: float = 0.4, start_radius: float = 1.5,
-                       assign_radius: float = 1.5, min_points: int = 4
+                       assign_radius: float = 2.5, min_points: int = 4
                        ) -> list[tuple[int, list[tuple[float, float]]]]:
     """(lane number, [(x, y) native pixels]) of one image from a keypoint model's head outputs
     (heatmap probabilities (H8, W8) and offsets (2, H8, W8) of the image below the cut)."""
