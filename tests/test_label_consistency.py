@@ -102,6 +102,26 @@ def test_painted_lanes_off_their_label_lower_consistency_and_slot_recall(world):
     assert out["canvas"] == list(CANVAS)
 
 
+def test_the_sheet_shows_one_candidate_per_scene_with_both_lane_sets(world):
+    from hdlane.label_consistency import consistency_sheet
+
+    frames: list = []
+    consistency_scores(StrokeReader(), world / "val.parquet", world / "scenes.parquet", [world / "chunk0"],
+                       world / "frames.parquet", {}, candidates_per_scene=2, sheet=frames)
+    assert len(frames) == 2  # the first candidate of s1 and of s2
+    (img1, gt1, found1), (img2, gt2, found2) = frames
+    assert len(gt1) == len(found1) == 3
+    first = np.asarray(found1[0][1])
+    assert np.allclose(first[:, 0], np.interp(first[:, 1], gt1[0][::-1, 1], gt1[0][::-1, 0]), atol=2.0)
+    second = np.asarray(found2[0][1])  # s2 is read 100 px beside its label
+    assert np.abs(second[:, 0] - np.interp(second[:, 1], gt2[0][::-1, 1], gt2[0][::-1, 0])).min() > 90
+    sheet = consistency_sheet(frames, CANVAS, cols=2)
+    assert sheet.shape == (round(CANVAS[1] * 384 / CANVAS[0]) + 2, 2 * 386, 3)  # two tiles side by side
+    green = (sheet[..., 1] > 150) & (sheet[..., 0] < 120) & (sheet[..., 2] < 120)
+    magenta = (sheet[..., 0] > 150) & (sheet[..., 2] > 150) & (sheet[..., 1] < 120)
+    assert green.sum() > 100 and magenta.sum() > 100
+
+
 def test_the_first_candidates_by_index_are_read(world):
     # s2's third candidate is painted on its label: taking three per scene reads it too
     out = consistency_scores(StrokeReader(), world / "val.parquet", world / "scenes.parquet", [world / "chunk0"],

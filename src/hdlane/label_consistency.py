@@ -30,7 +30,7 @@ import pandas as pd
 from .datasets.culane import read_lines_file
 from .detector.data import crop_rows, prepare_image, read_val_lanes
 from .errors import InputError
-from .io import read_image, read_table, write_json
+from .io import read_image, read_table, write_json, write_png
 from .metrics.culane import counts_at, match_frame
 
 
@@ -50,9 +50,10 @@ def _slot_recall(results, slots: Sequence[Sequence[int] | None]) -> dict[str, fl
 
 def score_lanes(predictor, images_bgr: Sequence[np.ndarray], gts: Sequence[list[np.ndarray]],
                 slots: Sequence[Sequence[int] | None], canvas: tuple[int, int], cut_top: float,
-                post: dict[str, Any], batch: int = 16) -> dict[str, Any]:
+                post: dict[str, Any], batch: int = 16, keep: list | None = None) -> dict[str, Any]:
     """CULane counts and per-slot recall of ``predictor`` on full images (any resolution covering the
-    camera's field of view), their lanes mapped onto the ``canvas`` (width, height) of ``gts``."""
+    camera's field of view), their lanes mapped onto the ``canvas`` (width, height) of ``gts``.
+    ``keep`` (a list) receives every frame's predicted lanes, for drawing."""
     from .detector.infer import sample_rows
 
     w, h = canvas
@@ -65,6 +66,8 @@ def score_lanes(predictor, images_bgr: Sequence[np.ndarray], gts: Sequence[list[
                                           [cut_top] * len(chunk), post)
         for k, lanes in enumerate(found):
             results.append(match_frame(gts[start + k], [np.asarray(p) for _, p in lanes], w, h))
+            if keep is not None:
+                keep.append(lanes)
     c = counts_at(results, 0.5)
     return {"frames": c.frames, "f1": c.f1, "precision": c.precision, "recall": c.recall, "tp": c.tp,
             "fp": c.fp, "fn": c.fn, "slot_recall": _slot_recall(results, slots)}
@@ -73,23 +76,54 @@ def score_lanes(predictor, images_bgr: Sequence[np.ndarray], gts: Sequence[list[
 def label_consistency(model: str | Path, val_manifest: str | Path, scenes: str | Path,
                       chunk_dirs: Sequence[str | Path], frames: str | Path, out_json: str | Path,
                       post: dict[str, Any], candidates_per_scene: int, detector_run: str = "",
-                      threads: int = 1, device: str = "cpu") -> dict[str, Any]:
+                      threads: int = 1, device: str = "cpu", out_png: str | Path | None = None) -> dict[str, Any]:
     """Score the ``source_only`` detector ``model`` on the first ``candidates_per_scene`` painted
     candidates of every scene and on the held-out source photos of ``val_manifest``; write both
     and their F1 ratio to ``out_json``."""
     from .detector.infer import load_predictor
 
+    sheet: list = []
     out = consistency_scores(load_predictor(model, threads=threads, device=device), val_manifest, scenes, chunk_dirs,
-                             frames, post, candidates_per_scene)
+                             frames, post, candidates_per_scene, sheet=sheet if out_png is not None else None)
     out = {"detector_run": detector_run, **out}
+    if out_png is not None:
+        write_png(out_png, consistency_sheet(sheet, tuple(out["canvas"])))
     write_json(out_json, out)
     return out
 
 
+def consistency_sheet(frames: list, canvas: tuple[int, int], n: int = 12, cols: int = 3,
+                      tile_width: int = 384) -> np.ndarray:
+    """Painted candidates (one per scene, spread over the scenes) with the scene's map lanes in
+    green and the detector's lanes in magenta: where they part, the painted lanes are not where
+    their label says."""
+    picks = np.linspace(0, len(frames) - 1, min(n, len(frames))).astype(int) if frames else []
+    tiles = []
+    for i in picks:
+        image, gt, lanes = frames[i]
+        tile = cv2.resize(image, canvas, interpolation=cv2.INTER_LINEAR)
+        thick = max(2, canvas[0] // 300)
+        for lane in gt:
+            cv2.polylines(tile, [np.round(lane).astype(np.int32).reshape(-1, 1, 2)], False, (60, 200, 60), thick + 2,
+                          cv2.LINE_AA)
+        for _, pts in lanes:
+            cv2.polylines(tile, [np.round(np.asarray(pts)).astype(np.int32).reshape(-1, 1, 2)], False,
+                          (230, 40, 230), thick, cv2.LINE_AA)
+        h = round(canvas[1] * tile_width / canvas[0])
+        tiles.append(np.pad(cv2.resize(tile, (tile_width, h), interpolation=cv2.INTER_AREA), ((1, 1), (1, 1), (0, 0))))
+    if not tiles:
+        return np.zeros((8, 8, 3), np.uint8)
+    while len(tiles) % cols:
+        tiles.append(np.zeros_like(tiles[0]))
+    return np.concatenate([np.concatenate(tiles[r:r + cols], 1) for r in range(0, len(tiles), cols)], 0)
+
+
 def consistency_scores(predictor, val_manifest: str | Path, scenes: str | Path, chunk_dirs: Sequence[str | Path],
-                       frames: str | Path, post: dict[str, Any], candidates_per_scene: int) -> dict[str, Any]:
+                       frames: str | Path, post: dict[str, Any], candidates_per_scene: int,
+                       sheet: list | None = None) -> dict[str, Any]:
     """:func:`label_consistency` with a loaded predictor (anything with ``size`` and
-    ``lanes_of_inputs`` like :class:`hdlane.detector.infer.LanePredictor`); returns the figures."""
+    ``lanes_of_inputs`` like :class:`hdlane.detector.infer.LanePredictor`); returns the figures.
+    ``sheet`` (a list) receives (image, map lanes, predicted lanes) of each scene's first candidate."""
     from .surroundings import candidate_index
 
     if candidates_per_scene < 1:
@@ -117,8 +151,8 @@ def consistency_scores(predictor, val_manifest: str | Path, scenes: str | Path, 
     scene_table = read_table(scenes, {"frame_id": "scene"}).to_pandas()
     index = candidate_index(chunk_dirs).sort_values(["scene_id", "candidate"], kind="stable")
     frames_dir = Path(frames).parent
-    images, gts, slots = [], [], []
-    for fid in scene_table["frame_id"]:
+    images, gts, slots, scene_of = [], [], [], []
+    for n_scene, fid in enumerate(scene_table["frame_id"]):
         if fid not in frame_table.index:
             raise InputError(frames, f"scene {fid} is not a frame of this table")
         picks = index[index["scene_id"] == fid].head(candidates_per_scene)
@@ -129,7 +163,12 @@ def consistency_scores(predictor, val_manifest: str | Path, scenes: str | Path, 
             images.append(read_image(Path(e.root) / e.path, cv2.IMREAD_COLOR))
             gts.append(lanes)
             slots.append(list(frame_table.loc[fid, "slots"]))
-    painted = score_lanes(predictor, images, gts, slots, canvas, cut_top, post)
+            scene_of.append(n_scene)
+    found: list = []
+    painted = score_lanes(predictor, images, gts, slots, canvas, cut_top, post, keep=found)
+    if sheet is not None:
+        firsts = np.flatnonzero(np.r_[True, np.diff(scene_of) != 0])
+        sheet.extend((images[i], gts[i], found[i]) for i in firsts)
 
     ratio = painted["f1"] / source["f1"] if source["f1"] > 0 else None  # nothing read on real photos
     return {"canvas": list(canvas), "cut_top": cut_top, "first_network_row": crop_rows(canvas[1], cut_top),

@@ -165,6 +165,11 @@ rule label_consistency:
         frames="results/masks/{domain}/frames.parquet",
     output:
         stats="results/surroundings/{domain}/label_consistency.json",
+        sheet=report(
+            "results/report/{domain}_label_consistency.png",
+            caption="../report/label_consistency.rst",
+            category="Surroundings",
+        ),
     params:
         made_by=made_by,
         run=lambda wildcards: consistency_run(wildcards.domain),

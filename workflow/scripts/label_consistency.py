@@ -12,6 +12,6 @@ stats = label_consistency(snakemake.input.model, snakemake.input.val, snakemake.
                           list(snakemake.input.candidates), snakemake.input.frames, snakemake.output.stats,
                           snakemake.params.post, snakemake.params.candidates_per_scene,
                           detector_run=snakemake.params.run, threads=snakemake.threads,
-                          device=snakemake.params.device)
+                          device=snakemake.params.device, out_png=snakemake.output.sheet)
 print(f"F1 painted {stats['painted']['f1']:.3f}, source photos {stats['source_photos']['f1']:.3f}, "
       f"ratio {stats['f1_ratio']:.2f}")
