@@ -149,6 +149,7 @@ def test_synthesis_selection_and_training_sets_of_the_experiments(smoke_run):
     val = pd.read_parquet(res / "detector" / "source_only-source-s0" / "val.parquet")
     assert consistency["source_photos"]["frames"] == len(val)
     assert "## Painted surroundings" in (res / "report" / "tables.md").read_text()
+    assert (res / "report" / "source_label_consistency.png").stat().st_size > 2000
 
 
 def test_runs_validate_on_their_own_domain_with_equal_budgets_and_error_analysis(smoke_run):
@@ -203,7 +204,7 @@ def test_time_table_and_snakemake_report_of_the_smoke_run(smoke_run, tmp_path, s
     snakemake(smoke_run, "--report", str(report), *_smoke_args())
     names = zipfile.ZipFile(report).namelist()
     for item in ("time_table.md", "timeline.png", "tables.md", "fig4_selection_size.png",
-                 "source_selected_masks.png", "domain_gap.png"):
+                 "source_selected_masks.png", "domain_gap.png", "source_label_consistency.png"):
         assert any(n.endswith(item) for n in names), item
     sheets = sorted((smoke_run / "results/report/contact_sheets").glob("*.png"))  # a folder's files come one by one
     assert sheets and all(any(n.endswith("/" + sheet.name) for n in names) for sheet in sheets)
