@@ -607,3 +607,28 @@ def test_an_opendrive_source_runs_the_whole_chain(tmp_path, snakemake):
     assert (frames["n_lanes"] >= 3).mean() > 0.8  # 3 + 3 lanes: the ego lane's two lines and a neighbour
     metrics = json.loads((res / "metrics.json").read_text())
     assert "culane" in metrics["experiments"]["source_only"]
+
+
+def test_an_attribute_conditioned_generator_paints_through_the_workflow(tmp_path, snakemake):
+    """masks.attributes + generator.condition lanes_attributes: the maps are written beside the
+    masks, travel with the photo index and the scene table, and condition the generator that paints."""
+    import pandas as pd
+    import torch
+
+    overlay = tmp_path / "attributes.yaml"
+    overlay.write_text(yaml.safe_dump({"masks": {"attributes": True}, "generator": {"condition": "lanes_attributes"}}))
+    # one --configfile with both files: a second flag would replace the first list
+    snakemake(tmp_path, "--cores", "2", "results/surroundings/source/candidates/chunk0", "--configfile",
+              str(ROOT / "config" / "smoke.yaml"), str(overlay))
+    res = tmp_path / "results"
+    frames = pd.read_parquet(res / "masks" / "source" / "frames.parquet")
+    assert all((res / "masks" / "source" / p).is_file() for p in frames["attributes"])
+    photos = pd.read_parquet(res / "photos" / "source" / "photos.parquet")
+    assert all((res / "photos" / "source" / p).is_file() for p in photos["attributes"])
+    scenes = pd.read_parquet(res / "surroundings" / "source" / "scenes.parquet")
+    assert all((res / "surroundings" / "source" / p).is_file() for p in scenes["attributes"])
+    state = torch.load(res / "generator" / "source" / "model.pt", weights_only=True)
+    assert json.loads(state["kwargs"])["n_attributes"] > 0
+    index = pd.read_parquet(res / "surroundings" / "source" / "candidates" / "chunk0" / "index.parquet")
+    assert len(index) and all((res / "surroundings" / "source" / "candidates" / "chunk0" / p).is_file()
+                              for p in index["path"])
