@@ -147,3 +147,17 @@ def test_report_table_shows_consistency_and_diversity_per_generator():
     text = surroundings_markdown({"source": {"generator": "oasis", "ms_ssim_within_scene_mean": 0.42,
                                              "ms_ssim_between_source_photos_mean": 0.24}})
     assert "| source | oasis | - | - | - | 0.420 | 0.240 |" in text
+
+
+class BlindReader(StrokeReader):
+    """Reads no lanes anywhere (an untrained detector)."""
+
+    def lanes_of_inputs(self, inputs, rows, native_sizes, cuts, post):
+        return [[] for _ in inputs]
+
+
+def test_a_detector_that_reads_nothing_on_photos_gives_no_ratio_not_an_error(world, tmp_path):
+    out = consistency_scores(BlindReader(), world / "val.parquet", world / "scenes.parquet", [world / "chunk0"],
+                             world / "frames.parquet", {}, candidates_per_scene=2)
+    assert out["source_photos"]["tp"] == 0 and out["f1_ratio"] is None
+    assert out["painted"]["fn"] == 12

@@ -13,5 +13,5 @@ stats = label_consistency(snakemake.input.model, snakemake.input.val, snakemake.
                           snakemake.params.post, snakemake.params.candidates_per_scene,
                           detector_run=snakemake.params.run, threads=snakemake.threads,
                           device=snakemake.params.device, out_png=snakemake.output.sheet)
-print(f"F1 painted {stats['painted']['f1']:.3f}, source photos {stats['source_photos']['f1']:.3f}, "
-      f"ratio {stats['f1_ratio']:.2f}")
+print(f"F1 painted {stats['painted']['f1']}, source photos {stats['source_photos']['f1']}, "
+      f"ratio {stats['f1_ratio']}")  # the ratio is None when the detector reads nothing on the photos
