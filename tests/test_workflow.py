@@ -172,7 +172,8 @@ def test_runs_validate_on_their_own_domain_with_equal_budgets_and_error_analysis
             for rid, run in entry["runs"].items():
                 steps.add(run["steps"])
                 assert run["images_seen"] == run["steps"] * run["batch_size"] and run["train_seconds"] > 0
-                assert run["validated_on"] == (run["trained_on"] if name == "target_only" else "source")
+                # the row is "<experiment> - <detector>" for the second detector: ask the run
+                assert run["validated_on"] == (run["trained_on"] if run["experiment"] == "target_only" else "source")
                 assert run["precision"] in ("bf16", "fp32") and 1 <= run["selected_step"] <= run["steps"]
     assert steps == {4}  # the smoke budget, the same for every experiment
     comparisons = {(c["a"], c["b"], c["target"]) for c in metrics["comparisons"]}
