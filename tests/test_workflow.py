@@ -196,7 +196,11 @@ def test_time_table_and_snakemake_report_of_the_smoke_run(smoke_run, tmp_path, s
     # Every rule of the run that does work is timed from its benchmark file, the critical path
     # ends at the metrics, and no job lies outside the run's makespan.
     for rule in ("world", "masks_chunk", "train_generator", "train_detector", "evaluate", "metrics"):
-        assert rules[rule]["jobs"] >= 1 and rules[rule]["cpu_s"] > 0, rule
+        assert rules[rule]["jobs"] >= 1 and rules[rule]["wall_s"] > 0, rule
+    # CPU time only where jobs run for seconds: Snakemake samples a job's processes, and one that is
+    # over in 0.3 s (an evaluation on a quiet machine) may end before the first sample.
+    for rule in ("train_generator", "train_detector"):
+        assert rules[rule]["cpu_s"] > 0, rule
     assert summary["critical_path"][-1]["rule"] == "metrics"
     assert summary["critical_path"][0]["rule"] == "world"
     assert 0 < summary["critical_path_s"] <= summary["makespan_s"] + 1
