@@ -441,8 +441,9 @@ def test_scene_tables_carry_the_attribute_maps_of_their_photos(source_pairs_with
     # the photo index takes the maps from the masks' frames table when it has them
     frames = pd.DataFrame({"frame_id": ["src000000"], "mask": ["m0.png"], "attributes": ["a_m0.png"]})
     write_table(base / "frames.parquet", pa.Table.from_pandas(frames))
-    index = _with_attributes(pd.DataFrame({"frame_id": ["src000000"]}), base / "frames.parquet", tmp_path)
+    masks = frames.set_index("frame_id")
+    index = _with_attributes(pd.DataFrame({"frame_id": ["src000000"]}), masks, base / "frames.parquet", tmp_path)
     assert (tmp_path / index["attributes"][0]).resolve() == (base / "a_m0.png").resolve()
-    write_table(base / "frames.parquet", pa.Table.from_pandas(frames.drop(columns=["attributes"])))
-    assert "attributes" not in _with_attributes(pd.DataFrame({"frame_id": ["src000000"]}), base / "frames.parquet",
+    assert "attributes" not in _with_attributes(pd.DataFrame({"frame_id": ["src000000"]}),
+                                                masks.drop(columns=["attributes"]), base / "frames.parquet",
                                                 tmp_path).columns

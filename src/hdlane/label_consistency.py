@@ -98,19 +98,17 @@ def consistency_sheet(frames: list, canvas: tuple[int, int], n: int = 12, cols: 
     green and the detector's lanes in magenta: where they part, the painted lanes are not where
     their label says."""
     picks = np.linspace(0, len(frames) - 1, min(n, len(frames))).astype(int) if frames else []
+    scale = tile_width / canvas[0]  # lanes are in canvas pixels; the tile is drawn at its own size
+    size = (tile_width, round(canvas[1] * scale))
     tiles = []
     for i in picks:
         image, gt, lanes = frames[i]
-        tile = cv2.resize(image, canvas, interpolation=cv2.INTER_LINEAR)
-        thick = max(2, canvas[0] // 300)
-        for lane in gt:
-            cv2.polylines(tile, [np.round(lane).astype(np.int32).reshape(-1, 1, 2)], False, (60, 200, 60), thick + 2,
-                          cv2.LINE_AA)
-        for _, pts in lanes:
-            cv2.polylines(tile, [np.round(np.asarray(pts)).astype(np.int32).reshape(-1, 1, 2)], False,
-                          (230, 40, 230), thick, cv2.LINE_AA)
-        h = round(canvas[1] * tile_width / canvas[0])
-        tiles.append(np.pad(cv2.resize(tile, (tile_width, h), interpolation=cv2.INTER_AREA), ((1, 1), (1, 1), (0, 0))))
+        tile = cv2.resize(image, size, interpolation=cv2.INTER_LINEAR)
+        for colour, thick, polylines in (((60, 200, 60), 3, gt), ((230, 40, 230), 1, [p for _, p in lanes])):
+            for pts in polylines:
+                xy = np.round(np.asarray(pts, float) * scale).astype(np.int32).reshape(-1, 1, 2)
+                cv2.polylines(tile, [xy], False, colour, thick, cv2.LINE_AA)
+        tiles.append(np.pad(tile, ((1, 1), (1, 1), (0, 0))))
     if not tiles:
         return np.zeros((8, 8, 3), np.uint8)
     while len(tiles) % cols:

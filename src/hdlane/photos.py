@@ -329,15 +329,13 @@ def assemble_tusimple(plan_path: str | Path, chunk_dirs: list[str | Path], out_r
     return {k: len(v) for k, v in frames.items()}
 
 
-def _with_attributes(index: pd.DataFrame, frames_path: str | Path, base: Path) -> pd.DataFrame:
+def _with_attributes(index: pd.DataFrame, masks: pd.DataFrame, frames_path: str | Path, base: Path) -> pd.DataFrame:
     """The index with each frame's marking-attribute map path (relative to ``base``) when the masks
-    stage wrote them (``masks.attributes``); unchanged otherwise."""
-    import pyarrow.parquet as pq
-
-    if "attributes" not in pq.read_schema(frames_path).names:
+    stage wrote them (``masks.attributes``: the frames table ``masks``, read from ``frames_path``,
+    has the column); unchanged otherwise."""
+    if "attributes" not in masks.columns:
         return index
-    maps = read_table(frames_path, {"attributes": "attribute map path"}).to_pandas().set_index("frame_id")
-    return index.assign(attributes=[os.path.relpath((Path(frames_path).parent / maps.loc[f, "attributes"]).resolve(),
+    return index.assign(attributes=[os.path.relpath((Path(frames_path).parent / masks.loc[f, "attributes"]).resolve(),
                                                     base) for f in index["frame_id"]])
 
 
@@ -359,7 +357,7 @@ def assemble_source(plan_path: str | Path, chunk_dirs: list[str | Path], frames_
         p = _chunk_file([Path(c) for c in chunk_dirs], fid, ".png")
         photo.append(os.path.relpath(p.resolve(), base))
         mask.append(_mask_of(masks, frames_path, fid, base))
-    index = _with_attributes(plan.drop(columns=["gt"]).assign(photo=photo, mask=mask), frames_path, base)
+    index = _with_attributes(plan.drop(columns=["gt"]).assign(photo=photo, mask=mask), masks, frames_path, base)
     write_table(out_index, pa.Table.from_pandas(index, preserve_index=False))
     return len(index)
 
@@ -422,7 +420,8 @@ def index_own_photos(photos: dict[str, Any], plan_path: str | Path, frames_path:
         photo.append(os.path.relpath(path.resolve(), base))
         mask.append(_mask_of(masks, frames_path, fid, base))
     style = [c for c in plan.columns if c.startswith("style_")]
-    index = _with_attributes(plan.drop(columns=["gt", *style]).assign(photo=photo, mask=mask), frames_path, base)
+    index = _with_attributes(plan.drop(columns=["gt", *style]).assign(photo=photo, mask=mask), masks, frames_path,
+                             base)
     write_table(out_index, pa.Table.from_pandas(index, preserve_index=False), {"hdlane:photos": kind})
     return len(index)
 

@@ -19,13 +19,18 @@ LABEL_TILE_BACKGROUND = (40, 40, 40)
 def load_label(path: str | Path, width: int, height: int) -> np.ndarray:
     """A lane mask (0 background, 1..n slots) resized to ``width`` x ``height``."""
     label = SLOTS.check_label(read_image(path, cv2.IMREAD_UNCHANGED), path)
-    # Area-resize the one-hot planes and take the argmax, so thin lanes survive downscaling.
-    if label.shape != (height, width):
-        planes = np.stack([(label == c).astype(np.float32) for c in range(SLOTS.n_classes)], -1)
-        planes = cv2.resize(planes, (width, height), interpolation=cv2.INTER_AREA)
-        planes[..., 1:] *= 4.0  # a lane covering a quarter of a pixel still claims it
-        label = planes.argmax(-1).astype(np.uint8)
-    return label
+    return _resize_classes(label, SLOTS.n_classes, width, height)
+
+
+def _resize_classes(classes: np.ndarray, n_classes: int, width: int, height: int) -> np.ndarray:
+    """A class map (0 = background) at ``width`` x ``height``: the one-hot planes area-resized and
+    argmaxed, so thin lines survive downscaling."""
+    if classes.shape == (height, width):
+        return classes
+    planes = np.stack([(classes == c).astype(np.float32) for c in range(n_classes)], -1)
+    planes = cv2.resize(planes, (width, height), interpolation=cv2.INTER_AREA)
+    planes[..., 1:] *= 4.0  # a line covering a quarter of a pixel still claims it
+    return planes.argmax(-1).astype(np.uint8)
 
 
 def load_attributes(path: str | Path, width: int, height: int) -> np.ndarray:
@@ -37,12 +42,7 @@ def load_attributes(path: str | Path, width: int, height: int) -> np.ndarray:
     attributes = read_image(path, cv2.IMREAD_UNCHANGED)
     if attributes.ndim != 2 or attributes.max(initial=0) >= N_ATTRIBUTES:
         raise InputError(path, f"not an attribute map (one channel of classes 0..{N_ATTRIBUTES - 1})")
-    if attributes.shape != (height, width):
-        planes = np.stack([(attributes == c).astype(np.float32) for c in range(N_ATTRIBUTES)], -1)
-        planes = cv2.resize(planes, (width, height), interpolation=cv2.INTER_AREA)
-        planes[..., 1:] *= 4.0
-        attributes = planes.argmax(-1).astype(np.uint8)
-    return attributes
+    return _resize_classes(attributes, N_ATTRIBUTES, width, height)
 
 
 def condition_planes(labels):
