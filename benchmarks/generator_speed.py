@@ -1,11 +1,11 @@
 """Surroundings-generator training and synthesis throughput on this machine's CPU.
 
-    python benchmarks/generator_speed.py [--threads 2] [--steps 4]
+    python benchmarks/generator_speed.py [--threads 2] [--steps 4] [--only 'CPU default']
 
-Times full OASIS training iterations — the trainer's own batch drawing (random pairs, flips with
+Times full OASIS training iterations, in fp32 and under bf16 autocast (``generator.precision``), — the trainer's own batch drawing (random pairs, flips with
 mirrored slots) and update step (G step, D step on real + fake, LabelMix, EMA update; batch 4) —
 and EMA-generator synthesis (batch 8, no grad) at the default CPU configuration (192 x 64,
-channels 8, 4 blocks) and at the paper's (768 x 256, channels 64, 6 blocks, z 64, SPADE hidden 128,
+channels 8, 4 blocks, no spectral norm) and at the paper's (768 x 256, channels 64, 6 blocks, z 64, SPADE hidden 128,
 D 128/128/256/256/512/512), on random labels (throughput does not depend on the pixels); then the
 same for pix2pixHD (its LSGAN + feature-matching step, two PatchGANs) at the CPU default and at the
 reference global generator's widths (ngf 64, 4 downsamplings, 9 residual blocks, D 64/128/256/512)
@@ -25,10 +25,11 @@ from hdlane.generator import build_generator
 from hdlane.generator.inputs import one_hot
 from hdlane.generator.train import gan_step, training_batch
 from hdlane.labels import SLOTS
+from hdlane.registry import cpu_has_native_bf16
 
 CONFIGS = (
     ("oasis", "CPU default", dict(width=192, height=64, channels=8, n_blocks=4, z_dim=16, spade_hidden=16,
-                                  d_channels=[16, 32, 32, 64])),
+                                  d_channels=[16, 32, 32, 64], spectral_norm=[])),
     ("oasis", "paper", dict(width=768, height=256, channels=64, n_blocks=6, z_dim=64, spade_hidden=128,
                             d_channels=[128, 128, 256, 256, 512, 512])),
     ("pix2pixhd", "CPU default", dict(width=192, height=64, channels=8, n_blocks=4, n_downsample=3, z_dim=16,
@@ -38,47 +39,65 @@ CONFIGS = (
 )
 
 
+def train_rate(model: str, kw: dict, precision: str, steps: int, batch: int) -> float:
+    """Training iterations/s of fresh networks (the first iteration, warm-up, is not timed)."""
+    g, d = build_generator(model, n_classes=SLOTS.n_classes, **kw)
+    ema = copy.deepcopy(g).eval()
+    opt_g = torch.optim.Adam(g.parameters(), lr=1e-4, betas=(0.0, 0.999))
+    opt_d = torch.optim.Adam(d.parameters(), lr=4e-4, betas=(0.0, 0.999))
+    h, w = kw["height"], kw["width"]
+    rng = np.random.default_rng(0)
+    pairs = 2 * batch  # a small pool the batches are drawn from, as in training
+    images = rng.integers(0, 256, (pairs, h, w, 3), dtype=np.uint8)
+    labels = rng.integers(0, SLOTS.n_classes, (pairs, h, w), dtype=np.uint8)
+    for i in range(steps + 1):
+        if i == 1:
+            start = time.perf_counter()
+        real, lab, z, gen = training_batch(images, labels, i, 0, batch, g.noise_shape(), "cpu")
+        gan_step(g, d, ema, opt_g, opt_d, real, lab, z, gen, i, lambda_labelmix=5.0, ema_decay=0.999,
+                 precision=precision)
+    return steps / (time.perf_counter() - start)
+
+
+def synthesis_rate(model: str, kw: dict, steps: int) -> tuple[float, float, float]:
+    """(EMA-generator images/s at batch 8 without grad, G and D parameters in millions)."""
+    g, d = build_generator(model, n_classes=SLOTS.n_classes, **kw)
+    g.eval()
+    z = torch.randn(8, *g.noise_shape())
+    labels = np.random.default_rng(0).integers(0, SLOTS.n_classes, (1, kw["height"], kw["width"]), dtype=np.uint8)
+    batch = one_hot(torch.from_numpy(labels)).expand(8, -1, -1, -1)
+    with torch.no_grad():
+        g(batch, z)
+        start = time.perf_counter()
+        for _ in range(steps):
+            g(batch, z)
+    synth = 8 * steps / (time.perf_counter() - start)
+    return synth, sum(p.numel() for p in g.parameters()) / 1e6, sum(p.numel() for p in d.parameters()) / 1e6
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--steps", type=int, default=4)
     parser.add_argument("--batch", type=int, default=4)
+    parser.add_argument("--only", choices=sorted({name for _, name, _ in CONFIGS}), action="append",
+                        help="configurations to time (default: all; the paper-size rows take many minutes on a CPU)")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
-    print(f"torch {torch.__version__}, {args.threads} threads, training batch {args.batch}, synthesis batch 8\n")
-    print("| generator | configuration | G / D parameters | train iterations/s | synthesis images/s |")
-    print("|---|---|---|---|---|")
+    print(f"torch {torch.__version__}, {args.threads} threads, training batch {args.batch}, synthesis batch 8; "
+          f"native bf16 on this CPU: {cpu_has_native_bf16()} (without it oneDNN emulates bf16)\n")
+    print("| generator | configuration | G / D parameters | train iterations/s fp32 | train iterations/s bf16 "
+          "autocast | synthesis images/s (fp32) |")
+    print("|---|---|---|---|---|---|")
     for model, name, kw in CONFIGS:
-        g, d = build_generator(model, n_classes=SLOTS.n_classes, **kw)
-        ema = copy.deepcopy(g).eval()
-        opt_g = torch.optim.Adam(g.parameters(), lr=1e-4, betas=(0.0, 0.999))
-        opt_d = torch.optim.Adam(d.parameters(), lr=4e-4, betas=(0.0, 0.999))
-        h, w = kw["height"], kw["width"]
-        rng = np.random.default_rng(0)
-        pairs = 2 * args.batch  # a small pool the batches are drawn from, as in training
-        images = rng.integers(0, 256, (pairs, h, w, 3), dtype=np.uint8)
-        labels = rng.integers(0, SLOTS.n_classes, (pairs, h, w), dtype=np.uint8)
+        if args.only and name not in args.only:
+            continue
         steps = args.steps if name == "CPU default" else 1
-        for i in range(steps + 1):
-            if i == 1:
-                start = time.perf_counter()
-            real, lab, z, gen = training_batch(images, labels, i, 0, args.batch, g.noise_shape(), "cpu")
-            gan_step(g, d, ema, opt_g, opt_d, real, lab, z, gen, i, lambda_labelmix=5.0, ema_decay=0.999)
-        train = steps / (time.perf_counter() - start)
-        g.eval()
-        z = torch.randn(8, *g.noise_shape())
-        batch = one_hot(torch.from_numpy(labels[:1])).expand(8, -1, -1, -1)
-        with torch.no_grad():
-            g(batch, z)
-            start = time.perf_counter()
-            for _ in range(steps):
-                g(batch, z)
-        synth = 8 * steps / (time.perf_counter() - start)
-        ng = sum(p.numel() for p in g.parameters()) / 1e6
-        nd = sum(p.numel() for p in d.parameters()) / 1e6
-        print(f"| {model} | {name}: {w} x {h}, ch {kw['channels']}, {kw['n_blocks']} blocks | {ng:.2f}M / {nd:.2f}M | "
-              f"{train:.2f} | {synth:.1f} |", flush=True)
+        rates = [train_rate(model, kw, precision, steps, args.batch) for precision in ("fp32", "bf16")]
+        synth, ng, nd = synthesis_rate(model, kw, steps)
+        print(f"| {model} | {name}: {kw['width']} x {kw['height']}, ch {kw['channels']}, {kw['n_blocks']} blocks | "
+              f"{ng:.2f}M / {nd:.2f}M | {rates[0]:.2f} | {rates[1]:.2f} | {synth:.1f} |", flush=True)
 
 
 if __name__ == "__main__":

@@ -177,6 +177,7 @@ generator:              # OASIS-style SIS from lane labels only; the paper: 768 
   z_dim: 16
   spade_hidden: 16
   d_channels: [16, 32, 32, 64]
+  spectral_norm: []     # OASIS normalizes both; at these widths the normalized segmenter cannot segment the photos in 600 iterations
   lr_g: 0.0004
   lr_d_factor: 4.0
   batch_size: 4

@@ -145,6 +145,25 @@ def test_training_steps_update_both_networks_and_lower_the_loss():
     assert one_hot(labels).shape == (2, 5, 32, 64)
 
 
+def _has_spectral_norm(net):
+    return any(hasattr(m, "parametrizations") for m in net.modules() if isinstance(m, torch.nn.Conv2d))
+
+
+@pytest.mark.parametrize("networks", [["generator", "discriminator"], ["generator"], []])
+def test_spectral_norm_is_on_the_networks_named_and_a_model_without_it_loads_and_paints(networks, source_pairs,
+                                                                                        tmp_path):
+    g, d = build_generator("oasis", n_classes=5, width=64, height=32, channels=2, n_blocks=3, z_dim=4,
+                           spade_hidden=8, d_channels=[8, 8, 16], spectral_norm=networks)
+    assert _has_spectral_norm(g) == ("generator" in networks)
+    assert _has_spectral_norm(d) == ("discriminator" in networks)
+    # The choice is recorded in the model file, so its state dict (weight vs. parametrized weight) loads.
+    train_generator(source_pairs, {**TINY, "spectral_norm": networks}, 0, tmp_path / "g.pt", tmp_path / "ck")
+    loaded, cfg = load_generator(tmp_path / "g.pt")
+    assert _has_spectral_norm(loaded) == ("generator" in networks) and cfg["spectral_norm"] == networks
+    images = synthesize_images(loaded, load_label(source_pairs.parent / "m0.png", 64, 32), [1, 2])
+    assert images.shape == (2, 32, 64, 3) and not np.array_equal(images[0], images[1])
+
+
 def test_train_resume_restores_optimizer_state(source_pairs, tmp_path):
     ck = tmp_path / "ck"
     out = train_generator(source_pairs, TINY, 0, tmp_path / "a.pt", ck, stop_after_iterations=2)
@@ -303,6 +322,37 @@ def test_pix2pixhd_update_steps_lower_its_discriminator_loss_on_a_fixed_batch():
     assert d_loss() < first
     assert any(not torch.equal(a, b) for a, b in zip(g0, g.parameters()))
     assert any(not torch.equal(a, b) for a, b in zip(e0, ema.parameters()))
+
+
+@pytest.mark.parametrize("name", ["oasis", "pix2pixhd"])
+def test_a_bf16_step_runs_the_networks_in_bf16_and_keeps_weights_and_losses_fp32(name, monkeypatch):
+    """generator.precision bf16: the convolutions run in bf16 (autocast), the update still lands on
+    fp32 weights and the losses are finite fp32 numbers; fp32 runs no bf16 convolution."""
+    kw = dict(n_classes=5, width=64, height=32, channels=2, n_blocks=2, z_dim=4, spade_hidden=4, d_channels=[8, 8],
+              n_downsample=2, n_discriminators=1)
+    labels = torch.from_numpy(np.stack([_label(32, 64), _label(32, 64, 2)])).long()
+    real = torch.where(labels[:, None] > 0, 0.9, -0.3).float().expand(-1, 3, -1, -1).contiguous()
+    seen = []
+    conv = torch.nn.Conv2d._conv_forward
+    monkeypatch.setattr(torch.nn.Conv2d, "_conv_forward",
+                        lambda self, x, w, b: seen.append(torch.get_autocast_dtype("cpu")
+                                                          if torch.is_autocast_enabled("cpu") else x.dtype)
+                        or conv(self, x, w, b))
+    for precision in ("fp32", "bf16"):
+        torch.manual_seed(0)
+        g, d = build_generator(name, **kw)
+        ema = build_generator(name, **kw)[0]
+        opt_g, opt_d = torch.optim.Adam(g.parameters(), 1e-3), torch.optim.Adam(d.parameters(), 1e-3)
+        before = [p.detach().clone() for p in g.parameters()]
+        seen.clear()
+        gen = torch.Generator().manual_seed(0)
+        z = torch.randn(2, *g.noise_shape(), generator=gen)
+        losses = gan_step(g, d, ema, opt_g, opt_d, real, labels, z, gen, 0, lambda_labelmix=5.0, ema_decay=0.999,
+                          precision=precision)
+        assert all(np.isfinite(list(losses.values())))
+        assert all(p.dtype == torch.float32 for p in [*g.parameters(), *d.parameters()])
+        assert any(not torch.equal(a, b) for a, b in zip(before, g.parameters()))
+        assert (torch.bfloat16 in seen) == (precision == "bf16") and seen
 
 
 def test_pix2pixhd_trains_resumes_to_the_same_weights_and_synthesizes_by_seed(source_pairs, tmp_path):

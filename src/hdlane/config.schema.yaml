@@ -569,6 +569,28 @@ properties:
         default: 3
         minimum: 1
         maximum: 6
+      adam_beta1:
+        type: number
+        description: Adam's first-moment decay for both networks (OASIS 0, pix2pixHD 0.5); the second is 0.999.
+        default: 0.0
+        minimum: 0
+        exclusiveMaximum: 1
+      precision:
+        type: string
+        enum: [auto, bf16, fp32]
+        description: 'Training arithmetic - bf16 runs G and D under bf16 autocast (weights, batch-norm statistics and
+          losses stay fp32); auto = bf16 where the device computes it natively, else fp32. Default fp32: what bf16 does
+          to GAN training was not measured on a machine with native bf16 (benchmarks/generator_speed.py times both).
+          Recorded in train.json.'
+        default: fp32
+      spectral_norm:
+        type: array
+        description: oasis only - the networks whose convolutions are spectrally normalized (OASIS - both). At CPU
+          widths a spectrally normalized U-Net discriminator barely learns to segment the source photos in the
+          iterations a CPU run affords, so its generator gets no lane signal; see README "Generators".
+        items: {type: string, enum: [generator, discriminator]}
+        uniqueItems: true
+        default: [generator, discriminator]
       n_discriminators:
         type: integer
         description: pix2pixhd only - PatchGAN discriminators at full, 1/2, 1/4 ... resolution (reference 2).

@@ -20,8 +20,9 @@ from .registry import register
 CHANNEL_MULTIPLIERS = (16, 16, 16, 8, 4, 2, 1)
 
 
-def _sn_conv(cin: int, cout: int, k: int = 3, bias: bool = True) -> nn.Module:
-    return spectral_norm(nn.Conv2d(cin, cout, k, padding=k // 2, bias=bias))
+def _sn_conv(cin: int, cout: int, k: int = 3, bias: bool = True, sn: bool = True) -> nn.Module:
+    conv = nn.Conv2d(cin, cout, k, padding=k // 2, bias=bias)
+    return spectral_norm(conv) if sn else conv
 
 
 class SPADE(nn.Module):
@@ -41,17 +42,17 @@ class SPADE(nn.Module):
 
 
 class SPADEResBlock(nn.Module):
-    def __init__(self, fin: int, fout: int, cond_channels: int, hidden: int):
+    def __init__(self, fin: int, fout: int, cond_channels: int, hidden: int, sn: bool = True):
         super().__init__()
         middle = min(fin, fout)
         self.learned_shortcut = fin != fout
         self.norm_0 = SPADE(fin, cond_channels, hidden)
-        self.conv_0 = _sn_conv(fin, middle)
+        self.conv_0 = _sn_conv(fin, middle, sn=sn)
         self.norm_1 = SPADE(middle, cond_channels, hidden)
-        self.conv_1 = _sn_conv(middle, fout)
+        self.conv_1 = _sn_conv(middle, fout, sn=sn)
         if self.learned_shortcut:
             self.norm_s = SPADE(fin, cond_channels, hidden)
-            self.conv_s = _sn_conv(fin, fout, k=1, bias=False)
+            self.conv_s = _sn_conv(fin, fout, k=1, bias=False, sn=sn)
 
     def forward(self, x, cond):
         shortcut = self.conv_s(self.norm_s(x, cond)) if self.learned_shortcut else x
@@ -62,7 +63,8 @@ class SPADEResBlock(nn.Module):
 
 class OASISGenerator(nn.Module):
     def __init__(self, n_classes: int, width: int, height: int, channels: int = 8, n_blocks: int = 5,
-                 z_dim: int = 32, spade_hidden: int = 32, spatial_noise: bool = False, n_attributes: int = 0):
+                 z_dim: int = 32, spade_hidden: int = 32, spatial_noise: bool = False, n_attributes: int = 0,
+                 sn: bool = True):
         super().__init__()
         if not 2 <= n_blocks <= len(CHANNEL_MULTIPLIERS) - 1:
             raise ValueError(f"n_blocks must be in 2..{len(CHANNEL_MULTIPLIERS) - 1}")
@@ -75,7 +77,7 @@ class OASISGenerator(nn.Module):
         self.n_attributes = n_attributes  # marking-attribute planes after the slot planes (0 = lanes only)
         cond = n_classes + n_attributes + z_dim
         self.fc = nn.Conv2d(cond, widths[0], 3, padding=1)
-        self.body = nn.ModuleList(SPADEResBlock(widths[i], widths[i + 1], cond, spade_hidden)
+        self.body = nn.ModuleList(SPADEResBlock(widths[i], widths[i + 1], cond, spade_hidden, sn)
                                   for i in range(n_blocks))
         self.conv_img = nn.Conv2d(widths[-1], 3, 3, padding=1)
 
@@ -103,12 +105,12 @@ class OASISGenerator(nn.Module):
 class DResBlock(nn.Module):
     """Discriminator residual block: optional 2x nearest upsample before, 2x average pool after."""
 
-    def __init__(self, fin: int, fout: int, mode: str, first: bool = False):
+    def __init__(self, fin: int, fout: int, mode: str, first: bool = False, sn: bool = True):
         super().__init__()
         self.mode, self.first = mode, first
-        self.conv1 = _sn_conv(fin, fout)
-        self.conv2 = _sn_conv(fout, fout)
-        self.conv_s = _sn_conv(fin, fout, k=1) if fin != fout else None
+        self.conv1 = _sn_conv(fin, fout, sn=sn)
+        self.conv2 = _sn_conv(fout, fout, sn=sn)
+        self.conv_s = _sn_conv(fin, fout, k=1, sn=sn) if fin != fout else None
 
     def _resample(self, x, before: bool):
         if self.mode == "up" and before:
@@ -130,15 +132,15 @@ class OASISDiscriminator(nn.Module):
     """U-Net segmenter: encoder blocks halve the resolution, decoder blocks double it and take the
     encoder features of the same size; a 1x1 conv gives n_classes + 1 logits per pixel."""
 
-    def __init__(self, n_classes: int, channels: tuple[int, ...] = (32, 32, 64, 64, 128)):
+    def __init__(self, n_classes: int, channels: tuple[int, ...] = (32, 32, 64, 64, 128), sn: bool = True):
         super().__init__()
         enc = [3, *channels]
-        self.encoder = nn.ModuleList(DResBlock(enc[i], enc[i + 1], "down", first=i == 0)
+        self.encoder = nn.ModuleList(DResBlock(enc[i], enc[i + 1], "down", first=i == 0, sn=sn)
                                      for i in range(len(channels)))
         dec_out = list(reversed(channels[:-1])) + [channels[0]]
         decoder, fin = [], channels[-1]
         for i, fout in enumerate(dec_out):
-            decoder.append(DResBlock(fin, fout, "up"))
+            decoder.append(DResBlock(fin, fout, "up", sn=sn))
             skip = channels[-2 - i] if i < len(channels) - 1 else 0
             fin = fout + skip
         self.decoder = nn.ModuleList(decoder)
@@ -171,9 +173,11 @@ def init_weights(module: nn.Module, gain: float = 0.02) -> None:
 @register("oasis")
 def build_oasis(n_classes: int, width: int, height: int, channels: int = 8, n_blocks: int = 5, z_dim: int = 32,
                 spade_hidden: int = 32, spatial_noise: bool = False,
-                d_channels: tuple[int, ...] = (32, 32, 64, 64, 128), n_attributes: int = 0, **_: object):
-    g = OASISGenerator(n_classes, width, height, channels, n_blocks, z_dim, spade_hidden, spatial_noise, n_attributes)
-    d = OASISDiscriminator(n_classes, tuple(d_channels))
+                d_channels: tuple[int, ...] = (32, 32, 64, 64, 128), n_attributes: int = 0,
+                spectral_norm: tuple[str, ...] = ("generator", "discriminator"), **_: object):
+    g = OASISGenerator(n_classes, width, height, channels, n_blocks, z_dim, spade_hidden, spatial_noise, n_attributes,
+                       sn="generator" in spectral_norm)
+    d = OASISDiscriminator(n_classes, tuple(d_channels), sn="discriminator" in spectral_norm)
     init_weights(g)
     init_weights(d)
     return g, d

@@ -1,7 +1,7 @@
 """Training the surroundings generator on source photos + their lane masks (the model's own recipe:
 OASIS's segmenter losses with LabelMix, or pix2pixHD's LSGAN + feature matching).
 
-One G step then one D step per iteration; Adam(0, 0.999) with lr_D = 4 lr_G (from config); an EMA
+One G step then one D step per iteration; Adam(``adam_beta1``, 0.999) with lr_D = 4 lr_G (from config); an EMA
 copy of G whose batch-norm statistics are recomputed before it samples or is saved. Seeded;
 progress printed; ``latest.pt`` (G, D, EMA, both optimizers, iteration, config text) every
 ``checkpoint_every`` iterations plus a kept ``iter_<n>.pt`` snapshot; a sample grid of fixed
@@ -27,7 +27,7 @@ from ..errors import InputError
 from ..io import atomic_dir, read_image, read_table, write_json, write_png
 from ..labels import SLOTS
 from ..model_files import save_model_file
-from ..registry import pick_device
+from ..registry import pick_device, resolve_precision
 from ..resumable import ResumableRun, history_of, load_states
 from . import build_generator, generator_kwargs
 from .inputs import (condition_planes, label_tile, load_attributes, load_label, noise_for_seed, slot_labels,
@@ -158,14 +158,19 @@ def training_batch(images: np.ndarray, labels: np.ndarray, iteration: int, seed:
 
 
 def gan_step(g, d, ema, opt_g, opt_d, real, labels, z, gen, iteration: int, lambda_labelmix: float,
-             ema_decay: float, lambda_feat: float = 10.0) -> dict[str, float]:
+             ema_decay: float, lambda_feat: float = 10.0, precision: str = "fp32") -> dict[str, float]:
     """One iteration of the model's own recipe (OASIS: a G step, a D step with real pixels -> their
     class, fake -> class 0, plus LabelMix; pix2pixHD: :func:`pix2pixhd_losses`), and the EMA update.
-    The one update step the trainer, the benchmark and the tests run. Returns the losses."""
+    The one update step the trainer, the benchmark and the tests run. ``precision`` 'bf16' runs the
+    networks under bf16 autocast (weights, batch-norm statistics and losses stay fp32). Returns the
+    losses."""
+    from ..registry import autocast
+
+    cast = autocast(real.device, precision)
     if getattr(g, "family", "oasis") == "pix2pixhd":
-        losses = pix2pixhd_update(g, d, opt_g, opt_d, real, condition_planes(labels), z, lambda_feat)
+        losses = pix2pixhd_update(g, d, opt_g, opt_d, real, condition_planes(labels), z, lambda_feat, cast)
     else:
-        losses = oasis_update(g, d, opt_g, opt_d, real, labels, z, gen, lambda_labelmix)
+        losses = oasis_update(g, d, opt_g, opt_d, real, labels, z, gen, lambda_labelmix, cast)
     update_ema(ema, g, iteration, ema_decay)
     return losses
 
@@ -201,17 +206,23 @@ def feature_matching(fake_maps, real_maps):
     return total / len(fake_maps)
 
 
-def pix2pixhd_update(g, d, opt_g, opt_d, real, onehot, z, lambda_feat: float) -> dict[str, float]:
+def pix2pixhd_update(g, d, opt_g, opt_d, real, onehot, z, lambda_feat: float, cast=None) -> dict[str, float]:
     """A G step (LSGAN towards "real" + lambda_feat x feature matching; no VGG term) then a D step
-    (LSGAN: real pairs -> 1, fake pairs -> 0, halved as in the reference)."""
+    (LSGAN: real pairs -> 1, fake pairs -> 0, halved as in the reference). The networks run inside
+    ``cast`` (an autocast context, or none); the losses are taken in fp32."""
+    import contextlib
+
     import torch
 
+    cast = cast or contextlib.nullcontext()
     g.train()
     opt_g.zero_grad(set_to_none=True)
-    fake = g(onehot, z)
-    fake_maps = d(onehot, fake)
-    with torch.no_grad():
-        real_maps = d(onehot, real)
+    with cast:
+        fake = g(onehot, z)
+        fake_maps = d(onehot, fake)
+        with torch.no_grad():
+            real_maps = d(onehot, real)
+    fake = fake.float()
     loss_gan = _lsgan(fake_maps, 1.0)
     loss_feat = feature_matching(fake_maps, real_maps)
     loss_g = loss_gan + lambda_feat * loss_feat
@@ -219,17 +230,22 @@ def pix2pixhd_update(g, d, opt_g, opt_d, real, onehot, z, lambda_feat: float) ->
     opt_g.step()
 
     opt_d.zero_grad(set_to_none=True)
-    loss_d_fake = _lsgan(d(onehot, fake.detach()), 0.0)
-    loss_d_real = _lsgan(d(onehot, real), 1.0)
+    with cast:
+        fake_maps, real_maps = d(onehot, fake.detach()), d(onehot, real)
+    loss_d_fake = _lsgan(fake_maps, 0.0)
+    loss_d_real = _lsgan(real_maps, 1.0)
     (0.5 * (loss_d_fake + loss_d_real)).backward()
     opt_d.step()
     return {"loss_g": loss_g.item(), "loss_d_real": loss_d_real.item(), "loss_d_fake": loss_d_fake.item(),
             "loss_g_feat": float(loss_feat.detach()) if torch.is_tensor(loss_feat) else float(loss_feat)}
 
 
-def oasis_update(g, d, opt_g, opt_d, real, labels, z, gen, lambda_labelmix: float) -> dict[str, float]:
+def oasis_update(g, d, opt_g, opt_d, real, labels, z, gen, lambda_labelmix: float, cast=None) -> dict[str, float]:
+    import contextlib
+
     import torch
 
+    cast = cast or contextlib.nullcontext()
     device = real.device
     onehot = condition_planes(labels)
     labels = slot_labels(labels)  # the segmenter's classes are the lane slots, whatever G is conditioned on
@@ -237,23 +253,29 @@ def oasis_update(g, d, opt_g, opt_d, real, labels, z, gen, lambda_labelmix: floa
     # Generator step: fool the segmenter into seeing the right lane classes.
     g.train()
     opt_g.zero_grad(set_to_none=True)
-    fake = g(onehot, z)
-    loss_g = class_balanced_ce(d(fake), labels)
+    with cast:
+        logits = d(g(onehot, z))
+    loss_g = class_balanced_ce(logits.float(), labels)
     loss_g.backward()
     opt_g.step()
 
     # Discriminator step: real pixels -> their class, fake pixels -> class 0, LabelMix.
     opt_d.zero_grad(set_to_none=True)
-    with torch.no_grad():
+    with torch.no_grad(), cast:
         fake = g(onehot, z)
-    out_fake, out_real = d(fake), d(real)
+    fake = fake.float()
+    with cast:
+        out_fake, out_real = d(fake), d(real)
+    out_fake, out_real = out_fake.float(), out_real.float()
     loss_d_fake, loss_d_real = fake_ce(out_fake), class_balanced_ce(out_real, labels)
     loss_d = loss_d_fake + loss_d_real
     if lambda_labelmix > 0:
         mask = labelmix_mask(labels.cpu(), gen).to(device)
         mixed = mask * real + (1 - mask) * fake
         target = mask * out_real + (1 - mask) * out_fake
-        loss_d = loss_d + lambda_labelmix * torch.nn.functional.mse_loss(d(mixed), target)
+        with cast:
+            out_mixed = d(mixed)
+        loss_d = loss_d + lambda_labelmix * torch.nn.functional.mse_loss(out_mixed.float(), target)
     loss_d.backward()
     opt_d.step()
     return {"loss_g": loss_g.item(), "loss_d_real": loss_d_real.item(), "loss_d_fake": loss_d_fake.item()}
@@ -278,14 +300,16 @@ def train_generator(photos_index: str | Path, cfg: dict[str, Any], seed: int, ou
     torch.manual_seed(seed)
     torch.set_num_threads(max(1, threads))
     device = pick_device(cfg["device"])
+    precision = resolve_precision(cfg["precision"], device)
     width, height = cfg["width"], cfg["height"]
     images, labels, _ = load_training_pairs(photos_index, width, height,
                                             attributes=cfg["condition"] == "lanes_attributes")
     g, d = build_generator(cfg["name"], **generator_kwargs(cfg))
     g, d = g.to(device), d.to(device)
     ema = copy.deepcopy(g).eval()
-    opt_g = torch.optim.Adam(g.parameters(), lr=cfg["lr_g"], betas=(0.0, 0.999))
-    opt_d = torch.optim.Adam(d.parameters(), lr=cfg["lr_d_factor"] * cfg["lr_g"], betas=(0.0, 0.999))
+    betas = (float(cfg["adam_beta1"]), 0.999)
+    opt_g = torch.optim.Adam(g.parameters(), lr=cfg["lr_g"], betas=betas)
+    opt_d = torch.optim.Adam(d.parameters(), lr=cfg["lr_d_factor"] * cfg["lr_g"], betas=betas)
     config_text = json.dumps({**cfg, "seed": seed}, sort_keys=True)
     run = ResumableRun(checkpoint_dir, config_text, "generator", RESUME_KEYS, unit="iteration")
     nets = {"g": g, "d": d, "ema": ema, "opt_g": opt_g, "opt_d": opt_d}
@@ -319,7 +343,7 @@ def train_generator(photos_index: str | Path, cfg: dict[str, Any], seed: int, ou
     def iteration_step(it: int) -> None:
         real, lab_t, z, gen = training_batch(images, labels, it, seed, cfg["batch_size"], g.noise_shape(), device)
         losses = gan_step(g, d, ema, opt_g, opt_d, real, lab_t, z, gen, it, cfg["lambda_labelmix"], cfg["ema_decay"],
-                          cfg["lambda_feat"])
+                          cfg["lambda_feat"], precision)
         done = it + 1
         if done % cfg["log_every"] == 0 or done == total:
             rate = (done - start) / (time.perf_counter() - t0)
@@ -345,7 +369,7 @@ def train_generator(photos_index: str | Path, cfg: dict[str, Any], seed: int, ou
              "kwargs": json.dumps(generator_kwargs(cfg)), "iterations": total}
     save_model_file(out_model, final)
     summary = {"iterations": total, "seed": seed, "config": json.loads(config_text), "history": history,
-               "n_training_pairs": int(len(images)), "device": str(device)}
+               "n_training_pairs": int(len(images)), "device": str(device), "precision": precision}
     if out_samples is not None:
         with atomic_dir(out_samples) as tmp:
             for p in sorted(samples_dir.glob("iter_*.png")):
