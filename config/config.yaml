@@ -178,6 +178,7 @@ generator:              # OASIS-style SIS from lane labels only; the paper: 768 
   spade_hidden: 16
   d_channels: [16, 32, 32, 64]
   spectral_norm: []     # OASIS normalizes both; at these widths the normalized segmenter cannot segment the photos in 600 iterations
+  adam_beta1: 0.5       # OASIS 0; 0.5 (pix2pixHD's) doubles what the detector reads at 600 iterations (README "generator")
   lr_g: 0.0004
   lr_d_factor: 4.0
   batch_size: 4
