@@ -2,14 +2,16 @@
 
     python benchmarks/generator_speed.py [--threads 2] [--steps 4] [--only 'CPU default']
 
-Times full OASIS training iterations, in fp32 and under bf16 autocast (``generator.precision``), — the trainer's own batch drawing (random pairs, flips with
-mirrored slots) and update step (G step, D step on real + fake, LabelMix, EMA update; batch 4) —
-and EMA-generator synthesis (batch 8, no grad) at the default CPU configuration (192 x 64,
-channels 8, 4 blocks, no spectral norm) and at the paper's (768 x 256, channels 64, 6 blocks, z 64, SPADE hidden 128,
-D 128/128/256/256/512/512), on random labels (throughput does not depend on the pixels); then the
+Times full OASIS training iterations — the trainer's own batch drawing (random pairs, flips with
+mirrored slots) and update step (G step, D step on real + fake, LabelMix, EMA update; batch 4), in
+fp32 and under bf16 autocast (``generator.precision``) — and EMA-generator synthesis (batch 8, no
+grad) at the default CPU configuration (192 x 64, channels 8, 4 blocks, no spectral norm), at the
+detector's input resolution (384 x 128, 5 blocks, so the same 8 x 24 latent grid; D one level
+deeper) and at the paper's (768 x 256, channels 64, 6 blocks, z 64, SPADE hidden 128, D
+128/128/256/256/512/512), on random labels (throughput does not depend on the pixels); then the
 same for pix2pixHD (its LSGAN + feature-matching step, two PatchGANs) at the CPU default and at the
 reference global generator's widths (ngf 64, 4 downsamplings, 9 residual blocks, D 64/128/256/512)
-at the paper's 768 x 256.
+at the paper's 768 x 256. Without native bf16 (the first line says), oneDNN emulates it.
 """
 
 from __future__ import annotations
@@ -30,6 +32,8 @@ from hdlane.registry import cpu_has_native_bf16
 CONFIGS = (
     ("oasis", "CPU default", dict(width=192, height=64, channels=8, n_blocks=4, z_dim=16, spade_hidden=16,
                                   d_channels=[16, 32, 32, 64], spectral_norm=[])),
+    ("oasis", "detector input", dict(width=384, height=128, channels=8, n_blocks=5, z_dim=16, spade_hidden=16,
+                                     d_channels=[16, 32, 32, 64, 64], spectral_norm=[])),
     ("oasis", "paper", dict(width=768, height=256, channels=64, n_blocks=6, z_dim=64, spade_hidden=128,
                             d_channels=[128, 128, 256, 256, 512, 512])),
     ("pix2pixhd", "CPU default", dict(width=192, height=64, channels=8, n_blocks=4, n_downsample=3, z_dim=16,
@@ -93,7 +97,7 @@ def main() -> None:
     for model, name, kw in CONFIGS:
         if args.only and name not in args.only:
             continue
-        steps = args.steps if name == "CPU default" else 1
+        steps = {"CPU default": args.steps, "detector input": max(1, args.steps // 2)}.get(name, 1)
         rates = [train_rate(model, kw, precision, steps, args.batch) for precision in ("fp32", "bf16")]
         synth, ng, nd = synthesis_rate(model, kw, steps)
         print(f"| {model} | {name}: {kw['width']} x {kw['height']}, ch {kw['channels']}, {kw['n_blocks']} blocks | "

@@ -177,7 +177,7 @@ generator:              # OASIS-style SIS from lane labels only; the paper: 768 
   z_dim: 16
   spade_hidden: 16
   d_channels: [16, 32, 32, 64]
-  spectral_norm: []     # OASIS normalizes both; at these widths the normalized segmenter cannot segment the photos in 600 iterations
+  spectral_norm: []     # OASIS normalizes both; without it the detector reads 0.36 of what it reads on photos, not 0.002 (README "generator")
   adam_beta1: 0.5       # OASIS 0; 0.5 (pix2pixHD's) doubles what the detector reads at 600 iterations (README "generator")
   lr_g: 0.0004
   lr_d_factor: 4.0

@@ -585,9 +585,9 @@ properties:
         default: fp32
       spectral_norm:
         type: array
-        description: oasis only - the networks whose convolutions are spectrally normalized (OASIS - both). At CPU
-          widths a spectrally normalized U-Net discriminator barely learns to segment the source photos in the
-          iterations a CPU run affords, so its generator gets no lane signal; see README "Generators".
+        description: oasis only - the networks whose convolutions are spectrally normalized (OASIS - both). The CPU
+          default normalizes neither - at its widths and 600 iterations the painted lanes are barely readable with
+          it (label consistency 0.002 against 0.36 without; README, stage "generator").
         items: {type: string, enum: [generator, discriminator]}
         uniqueItems: true
         default: [generator, discriminator]
