@@ -206,15 +206,12 @@ def feature_matching(fake_maps, real_maps):
     return total / len(fake_maps)
 
 
-def pix2pixhd_update(g, d, opt_g, opt_d, real, onehot, z, lambda_feat: float, cast=None) -> dict[str, float]:
+def pix2pixhd_update(g, d, opt_g, opt_d, real, onehot, z, lambda_feat: float, cast) -> dict[str, float]:
     """A G step (LSGAN towards "real" + lambda_feat x feature matching; no VGG term) then a D step
     (LSGAN: real pairs -> 1, fake pairs -> 0, halved as in the reference). The networks run inside
-    ``cast`` (an autocast context, or none); the losses are taken in fp32."""
-    import contextlib
-
+    ``cast`` (:func:`hdlane.registry.autocast`, a no-op for fp32); the losses are taken in fp32."""
     import torch
 
-    cast = cast or contextlib.nullcontext()
     g.train()
     opt_g.zero_grad(set_to_none=True)
     with cast:
@@ -240,12 +237,11 @@ def pix2pixhd_update(g, d, opt_g, opt_d, real, onehot, z, lambda_feat: float, ca
             "loss_g_feat": float(loss_feat.detach()) if torch.is_tensor(loss_feat) else float(loss_feat)}
 
 
-def oasis_update(g, d, opt_g, opt_d, real, labels, z, gen, lambda_labelmix: float, cast=None) -> dict[str, float]:
-    import contextlib
-
+def oasis_update(g, d, opt_g, opt_d, real, labels, z, gen, lambda_labelmix: float, cast) -> dict[str, float]:
+    """OASIS's G step then D step (see :func:`gan_step`), the networks inside ``cast`` as in
+    :func:`pix2pixhd_update`."""
     import torch
 
-    cast = cast or contextlib.nullcontext()
     device = real.device
     onehot = condition_planes(labels)
     labels = slot_labels(labels)  # the segmenter's classes are the lane slots, whatever G is conditioned on
