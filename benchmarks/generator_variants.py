@@ -36,8 +36,7 @@ from hdlane.generator.synthesize import synthesize_chunk
 from hdlane.generator.train import train_generator
 from hdlane.io import write_png
 from hdlane.label_consistency import consistency_scores, consistency_sheet
-from hdlane.similarity import pairwise_ms_ssim
-from hdlane.surroundings import load_candidates
+from hdlane.surroundings import image_similarity_chunk
 
 DEFAULT_VARIANTS = {"config": {}, "spectral norm G + D (OASIS)": {"spectral_norm": ["generator", "discriminator"]}}
 
@@ -106,8 +105,12 @@ def main() -> None:
     scenes = pd.read_parquet(res / "surroundings/source/scenes.parquet")
     pick = scenes.iloc[np.linspace(0, len(scenes) - 1, min(args.scenes, len(scenes))).astype(int)].assign(chunk=0)
     args.work.mkdir(parents=True, exist_ok=True)
-    # Mask paths in the scene table are relative to its folder: the subset sits beside it.
-    subset = res / "surroundings/source/.variants_scenes.parquet"
+    # The scene table's label paths are relative to its folder; the subset, kept under --work (the
+    # results folder is not written to), names them absolutely.
+    base = (res / "surroundings/source").resolve()
+    for column in {"mask", "attributes"} & set(pick.columns):
+        pick[column] = [str(base / p) for p in pick[column]]
+    subset = args.work / "scenes.parquet"
     pick.to_parquet(subset)
     predictor = load_predictor(detector / "model.pt", threads=args.threads)
 
@@ -127,16 +130,15 @@ def main() -> None:
         r = consistency_scores(predictor, detector / "val.parquet", subset, [out / "candidates"],
                                res / "masks/source/frames.parquet", post, args.candidates, sheet=sheet)
         write_png(out / "label_consistency.png", consistency_sheet(sheet, tuple(r["canvas"])))
-        within = []
-        for _, images in load_candidates(out / "candidates").values():
-            m = pairwise_ms_ssim(images).numpy()
-            within.append(m[np.triu_indices(len(m), 1)].mean())
+        # Diversity as the pipeline measures it: image_similarity's pairs, averaged per scene.
+        image_similarity_chunk(out / "candidates", out / "similarity.parquet",
+                               config["surroundings"]["analysis_height"], args.threads)
+        within = pd.read_parquet(out / "similarity.parquet").groupby("scene_id")["ms_ssim"].mean()
         recall = "/".join(f"{r['painted']['slot_recall'].get(str(s), float('nan')):.2f}" for s in (1, 2, 3, 4))
         ratio = r["f1_ratio"]
         print(f"| {name} | {cfg['iterations']} | {train_s:.0f} | {ratio if ratio is None else f'{ratio:.3f}'} "
               f"({r['painted']['f1']:.3f} / {r['source_photos']['f1']:.3f}) | {recall} | {np.mean(within):.3f} |",
               flush=True)
-    subset.unlink()
 
 
 if __name__ == "__main__":
