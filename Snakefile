@@ -1,6 +1,7 @@
 # hdlane: HD map -> lane masks -> diverse core set -> GAN surroundings -> lane detector -> metrics.
 # This file only includes the stage rule files; all helpers live in workflow/rules/common.smk.
 import os
+import re
 
 from snakemake.utils import min_version
 
@@ -17,6 +18,7 @@ include: "workflow/rules/common.smk"
 
 wildcard_constraints:
     domain="|".join(DOMAINS),
+    painting="|".join(re.escape(p) for p in PAINTINGS) or "none",
     chunk=r"\d+",
     block=r"\d+",
     k=r"\d+",

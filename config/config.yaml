@@ -127,6 +127,7 @@ domains:
       n_train: 200
 
 masks:
+  attributes: true      # marking-attribute maps beside the masks, for generator_variants.attributes
   n_chunks: 2           # shards of frames (fixed count => the DAG is known before the run)
   width: 384            # training resolution of the masks (the paper: 768 x 256)
   height: 128
@@ -187,6 +188,9 @@ generator:              # OASIS-style SIS from lane labels only; the paper: 768 
   sample_every: 200
   threads: 1           # one core, so the source and target detectors train beside it on 2 cores
 
+generator_variants:     # more generators per source domain: the generator config with these keys changed
+  attributes: {condition: lanes_attributes}   # slots + the map's marking attributes (beyond the paper)
+
 surroundings:           # candidates per scene and their diverse core set (1 - MS-SSIM, Algorithm 1)
   n_candidates: 20      # the paper: 100
   n_chunks: 2
@@ -201,6 +205,8 @@ experiments:            # each trains through the same rule, with the same budge
   scenes_only: {train: synthetic, scenes: diverse, images: random,  seeds: [0]}
   images_only: {train: synthetic, scenes: random,  images: diverse, seeds: [0]}
   ours:        {train: synthetic, scenes: diverse, images: diverse, seeds: [0]}
+  # Beyond the paper: the same scenes and image selection, painted by the attribute-conditioned generator
+  ours_attributes: {train: synthetic, scenes: diverse, images: diverse, generator: attributes, seeds: [0]}
   # Fig. 4's K_image ablation and 3 seeds per experiment: config/paper.yaml
 
 report:

@@ -32,6 +32,7 @@ domains:
       n_val: 2
       n_train: 4
 masks:
+  attributes: true
   n_chunks: 2
   width: 192
   height: 64
@@ -59,6 +60,8 @@ generator:
   sample_every: 2
   checkpoint_every: 2
   threads: 1
+generator_variants:
+  attributes: {condition: lanes_attributes}
 surroundings:
   n_candidates: 4
   K_image: 3
@@ -66,6 +69,8 @@ detectors: [erfnet, ganet_small]   # both families in Tables I and II (the ablat
 experiments:
   random: {train: synthetic, scenes: random, images: random, seeds: [0, 1], detectors: [erfnet]}
   ours: {train: synthetic, scenes: diverse, images: diverse, seeds: [0, 1]}
+  ours_attributes: {train: synthetic, scenes: diverse, images: diverse, generator: attributes, seeds: [0],
+                    detectors: [erfnet]}
   fig4_random10: {train: synthetic, scenes: diverse, images: random, K_image: 4, seeds: [0], detectors: [erfnet]}
   fig4_diverse2: {train: synthetic, scenes: diverse, images: diverse, K_image: 2, seeds: [0], detectors: [erfnet]}
   fig4_diverse10: {train: synthetic, scenes: diverse, images: diverse, K_image: 4, seeds: [0], detectors: [erfnet]}

@@ -14,7 +14,8 @@ from hdlane.datasets import culane as culane_ds
 from hdlane.detector.sets import build_training_sets
 from hdlane.error_analysis import analyse_errors, geometric_slots
 from hdlane.errors import InputError
-from hdlane.experiments import camera_cut, check_experiments, cut_fraction, evaluations, experiment_runs
+from hdlane.experiments import (camera_cut, check_experiments, cut_fraction, evaluations, experiment_runs,
+                                painting_parts, paintings, variant_generator_config)
 from hdlane.io import read_table
 from hdlane.results import paired_bootstrap
 
@@ -86,6 +87,45 @@ def test_ganet_needs_input_sizes_divisible_by_32():
                      experiments={"ours": {"detectors": ["ganet_small"]}})
     assert training_config(config["detector"], "ganet_small")["input_height"] == 128
     assert training_config(config["detector"], "erfnet")["input_height"] == 80
+
+
+def test_a_generator_variant_paints_the_same_scenes_with_its_own_generator():
+    """ours_attributes: the scenes, image rule, seeds and budget of ours; only the painting (the
+    generator that paints the candidates the images are selected from) differs."""
+    config = _config()
+    by_id = {r["id"]: r for r in experiment_runs(config)}
+    ours, attrs = by_id["ours-source-s0"], by_id["ours_attributes-source-s0"]
+    assert ours["painting"] == "source" and attrs["painting"] == "source+attributes"
+    same = ("train_domain", "val_domain", "seed", "train", "scenes", "images", "K_image", "steps", "detector")
+    assert {k: attrs[k] for k in same} == {k: ours[k] for k in same}
+    assert by_id["source_only-source-s0"]["painting"] is None
+    assert paintings(config) == ["source", "source+attributes"]
+    assert painting_parts("source+attributes") == ("source", "attributes") and painting_parts("source") == ("source", None)
+    # the variant is the generator config with its own keys changed, and nothing else
+    gen, variant = config["generator"], variant_generator_config(config, "attributes")
+    assert variant == {**gen, "condition": "lanes_attributes"} and gen["condition"] == "lanes"
+    assert variant_generator_config(config, None) == gen
+    # no synthetic experiment, no painting; one that names no variant, the domain's own
+    assert paintings(_config(experiments={"ours": {"train": "source"}, "ours_attributes": {"train": "source",
+                                                                                          "generator": None},
+                                          "random": {"train": "source"}, "scenes_only": {"train": "source"},
+                                          "images_only": {"train": "source"}})) == []
+
+
+def test_a_generator_variant_is_checked_before_any_job_naming_its_key():
+    with pytest.raises(InputError, match=r"experiments.ours.generator.*'nope' is not in generator_variants "
+                                         r"\(known: attributes\)"):
+        _config(experiments={"ours": {"generator": "nope"}})
+    with pytest.raises(InputError, match=r"experiments.source_only.generator.*train: synthetic"):
+        _config(experiments={"source_only": {"generator": "attributes"}})
+    # the generator checks run on the variant's config and name the variant's key
+    with pytest.raises(InputError, match=r"generator_variants.attributes.condition.*masks.attributes"):
+        _config(masks={"attributes": False})
+    with pytest.raises(InputError, match=r"generator.width \(as generator_variants.p2p uses it\).*n_downsample"):
+        _config(generator={"width": 200, "n_blocks": 4, "n_downsample": 4},
+                generator_variants={"p2p": {"name": "pix2pixhd"}})
+    with pytest.raises(InputError, match=r"key 'generator_variants': 'a\+b' does not match"):
+        _config(generator_variants={"a+b": {}})  # '+' joins a domain to a variant in paths
 
 
 def test_k_image_above_the_candidates_fails_before_any_job_naming_the_key():

@@ -111,7 +111,10 @@ def test_smoke_run_writes_masks_tables_plots_and_metrics(smoke_run):
     for title in ("Table I", "Table II", "Table III", "Fig. 4", "claims hold"):
         assert title in tables
     assert (smoke_run / "results" / "report" / "fig4_selection_size.png").stat().st_size > 5000
-    assert "generator" in metrics["data"]["source"]
+    generators = metrics["data"]["source"]["generators"]
+    assert set(generators) == {"source", "source+attributes"}
+    assert generators["source+attributes"]["quality"]["generator"] == "oasis (lanes_attributes)"
+    assert "| source+attributes | oasis (lanes_attributes) |" in tables
 
 
 def test_synthesis_selection_and_training_sets_of_the_experiments(smoke_run):
@@ -612,6 +615,22 @@ def test_an_opendrive_source_runs_the_whole_chain(tmp_path, snakemake):
     assert (frames["n_lanes"] >= 3).mean() > 0.8  # 3 + 3 lanes: the ego lane's two lines and a neighbour
     metrics = json.loads((res / "metrics.json").read_text())
     assert "culane" in metrics["experiments"]["source_only"]
+    # A generator variant paints the same scenes, and its experiment trains on its own candidates only,
+    # selected from them as ours' are from the domain's generator's.
+    ours = pd.read_parquet(res / "detector" / "ours-source-s0" / "train.parquet")
+    attributes = pd.read_parquet(res / "detector" / "ours_attributes-source-s0" / "train.parquet")
+    scene_of = lambda t: set(t["frame_id"].str.rsplit("_", n=1).str[0])  # noqa: E731
+    assert scene_of(attributes) == scene_of(ours) == set(diverse["frame_id"])
+    assert attributes["image"].str.contains("/surroundings/source+attributes/candidates/", regex=False).all()
+    assert ours["image"].str.contains("/surroundings/source/candidates/", regex=False).all()
+    assert sorted(attributes["label"]) == sorted(ours["label"])  # the same slot labels: only the images differ
+    selected = pd.read_parquet(res / "surroundings" / "source+attributes" / "selected_images_K3.parquet")
+    assert len(selected[selected["scene_id"].isin(diverse["frame_id"])]) == len(attributes)
+    import torch
+
+    for painting, with_attributes in (("source", False), ("source+attributes", True)):
+        state = torch.load(res / "generator" / painting / "model.pt", weights_only=True)
+        assert (json.loads(state["kwargs"])["n_attributes"] > 0) == with_attributes
 
 
 def test_an_attribute_conditioned_generator_paints_through_the_workflow(tmp_path, snakemake):

@@ -63,31 +63,17 @@ def check_consistency(config: dict[str, Any]) -> None:
     """What the config alone decides across keys, checked before any job runs (``snakemake -n``
     fails on it), so a run does not stop hours in, after the generator has trained. Each refusal
     names the keys involved. Expects a validated config (defaults filled)."""
-    from .experiments import check_experiments, source_domains
+    from .experiments import check_experiments, source_domains, variant_generator_config
     from .labels import slots_from_config
 
     check_experiments(config)
     domains = config["domains"]
     masks = config["masks"]
     slots_from_config(masks)  # the schema holds them to the label contract too
-    gen = config["generator"]
-    if gen["condition"] == "lanes_attributes" and not masks["attributes"]:
-        raise InputError("generator.condition", "lanes_attributes conditions the generator on the marking-attribute "
-                                                "maps, which masks.attributes: true writes (it is false)")
-    if gen["name"] == "oasis" and gen["n_blocks"] > 6:
-        raise InputError("generator.n_blocks", f"{gen['n_blocks']} SPADE blocks, but oasis has widths for at most 6")
-    # OASIS upsamples n_blocks - 1 times from its latent grid; pix2pixHD downsamples n_downsample times.
-    depth, depth_key = ((gen["n_downsample"], "generator.n_downsample") if gen["name"] == "pix2pixhd"
-                        else (gen["n_blocks"] - 1, "generator.n_blocks - 1"))
-    scale = 2 ** depth
-    for key in ("width", "height"):
-        if gen[key] % scale:
-            raise InputError(f"generator.{key}", f"{gen[key]} is not a multiple of 2^({depth_key}) = "
-                                                 f"{scale} (the latent grid is the image size / {scale})")
-    if gen["keep_every"] and gen["keep_every"] % gen["checkpoint_every"]:
-        raise InputError("generator.keep_every", f"{gen['keep_every']} is not a multiple of "
-                                                 f"generator.checkpoint_every ({gen['checkpoint_every']}); snapshots "
-                                                 "are copies of a written checkpoint")
+    _check_generator(config["generator"], masks, "generator")
+    for variant in config.get("generator_variants", {}):
+        _check_generator(variant_generator_config(config, variant), masks, f"generator_variants.{variant}",
+                         config["generator_variants"][variant])
     for name, domain in domains.items():
         where = f"domains.{name}"
         if domain["kind"] != "source" and domain["photos"]["kind"] != "render":
@@ -149,6 +135,35 @@ def check_consistency(config: dict[str, Any]) -> None:
     if n_chunks > k_scene:
         raise InputError("surroundings.n_chunks", f"{n_chunks} synthesis chunks for {k_scene} scenes "
                                                   "(structure.K_scene): some chunks would have nothing to paint")
+
+
+
+def _check_generator(gen: dict[str, Any], masks: dict[str, Any], prefix: str,
+                     own: dict[str, Any] | None = None) -> None:
+    """The generator checks of one (variant's) generator config; a refusal names the key where the
+    value was set (the variant's own key, else generator's)."""
+    def where(key: str) -> str:
+        if own is None or own.get(key) is not None:
+            return f"{prefix}.{key}"
+        return f"generator.{key} (as {prefix} uses it)"
+
+    if gen["condition"] == "lanes_attributes" and not masks["attributes"]:
+        raise InputError(where("condition"), "lanes_attributes conditions the generator on the marking-attribute "
+                                             "maps, which masks.attributes: true writes (it is false)")
+    if gen["name"] == "oasis" and gen["n_blocks"] > 6:
+        raise InputError(where("n_blocks"), f"{gen['n_blocks']} SPADE blocks, but oasis has widths for at most 6")
+    # OASIS upsamples n_blocks - 1 times from its latent grid; pix2pixHD downsamples n_downsample times.
+    depth, depth_key = ((gen["n_downsample"], where("n_downsample")) if gen["name"] == "pix2pixhd"
+                        else (gen["n_blocks"] - 1, where("n_blocks") + " - 1"))
+    scale = 2 ** depth
+    for key in ("width", "height"):
+        if gen[key] % scale:
+            raise InputError(where(key), f"{gen[key]} is not a multiple of 2^({depth_key}) = "
+                                         f"{scale} (the latent grid is the image size / {scale})")
+    if gen["keep_every"] and gen["keep_every"] % gen["checkpoint_every"]:
+        raise InputError(where("keep_every"), f"{gen['keep_every']} is not a multiple of "
+                                              f"{where('checkpoint_every')} ({gen['checkpoint_every']}); snapshots "
+                                              "are copies of a written checkpoint")
 
 
 def load_config(path: str | Path, overrides: dict[str, Any] | None = None) -> dict[str, Any]:

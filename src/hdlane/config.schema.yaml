@@ -19,6 +19,9 @@ properties:
       benchmarks.'
     default:
       source: {}
+    propertyNames:
+      pattern: ^[A-Za-z0-9_-]+$
+      description: Letters, digits, '_' and '-' (a name is a path component; '+' joins a domain to a generator variant).
     additionalProperties:
       $ref: '#/$defs/domain'
       description: A target domain (same keys as source).
@@ -702,6 +705,42 @@ properties:
         description: CPU threads of the training and synthesis jobs.
         default: 2
         minimum: 1
+  generator_variants:
+    type: object
+    description: 'More generators per source domain, by name, each the generator config with the keys given here
+      changed (trained, sampled, scored and selected through the same rules and seeds; paths
+      results/generator/<domain>+<name>/ and results/surroundings/<domain>+<name>/). An experiment paints with
+      one through its generator key.'
+    default: {}
+    propertyNames:
+      pattern: ^[A-Za-z0-9_-]+$
+      description: Letters, digits, '_' and '-' (the name is part of a path).
+    additionalProperties:
+      type: object
+      description: One generator variant (keys left out or null are taken from generator).
+      default: {}
+      additionalProperties: false
+      properties:
+        name:
+          type:
+          - string
+          - 'null'
+          enum:
+          - oasis
+          - pix2pixhd
+          - null
+          description: Generator from the registry (null = generator.name).
+          default: null
+        condition:
+          type:
+          - string
+          - 'null'
+          enum:
+          - lanes
+          - lanes_attributes
+          - null
+          description: What the generator paints around (null = generator.condition).
+          default: null
   surroundings:
     type: object
     description: Candidate images per selected scene and the diverse selection among them (pairwise MS-SSIM).
@@ -834,6 +873,13 @@ properties:
           uniqueItems: true
           description: 'Detectors this experiment trains, each with the same data, seeds and budget (null = the
             top-level detectors).'
+          default: null
+        generator:
+          type:
+          - string
+          - 'null'
+          description: 'Synthetic only: the generator that paints its images, a name in generator_variants (null =
+            the generator config). Scenes and image selection follow the experiment''s own scenes / images keys.'
           default: null
   detectors:
     type:

@@ -15,6 +15,10 @@ running the workflow.
   ``steps``, else ``detector.steps``): the same for every experiment unless a config says otherwise,
   so the training data is the only difference between the compared runs.
 * **Evaluations**: source and synthetic runs on every target, target runs on their own target.
+* A **painting** is one generator trained on one source domain, named after the domain for the
+  ``generator`` config and ``<domain>+<variant>`` for a ``generator_variants`` entry; a synthetic
+  run paints with its experiment's ``generator`` (null: the domain's own). Scenes are the domain's,
+  whichever generator paints them, so ``ours`` and ``ours_attributes`` train on the same scenes.
 """
 
 from __future__ import annotations
@@ -35,6 +39,36 @@ def source_domains(config: dict[str, Any]) -> list[str]:
 
 def target_domains(config: dict[str, Any]) -> list[str]:
     return sorted(d for d, c in config["domains"].items() if c["kind"] != "source")
+
+
+PAINTING_SEPARATOR = "+"
+
+
+def painting_name(domain: str, variant: str | None) -> str:
+    return domain if not variant else f"{domain}{PAINTING_SEPARATOR}{variant}"
+
+
+def painting_parts(painting: str) -> tuple[str, str | None]:
+    """``(domain, variant)`` of a painting name (variant None: the generator config's own)."""
+    domain, _, variant = painting.partition(PAINTING_SEPARATOR)
+    return domain, variant or None
+
+
+def variant_generator_config(config: dict[str, Any], variant: str | None) -> dict[str, Any]:
+    """The generator config of a variant: ``generator`` with the variant's non-null keys changed."""
+    gen = dict(config["generator"])
+    if variant is not None:
+        if variant not in config.get("generator_variants", {}):
+            raise InputError("generator_variants", f"has no variant '{variant}'")
+        gen.update({k: v for k, v in config["generator_variants"][variant].items() if v is not None})
+    return gen
+
+
+def paintings(config: dict[str, Any]) -> list[str]:
+    """Every painting a synthetic experiment trains on, in a fixed order (the domain's own first)."""
+    names = {painting_name(d, exp.get("generator")) for exp in config["experiments"].values()
+             if exp["train"] == "synthetic" for d in source_domains(config)}
+    return sorted(names, key=lambda p: (painting_parts(p)[0], painting_parts(p)[1] or ""))
 
 
 def image_k(config: dict[str, Any], exp: dict[str, Any]) -> int:
@@ -61,6 +95,8 @@ def experiment_runs(config: dict[str, Any]) -> list[dict[str, Any]]:
                                  "val_domain": val_domain, "val_kind": config["domains"][val_domain]["kind"],
                                  "seed": seed, "train": exp["train"], "scenes": exp["scenes"],
                                  "images": exp["images"], "K_image": image_k(config, exp),
+                                 "painting": (painting_name(domain, exp.get("generator"))
+                                              if exp["train"] == "synthetic" else None),
                                  "steps": exp["steps"] or config["detector"]["steps"]})
     return runs
 
@@ -90,6 +126,14 @@ def check_experiments(config: dict[str, Any]) -> None:
             raise InputError(where, f"{value} is not a multiple of 32, which ganet_small needs "
                                     f"(trained by experiments {', '.join(keypoint_runs)})")
     for name, exp in config["experiments"].items():
+        variant = exp.get("generator")
+        if variant is not None and variant not in config.get("generator_variants", {}):
+            known = ", ".join(sorted(config.get("generator_variants", {}))) or "none"
+            raise InputError(f"experiments.{name}.generator", f"'{variant}' is not in generator_variants "
+                                                              f"(known: {known})")
+        if variant is not None and exp["train"] != "synthetic":
+            raise InputError(f"experiments.{name}.generator", f"a {exp['train']} experiment paints nothing; "
+                                                              "generator is for train: synthetic")
         if exp["train"] == "synthetic" and image_k(config, exp) > n_cand:
             key = f"experiments.{name}.K_image" if exp["K_image"] else \
                 f"surroundings.K_image (used by experiments.{name})"

@@ -7,8 +7,8 @@ import hdlane
 from hdlane.config import check_consistency, config_hash
 from hdlane.detector import postprocess_config as detector_postprocess_config
 from hdlane.detector import training_config as detector_training_config
-from hdlane.experiments import (evaluations, experiment_runs, image_k, source_domains,
-                                target_domains)
+from hdlane.experiments import (evaluations, experiment_runs, image_k, paintings, painting_parts, source_domains,
+                                target_domains, variant_generator_config)
 
 # Validate before anything reads the config; fills every default from the schema.
 validate(config, schema="../schemas/config.schema.yaml")
@@ -20,6 +20,9 @@ TARGET_DOMAINS = target_domains(config)
 REAL_TARGETS = [d for d in TARGET_DOMAINS if config["domains"][d]["benchmark"]["root"]]
 RENDERED_DOMAINS = [d for d in DOMAINS if d not in REAL_TARGETS]
 RENDERED_TARGETS = [d for d in TARGET_DOMAINS if d not in REAL_TARGETS]
+# Generators per source domain that a synthetic experiment paints with: "<domain>" for the
+# generator config, "<domain>+<variant>" for a generator_variants entry (hdlane.experiments).
+PAINTINGS = paintings(config)
 # The source masks -> photos -> generator -> synthesis -> image selection chain is the run's
 # critical path (the painted-image experiments wait for it); its rules go first when cores are free,
 # so the target-trained detectors fill the other core while the generator trains.
@@ -176,23 +179,43 @@ def structure_parameters():
     return {k: config["structure"][k] for k in keys}
 
 
-def generator_config():
-    """The generator's training config (threads and seed are passed on their own)."""
-    return {k: v for k, v in config["generator"].items() if k not in ("threads", "seed")}
+def painting_domain(wildcards):
+    """The source domain a painting's generator learns from and paints the scenes of."""
+    return painting_parts(wildcards.painting)[0]
+
+
+def generator_config(wildcards):
+    """A painting's generator training config (threads and seed are passed on their own)."""
+    gen = variant_generator_config(config, painting_parts(wildcards.painting)[1])
+    return {k: v for k, v in gen.items() if k not in ("threads", "seed")}
+
+
+def painting_generator(wildcards):
+    gen = variant_generator_config(config, painting_parts(wildcards.painting)[1])
+    return gen["name"] if gen["condition"] == "lanes" else f"{gen['name']} ({gen['condition']})"
+
+
+def domain_file(pattern):
+    """Input function: a file of the painting's source domain (its photos, scenes, frames)."""
+
+    def file(wildcards):
+        return pattern.format(domain=painting_domain(wildcards))
+
+    return file
 
 
 def scene_chunk_files(pattern):
-    """Input function: one file per scene chunk of the wildcard's domain."""
+    """Input function: one file per scene chunk of the wildcard's painting."""
 
     def files(wildcards):
-        return expand(pattern, domain=wildcards.domain, chunk=range(N_SCENE_CHUNKS))
+        return expand(pattern, painting=wildcards.painting, chunk=range(N_SCENE_CHUNKS))
 
     return files
 
 
 def selection_chunk_files(wildcards):
-    return expand("results/surroundings/{domain}/selected/K{k}/chunk{chunk}.parquet", domain=wildcards.domain,
-                  k=wildcards.k, chunk=range(N_SCENE_CHUNKS))
+    return expand("results/surroundings/{painting}/selected/K{k}/chunk{chunk}.parquet",
+                  painting=wildcards.painting, k=wildcards.k, chunk=range(N_SCENE_CHUNKS))
 
 
 def image_selection_sizes():
@@ -222,11 +245,12 @@ def training_set_inputs(wildcards):
     if run["train"] == "source":
         inputs = {"photos": f"results/photos/{d}/photos.parquet", "frames": f"results/masks/{d}/frames.parquet"}
     elif run["train"] == "synthetic":
+        p = run["painting"]  # scenes are the domain's; candidates and their selection the painting's
         inputs = {"scenes": f"results/surroundings/{d}/scenes.parquet",
-                  "candidates": expand("results/surroundings/{d}/candidates/chunk{c}", d=d, c=range(N_SCENE_CHUNKS)),
+                  "candidates": expand("results/surroundings/{p}/candidates/chunk{c}", p=p, c=range(N_SCENE_CHUNKS)),
                   "photos": f"results/photos/{d}/photos.parquet", "frames": f"results/masks/{d}/frames.parquet"}
         if run["images"] == "diverse":  # random images need no selection (and do not rerun with it)
-            inputs["selected"] = f"results/surroundings/{d}/selected_images_K{run['K_image']}.parquet"
+            inputs["selected"] = f"results/surroundings/{p}/selected_images_K{run['K_image']}.parquet"
     else:
         inputs = {"root": target_root_of(d)}
     camera = camera_of(d)
@@ -296,11 +320,9 @@ def evaluation_runs():
     return [{k: e[k] for k in keys} for e in EVALUATIONS]
 
 
-def surroundings_domains():
-    """Source domains that paint surroundings: only when an experiment trains on synthetic images."""
-    if any(e["train"] == "synthetic" for e in config["experiments"].values()):
-        return SOURCE_DOMAINS
-    return []
+def image_selection_files():
+    """The image core set of every painting at every K_image an experiment asks for."""
+    return [f"results/surroundings/{p}/selected_images_K{k}.parquet" for p in PAINTINGS for k in image_selection_sizes()]
 
 
 def consistency_run(domain):
@@ -312,14 +334,15 @@ def consistency_run(domain):
 
 
 def consistency_inputs(wildcards):
-    run = consistency_run(wildcards.domain)
-    return {"label_consistency": f"results/surroundings/{wildcards.domain}/label_consistency.json"} if run else {}
+    run = consistency_run(painting_domain(wildcards))
+    return {"label_consistency": f"results/surroundings/{wildcards.painting}/label_consistency.json"} if run else {}
 
 
 def consistency_detector(wildcards):
-    run = consistency_run(wildcards.domain)
+    domain = painting_domain(wildcards)
+    run = consistency_run(domain)
     if run is None:
-        raise ValueError(f"no experiment trains {config['detector']['name']} on the source photos of {wildcards.domain}")
+        raise ValueError(f"no experiment trains {config['detector']['name']} on the source photos of {domain}")
     return {"model": f"results/detector/{run}/model.pt", "val": f"results/detector/{run}/val.parquet"}
 
 
@@ -328,7 +351,7 @@ def consistency_post(wildcards):
 
 
 def generator_summaries():
-    return expand("results/generator/{domain}/train.json", domain=surroundings_domains())
+    return expand("results/generator/{painting}/train.json", painting=PAINTINGS)
 
 
 def rule_settings(key, default):

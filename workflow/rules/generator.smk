@@ -1,23 +1,24 @@
-# Stage "generator": the OASIS-style surroundings generator, trained on source photos + lane masks.
+# Stage "generator": the surroundings generators (OASIS, pix2pixHD), trained on source photos + lane
+# masks, one per painting: the domain's own ("source") and each generator variant ("source+attributes").
 
 
 rule train_generator:
     input:
-        photos="results/photos/{domain}/photos.parquet",
+        photos=domain_file("results/photos/{domain}/photos.parquet"),
     output:
-        model="results/generator/{domain}/model.pt",
-        summary="results/generator/{domain}/train.json",
-        samples=directory("results/report/{domain}_generator_training"),
+        model="results/generator/{painting}/model.pt",
+        summary="results/generator/{painting}/train.json",
+        samples=directory("results/report/{painting}_generator_training"),
     params:
         made_by=made_by,
-        cfg=generator_config(),
+        cfg=generator_config,
         seed=config["generator"]["seed"],
-        checkpoints="results/generator/{domain}/checkpoints",
+        checkpoints="results/generator/{painting}/checkpoints",
         lib=lib_hash("hdlane.generator.train"),
     log:
-        "results/logs/train_generator/{domain}.log",
+        "results/logs/train_generator/{painting}.log",
     benchmark:
-        "results/benchmarks/train_generator/{domain}.tsv"
+        "results/benchmarks/train_generator/{painting}.tsv"
     priority: CRITICAL_PATH
     threads: config["generator"]["threads"]
     resources:

@@ -40,7 +40,7 @@ rule metrics:
         errors=error_analysis_files(),
         train_logs=train_logs(),
         generator=generator_summaries(),
-        surroundings=expand("results/report/{domain}_surroundings.json", domain=surroundings_domains()),
+        surroundings=expand("results/report/{painting}_surroundings.json", painting=PAINTINGS),
     output:
         metrics="results/metrics.json",
         tables=report("results/report/tables.md", caption="../report/tables.rst", category="Results"),
@@ -54,7 +54,7 @@ rule metrics:
         run_ids=[r["id"] for r in RUNS],
         table3=config["report"]["table3"],
         fig4=config["report"]["fig4"],
-        surroundings_domains=surroundings_domains(),
+        paintings=PAINTINGS,
         lib=lib_hash("hdlane.report", "hdlane.results"),
     log:
         "results/logs/metrics/metrics.log",

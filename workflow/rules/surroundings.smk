@@ -1,5 +1,6 @@
 # Stage "surroundings": candidate images per selected scene (sharded), pairwise MS-SSIM, the diverse
-# image core set per scene, and the generator's quality report.
+# image core set per scene, and the generator's quality report. Scenes are the source domain's; all
+# that a generator paints is per painting ("source", "source+attributes": common.smk PAINTINGS).
 
 
 rule select_random_scenes:
@@ -57,10 +58,10 @@ rule surroundings_scenes:
 
 rule synthesize:
     input:
-        model="results/generator/{domain}/model.pt",
-        scenes="results/surroundings/{domain}/scenes.parquet",
+        model="results/generator/{painting}/model.pt",
+        scenes=domain_file("results/surroundings/{domain}/scenes.parquet"),
     output:
-        images=directory("results/surroundings/{domain}/candidates/chunk{chunk}"),
+        images=directory("results/surroundings/{painting}/candidates/chunk{chunk}"),
     params:
         made_by=made_by,
         n_candidates=config["surroundings"]["n_candidates"],
@@ -68,9 +69,9 @@ rule synthesize:
         device=config["generator"]["device"],
         lib=lib_hash("hdlane.generator.synthesize"),
     log:
-        "results/logs/synthesize/{domain}_{chunk}.log",
+        "results/logs/synthesize/{painting}_{chunk}.log",
     benchmark:
-        "results/benchmarks/synthesize/{domain}_{chunk}.tsv"
+        "results/benchmarks/synthesize/{painting}_{chunk}.tsv"
     priority: CRITICAL_PATH
     threads: 1
     resources:
@@ -84,17 +85,17 @@ rule synthesize:
 
 rule image_similarity:
     input:
-        images="results/surroundings/{domain}/candidates/chunk{chunk}",
+        images="results/surroundings/{painting}/candidates/chunk{chunk}",
     output:
-        similarity="results/surroundings/{domain}/similarity/chunk{chunk}.parquet",
+        similarity="results/surroundings/{painting}/similarity/chunk{chunk}.parquet",
     params:
         made_by=made_by,
         analysis_height=config["surroundings"]["analysis_height"],
         lib=lib_hash("hdlane.surroundings"),
     log:
-        "results/logs/image_similarity/{domain}_{chunk}.log",
+        "results/logs/image_similarity/{painting}_{chunk}.log",
     benchmark:
-        "results/benchmarks/image_similarity/{domain}_{chunk}.tsv"
+        "results/benchmarks/image_similarity/{painting}_{chunk}.tsv"
     priority: CRITICAL_PATH
     threads: 1
     resources:
@@ -107,18 +108,18 @@ rule image_similarity:
 
 rule select_images_chunk:
     input:
-        similarity="results/surroundings/{domain}/similarity/chunk{chunk}.parquet",
+        similarity="results/surroundings/{painting}/similarity/chunk{chunk}.parquet",
     output:
-        selected="results/surroundings/{domain}/selected/K{k}/chunk{chunk}.parquet",
+        selected="results/surroundings/{painting}/selected/K{k}/chunk{chunk}.parquet",
     params:
         made_by=made_by,
         method=config["surroundings"]["method"],
         seed=config["surroundings"]["seed"],
         lib=lib_hash("hdlane.surroundings"),
     log:
-        "results/logs/select_images_chunk/{domain}_K{k}_{chunk}.log",
+        "results/logs/select_images_chunk/{painting}_K{k}_{chunk}.log",
     benchmark:
-        "results/benchmarks/select_images_chunk/{domain}_K{k}_{chunk}.tsv"
+        "results/benchmarks/select_images_chunk/{painting}_K{k}_{chunk}.tsv"
     priority: CRITICAL_PATH
     threads: 1
     resources:
@@ -133,14 +134,14 @@ rule select_images_merge:
     input:
         parts=selection_chunk_files,
     output:
-        manifest="results/surroundings/{domain}/selected_images_K{k}.parquet",
+        manifest="results/surroundings/{painting}/selected_images_K{k}.parquet",
     params:
         made_by=made_by,
         lib=lib_hash("hdlane.surroundings"),
     log:
-        "results/logs/select_images_merge/{domain}_K{k}.log",
+        "results/logs/select_images_merge/{painting}_K{k}.log",
     benchmark:
-        "results/benchmarks/select_images_merge/{domain}_K{k}.tsv"
+        "results/benchmarks/select_images_merge/{painting}_K{k}.tsv"
     priority: CRITICAL_PATH
     threads: 1
     resources:
@@ -153,34 +154,33 @@ rule select_images_merge:
 
 rule image_selection:
     input:
-        expand("results/surroundings/{domain}/selected_images_K{k}.parquet", domain=SOURCE_DOMAINS,
-               k=image_selection_sizes()),
+        image_selection_files(),
 
 
 rule label_consistency:
     input:
         unpack(consistency_detector),
-        scenes="results/surroundings/{domain}/scenes.parquet",
-        candidates=scene_chunk_files("results/surroundings/{domain}/candidates/chunk{chunk}"),
-        frames="results/masks/{domain}/frames.parquet",
+        scenes=domain_file("results/surroundings/{domain}/scenes.parquet"),
+        candidates=scene_chunk_files("results/surroundings/{painting}/candidates/chunk{chunk}"),
+        frames=domain_file("results/masks/{domain}/frames.parquet"),
     output:
-        stats="results/surroundings/{domain}/label_consistency.json",
+        stats="results/surroundings/{painting}/label_consistency.json",
         sheet=report(
-            "results/report/{domain}_label_consistency.png",
+            "results/report/{painting}_label_consistency.png",
             caption="../report/label_consistency.rst",
             category="Surroundings",
         ),
     params:
         made_by=made_by,
-        run=lambda wildcards: consistency_run(wildcards.domain),
+        run=lambda wildcards: consistency_run(painting_domain(wildcards)),
         post=consistency_post,
         candidates_per_scene=config["surroundings"]["consistency_candidates"],
         device=config["detector"]["device"],
         lib=lib_hash("hdlane.label_consistency", "hdlane.detector.infer"),
     log:
-        "results/logs/label_consistency/{domain}.log",
+        "results/logs/label_consistency/{painting}.log",
     benchmark:
-        "results/benchmarks/label_consistency/{domain}.tsv"
+        "results/benchmarks/label_consistency/{painting}.tsv"
     threads: config["detector"]["threads"]
     resources:
         mem_mb=1000,
@@ -193,25 +193,25 @@ rule label_consistency:
 rule surroundings_report:
     input:
         unpack(consistency_inputs),
-        scenes="results/surroundings/{domain}/scenes.parquet",
-        images=scene_chunk_files("results/surroundings/{domain}/candidates/chunk{chunk}"),
-        similarity=scene_chunk_files("results/surroundings/{domain}/similarity/chunk{chunk}.parquet"),
-        photos="results/photos/{domain}/photos.parquet",
+        scenes=domain_file("results/surroundings/{domain}/scenes.parquet"),
+        images=scene_chunk_files("results/surroundings/{painting}/candidates/chunk{chunk}"),
+        similarity=scene_chunk_files("results/surroundings/{painting}/similarity/chunk{chunk}.parquet"),
+        photos=domain_file("results/photos/{domain}/photos.parquet"),
     output:
         grid=report(
-            "results/report/{domain}_generated_samples.png",
+            "results/report/{painting}_generated_samples.png",
             caption="../report/surroundings.rst",
             category="Surroundings",
         ),
-        stats="results/report/{domain}_surroundings.json",
+        stats="results/report/{painting}_surroundings.json",
     params:
         made_by=made_by,
-        generator=config["generator"]["name"],
+        generator=painting_generator,
         lib=lib_hash("hdlane.surroundings"),
     log:
-        "results/logs/surroundings_report/{domain}.log",
+        "results/logs/surroundings_report/{painting}.log",
     benchmark:
-        "results/benchmarks/surroundings_report/{domain}.tsv"
+        "results/benchmarks/surroundings_report/{painting}.tsv"
     threads: 1
     resources:
         mem_mb=750,  # peak 422 MB in the default run, x 1.5

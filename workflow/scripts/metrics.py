@@ -15,11 +15,11 @@ statistics["domain_gap"] = read_json(snakemake.input.gap)
 for d, p in zip(snakemake.params.domains, snakemake.input.selection):
     statistics[d]["selection"] = read_json(p)["objective"]
 surroundings = {}
-for d, g, s in zip(snakemake.params.surroundings_domains, snakemake.input.generator, snakemake.input.surroundings):
+for p, g, s in zip(snakemake.params.paintings, snakemake.input.generator, snakemake.input.surroundings):
     summary = read_json(g)
-    surroundings[d] = read_json(s)
-    statistics[d]["generator"] = {"iterations": summary["iterations"], "history": summary["history"][-1:],
-                                  "quality": surroundings[d]}
+    surroundings[p] = read_json(s)
+    statistics[p.partition("+")[0]].setdefault("generators", {})[p] = {
+        "iterations": summary["iterations"], "history": summary["history"][-1:], "quality": surroundings[p]}
 logs = dict(zip(snakemake.params.run_ids, snakemake.input.train_logs))
 experiments, stated = write_report(snakemake.params.runs, list(snakemake.input.evaluations), logs,
                                    snakemake.output.tables, snakemake.params.table3, snakemake.params.fig4,
