@@ -277,7 +277,7 @@ def test_resume_from_a_damaged_latest_checkpoint_names_it(tmp_path):
     ({"generator": {"width": 196, "n_blocks": 4}}, "generator.width"),
     ({"generator": {"name": "pix2pixhd", "height": 64, "n_downsample": 4, "width": 200}}, "generator.width"),
     ({"generator": {"n_blocks": 9}}, "generator.n_blocks"),
-    ({"generator": {"condition": "lanes_attributes"}}, "generator.condition"),
+    ({"masks": {"attributes": False}, "generator": {"condition": "lanes_attributes"}}, "generator.condition"),
     ({"generator": {"keep_every": 150, "checkpoint_every": 100}}, "generator.keep_every"),
     ({"domains": {"culane": {"benchmark": {"n_test": 600, "n_val": 100}}}}, "domains.culane.benchmark"),
     ({"domains": {"tusimple": {"benchmark": {"root": "/no/such/root"}}}}, "/no/such/root"),
