@@ -356,8 +356,8 @@ def test_a_lost_synthesis_chunk_is_redone_alone(smoke_run, snakemake):
         out = snakemake(smoke_run, "-n", "results/surroundings/source/similarity/chunk1.parquet",
                         *_smoke_args()).stdout
         jobs = scheduled(out)
-        assert [j.wildcards for j in jobs_of(out, "synthesize")] == [{"domain": "source", "chunk": "1"}]
-        assert [j.wildcards for j in jobs_of(out, "image_similarity")] == [{"domain": "source", "chunk": "1"}]
+        assert [j.wildcards for j in jobs_of(out, "synthesize")] == [{"painting": "source", "chunk": "1"}]
+        assert [j.wildcards for j in jobs_of(out, "image_similarity")] == [{"painting": "source", "chunk": "1"}]
         assert set(jobs) == {"synthesize", "image_similarity"}  # no generator, masks or other chunk
     finally:
         for src, dst in moved.items():
