@@ -180,7 +180,8 @@ def test_runs_validate_on_their_own_domain_with_equal_budgets_and_error_analysis
                 assert run["precision"] in ("bf16", "fp32") and 1 <= run["selected_step"] <= run["steps"]
     assert steps == {4}  # the smoke budget, the same for every experiment
     comparisons = {(c["a"], c["b"], c["target"]) for c in metrics["comparisons"]}
-    assert {("ours", "source_only", "culane"), ("ours", "random", "tusimple")} <= comparisons
+    assert {("ours", "source_only", "culane"), ("ours", "random", "tusimple"),
+            ("ours_attributes", "ours", "culane")} <= comparisons
     for c in metrics["comparisons"]:
         assert c["low"] <= c["diff"] <= c["high"] and c["n_boot"] == 2000
     errors = json.loads((res / "report" / "errors" / "ours-source-s0" / "culane.json").read_text())

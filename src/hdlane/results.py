@@ -117,12 +117,14 @@ def paired_bootstrap(results_a: Sequence[dict[str, Any]], results_b: Sequence[di
             "runs_resampled": len(ta) > 1 or len(tb) > 1, "excludes_zero": bool(low > 0 or high < 0)}
 
 
-# Comparisons the report states, (a, b, claim): a - b > 0 is the paper's claim.
+# Comparisons the report states, (a, b, claim): a - b > 0 is the claim (the paper's, but for the last).
 COMPARISONS = (
     ("ours", "source_only", "painted diverse scenes beat the source photos"),
     ("ours", "random", "diverse scenes + images beat random scenes + images"),
     ("scenes_only", "random", "diverse scenes alone beat random"),
     ("images_only", "random", "diverse images alone beat random"),
+    # beyond the paper: the same scenes and image rule, painted with the map's marking attributes
+    ("ours_attributes", "ours", "painting the map's marking attributes beats painting the lanes only (beyond the paper)"),
 )
 
 
