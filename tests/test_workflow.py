@@ -153,6 +153,22 @@ def test_synthesis_selection_and_training_sets_of_the_experiments(smoke_run):
     assert consistency["source_photos"]["frames"] == len(val)
     assert "## Painted surroundings" in (res / "report" / "tables.md").read_text()
     assert (res / "report" / "source_label_consistency.png").stat().st_size > 2000
+    # A generator variant paints the same scenes, and its experiment trains on its own candidates only,
+    # selected from them as ours' are from the domain's generator's.
+    ours = pd.read_parquet(res / "detector" / "ours-source-s0" / "train.parquet")
+    attributes = pd.read_parquet(res / "detector" / "ours_attributes-source-s0" / "train.parquet")
+    scene_of = lambda t: set(t["frame_id"].str.rsplit("_", n=1).str[0])  # noqa: E731
+    assert scene_of(attributes) == scene_of(ours) == set(diverse["frame_id"])
+    assert attributes["image"].str.contains("/surroundings/source+attributes/candidates/", regex=False).all()
+    assert ours["image"].str.contains("/surroundings/source/candidates/", regex=False).all()
+    assert sorted(attributes["label"]) == sorted(ours["label"])  # the same slot labels: only the images differ
+    selected = pd.read_parquet(res / "surroundings" / "source+attributes" / "selected_images_K3.parquet")
+    assert len(selected[selected["scene_id"].isin(diverse["frame_id"])]) == len(attributes)
+    import torch
+
+    for painting, with_attributes in (("source", False), ("source+attributes", True)):
+        state = torch.load(res / "generator" / painting / "model.pt", weights_only=True)
+        assert (json.loads(state["kwargs"])["n_attributes"] > 0) == with_attributes
 
 
 def test_runs_validate_on_their_own_domain_with_equal_budgets_and_error_analysis(smoke_run):
@@ -616,22 +632,6 @@ def test_an_opendrive_source_runs_the_whole_chain(tmp_path, snakemake):
     assert (frames["n_lanes"] >= 3).mean() > 0.8  # 3 + 3 lanes: the ego lane's two lines and a neighbour
     metrics = json.loads((res / "metrics.json").read_text())
     assert "culane" in metrics["experiments"]["source_only"]
-    # A generator variant paints the same scenes, and its experiment trains on its own candidates only,
-    # selected from them as ours' are from the domain's generator's.
-    ours = pd.read_parquet(res / "detector" / "ours-source-s0" / "train.parquet")
-    attributes = pd.read_parquet(res / "detector" / "ours_attributes-source-s0" / "train.parquet")
-    scene_of = lambda t: set(t["frame_id"].str.rsplit("_", n=1).str[0])  # noqa: E731
-    assert scene_of(attributes) == scene_of(ours) == set(diverse["frame_id"])
-    assert attributes["image"].str.contains("/surroundings/source+attributes/candidates/", regex=False).all()
-    assert ours["image"].str.contains("/surroundings/source/candidates/", regex=False).all()
-    assert sorted(attributes["label"]) == sorted(ours["label"])  # the same slot labels: only the images differ
-    selected = pd.read_parquet(res / "surroundings" / "source+attributes" / "selected_images_K3.parquet")
-    assert len(selected[selected["scene_id"].isin(diverse["frame_id"])]) == len(attributes)
-    import torch
-
-    for painting, with_attributes in (("source", False), ("source+attributes", True)):
-        state = torch.load(res / "generator" / painting / "model.pt", weights_only=True)
-        assert (json.loads(state["kwargs"])["n_attributes"] > 0) == with_attributes
 
 
 def test_an_attribute_conditioned_generator_paints_through_the_workflow(tmp_path, snakemake):
