@@ -25,6 +25,7 @@ experiments:
   scenes_only: {train: synthetic, scenes: diverse, images: random,  seeds: [0, 1, 2]}
   images_only: {train: synthetic, scenes: random,  images: diverse, seeds: [0, 1, 2]}
   ours:        {train: synthetic, scenes: diverse, images: diverse, seeds: [0, 1, 2]}
+  ours_attributes: {train: synthetic, scenes: diverse, images: diverse, generator: attributes, seeds: [0, 1, 2]}
   # Fig. 4: random 10 of the candidates vs diverse 2 / 5 (= ours) / 10, on the diverse scenes
   fig4_random10:  {train: synthetic, scenes: diverse, images: random,  K_image: 10, seeds: [0, 1, 2], detectors: [erfnet]}
   fig4_diverse2:  {train: synthetic, scenes: diverse, images: diverse, K_image: 2,  seeds: [0, 1, 2], detectors: [erfnet]}
