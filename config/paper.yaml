@@ -6,6 +6,7 @@
 # runs (~2.5 min each); with a GPU, also raise the sizes below towards the paper's
 # (commented values: 768 x 256 masks and painted images, ERFNet width 1.0, 100 candidates).
 masks:
+  attributes: true      # for generator_variants.attributes (ours_attributes)
   width: 384            # paper: 768
   height: 128           # paper: 256
 detector:
@@ -17,6 +18,8 @@ detector:
 surroundings:
   n_candidates: 20      # paper: 100
 # Tables I and II: one row per experiment and detector ("Source only - ERFNet", "Ours - GANet", ...)
+generator_variants:
+  attributes: {condition: lanes_attributes}
 detectors: [erfnet, ganet_small]
 experiments:
   source_only: {train: source, seeds: [0, 1, 2]}
