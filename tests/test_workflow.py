@@ -39,7 +39,7 @@ def test_dry_run_shows_the_dag_so_far(tmp_path, snakemake):
 def test_paper_config_trains_both_detectors_in_every_table_experiment(tmp_path, snakemake):
     out = snakemake(tmp_path, "-n", "results/metrics.json", "--configfile", str(ROOT / "config" / "paper.yaml")).stdout
     trained = {j.wildcards["run"] for j in jobs_of(out, "train_detector")}
-    for experiment in ("source_only", "random", "scenes_only", "images_only", "ours"):
+    for experiment in ("source_only", "random", "scenes_only", "images_only", "ours", "ours_attributes"):
         for seed in (0, 1, 2):
             assert {f"{experiment}-source-s{seed}", f"{experiment}-ganet_small-source-s{seed}"} <= trained
     for target in ("culane", "tusimple"):
