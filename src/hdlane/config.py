@@ -137,7 +137,6 @@ def check_consistency(config: dict[str, Any]) -> None:
                                                   "(structure.K_scene): some chunks would have nothing to paint")
 
 
-
 def _check_generator(gen: dict[str, Any], masks: dict[str, Any], prefix: str,
                      own: dict[str, Any] | None = None) -> None:
     """The generator checks of one (variant's) generator config; a refusal names the key where the

@@ -66,9 +66,9 @@ def variant_generator_config(config: dict[str, Any], variant: str | None) -> dic
 
 def paintings(config: dict[str, Any]) -> list[str]:
     """Every painting a synthetic experiment trains on, in a fixed order (the domain's own first)."""
-    names = {painting_name(d, exp.get("generator")) for exp in config["experiments"].values()
+    pairs = {(d, exp.get("generator") or "") for exp in config["experiments"].values()
              if exp["train"] == "synthetic" for d in source_domains(config)}
-    return sorted(names, key=lambda p: (painting_parts(p)[0], painting_parts(p)[1] or ""))
+    return [painting_name(d, v) for d, v in sorted(pairs)]
 
 
 def image_k(config: dict[str, Any], exp: dict[str, Any]) -> int:

@@ -7,6 +7,7 @@ from hdlane.errors import explain_failures
 explain_failures(snakemake.params.made_by)
 
 from hdlane.results import write_report
+from hdlane.experiments import painting_parts
 from hdlane.io import read_json
 from hdlane.report import run_metadata, write_metrics
 
@@ -18,7 +19,7 @@ surroundings = {}
 for p, g, s in zip(snakemake.params.paintings, snakemake.input.generator, snakemake.input.surroundings):
     summary = read_json(g)
     surroundings[p] = read_json(s)
-    statistics[p.partition("+")[0]].setdefault("generators", {})[p] = {
+    statistics[painting_parts(p)[0]].setdefault("generators", {})[p] = {
         "iterations": summary["iterations"], "history": summary["history"][-1:], "quality": surroundings[p]}
 logs = dict(zip(snakemake.params.run_ids, snakemake.input.train_logs))
 experiments, stated = write_report(snakemake.params.runs, list(snakemake.input.evaluations), logs,
