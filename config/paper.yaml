@@ -20,6 +20,11 @@ surroundings:
 # Tables I and II: one row per experiment and detector ("Source only - ERFNet", "Ours - GANet", ...)
 generator_variants:
   attributes: {condition: lanes_attributes}
+  pix2pixhd: {name: pix2pixhd}   # Table III's other SIS model
+domains:                         # Table III: the TuSimple-like train split as the source (config/table3.yaml)
+  source: {}
+  tusimple: {kind: tusimple}
+  tusimple_train: {kind: source, from_benchmark: tusimple}
 detectors: [erfnet, ganet_small]
 experiments:
   source_only: {train: source, seeds: [0, 1, 2]}
@@ -30,6 +35,14 @@ experiments:
   ours:        {train: synthetic, scenes: diverse, images: diverse, seeds: [0, 1, 2]}
   ours_attributes: {train: synthetic, scenes: diverse, images: diverse, generator: attributes, seeds: [0, 1, 2]}
   # Fig. 4: random 10 of the candidates vs diverse 2 / 5 (= ours) / 10, on the diverse scenes
+  # Table III as the paper ran it (one detector family, as the paper's table)
+  table3_source_only:     {train: source, source: tusimple_train, seeds: [0, 1, 2], detectors: [erfnet]}
+  table3_pix2pix:         {train: synthetic, source: tusimple_train, scenes: random, images: random,
+                           generator: pix2pixhd, seeds: [0, 1, 2], detectors: [erfnet]}
+  table3_oasis:           {train: synthetic, source: tusimple_train, scenes: random, images: random,
+                           seeds: [0, 1, 2], detectors: [erfnet]}
+  table3_oasis_selection: {train: synthetic, source: tusimple_train, scenes: diverse, images: diverse,
+                           seeds: [0, 1, 2], detectors: [erfnet]}
   fig4_random10:  {train: synthetic, scenes: diverse, images: random,  K_image: 10, seeds: [0, 1, 2], detectors: [erfnet]}
   fig4_diverse2:  {train: synthetic, scenes: diverse, images: diverse, K_image: 2,  seeds: [0, 1, 2], detectors: [erfnet]}
   fig4_diverse10: {train: synthetic, scenes: diverse, images: diverse, K_image: 10, seeds: [0, 1, 2], detectors: [erfnet]}

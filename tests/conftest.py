@@ -35,6 +35,31 @@ def straight_road_features(offsets=(5.4, 1.8, -1.8, -5.4, -9.0), length=200.0, k
     return features
 
 
+def write_culane_frame(root: Path, entry: str, image: np.ndarray, label: np.ndarray) -> None:
+    """One frame of a CULane-layout root: the image at ``entry`` and its seg label under
+    ``laneseg_label_w16/`` (the reference's label folder)."""
+    import cv2
+
+    for path, pixels in ((root / entry.lstrip("/"), image), (root / label_entry(entry).lstrip("/"), label)):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        cv2.imwrite(str(path), pixels)
+
+
+def label_entry(entry: str) -> str:
+    return "/laneseg_label_w16" + entry.replace(".jpg", ".png")
+
+
+def write_culane_lists(root: Path, splits: dict[str, list[str]]) -> None:
+    """``list/train_gt.txt`` and ``val_gt.txt`` (every lane present) and ``list/test.txt``."""
+    from hdlane.datasets import culane as culane_ds
+
+    (root / "list").mkdir(parents=True, exist_ok=True)
+    for split in ("train", "val"):
+        culane_ds.write_train_list(root / "list" / f"{split}_gt.txt", [
+            culane_ds.TrainEntry(e, label_entry(e), (1, 1, 1, 1)) for e in splits[split]])
+    culane_ds.write_list(root / "list" / "test.txt", splits["test"])
+
+
 def snakemake_command(workdir: Path, *args: str) -> list[str]:
     """The command line that runs the project's Snakefile in ``workdir``; only for tests marked
     ``workflow`` (request the ``snakemake`` fixture and they are)."""

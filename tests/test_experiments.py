@@ -8,7 +8,7 @@ import cv2
 import numpy as np
 import pytest
 
-from conftest import ROOT
+from conftest import ROOT, write_culane_frame, write_culane_lists
 from hdlane.config import load_config
 from hdlane.datasets import culane as culane_ds
 from hdlane.detector.sets import build_training_sets
@@ -167,20 +167,11 @@ def _culane_root(root, n=(6, 3, 4), size=(328, 118)):
                 cv2.line(img, tuple(pts[0].astype(int)), tuple(pts[1].astype(int)), (230, 230, 230), 2)
                 cv2.line(label, tuple(pts[0].astype(int)), tuple(pts[1].astype(int)), slot, 3)
                 lanes.append(np.stack([np.linspace(pts[0, 0], pts[1, 0], 6), np.linspace(pts[0, 1], pts[1, 1], 6)], 1))
-            path = root / entry.lstrip("/")
-            path.parent.mkdir(parents=True, exist_ok=True)
-            cv2.imwrite(str(path), img)
+            write_culane_frame(root, entry, img, label)
             culane_ds.write_lines_file(root / culane_ds.lines_name(entry).lstrip("/"), lanes)
-            lab = root / "laneseg_label_w16" / entry.lstrip("/").replace(".jpg", ".png")
-            lab.parent.mkdir(parents=True, exist_ok=True)
-            cv2.imwrite(str(lab), label)
             entries.append(entry)
         splits[split] = entries
-    (root / "list").mkdir(parents=True, exist_ok=True)
-    for split in ("train", "val"):
-        culane_ds.write_train_list(root / "list" / f"{split}_gt.txt", [
-            culane_ds.TrainEntry(e, "/laneseg_label_w16" + e.replace(".jpg", ".png"), (1, 1, 1, 1)) for e in splits[split]])
-    culane_ds.write_list(root / "list" / "test.txt", splits["test"])
+    write_culane_lists(root, splits)
     return splits
 
 
@@ -261,3 +252,89 @@ def test_error_analysis_counts_missed_and_false_lanes_and_draws_the_worst_frames
     sheet = cv2.imread(str(tmp_path / "sheet.png"))
     assert sheet is not None and sheet.shape[1] >= 400
     assert (tmp_path / "e.png").stat().st_size > 5000
+
+
+def _table3_config(**extra):
+    import yaml
+
+    from hdlane.config import deep_update
+
+    overlay = yaml.safe_load((ROOT / "config" / "table3.yaml").read_text())
+    return load_config(ROOT / "config" / "config.yaml", deep_update(overlay, extra) if extra else overlay)
+
+
+def test_table3_runs_learn_from_the_benchmark_source_and_are_scored_on_the_other_targets_only():
+    config = _table3_config()
+    runs = {r["id"]: r for r in experiment_runs(config)}
+    table3 = {i: r for i, r in runs.items() if r["experiment"].startswith("table3_")}
+    assert sorted(table3) == ["table3_oasis-tusimple_train-s0", "table3_oasis_selection-tusimple_train-s0",
+                              "table3_pix2pix-tusimple_train-s0", "table3_source_only-tusimple_train-s0"]
+    for r in table3.values():  # validated on the benchmark source's own held-out frames
+        assert r["train_domain"] == r["val_domain"] == "tusimple_train" and r["val_kind"] == "source"
+    assert table3["table3_pix2pix-tusimple_train-s0"]["painting"] == "tusimple_train+pix2pixhd"
+    assert table3["table3_oasis_selection-tusimple_train-s0"]["painting"] == "tusimple_train"
+    # the HD-map experiments still train on the HD-map source only
+    assert all(r["train_domain"] in ("source", "culane", "tusimple") for i, r in runs.items() if i not in table3)
+    assert paintings(config) == ["source", "source+attributes", "tusimple_train", "tusimple_train+pix2pixhd"]
+    pairs = {(e["id"], e["target"]) for e in evaluations(config)}
+    for rid in table3:  # never scored on the benchmark it learned from
+        assert (rid, "culane") in pairs and (rid, "tusimple") not in pairs
+    assert ("ours-source-s0", "tusimple") in pairs
+    # the same detector budget for every row
+    assert {r["steps"] for r in table3.values()} == {config["detector"]["steps"]}
+
+
+def test_a_benchmark_source_is_checked_before_any_job_naming_its_key():
+    with pytest.raises(InputError, match=r"domains.tusimple_train.from_benchmark.*'nope' is not a target domain "
+                                         r"\(targets: culane, tusimple\)"):
+        _table3_config(domains={"tusimple_train": {"from_benchmark": "nope"}})
+    with pytest.raises(InputError, match=r"domains.culane.from_benchmark.*kind 'source'"):
+        _table3_config(domains={"culane": {"from_benchmark": "tusimple"}})
+    with pytest.raises(InputError, match=r"experiments.table3_oasis.source.*'culane' is not a source domain"):
+        _table3_config(experiments={"table3_oasis": {"source": "culane"}})
+    with pytest.raises(InputError, match=r"experiments.target_only.source.*target experiment"):
+        _table3_config(experiments={"target_only": {"source": "tusimple_train"}})
+    with pytest.raises(InputError, match=r"experiments.table3_oasis.generator.*lanes_attributes.*tusimple_train"):
+        _table3_config(experiments={"table3_oasis": {"generator": "attributes"}})
+    # the benchmark's train split is all a benchmark source has: K_scene must fit in it
+    with pytest.raises(InputError, match=r"structure.K_scene.*300 scenes.*at most 200 frames of tusimple_train "
+                                         r"\(domains.tusimple.benchmark.n_train\)"):
+        _table3_config(structure={"K_scene": 300})
+    # a second HD-map source is still refused: "null" source would be ambiguous
+    with pytest.raises(InputError, match=r"exactly one HD-map domain"):
+        experiment_runs(_table3_config(domains={"tusimple_train": {"from_benchmark": None}}))
+
+
+def _summary(kind, **values):
+    keys = ("total_f1", "normal_f1", "curve_f1") if kind == "culane" else ("accuracy", "fp", "fn")
+    return {k: {"mean": values.get(k, 0.5), "sd": 0.0, "n": 1} for k in keys}
+
+
+def test_table3_is_its_own_table_and_a_tusimple_gain_with_more_false_lanes_says_so():
+    from hdlane.results import ablation_markdown, claims_paragraph
+
+    def entry(domain, kind, **values):
+        return {"runs": {f"x-{domain}": {"trained_on": domain}}, "summary": _summary(kind, **values)}
+
+    experiments = {
+        "ours": {"culane": entry("source", "culane", total_f1=0.3), "tusimple": entry("source", "tusimple")},
+        "source_only": {"culane": entry("source", "culane", total_f1=0.2)},
+        "table3_source_only": {"culane": entry("tusimple_train", "culane", total_f1=0.241)},
+        "table3_oasis_selection": {"culane": entry("tusimple_train", "culane", total_f1=0.312, normal_f1=0.479)},
+    }
+    text = ablation_markdown(experiments, ["source_only", "ours"], {},
+                             ["table3_source_only", "table3_pix2pix", "table3_oasis", "table3_oasis_selection"])
+    ablation, table3 = text.split("## Table III")
+    assert "Selection ablation — HD-map source" in ablation and "table3_" not in ablation
+    rows = [line for line in table3.splitlines() if line.startswith("| table3_")]
+    assert rows == ["| table3_source_only | tusimple_train | 24.1 | 50.0 | 50.0 | – | – | – |",
+                    "| table3_oasis_selection | tusimple_train | 31.2 | 47.9 | 50.0 | – | – | – |"]
+    assert "Not run by this config" in ablation_markdown(experiments, [], {}, ["nothing_here"])
+    # TuSimple accuracy up, FP up: the claim says the gain came with more false lanes
+    experiments["ours"]["tusimple"] = entry("source", "tusimple", accuracy=0.65, fp=0.60)
+    experiments["source_only"]["tusimple"] = entry("source", "tusimple", accuracy=0.55, fp=0.40)
+    claim = {"a": "ours", "b": "source_only", "target": "tusimple", "kind": "tusimple", "claim": "c",
+             "diff": 0.10, "low": 0.02, "high": 0.18, "excludes_zero": True, "frames": 120, "runs": [1, 1]}
+    assert "FP rate rose too (40.0 → 60.0 %)" in claims_paragraph(experiments, [claim])
+    experiments["ours"]["tusimple"] = entry("source", "tusimple", accuracy=0.65, fp=0.30)
+    assert "FP rate rose" not in claims_paragraph(experiments, [claim])

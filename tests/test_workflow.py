@@ -45,6 +45,8 @@ def test_paper_config_trains_both_detectors_in_every_table_experiment(tmp_path, 
     for target in ("culane", "tusimple"):
         assert {f"target_only-{target}-s0", f"target_only-ganet_small-{target}-s0"} <= trained
     assert not any(r.startswith("fig4_") and "ganet" in r for r in trained)
+    for experiment in ("table3_source_only", "table3_pix2pix", "table3_oasis", "table3_oasis_selection"):
+        assert {f"{experiment}-tusimple_train-s{seed}" for seed in (0, 1, 2)} <= trained
 
 
 def test_unknown_config_key_fails_the_dry_run_naming_it(tmp_path, snakemake):
@@ -657,3 +659,41 @@ def test_an_attribute_conditioned_generator_paints_through_the_workflow(tmp_path
     index = pd.read_parquet(res / "surroundings" / "source" / "candidates" / "chunk0" / "index.parquet")
     assert len(index) and all((res / "surroundings" / "source" / "candidates" / "chunk0" / p).is_file()
                               for p in index["path"])
+
+
+def test_a_benchmark_sourced_run_learns_from_the_benchmark_train_split_only(tmp_path, snakemake):
+    """Table III (config/table3.yaml): the TuSimple-like train split is the source. The generator's
+    photos, the scenes, the detector's training and validation manifests all come from that split's
+    train_gt.txt frames: none from its test or validation split, none from another domain."""
+    import pandas as pd
+
+    overlay = tmp_path / "table3_smoke.yaml"  # a train split big enough for K_scene and the val blocks
+    overlay.write_text(yaml.safe_dump({"domains": {"tusimple": {"benchmark": {"n_train": 12}}}}))
+    runs = ["table3_source_only-tusimple_train-s0", "table3_oasis_selection-tusimple_train-s0",
+            "table3_pix2pix-tusimple_train-s0"]
+    snakemake(tmp_path, "--cores", "2", *[f"results/detector/{r}/train.json" for r in runs], "--configfile",
+              str(ROOT / "config" / "smoke.yaml"), str(ROOT / "config" / "table3.yaml"), str(overlay))
+    res = tmp_path / "results"
+    bench = res / "targets" / "tusimple"
+    train_split = {line.split()[0] for line in (bench / "train_gt.txt").read_text().splitlines()}
+    held_out = {json.loads(line)["raw_file"] for name in ("test_tasks.json", "label_data_val.json")
+                for line in (bench / name).read_text().splitlines()}
+    photos = pd.read_parquet(res / "photos" / "tusimple_train" / "photos.parquet")
+    assert set(photos["benchmark_image"]) == train_split and len(photos) == 12
+    assert not {p.lstrip("/") for p in photos["benchmark_image"]} & {p.lstrip("/") for p in held_out}
+    # both generators learned from those photos, every one of them
+    for painting in ("tusimple_train", "tusimple_train+pix2pixhd"):
+        assert json.loads((res / "generator" / painting / "train.json").read_text())["n_training_pairs"] == 12
+    scenes = pd.read_parquet(res / "surroundings" / "tusimple_train" / "scenes.parquet")
+    assert set(scenes["frame_id"]) <= set(photos["frame_id"])
+    allowed = [(res / "photos" / "tusimple_train").resolve(), (res / "surroundings" / "tusimple_train").resolve(),
+               (res / "surroundings" / "tusimple_train+pix2pixhd").resolve()]
+    for run in runs:
+        for name in ("train", "val"):
+            manifest = pd.read_parquet(res / "detector" / run / f"{name}.parquet")
+            images = [(res / "detector" / run / p).resolve() for p in manifest["image"]]
+            assert images and all(any(i.is_relative_to(a) for a in allowed) for i in images), (run, name)
+            if name == "val":  # the held-out frames of the split itself
+                assert all(i.is_relative_to(allowed[0]) for i in images)
+    pix2pix = pd.read_parquet(res / "detector" / runs[2] / "train.parquet")
+    assert all("tusimple_train+pix2pixhd" in p for p in pix2pix["image"])

@@ -63,7 +63,7 @@ def check_consistency(config: dict[str, Any]) -> None:
     """What the config alone decides across keys, checked before any job runs (``snakemake -n``
     fails on it), so a run does not stop hours in, after the generator has trained. Each refusal
     names the keys involved. Expects a validated config (defaults filled)."""
-    from .experiments import check_experiments, source_domains, variant_generator_config
+    from .experiments import benchmark_source_domains, check_experiments, map_source_domains, variant_generator_config
     from .labels import slots_from_config
 
     check_experiments(config)
@@ -76,6 +76,8 @@ def check_consistency(config: dict[str, Any]) -> None:
                          config["generator_variants"][variant])
     for name, domain in domains.items():
         where = f"domains.{name}"
+        if domain.get("from_benchmark"):
+            continue  # its frames are the benchmark's train split: checked below
         if domain["kind"] != "source" and domain["photos"]["kind"] != "render":
             raise InputError(f"{where}.photos.kind", f"'{domain['photos']['kind']}' is for the source domain; a "
                                                      f"target's own photos are read from {where}.benchmark.root")
@@ -112,7 +114,11 @@ def check_consistency(config: dict[str, Any]) -> None:
     if config["structure"]["rank"] > masks["n_rows"]:
         raise InputError("structure.rank", f"{config['structure']['rank']} eigenlanes from lanes sampled at "
                                            f"masks.n_rows = {masks['n_rows']} rows (rank <= n_rows)")
-    sources = source_domains(config)
+    for name in benchmark_source_domains(config):
+        bench = domains[domains[name]["from_benchmark"]]
+        n_train = None if bench["benchmark"]["root"] else bench["benchmark"]["n_train"]
+        _check_source_frames(config, n_train, f"domains.{domains[name]['from_benchmark']}.benchmark.n_train", name)
+    sources = map_source_domains(config)
     if not sources:
         return  # experiment_runs names this one
     source = domains[sources[0]]
@@ -120,17 +126,27 @@ def check_consistency(config: dict[str, Any]) -> None:
     n_frames = source["poses"]["n_frames"] if source["poses"]["kind"] == "synthetic" else None
     # (A pre-selection larger than the route keeps the whole route: not an error.)
     available = min(x for x in (pre, n_frames, float("inf")) if x is not None)
+    _check_source_frames(config, None if available == float("inf") else available,
+                         "source_preselection.n_frames" if pre is not None else "poses.n_frames", sources[0])
+
+
+def _check_source_frames(config: dict[str, Any], available: float | None, count_key: str, domain: str) -> None:
+    """A source's frame count against the validation blocks, K_scene and the synthesis chunks
+    (``available`` None: not known before the run, e.g. a real dataset root)."""
+    from .experiments import experiment_sources
+
+    uses = [e for e in config["experiments"].values() if e["train"] in ("source", "synthetic")
+            and domain in experiment_sources(config, e)]
     block = config["detector"]["source_val_block"]
-    uses_source_val = any(e["train"] in ("source", "synthetic") for e in config["experiments"].values())
-    if uses_source_val and available < float("inf") and available <= block:
+    if uses and available is not None and available <= block:
         raise InputError("detector.source_val_block", f"blocks of {block} frames leave nothing to train on "
-                                                      f"(or validate on) from {available:g} source frames")
-    if not any(e["train"] == "synthetic" for e in config["experiments"].values()):
+                                                      f"(or validate on) from {available:g} frames of {domain}")
+    if not any(e["train"] == "synthetic" for e in uses):
         return
     k_scene = config["structure"]["K_scene"]
-    if k_scene > available:
-        raise InputError("structure.K_scene", f"{k_scene} scenes to select from at most {available:g} source frames "
-                                              f"({'source_preselection.n_frames' if pre is not None else 'poses.n_frames'})")
+    if available is not None and k_scene > available:
+        raise InputError("structure.K_scene", f"{k_scene} scenes to select from at most {available:g} frames of "
+                                              f"{domain} ({count_key})")
     n_chunks = config["surroundings"]["n_chunks"]
     if n_chunks > k_scene:
         raise InputError("surroundings.n_chunks", f"{n_chunks} synthesis chunks for {k_scene} scenes "

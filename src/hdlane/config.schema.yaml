@@ -874,6 +874,13 @@ properties:
           description: 'Detectors this experiment trains, each with the same data, seeds and budget (null = the
             top-level detectors).'
           default: null
+        source:
+          type:
+          - string
+          - 'null'
+          description: 'Source and synthetic only: the source domain it trains on (null = the HD-map source domain);
+            a domain with from_benchmark set makes it a Table III run.'
+          default: null
         generator:
           type:
           - string
@@ -907,17 +914,29 @@ properties:
         description: Number of bins of the curvature histogram.
         default: 30
         minimum: 2
-      table3:
+      selection_ablation:
         type: array
         items:
           type: string
-        description: Experiments in the selection-ablation table (Table III), in order; names not run are skipped.
+        description: Experiments in the HD-map selection-ablation table (what the detector is trained on), in
+          order; names not run are skipped.
         default:
         - source_only
         - random
         - scenes_only
         - images_only
         - ours
+      table3:
+        type: array
+        items:
+          type: string
+        description: Experiments in Table III (a benchmark's train split as the source, as the paper ran it), in
+          order; names not run are skipped (config/table3.yaml declares them).
+        default:
+        - table3_source_only
+        - table3_pix2pix
+        - table3_oasis
+        - table3_oasis_selection
       fig4:
         type: object
         description: 'The K_image ablation (Fig. 4): which experiment is each bar (null = leave the bar out).'
@@ -964,6 +983,15 @@ $defs:
         description: 'What the domain is: the source to learn from, or a target benchmark written in CULane or TuSimple
           layout.'
         default: source
+      from_benchmark:
+        type:
+        - string
+        - 'null'
+        description: 'Source domains only: the name of a target domain whose benchmark train split (its train_gt.txt
+          images and seg labels) is this source (Table III as the paper ran it) instead of an HD map; its map, poses,
+          camera, render and photos keys are then unused, and its runs are not scored on that target. null = an
+          HD-map source.'
+        default: null
       seed:
         type: integer
         description: Seed of everything random in this domain.

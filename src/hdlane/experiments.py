@@ -14,7 +14,11 @@ running the workflow.
 * Its **budget** is ``steps`` optimizer steps of ``detector.batch_size`` images (the experiment's
   ``steps``, else ``detector.steps``): the same for every experiment unless a config says otherwise,
   so the training data is the only difference between the compared runs.
-* **Evaluations**: source and synthetic runs on every target, target runs on their own target.
+* **Evaluations**: source and synthetic runs on every target (except the benchmark their source is
+  made of: a Table III run is never scored on its own benchmark), target runs on their own target.
+* A **source domain** is an HD map (world, masks, photos) or, with ``from_benchmark``, a target
+  benchmark's train split (its images and seg labels; Table III as the paper ran it). An
+  experiment's ``source`` picks one; null is the HD-map source, of which a config has exactly one.
 * A **painting** is one generator trained on one source domain, named after the domain for the
   ``generator`` config and ``<domain>+<variant>`` for a ``generator_variants`` entry; a synthetic
   run paints with its experiment's ``generator`` (null: the domain's own). Scenes are the domain's,
@@ -34,7 +38,29 @@ REFERENCE_CUT = {"culane": 240 / 590, "tusimple": 160 / 720, "source": 0.0}
 
 
 def source_domains(config: dict[str, Any]) -> list[str]:
+    """Every domain a detector or generator learns from: HD-map sources and benchmark sources."""
     return sorted(d for d, c in config["domains"].items() if c["kind"] == "source")
+
+
+def map_source_domains(config: dict[str, Any]) -> list[str]:
+    """Sources built from an HD map (world, masks, rendered or own photos)."""
+    return [d for d in source_domains(config) if not config["domains"][d].get("from_benchmark")]
+
+
+def benchmark_source_domains(config: dict[str, Any]) -> list[str]:
+    """Sources made of a target benchmark's train split (``from_benchmark``): Table III as the paper ran it."""
+    return [d for d in source_domains(config) if config["domains"][d].get("from_benchmark")]
+
+
+def learned_from(config: dict[str, Any], domain: str) -> str | None:
+    """The target benchmark a source domain is made of (None: an HD-map source or a target)."""
+    return config["domains"][domain].get("from_benchmark")
+
+
+def experiment_sources(config: dict[str, Any], exp: dict[str, Any]) -> list[str]:
+    """The source domains a source or synthetic experiment trains on: its ``source``, else the
+    HD-map source."""
+    return [exp["source"]] if exp.get("source") else map_source_domains(config)
 
 
 def target_domains(config: dict[str, Any]) -> list[str]:
@@ -67,7 +93,7 @@ def variant_generator_config(config: dict[str, Any], variant: str | None) -> dic
 def paintings(config: dict[str, Any]) -> list[str]:
     """Every painting a synthetic experiment trains on, in a fixed order (the domain's own first)."""
     pairs = {(d, exp.get("generator") or "") for exp in config["experiments"].values()
-             if exp["train"] == "synthetic" for d in source_domains(config)}
+             if exp["train"] == "synthetic" for d in experiment_sources(config, exp)}
     return [painting_name(d, v) for d, v in sorted(pairs)]
 
 
@@ -77,18 +103,19 @@ def image_k(config: dict[str, Any], exp: dict[str, Any]) -> int:
 
 def experiment_runs(config: dict[str, Any]) -> list[dict[str, Any]]:
     """Every detector to train, in a fixed order."""
-    sources, targets = source_domains(config), target_domains(config)
+    sources, targets = map_source_domains(config), target_domains(config)
     if len(sources) != 1:
-        raise InputError("domains", f"needs exactly one domain of kind 'source', found {len(sources)}")
+        raise InputError("domains", f"needs exactly one HD-map domain of kind 'source' (no from_benchmark), "
+                                    f"found {len(sources)}")
     primary = config["detector"]["name"]
     runs = []
     for name in sorted(config["experiments"]):
         exp = config["experiments"][name]
-        domains = targets if exp["train"] == "target" else sources
+        domains = targets if exp["train"] == "target" else experiment_sources(config, exp)
         for detector in experiment_detectors(config, exp):
             other = "" if detector == primary else f"-{detector}"
             for domain in domains:
-                val_domain = domain if exp["train"] == "target" else sources[0]
+                val_domain = domain  # a source's held-out frames, a target's own val split
                 for seed in exp["seeds"]:
                     runs.append({"id": f"{name}{other}-{domain}-s{seed}", "experiment": name, "detector": detector,
                                  "label": name if not other else f"{name} - {detector}", "train_domain": domain,
@@ -110,7 +137,7 @@ def evaluations(config: dict[str, Any], runs: list[dict[str, Any]] | None = None
     """(run, target) pairs scored."""
     runs = experiment_runs(config) if runs is None else runs
     return [{**r, "target": t} for r in runs for t in target_domains(config)
-            if r["train"] != "target" or r["train_domain"] == t]
+            if (r["train_domain"] == t if r["train"] == "target" else learned_from(config, r["train_domain"]) != t)]
 
 
 def check_experiments(config: dict[str, Any]) -> None:
@@ -125,7 +152,25 @@ def check_experiments(config: dict[str, Any]) -> None:
         if keypoint_runs and value % 32:
             raise InputError(where, f"{value} is not a multiple of 32, which ganet_small needs "
                                     f"(trained by experiments {', '.join(keypoint_runs)})")
+    for name, domain in config["domains"].items():
+        bench = domain.get("from_benchmark")
+        if bench is None:
+            continue
+        if domain["kind"] != "source":
+            raise InputError(f"domains.{name}.from_benchmark", f"is for a domain of kind 'source'; {name} is a "
+                                                               f"{domain['kind']} target")
+        if config["domains"].get(bench, {}).get("kind", "source") == "source":
+            targets = ", ".join(target_domains(config)) or "none"
+            raise InputError(f"domains.{name}.from_benchmark", f"'{bench}' is not a target domain (targets: {targets})")
     for name, exp in config["experiments"].items():
+        source = exp.get("source")
+        if source is not None:
+            if exp["train"] == "target":
+                raise InputError(f"experiments.{name}.source", "a target experiment trains on each target's own "
+                                                               "train split; source is for train: source / synthetic")
+            if config["domains"].get(source, {}).get("kind") != "source":
+                known = ", ".join(source_domains(config))
+                raise InputError(f"experiments.{name}.source", f"'{source}' is not a source domain (sources: {known})")
         variant = exp.get("generator")
         if variant is not None and variant not in config.get("generator_variants", {}):
             known = ", ".join(sorted(config.get("generator_variants", {}))) or "none"
@@ -134,6 +179,13 @@ def check_experiments(config: dict[str, Any]) -> None:
         if variant is not None and exp["train"] != "synthetic":
             raise InputError(f"experiments.{name}.generator", f"a {exp['train']} experiment paints nothing; "
                                                               "generator is for train: synthetic")
+        cond = variant_generator_config(config, variant)["condition"] if variant in (None, *config.get(
+            "generator_variants", {})) else "lanes"
+        benchmark_fed = [d for d in experiment_sources(config, exp) if learned_from(config, d)]
+        if exp["train"] == "synthetic" and cond == "lanes_attributes" and benchmark_fed:
+            where = f"experiments.{name}.generator" if variant else "generator.condition"
+            raise InputError(where, f"lanes_attributes needs the HD map's marking attributes, which the benchmark "
+                                    f"source {benchmark_fed[0]} has not (its labels are lane slots only)")
         if exp["train"] == "synthetic" and image_k(config, exp) > n_cand:
             key = f"experiments.{name}.K_image" if exp["K_image"] else \
                 f"surroundings.K_image (used by experiments.{name})"

@@ -3,7 +3,8 @@
 ``results/metrics.json`` holds, per experiment and target, the per-seed results and their mean and
 standard deviation: CULane F1 per category (crossroad: FP only) and total, TuSimple Accuracy / FP /
 FN; plus run metadata. ``results/report/tables.md`` prints them shaped like the paper's Table I
-(CULane per category) and Table II (TuSimple Acc / FP / FN), the selection ablation (Table III),
+(CULane per category) and Table II (TuSimple Acc / FP / FN), the HD-map selection ablation, Table III
+(a benchmark's train split as the source, as the paper ran it),
 the K_image ablation (Fig. 4, also plotted) and a paragraph, generated from the numbers, on which
 of the paper's claims hold on this benchmark.
 """
@@ -125,6 +126,11 @@ COMPARISONS = (
     ("images_only", "random", "diverse images alone beat random"),
     # beyond the paper: the same scenes and image rule, painted with the map's marking attributes
     ("ours_attributes", "ours", "painting the map's marking attributes beats painting the lanes only (beyond the paper)"),
+    # Table III: a benchmark's train split as the source (config/table3.yaml)
+    ("table3_oasis_selection", "table3_source_only", "Table III: OASIS + our selection beats the benchmark's own photos"),
+    ("table3_oasis_selection", "table3_oasis", "Table III: our selection beats OASIS without selection"),
+    ("table3_oasis", "table3_source_only", "Table III: OASIS beats the benchmark's own photos"),
+    ("table3_pix2pix", "table3_source_only", "Table III: pix2pixHD beats the benchmark's own photos"),
 )
 
 
@@ -208,23 +214,50 @@ def _target_of_kind(experiments: dict[str, Any], kind: str) -> str | None:
     return None
 
 
-def ablation_markdown(experiments: dict[str, Any], table3: Sequence[str], fig4: dict[str, str]) -> str:
-    lines = []
+def _trained_on(targets: dict[str, Any]) -> str:
+    return ", ".join(sorted({r["trained_on"] for entry in targets.values() for r in entry["runs"].values()}))
+
+
+def _headline_rows(experiments: dict[str, Any], rows: Sequence[str]) -> list[str]:
+    """One Markdown row per experiment: trained on, CULane Total / Normal / Curve F1, TuSimple Acc / FP / FN
+    ('–' where it was not scored on such a target)."""
+    lines = ["| experiment | trained on | CULane Total F1 | Normal | Curve | TuSimple Acc | FP | FN |",
+             "|---|---|---|---|---|---|---|---|"]
+    for e in rows:
+        cells = ["–"] * 6
+        for entry in experiments[e].values():
+            sm = entry["summary"]
+            if "total_f1" in sm:
+                cells[0:3] = [_fmt(sm["total_f1"]), _fmt(sm["normal_f1"]), _fmt(sm["curve_f1"])]
+            elif "accuracy" in sm:
+                cells[3:6] = [_fmt(sm["accuracy"]), _fmt(sm["fp"]), _fmt(sm["fn"])]
+        lines.append("| " + " | ".join([e, _trained_on(experiments[e])] + cells) + " |")
+    return lines
+
+
+def table3_markdown(experiments: dict[str, Any], table3: Sequence[str]) -> str:
+    """Table III as the paper ran it: a benchmark's train split is the source (config/table3.yaml)."""
+    lines = ["## Table III — a benchmark's images as the source (source only, pix2pixHD, OASIS, OASIS + selection)",
+             ""]
     rows = [e for e in table3 if e in experiments]
+    if not rows:
+        return "\n".join(lines + ["Not run by this config: `--configfile config/config.yaml config/table3.yaml` "
+                                  "adds it (the TuSimple-like train split as the source, scored on the CULane-like "
+                                  "target).", ""])
+    lines += ["Every row trains the same detector budget on the same benchmark source (its train split; validated "
+              "on its own held-out frames) and is scored on the other targets only, never on the benchmark it "
+              "learned from.", ""]
+    return "\n".join(lines + _headline_rows(experiments, rows) + [""])
+
+
+def ablation_markdown(experiments: dict[str, Any], selection_ablation: Sequence[str], fig4: dict[str, str],
+                      table3: Sequence[str] = ()) -> str:
+    lines = []
+    rows = [e for e in selection_ablation if e in experiments]
     if rows:
-        lines += ["## Table III — selection ablation (what the detector is trained on)", "",
-                  "| experiment | CULane Total F1 | Normal | Curve | TuSimple Acc | FP | FN |",
-                  "|---|---|---|---|---|---|---|"]
-        for e in rows:
-            cells = ["–"] * 6
-            for entry in experiments[e].values():
-                sm = entry["summary"]
-                if "total_f1" in sm:
-                    cells[0:3] = [_fmt(sm["total_f1"]), _fmt(sm["normal_f1"]), _fmt(sm["curve_f1"])]
-                elif "accuracy" in sm:
-                    cells[3:6] = [_fmt(sm["accuracy"]), _fmt(sm["fp"]), _fmt(sm["fn"])]
-            lines.append("| " + " | ".join([e] + cells) + " |")
-        lines.append("")
+        lines += ["## Selection ablation — HD-map source (what the detector is trained on)", ""]
+        lines += _headline_rows(experiments, rows) + [""]
+    lines.append(table3_markdown(experiments, table3))
     points = [(label.replace("_", " "), e) for label, e in fig4.items() if e in experiments]
     if len(points) < 2:
         lines += ["## Fig. 4 — images kept per scene", "",
@@ -285,6 +318,22 @@ def _verdict(c: dict[str, Any]) -> str:
     return "holds" if c["diff"] > 0 else "does not hold (the opposite holds)"
 
 
+def _false_lane_note(experiments: dict[str, Any], c: dict[str, Any]) -> str:
+    """TuSimple accuracy counts matched points of the ground-truth lanes only: a detector that draws
+    more (or wilder) lanes can raise it while it makes more false lanes. A TuSimple claim says when
+    its accuracy gain came with a higher FP rate, so it is not read as a better detector."""
+    if c["kind"] != "tusimple" or c["diff"] <= 0:
+        return ""
+    try:
+        fp_a, fp_b = (experiments[side][c["target"]]["summary"]["fp"]["mean"] for side in (c["a"], c["b"]))
+    except KeyError:
+        return ""
+    if fp_a <= fp_b:
+        return ""
+    return (f" Its FP rate rose too ({100 * fp_b:.1f} → {100 * fp_a:.1f} %): accuracy counts matched ground-truth "
+            "points only, so this gain came with more false lanes.")
+
+
 def claims_paragraph(experiments: dict[str, Any], stated: Sequence[dict[str, Any]], fig4: dict[str, str] | None = None) -> str:
     """Which of the paper's claims hold here, stated from the numbers only: a claim holds only when
     the 95 % paired-bootstrap interval of its difference excludes zero."""
@@ -295,7 +344,8 @@ def claims_paragraph(experiments: dict[str, Any], stated: Sequence[dict[str, Any
     for c in stated:
         checks.append(f"- {metric[c['kind']]} ({c['target']}): {c['claim']} ({c['a']} − {c['b']}): "
                       f"**{_verdict(c)}**: {100 * c['diff']:+.1f} points, 95 % CI [{100 * c['low']:+.1f}, "
-                      f"{100 * c['high']:+.1f}] ({c['frames']} frames, {c['runs'][0]} + {c['runs'][1]} runs).")
+                      f"{100 * c['high']:+.1f}] ({c['frames']} frames, {c['runs'][0]} + {c['runs'][1]} runs)."
+                      + _false_lane_note(experiments, c))
     for kind in ("culane", "tusimple"):
         d2, d5, d10 = (headline(experiments, fig4.get(k) or "", kind) for k in ("diverse_2", "diverse_5", "diverse_10"))
         if d2 and d5 and d10:
@@ -325,15 +375,17 @@ def claims_paragraph(experiments: dict[str, Any], stated: Sequence[dict[str, Any
 
 
 def write_report(runs: Sequence[dict[str, Any]], evaluation_paths: Sequence[str | Path], train_logs: dict[str, str],
-                 out_tables: str | Path, table3: Sequence[str] = (), fig4: dict[str, str] | None = None,
+                 out_tables: str | Path, selection_ablation: Sequence[str] = (), fig4: dict[str, str] | None = None,
                  out_fig4: str | Path | None = None, seed: int = 0,
-                 surroundings: dict[str, dict[str, Any]] | None = None) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+                 surroundings: dict[str, dict[str, Any]] | None = None,
+                 table3: Sequence[str] = ()) -> tuple[dict[str, Any], list[dict[str, Any]]]:
     experiments = collect_metrics(runs, evaluation_paths, train_logs)
     stated = comparisons(runs, evaluation_paths, fig4, seed=seed)
     text = tables_markdown(experiments) + "\n" + training_markdown(experiments)
     if surroundings:
         text += "\n" + surroundings_markdown(surroundings)
-    text += "\n" + ablation_markdown(experiments, table3, fig4 or {}) + "\n" + claims_paragraph(experiments, stated, fig4)
+    text += ("\n" + ablation_markdown(experiments, selection_ablation, fig4 or {}, table3) + "\n"
+             + claims_paragraph(experiments, stated, fig4))
     write_text(out_tables, text)
     if out_fig4 is not None:
         fig4_plot(experiments, fig4 or {}, out_fig4)

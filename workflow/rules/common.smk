@@ -7,18 +7,26 @@ import hdlane
 from hdlane.config import check_consistency, config_hash
 from hdlane.detector import postprocess_config as detector_postprocess_config
 from hdlane.detector import training_config as detector_training_config
-from hdlane.experiments import (evaluations, experiment_runs, image_k, paintings, painting_parts, source_domains,
-                                target_domains, variant_generator_config)
+from hdlane.experiments import (benchmark_source_domains, evaluations, experiment_runs, image_k, learned_from,
+                                map_source_domains, paintings, painting_parts, source_domains, target_domains,
+                                variant_generator_config)
 
 # Validate before anything reads the config; fills every default from the schema.
 validate(config, schema="../schemas/config.schema.yaml")
 
 DOMAINS = sorted(config["domains"])
-SOURCE_DOMAINS = source_domains(config)
+# HD-map sources have a world, masks and photos; benchmark sources (from_benchmark: Table III as
+# the paper ran it) are converted from a target's train split into the same masks and photo files.
+SOURCE_DOMAINS = map_source_domains(config)
+BENCHMARK_SOURCES = benchmark_source_domains(config)
+LEARNED_DOMAINS = source_domains(config)
 TARGET_DOMAINS = target_domains(config)
 # Targets given as a real dataset root are read, not rendered.
 REAL_TARGETS = [d for d in TARGET_DOMAINS if config["domains"][d]["benchmark"]["root"]]
-RENDERED_DOMAINS = [d for d in DOMAINS if d not in REAL_TARGETS]
+RENDERED_DOMAINS = [d for d in DOMAINS if d not in REAL_TARGETS and d not in BENCHMARK_SOURCES]
+# Rule-level wildcard constraints: which rule writes a domain's masks and photo index.
+MAP_DOMAIN_PATTERN = "|".join(d for d in DOMAINS if d not in BENCHMARK_SOURCES) or "(?!x)x"
+BENCHMARK_SOURCE_PATTERN = "|".join(BENCHMARK_SOURCES) or "(?!x)x"
 RENDERED_TARGETS = [d for d in TARGET_DOMAINS if d not in REAL_TARGETS]
 # Generators per source domain that a synthetic experiment paints with: "<domain>" for the
 # generator config, "<domain>+<variant>" for a generator_variants entry (hdlane.experiments).
@@ -33,7 +41,7 @@ def source_first(wildcards):
     """Priority of a per-domain job: the source domain's is on the critical path, a target's is
     not (in the default run's time table the generator waited 3 min for the source photo chunks
     while the four target chunks rendered first)."""
-    return CRITICAL_PATH if wildcards.domain in SOURCE_DOMAINS else 0
+    return CRITICAL_PATH if wildcards.domain in LEARNED_DOMAINS else 0
 
 
 N_MASK_CHUNKS = config["masks"]["n_chunks"]
@@ -146,6 +154,15 @@ def target_root(wildcards):
     return target_root_of(wildcards.target)
 
 
+def benchmark_source_root(wildcards):
+    """The benchmark root a benchmark source is converted from (its train list is all it reads)."""
+    return target_root_of(learned_from(config, wildcards.domain))
+
+
+def benchmark_source_kind(wildcards):
+    return config["domains"][learned_from(config, wildcards.domain)]["kind"]
+
+
 def render_chunk_count(wildcards):
     return config["domains"][wildcards.domain]["render"]["n_chunks"]
 
@@ -233,8 +250,17 @@ EVALUATIONS = evaluations(config, RUNS)
 
 
 def camera_of(domain):
-    """A domain's camera file, or None for a real dataset root (its cut is then the reference one)."""
+    """A domain's camera file, or None for a real dataset root (its cut is then the reference one);
+    a benchmark source has its benchmark's camera."""
+    if domain in BENCHMARK_SOURCES:
+        return camera_of(learned_from(config, domain))
     return None if domain in REAL_TARGETS else f"results/world/{domain}/camera.yaml"
+
+
+def cut_kind(domain):
+    """The kind whose reference cut applies to a domain's images without a camera (a benchmark
+    source's images are its benchmark's)."""
+    return config["domains"][learned_from(config, domain) or domain]["kind"]
 
 
 def training_set_inputs(wildcards):
@@ -261,7 +287,7 @@ def training_set_inputs(wildcards):
 
 def training_set_params(wildcards):
     run = RUN_BY_ID[wildcards.run]
-    spec = {"train": run["train"], "kind": config["domains"][run["train_domain"]]["kind"],
+    spec = {"train": run["train"], "kind": cut_kind(run["train_domain"]),
             "cut_top": config["domains"][run["train_domain"]]["cut_top"],
             "horizon_margin": config["detector"]["horizon_margin"],
             "val_fraction": config["detector"]["source_val_fraction"],

@@ -33,6 +33,8 @@ rule masks_merge:
     output:
         lanes="results/masks/{domain}/lanes.parquet",
         frames="results/masks/{domain}/frames.parquet",
+    wildcard_constraints:
+        domain=MAP_DOMAIN_PATTERN,
     params:
         made_by=made_by,
         lib=lib_hash("hdlane.masks"),
@@ -48,6 +50,36 @@ rule masks_merge:
         "../../envs/hdlane.yaml"
     script:
         "../scripts/masks_merge.py"
+
+
+rule benchmark_source:
+    input:
+        root=benchmark_source_root,
+    output:
+        lanes="results/masks/{domain}/lanes.parquet",
+        frames="results/masks/{domain}/frames.parquet",
+        masks=directory("results/masks/{domain}/train_split"),
+        photos="results/photos/{domain}/photos.parquet",
+        photo_dir=directory("results/photos/{domain}/train_split"),
+    wildcard_constraints:
+        domain=BENCHMARK_SOURCE_PATTERN,
+    params:
+        made_by=made_by,
+        kind=benchmark_source_kind,
+        spec=mask_spec(),
+        lib=lib_hash("hdlane.benchmark_source", "hdlane.masks"),
+    log:
+        "results/logs/benchmark_source/{domain}.log",
+    benchmark:
+        "results/benchmarks/benchmark_source/{domain}.tsv"
+    priority: CRITICAL_PATH
+    threads: 1
+    resources:
+        mem_mb=1000,  # one benchmark image and label at a time
+    conda:
+        "../../envs/hdlane.yaml"
+    script:
+        "../scripts/benchmark_source.py"
 
 
 rule masks:

@@ -63,6 +63,8 @@ rule source_photos:
         camera="results/world/{domain}/camera.yaml",
     output:
         index="results/photos/{domain}/photos.parquet",
+    wildcard_constraints:
+        domain=MAP_DOMAIN_PATTERN,
     params:
         made_by=made_by,
         photos=lambda wildcards: config["domains"][wildcards.domain]["photos"],

@@ -52,6 +52,7 @@ rule metrics:
         seed=config["seed"],
         runs=evaluation_runs(),
         run_ids=[r["id"] for r in RUNS],
+        selection_ablation=config["report"]["selection_ablation"],
         table3=config["report"]["table3"],
         fig4=config["report"]["fig4"],
         paintings=PAINTINGS,

@@ -123,5 +123,5 @@ rule structure_report:
 
 rule structure:
     input:
-        expand("results/structure/{domain}/selected_scenes.parquet", domain=SOURCE_DOMAINS),
-        expand("results/report/{domain}_selection_objective.png", domain=SOURCE_DOMAINS),
+        expand("results/structure/{domain}/selected_scenes.parquet", domain=LEARNED_DOMAINS),
+        expand("results/report/{domain}_selection_objective.png", domain=LEARNED_DOMAINS),

@@ -19,12 +19,13 @@ surroundings = {}
 for p, g, s in zip(snakemake.params.paintings, snakemake.input.generator, snakemake.input.surroundings):
     summary = read_json(g)
     surroundings[p] = read_json(s)
-    statistics[painting_parts(p)[0]].setdefault("generators", {})[p] = {
+    # a benchmark source has no lane statistics of its own: its entry holds its generators only
+    statistics.setdefault(painting_parts(p)[0], {}).setdefault("generators", {})[p] = {
         "iterations": summary["iterations"], "history": summary["history"][-1:], "quality": surroundings[p]}
 logs = dict(zip(snakemake.params.run_ids, snakemake.input.train_logs))
 experiments, stated = write_report(snakemake.params.runs, list(snakemake.input.evaluations), logs,
-                                   snakemake.output.tables, snakemake.params.table3, snakemake.params.fig4,
-                                   snakemake.output.fig4, seed=snakemake.params.seed,
-                                   surroundings=surroundings)
+                                   snakemake.output.tables, snakemake.params.selection_ablation,
+                                   snakemake.params.fig4, snakemake.output.fig4, seed=snakemake.params.seed,
+                                   surroundings=surroundings, table3=snakemake.params.table3)
 write_metrics(snakemake.output.metrics, statistics, experiments=experiments, comparisons=stated,
               metadata=run_metadata(snakemake.params.config_hash, snakemake.params.seed))

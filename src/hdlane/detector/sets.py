@@ -42,6 +42,18 @@ def build_training_sets(spec: dict[str, Any], inputs: dict[str, Any], out_train:
         n_train = manifest_from_synthetic(inputs["scenes"], inputs["candidates"], inputs.get("selected"),
                                           inputs["frames"], spec["scenes"], spec["images"], spec["K_image"],
                                           spec["seed"], out_train, cut)
-    cam = Camera.load(camera)
-    n_val = val_from_source(inputs["photos"], inputs["frames"], (cam.width, cam.height), out_val, cut, *val_args)
+    n_val = val_from_source(inputs["photos"], inputs["frames"], _camera_size(camera, inputs["frames"]), out_val, cut,
+                            *val_args)
     return {"train": n_train, "val": n_val, "cut_top": cut}
+
+
+def _camera_size(camera: str | Path | None, frames: str | Path) -> tuple[int, int]:
+    """Pixel size the ``.lines.txt`` of a source's frames are in: its camera's, or (a benchmark
+    source of a real dataset root, which has no camera) the size its frames table records."""
+    if camera:
+        cam = Camera.load(camera)
+        return cam.width, cam.height
+    from ..io import read_table, table_metadata
+
+    table = read_table(frames)
+    return int(table_metadata(table, "hdlane:camera_width")), int(table_metadata(table, "hdlane:camera_height"))
