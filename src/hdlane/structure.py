@@ -596,7 +596,11 @@ def structure_report(block_paths: Sequence[str | Path] | None, manifest_path: st
     a2.hist(k_all[np.isfinite(k_all)], bins=bins, density=True, alpha=0.6, label="all masks")
     a2.hist(k_sel_v[np.isfinite(k_sel_v)], bins=bins, density=True, alpha=0.6, label="selected")
     a2.set_xlabel("lane curvature (1/km)")
-    a2.legend(fontsize=8)
+    if np.isfinite(k_all).any():
+        a2.legend(fontsize=8)
+    else:  # a benchmark source: image labels carry no metric geometry
+        a2.text(0.5, 0.5, "no lane curvature: these masks come from\nimage labels, not a map", ha="center",
+                va="center", transform=a2.transAxes)
     fig.tight_layout()
     with atomic_path(out_histograms) as tmp:
         fig.savefig(tmp, format="png", dpi=100)
