@@ -1,13 +1,15 @@
 """Generator variants scored as the pipeline scores its generator, on a finished run's own data.
 
     python benchmarks/generator_variants.py RESULTS_DIR [--variant NAME='{"key": value}' ...]
-        [--scenes 40] [--candidates 5] [--threads 2] [--work DIR]
+        [--scenes 40] [--candidates 5] [--threads 2] [--work DIR] [--domain source] [--detector-run RUN]
 
 Trains one generator per variant (the run's `generator` config from config/config.yaml with the
-variant's keys replaced) on RESULTS_DIR/photos/source/photos.parquet, paints `--candidates` images
-of `--scenes` scenes spread over RESULTS_DIR/surroundings/source/scenes.parquet, and prints a table of
-label consistency (CULane F1 of the run's `source_only` detector on the painted images against their
-labels, over its F1 on the held-out source photos, as `label_consistency` computes it), per-slot
+variant's keys replaced) on RESULTS_DIR/photos/DOMAIN/photos.parquet, paints `--candidates` images
+of `--scenes` scenes spread over RESULTS_DIR/surroundings/DOMAIN/scenes.parquet, and prints a table of
+label consistency (CULane F1 of the run's source-only detector — `source_only-DOMAIN-s0`, or
+`--detector-run`, e.g. `table3_source_only-tusimple_train-s0` for the Table III source — on the
+painted images against their labels, over its F1 on the held-out source photos, as
+`label_consistency` computes it), per-slot
 recall and the mean within-scene MS-SSIM of the candidates (lower = more diverse). Without
 `--variant` it compares the config's generator with OASIS's spectral norm on both networks.
 Models, candidates and a label-consistency sheet per variant stay under `--work`.
@@ -85,6 +87,9 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--probe-discriminator", type=int, default=0, metavar="N")
     parser.add_argument("--work", type=Path, default=Path("benchmarks/out/generator_variants"))
+    parser.add_argument("--domain", default="source", help="source domain whose photos and scenes to use")
+    parser.add_argument("--detector-run", default=None, help="run whose detector reads the paintings "
+                                                            "(default source_only-DOMAIN-s0)")
     args = parser.parse_args()
     variants = {}
     for text in args.variant:  # NAME={json}: the name may hold "=", the JSON starts at the first "={"
@@ -100,14 +105,14 @@ def main() -> None:
         import torch
 
         torch.set_num_threads(args.threads)
-        probe_discriminator(res / "photos/source/photos.parquet", config["generator"], args.probe_discriminator)
-    detector = res / "detector" / "source_only-source-s0"
-    scenes = pd.read_parquet(res / "surroundings/source/scenes.parquet")
+        probe_discriminator(res / f"photos/{args.domain}/photos.parquet", config["generator"], args.probe_discriminator)
+    detector = res / "detector" / (args.detector_run or f"source_only-{args.domain}-s0")
+    scenes = pd.read_parquet(res / f"surroundings/{args.domain}/scenes.parquet")
     pick = scenes.iloc[np.linspace(0, len(scenes) - 1, min(args.scenes, len(scenes))).astype(int)].assign(chunk=0)
     args.work.mkdir(parents=True, exist_ok=True)
     # The scene table's label paths are relative to its folder; the subset, kept under --work (the
     # results folder is not written to), names them absolutely.
-    base = (res / "surroundings/source").resolve()
+    base = (res / f"surroundings/{args.domain}").resolve()
     for column in {"mask", "attributes"} & set(pick.columns):
         pick[column] = [str(base / p) for p in pick[column]]
     subset = args.work / "scenes.parquet"
@@ -122,13 +127,13 @@ def main() -> None:
         cfg = deep_update(config["generator"], over)
         out = args.work / "".join(c if c.isalnum() else "_" for c in name)
         t0 = time.perf_counter()
-        train_generator(res / "photos/source/photos.parquet", cfg, cfg["seed"], out / "model.pt", out / "checkpoints",
+        train_generator(res / f"photos/{args.domain}/photos.parquet", cfg, cfg["seed"], out / "model.pt", out / "checkpoints",
                         threads=args.threads)
         train_s = time.perf_counter() - t0
         synthesize_chunk(out / "model.pt", subset, 0, args.candidates, 0, out / "candidates", threads=args.threads)
         sheet: list = []
         r = consistency_scores(predictor, detector / "val.parquet", subset, [out / "candidates"],
-                               res / "masks/source/frames.parquet", post, args.candidates, sheet=sheet)
+                               res / f"masks/{args.domain}/frames.parquet", post, args.candidates, sheet=sheet)
         write_png(out / "label_consistency.png", consistency_sheet(sheet, tuple(r["canvas"])))
         # Diversity as the pipeline measures it: image_similarity's pairs, averaged per scene.
         image_similarity_chunk(out / "candidates", out / "similarity.parquet",
