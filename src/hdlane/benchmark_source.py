@@ -28,22 +28,17 @@ from typing import Any
 import numpy as np
 import pyarrow as pa
 
+from .datasets import split_files
 from .datasets.culane import read_train_list
 from .errors import InputError
 from .io import atomic_dir, read_image, write_png, write_table
 from .labels import culane_label_rows
-from .masks import FRAMES_SCHEMA, LANES_SCHEMA, MaskSpec, format_culane_lines
+from .masks import FRAMES_SCHEMA, LANES_SCHEMA, MaskSpec, format_culane_lines, lanes_metadata
 
 # Slots of a benchmark seg label (CULane / TuSimple practice): 1 = second left, 2 = ego left,
 # 3 = ego right, 4 = second right: the masks' own slots (the schema holds masks.max_left and
 # max_right to 2, the label contract), so a label's slot ids are kept as they are.
 BENCHMARK_SLOTS = 4
-
-
-def train_list_path(kind: str, root: str | Path) -> Path:
-    """The train list of a benchmark root (the file ``target_only`` runs train on)."""
-    root = Path(root)
-    return root / "list" / "train_gt.txt" if kind == "culane" else root / "train_gt.txt"
 
 
 def frame_id_of(entry: str) -> str:
@@ -60,8 +55,8 @@ def slot_centrelines(label: np.ndarray, n_slots: int = BENCHMARK_SLOTS) -> dict[
         ys, xs = np.nonzero(label == slot)
         if len(ys) == 0:
             continue
-        rows, start = np.unique(ys, return_index=True)
-        sums = np.add.reduceat(xs.astype(np.float64)[np.argsort(ys, kind="stable")], start)
+        rows, start = np.unique(ys, return_index=True)  # nonzero is row-major: ys sorted, xs grouped by row
+        sums = np.add.reduceat(xs.astype(np.float64), start)
         counts = np.diff(np.append(start, len(ys)))
         if len(rows) >= 2:
             out[slot] = (rows.astype(np.float64), sums / counts)
@@ -84,7 +79,7 @@ def convert_train_split(kind: str, root: str | Path, masks: dict[str, Any], mask
 
     spec = MaskSpec.from_dict(masks)
     root, masks_dir, photos_dir = Path(root), Path(masks_dir), Path(photos_dir)
-    listing = train_list_path(kind, root)
+    listing = split_files(kind, root)["train"]  # the list target_only runs train on
     if not listing.is_file():
         raise InputError(listing, f"the {kind} benchmark has no train list here, which a source made of its train "
                                   "split reads")
@@ -98,6 +93,7 @@ def convert_train_split(kind: str, root: str | Path, masks: dict[str, Any], mask
                                                    "benchmark_image")}
     size = None
     seen: dict[str, str] = {}
+    mask_folder = os.path.relpath((masks_dir / chunk_name).resolve(), photos_dir.resolve())  # as the index names it
     with atomic_dir(masks_dir / chunk_name) as mask_tmp, atomic_dir(photos_dir / chunk_name) as photo_tmp:
         for entry in entries:
             fid = frame_id_of(entry.image)
@@ -154,12 +150,9 @@ def convert_train_split(kind: str, root: str | Path, masks: dict[str, Any], mask
             photo_rows["split"].append("train")
             photo_rows["category"].append("")
             photo_rows["photo"].append(f"{chunk_name}/{fid}.png")
-            photo_rows["mask"].append(os.path.relpath((masks_dir / chunk_name / f"{fid}.png").resolve(),
-                                                      photos_dir.resolve()))
+            photo_rows["mask"].append(f"{mask_folder}/{fid}.png")
             photo_rows["benchmark_image"].append(entry.image)
-    meta = {"hdlane:rows": [float(r) for r in sample_rows], "hdlane:mask_width": spec.width,
-            "hdlane:mask_height": spec.height, "hdlane:camera_width": size[0], "hdlane:camera_height": size[1],
-            "hdlane:n_slots": spec.n_slots, "hdlane:benchmark_root": str(root), "hdlane:benchmark_split": "train"}
+    meta = {**lanes_metadata(spec, *size), "hdlane:benchmark_root": str(root), "hdlane:benchmark_split": "train"}
     write_table(masks_dir / "lanes.parquet", pa.Table.from_pydict(lane_rows, schema=LANES_SCHEMA), meta)
     write_table(masks_dir / "frames.parquet", pa.Table.from_pydict(frame_rows, schema=FRAMES_SCHEMA), meta)
     write_table(photos_dir / "photos.parquet", pa.Table.from_pydict(photo_rows), meta)

@@ -179,8 +179,7 @@ def check_experiments(config: dict[str, Any]) -> None:
         if variant is not None and exp["train"] != "synthetic":
             raise InputError(f"experiments.{name}.generator", f"a {exp['train']} experiment paints nothing; "
                                                               "generator is for train: synthetic")
-        cond = variant_generator_config(config, variant)["condition"] if variant in (None, *config.get(
-            "generator_variants", {})) else "lanes"
+        cond = variant_generator_config(config, variant)["condition"]  # an unknown variant was refused above
         benchmark_fed = [d for d in experiment_sources(config, exp) if learned_from(config, d)]
         if exp["train"] == "synthetic" and cond == "lanes_attributes" and benchmark_fed:
             where = f"experiments.{name}.generator" if variant else "generator.condition"

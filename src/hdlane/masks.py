@@ -327,10 +327,12 @@ def chunk_slice(n_items: int, n_chunks: int, chunk: int) -> slice:
     return slice(chunk * n_items // n_chunks, (chunk + 1) * n_items // n_chunks)
 
 
-def lanes_metadata(spec: MaskSpec, camera: Camera) -> dict[str, Any]:
+def lanes_metadata(spec: MaskSpec, camera_width: int, camera_height: int) -> dict[str, Any]:
+    """Metadata of the lanes and frames tables: sample rows, mask size, the pixel size the
+    ``.lines.txt`` are in, slot count."""
     return {"hdlane:rows": [float(r) for r in spec.sample_rows()], "hdlane:mask_width": spec.width,
-            "hdlane:mask_height": spec.height, "hdlane:camera_width": camera.width,
-            "hdlane:camera_height": camera.height, "hdlane:n_slots": spec.n_slots}
+            "hdlane:mask_height": spec.height, "hdlane:camera_width": camera_width,
+            "hdlane:camera_height": camera_height, "hdlane:n_slots": spec.n_slots}
 
 
 def render_mask_chunk(features: MapFeatures, poses: Poses, camera: Camera, spec: MaskSpec, out_dir: str | Path,
@@ -370,7 +372,7 @@ def render_mask_chunk(features: MapFeatures, poses: Poses, camera: Camera, spec:
                     lane_rows[col].append(float(poses.quaternion[i, k]))
             if progress and (i + 1) % 200 == 0:
                 print(f"masks: {i + 1}/{len(poses)} frames", flush=True)
-        meta = lanes_metadata(spec, camera)
+        meta = lanes_metadata(spec, camera.width, camera.height)
         write_table(tmp / "lanes.parquet", pa.Table.from_pydict(lane_rows, schema=LANES_SCHEMA), meta)
         frames = pa.Table.from_pydict(frame_rows, schema=FRAMES_SCHEMA)
         if spec.attributes:  # the column exists only when the maps do, so masks without them stay as they were

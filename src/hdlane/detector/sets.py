@@ -12,17 +12,10 @@ from pathlib import Path
 from typing import Any
 
 from ..camera import Camera
+from ..datasets import split_files
 from ..experiments import camera_cut
 from .data import (manifest_from_culane_list, manifest_from_source, manifest_from_synthetic, val_from_culane,
                    val_from_source, val_from_tusimple)
-
-
-def validation_files(kind: str, root: str | Path) -> dict[str, Path]:
-    """The files of a target root a run may read: its training list and its validation split."""
-    root = Path(root)
-    if kind == "culane":
-        return {"train": root / "list" / "train_gt.txt", "val": root / "list" / "val_gt.txt"}
-    return {"train": root / "train_gt.txt", "val": root / "label_data_val.json"}
 
 
 def build_training_sets(spec: dict[str, Any], inputs: dict[str, Any], out_train: str | Path,
@@ -31,7 +24,7 @@ def build_training_sets(spec: dict[str, Any], inputs: dict[str, Any], out_train:
     cut = camera_cut(spec["cut_top"], spec["kind"], camera, spec["horizon_margin"])
     val_args = (spec["val_fraction"], spec["val_block"], spec["val_seed"])
     if spec["train"] == "target":
-        files = validation_files(spec["kind"], inputs["root"])
+        files = split_files(spec["kind"], inputs["root"])
         n_train = manifest_from_culane_list(inputs["root"], files["train"], out_train, cut)
         reader = val_from_culane if spec["kind"] == "culane" else val_from_tusimple
         n_val = reader(inputs["root"], files["val"], out_val, cut)
