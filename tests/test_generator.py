@@ -497,3 +497,68 @@ def test_scene_tables_carry_the_attribute_maps_of_their_photos(source_pairs_with
     assert "attributes" not in _with_attributes(pd.DataFrame({"frame_id": ["src000000"]}),
                                                 masks.drop(columns=["attributes"]), base / "frames.parquet",
                                                 tmp_path).columns
+
+
+# --- photo reconstruction and diversity terms (beyond both reference recipes) ----------------------
+
+def test_paired_terms_score_the_mean_painting_against_the_photo_and_the_spread_against_the_noise():
+    from hdlane.generator.train import PairedTerms
+
+    real = torch.zeros(2, 3, 4, 8)
+    z1, z2 = torch.zeros(2, 4), torch.full((2, 4), 2.0)  # mean |z1 - z2| = 2
+    # two paintings at -0.5 and +0.5 average to the photo exactly: no reconstruction loss, spread 1 / 2
+    fakes = torch.cat([torch.full_like(real, -0.5), torch.full_like(real, 0.5)])
+    total, parts = PairedTerms(reconstruction=3.0, diversity=2.0, cap=1.0).loss(fakes, real, z1, z2)
+    assert parts["loss_g_reconstruction"] == pytest.approx(0.0)
+    assert parts["noise_sensitivity"] == pytest.approx(0.5)
+    assert float(total) == pytest.approx(-2.0 * 0.5)
+    # identical paintings off the photo: L1 of their mean, and no spread
+    same = torch.full((4, 3, 4, 8), 0.25)
+    total, parts = PairedTerms(reconstruction=3.0, diversity=2.0).loss(same, real, z1, z2)
+    assert parts == pytest.approx({"loss_g_reconstruction": 0.25, "noise_sensitivity": 0.0})
+    assert float(total) == pytest.approx(0.75)
+    # the cap bounds what saturated pixels could buy
+    wide = torch.cat([torch.full_like(real, -1.0), torch.full_like(real, 1.0)])
+    _, parts = PairedTerms(diversity=1.0, cap=0.3).loss(wide, real, z1 * 0, z2 * 0.5)
+    assert parts["noise_sensitivity"] == pytest.approx(0.3)
+    assert not PairedTerms().active and PairedTerms(diversity=0.1).active
+
+
+@pytest.mark.parametrize("name", ["oasis", "pix2pixhd"])
+def test_the_diversity_term_makes_the_noise_change_the_painting_and_reconstruction_pulls_it_to_the_photo(name):
+    """Same fixed batch, same seeds, 12 steps: with lambda_diversity the two paintings of one label
+    differ more than without it; with lambda_reconstruction alone their mean lies nearer the photo
+    than with neither."""
+    from hdlane.generator.train import PairedTerms
+
+    kw = dict(n_classes=5, width=64, height=32, channels=4, n_blocks=2, z_dim=4, spade_hidden=4, d_channels=[8, 8],
+              n_downsample=2, n_discriminators=1)
+    labels = torch.from_numpy(np.stack([_label(32, 64), _label(32, 64, 2)])).long()
+    real = torch.where(labels[:, None] > 0, 0.9, -0.3).float().expand(-1, 3, -1, -1).contiguous()
+    onehot = one_hot(labels)
+
+    def train(paired):
+        torch.manual_seed(0)
+        g, d = build_generator(name, **kw)
+        ema = build_generator(name, **kw)[0]
+        opt_g = torch.optim.Adam(g.parameters(), lr=1e-3, betas=(0.5, 0.999))
+        opt_d = torch.optim.Adam(d.parameters(), lr=1e-3, betas=(0.5, 0.999))
+        for it in range(12):
+            gen = torch.Generator().manual_seed(it)
+            z = torch.randn(2, *g.noise_shape(), generator=gen)
+            losses = gan_step(g, d, ema, opt_g, opt_d, real, labels, z, gen, it, lambda_labelmix=0.0,
+                              ema_decay=0.999, lambda_feat=10.0, paired=paired)
+        if paired.active:
+            assert {"loss_g_reconstruction", "noise_sensitivity"} <= set(losses)
+        g.eval()
+        with torch.no_grad():
+            gen = torch.Generator().manual_seed(99)
+            a = g(onehot, torch.randn(2, *g.noise_shape(), generator=gen))
+            b = g(onehot, torch.randn(2, *g.noise_shape(), generator=gen))
+        return float((a - b).abs().mean()), float((0.5 * (a + b) - real).abs().mean())
+
+    plain_spread, plain_error = train(PairedTerms())
+    diverse_spread, _ = train(PairedTerms(diversity=5.0))
+    _, rec_error = train(PairedTerms(reconstruction=10.0))
+    assert diverse_spread > 1.5 * plain_spread
+    assert rec_error < plain_error

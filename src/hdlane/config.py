@@ -175,6 +175,9 @@ def _check_generator(gen: dict[str, Any], masks: dict[str, Any], prefix: str,
         if gen[key] % scale:
             raise InputError(where(key), f"{gen[key]} is not a multiple of 2^({depth_key}) = "
                                          f"{scale} (the latent grid is the image size / {scale})")
+    if gen["lambda_diversity"] > 0 and gen["z_dim"] == 0:
+        raise InputError(where("lambda_diversity"), f"{gen['lambda_diversity']} weights the change that the noise "
+                                                    f"makes, but {where('z_dim')} is 0: the generator has no noise")
     if gen["keep_every"] and gen["keep_every"] % gen["checkpoint_every"]:
         raise InputError(where("keep_every"), f"{gen['keep_every']} is not a multiple of "
                                               f"{where('checkpoint_every')} ({gen['checkpoint_every']}); snapshots "

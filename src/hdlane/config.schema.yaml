@@ -658,6 +658,27 @@ properties:
         description: Training iterations (one G step and one D step each).
         default: 800
         minimum: 1
+      lambda_reconstruction:
+        type: number
+        description: Weight of the L1 between the mean of two paintings of a label (two noise draws) and the label's own
+          photo (first-moment matching, Yang et al. ICLR 2019 "Diversity-sensitive conditional GANs"; beyond both
+          reference recipes, which have no pixel loss). 0 turns it off. Needs photos drawn where the labels were (an
+          HD-map source renders both from one pose; a benchmark's image and seg label are one frame).
+        default: 0.0
+        minimum: 0
+      lambda_diversity:
+        type: number
+        description: Weight of the diversity-sensitive term -min(mean|G(z1)-G(z2)| / mean|z1-z2|, diversity_cap) of the
+          same paper, so the noise changes the painting. 0 turns it off. Either term > 0 paints every label twice
+          per G step.
+        default: 0.0
+        minimum: 0
+      diversity_cap:
+        type: number
+        description: The bound tau on the diversity term's ratio (the paper's min(., tau)), which keeps G from buying
+          it with saturated pixels.
+        default: 1.0
+        exclusiveMinimum: 0
       lambda_labelmix:
         type: number
         description: Weight of the LabelMix consistency loss (OASIS 5 on Cityscapes; 0 turns it off).
@@ -740,6 +761,35 @@ properties:
           - lanes_attributes
           - null
           description: What the generator paints around (null = generator.condition).
+          default: null
+        iterations:
+          type:
+          - integer
+          - 'null'
+          minimum: 1
+          description: Training iterations (null = generator.iterations).
+          default: null
+        sample_every:
+          type:
+          - integer
+          - 'null'
+          minimum: 0
+          description: Iterations between progress grids (null = generator.sample_every).
+          default: null
+        lambda_reconstruction:
+          type:
+          - number
+          - 'null'
+          minimum: 0
+          description: Weight of the photo reconstruction term (null = generator.lambda_reconstruction; 0 = the
+            reference recipes, which have none).
+          default: null
+        lambda_diversity:
+          type:
+          - number
+          - 'null'
+          minimum: 0
+          description: Weight of the diversity-sensitive term (null = generator.lambda_diversity; 0 = none).
           default: null
   surroundings:
     type: object

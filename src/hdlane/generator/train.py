@@ -158,21 +158,73 @@ def training_batch(images: np.ndarray, labels: np.ndarray, iteration: int, seed:
 
 
 def gan_step(g, d, ema, opt_g, opt_d, real, labels, z, gen, iteration: int, lambda_labelmix: float,
-             ema_decay: float, lambda_feat: float = 10.0, precision: str = "fp32") -> dict[str, float]:
+             ema_decay: float, lambda_feat: float = 10.0, precision: str = "fp32",
+             paired: "PairedTerms | None" = None) -> dict[str, float]:
     """One iteration of the model's own recipe (OASIS: a G step, a D step with real pixels -> their
     class, fake -> class 0, plus LabelMix; pix2pixHD: :func:`pix2pixhd_losses`), and the EMA update.
     The one update step the trainer, the benchmark and the tests run. ``precision`` 'bf16' runs the
-    networks under bf16 autocast (weights, batch-norm statistics and losses stay fp32). Returns the
-    losses."""
+    networks under bf16 autocast (weights, batch-norm statistics and losses stay fp32). ``paired``
+    adds the photo reconstruction and diversity terms of :class:`PairedTerms` to the G step (two
+    noise draws per label). Returns the losses."""
     from ..registry import autocast
 
     cast = autocast(real.device, precision)
+    if paired is not None and not paired.active:
+        paired = None
     if getattr(g, "family", "oasis") == "pix2pixhd":
-        losses = pix2pixhd_update(g, d, opt_g, opt_d, real, condition_planes(labels), z, lambda_feat, cast)
+        losses = pix2pixhd_update(g, d, opt_g, opt_d, real, condition_planes(labels), z, lambda_feat, cast,
+                                  paired, gen)
     else:
-        losses = oasis_update(g, d, opt_g, opt_d, real, labels, z, gen, lambda_labelmix, cast)
+        losses = oasis_update(g, d, opt_g, opt_d, real, labels, z, gen, lambda_labelmix, cast, paired)
     update_ema(ema, g, iteration, ema_decay)
     return losses
+
+
+class PairedTerms:
+    """Two G-step terms for a source whose photos are taken where its labels were drawn (an HD-map
+    source renders both from one pose; a benchmark's image and seg label are one frame), beyond both
+    reference recipes. Each label is painted with two noise draws z1, z2:
+
+    - ``reconstruction``: L1 between the *mean* of the two paintings and the label's own photo — the
+      first-moment matching of Yang et al., "Diversity-sensitive conditional GANs" (ICLR 2019), which
+      replaces pix2pix's per-sample L1: the photo fixes where and how bright the markings are and what
+      the average surroundings look like, and no single sample is pulled to the conditional mean;
+    - ``diversity``: their diversity-sensitive term, ``-min(mean|G(z1) - G(z2)| / mean|z1 - z2|, cap)``,
+      so the noise cannot be ignored (pix2pixHD's z is otherwise all but dropped: within-scene MS-SSIM
+      0.97 on the Table III source).
+    """
+
+    def __init__(self, reconstruction: float = 0.0, diversity: float = 0.0, cap: float = 1.0):
+        self.reconstruction, self.diversity, self.cap = float(reconstruction), float(diversity), float(cap)
+
+    @property
+    def active(self) -> bool:
+        return self.reconstruction > 0 or self.diversity > 0
+
+    @classmethod
+    def from_config(cls, cfg: dict[str, Any]) -> "PairedTerms":
+        return cls(cfg.get("lambda_reconstruction", 0.0), cfg.get("lambda_diversity", 0.0),
+                   cfg.get("diversity_cap", 1.0))
+
+    @staticmethod
+    def second_noise(z, gen):
+        import torch
+
+        return torch.randn(z.shape, generator=gen).to(z.device)
+
+    def loss(self, fakes, real, z1, z2) -> tuple[Any, dict[str, float]]:
+        """``fakes`` is the 2B batch G painted from (z1; z2); returns the weighted sum and its parts."""
+        import torch
+
+        f1, f2 = fakes.float().chunk(2)
+        rec = torch.nn.functional.l1_loss(0.5 * (f1 + f2), real)
+        if z1.numel() == 0:  # a deterministic generator (pix2pixhd z_dim 0) has no noise to be sensitive to
+            spread = torch.zeros((), device=f1.device)
+        else:
+            spread = torch.mean(torch.abs(f1 - f2)) / torch.mean(torch.abs(z1 - z2)).clamp_min(1e-8)
+        spread = torch.clamp(spread, max=self.cap)
+        total = self.reconstruction * rec - self.diversity * spread
+        return total, {"loss_g_reconstruction": float(rec.detach()), "noise_sensitivity": float(spread.detach())}
 
 
 def update_ema(ema, g, iteration: int, ema_decay: float) -> None:
@@ -206,23 +258,33 @@ def feature_matching(fake_maps, real_maps):
     return total / len(fake_maps)
 
 
-def pix2pixhd_update(g, d, opt_g, opt_d, real, onehot, z, lambda_feat: float, cast) -> dict[str, float]:
-    """A G step (LSGAN towards "real" + lambda_feat x feature matching; no VGG term) then a D step
-    (LSGAN: real pairs -> 1, fake pairs -> 0, halved as in the reference). The networks run inside
-    ``cast`` (:func:`hdlane.registry.autocast`, a no-op for fp32); the losses are taken in fp32."""
+def pix2pixhd_update(g, d, opt_g, opt_d, real, onehot, z, lambda_feat: float, cast,
+                     paired: PairedTerms | None = None, gen=None) -> dict[str, float]:
+    """A G step (LSGAN towards "real" + lambda_feat x feature matching; no VGG term; + ``paired``'s
+    terms, both paintings scored by D) then a D step (LSGAN: real pairs -> 1, fake pairs -> 0, halved
+    as in the reference; on the first painting). The networks run inside ``cast``
+    (:func:`hdlane.registry.autocast`, a no-op for fp32); the losses are taken in fp32."""
     import torch
 
     g.train()
     opt_g.zero_grad(set_to_none=True)
+    extra, parts = 0.0, {}
     with cast:
-        fake = g(onehot, z)
-        fake_maps = d(onehot, fake)
+        if paired is None:
+            fakes, cond, reals = g(onehot, z), onehot, real
+        else:
+            z2 = paired.second_noise(z, gen)
+            cond, reals = torch.cat([onehot, onehot]), torch.cat([real, real])
+            fakes = g(cond, torch.cat([z, z2]))
+        fake_maps = d(cond, fakes)
         with torch.no_grad():
-            real_maps = d(onehot, real)
-    fake = fake.float()
+            real_maps = d(cond, reals)
+    if paired is not None:
+        extra, parts = paired.loss(fakes, real, z, z2)
+    fake = fakes.float()[: len(real)]
     loss_gan = _lsgan(fake_maps, 1.0)
     loss_feat = feature_matching(fake_maps, real_maps)
-    loss_g = loss_gan + lambda_feat * loss_feat
+    loss_g = loss_gan + lambda_feat * loss_feat + extra
     loss_g.backward()
     opt_g.step()
 
@@ -234,12 +296,13 @@ def pix2pixhd_update(g, d, opt_g, opt_d, real, onehot, z, lambda_feat: float, ca
     (0.5 * (loss_d_fake + loss_d_real)).backward()
     opt_d.step()
     return {"loss_g": loss_g.item(), "loss_d_real": loss_d_real.item(), "loss_d_fake": loss_d_fake.item(),
-            "loss_g_feat": float(loss_feat.detach()) if torch.is_tensor(loss_feat) else float(loss_feat)}
+            "loss_g_feat": float(loss_feat.detach()) if torch.is_tensor(loss_feat) else float(loss_feat), **parts}
 
 
-def oasis_update(g, d, opt_g, opt_d, real, labels, z, gen, lambda_labelmix: float, cast) -> dict[str, float]:
+def oasis_update(g, d, opt_g, opt_d, real, labels, z, gen, lambda_labelmix: float, cast,
+                 paired: PairedTerms | None = None) -> dict[str, float]:
     """OASIS's G step then D step (see :func:`gan_step`), the networks inside ``cast`` as in
-    :func:`pix2pixhd_update`."""
+    :func:`pix2pixhd_update`; ``paired``'s terms join the G step (both paintings segmented)."""
     import torch
 
     device = real.device
@@ -249,9 +312,17 @@ def oasis_update(g, d, opt_g, opt_d, real, labels, z, gen, lambda_labelmix: floa
     # Generator step: fool the segmenter into seeing the right lane classes.
     g.train()
     opt_g.zero_grad(set_to_none=True)
+    extra, parts = 0.0, {}
     with cast:
-        logits = d(g(onehot, z))
-    loss_g = class_balanced_ce(logits.float(), labels)
+        if paired is None:
+            fakes, seg_labels = g(onehot, z), labels
+        else:
+            z2 = paired.second_noise(z, gen)
+            fakes, seg_labels = g(torch.cat([onehot, onehot]), torch.cat([z, z2])), torch.cat([labels, labels])
+        logits = d(fakes)
+    if paired is not None:
+        extra, parts = paired.loss(fakes, real, z, z2)
+    loss_g = class_balanced_ce(logits.float(), seg_labels) + extra
     loss_g.backward()
     opt_g.step()
 
@@ -274,7 +345,7 @@ def oasis_update(g, d, opt_g, opt_d, real, labels, z, gen, lambda_labelmix: floa
         loss_d = loss_d + lambda_labelmix * torch.nn.functional.mse_loss(out_mixed.float(), target)
     loss_d.backward()
     opt_d.step()
-    return {"loss_g": loss_g.item(), "loss_d_real": loss_d_real.item(), "loss_d_fake": loss_d_fake.item()}
+    return {"loss_g": loss_g.item(), "loss_d_real": loss_d_real.item(), "loss_d_fake": loss_d_fake.item(), **parts}
 
 
 def train_generator(photos_index: str | Path, cfg: dict[str, Any], seed: int, out_model: str | Path,
@@ -334,12 +405,13 @@ def train_generator(photos_index: str | Path, cfg: dict[str, Any], seed: int, ou
             run.keep(f"iter_{iteration:06d}.pt")
 
     total = cfg["iterations"]
+    paired = PairedTerms.from_config(cfg)
     t0 = time.perf_counter()
 
     def iteration_step(it: int) -> None:
         real, lab_t, z, gen = training_batch(images, labels, it, seed, cfg["batch_size"], g.noise_shape(), device)
         losses = gan_step(g, d, ema, opt_g, opt_d, real, lab_t, z, gen, it, cfg["lambda_labelmix"], cfg["ema_decay"],
-                          cfg["lambda_feat"], precision)
+                          cfg["lambda_feat"], precision, paired)
         done = it + 1
         if done % cfg["log_every"] == 0 or done == total:
             rate = (done - start) / (time.perf_counter() - t0)
