@@ -169,23 +169,27 @@ detector:               # ERFNet (background + 4 lane slots + existence head), C
   threads: 1
   blur: 3               # the reference 9 x 9 blur is for 976-px-wide maps
 
-generator:              # OASIS-style SIS from lane labels only; the paper: 768 x 256, channels 64, 6 blocks
-  name: oasis
+generator:              # lane labels -> photo. CPU default: pix2pixHD + the diversity-sensitive terms (README "generator"):
+                        # at this budget OASIS paints lanes the detector barely reads (0.09-0.12 of its F1 on photos)
+  name: pix2pixhd       # the paper's is oasis (generator_variants.oasis in config/table3.yaml and config/paper.yaml)
   width: 192            # painted at half the mask resolution on CPU; the detector resizes to its input
   height: 64
   channels: 8
-  n_blocks: 4
-  z_dim: 16
-  spade_hidden: 16
+  n_blocks: 4           # pix2pixhd: residual blocks at its bottleneck (oasis: SPADE blocks)
+  n_downsample: 3       # pix2pixhd: a 24 x 8 bottleneck
+  z_dim: 16             # pix2pixhd: a 16-channel noise field on the bottleneck grid
+  spade_hidden: 16      # oasis only
   d_channels: [16, 32, 32, 64]
-  spectral_norm: []     # OASIS normalizes both; without it the detector reads 0.36 of what it reads on photos, not 0.002 (README "generator")
-  adam_beta1: 0.5       # OASIS 0; 0.5 (pix2pixHD's) doubles what the detector reads at 600 iterations (README "generator")
+  spectral_norm: []     # oasis only: OASIS normalizes both; without it the detector reads 0.36 of what it reads on photos, not 0.002
+  adam_beta1: 0.5       # pix2pixHD's (OASIS 0)
   lr_g: 0.0004
   lr_d_factor: 4.0
   batch_size: 4
-  iterations: 600       # ~20 minutes on one core (1,230 s in the default run of 2026-12-17)
-  lambda_labelmix: 5.0
-  sample_every: 200
+  iterations: 1800      # pix2pixHD with both terms runs ~3.8 it/s on 2 threads here (OASIS 0.86)
+  lambda_reconstruction: 10.0   # L1 of the mean of two paintings to the label's photo (Yang et al. 2019)
+  lambda_diversity: 4.0         # their diversity-sensitive term: the noise must change the painting
+  lambda_labelmix: 5.0  # oasis only
+  sample_every: 600
   threads: 1           # one core, so the source and target detectors train beside it on 2 cores
 
 generator_variants:     # more generators per source domain: the generator config with these keys changed

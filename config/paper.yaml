@@ -20,7 +20,9 @@ surroundings:
 # Tables I and II: one row per experiment and detector ("Source only - ERFNet", "Ours - GANet", ...)
 generator_variants:
   attributes: {condition: lanes_attributes}
-  pix2pixhd: {name: pix2pixhd}   # Table III's other SIS model
+  # Table III's SIS models as the paper trains them (no photo or diversity terms)
+  pix2pixhd: {name: pix2pixhd, lambda_reconstruction: 0.0, lambda_diversity: 0.0, iterations: 600, sample_every: 200}
+  oasis: {name: oasis, lambda_reconstruction: 0.0, lambda_diversity: 0.0, iterations: 600, sample_every: 200}
 domains:                         # Table III: the TuSimple-like train split as the source (config/table3.yaml)
   source: {}
   tusimple: {kind: tusimple}
@@ -40,9 +42,9 @@ experiments:
   table3_pix2pix:         {train: synthetic, source: tusimple_train, scenes: random, images: random,
                            generator: pix2pixhd, seeds: [0, 1, 2], detectors: [erfnet]}
   table3_oasis:           {train: synthetic, source: tusimple_train, scenes: random, images: random,
-                           seeds: [0, 1, 2], detectors: [erfnet]}
+                           generator: oasis, seeds: [0, 1, 2], detectors: [erfnet]}
   table3_oasis_selection: {train: synthetic, source: tusimple_train, scenes: diverse, images: diverse,
-                           seeds: [0, 1, 2], detectors: [erfnet]}
+                           generator: oasis, seeds: [0, 1, 2], detectors: [erfnet]}
   fig4_random10:  {train: synthetic, scenes: diverse, images: random,  K_image: 10, seeds: [0, 1, 2], detectors: [erfnet]}
   fig4_diverse2:  {train: synthetic, scenes: diverse, images: diverse, K_image: 2,  seeds: [0, 1, 2], detectors: [erfnet]}
   fig4_diverse10: {train: synthetic, scenes: diverse, images: diverse, K_image: 10, seeds: [0, 1, 2], detectors: [erfnet]}

@@ -11,13 +11,16 @@ domains:
   tusimple_train:
     kind: source
     from_benchmark: tusimple
-generator_variants:
-  pix2pixhd: {name: pix2pixhd}  # the paper's other SIS model, lanes-only like OASIS
+generator_variants:             # the paper's two SIS models as the paper trains them: no photo or diversity terms
+  pix2pixhd: {name: pix2pixhd, lambda_reconstruction: 0.0, lambda_diversity: 0.0, iterations: 600, sample_every: 200}
+  oasis: {name: oasis, lambda_reconstruction: 0.0, lambda_diversity: 0.0, iterations: 600, sample_every: 200}
 experiments:
   table3_source_only: {train: source, source: tusimple_train, seeds: [0]}
   # "Pix2pix" and "OASIS": every painted candidate of random scenes, no selection at either stage
   table3_pix2pix: {train: synthetic, source: tusimple_train, scenes: random, images: random, generator: pix2pixhd,
                    seeds: [0]}
-  table3_oasis: {train: synthetic, source: tusimple_train, scenes: random, images: random, seeds: [0]}
+  table3_oasis: {train: synthetic, source: tusimple_train, scenes: random, images: random, generator: oasis,
+                 seeds: [0]}
   # "OASIS + our selection method": diverse scenes (eq. 5 + Algorithm 1) and diverse images
-  table3_oasis_selection: {train: synthetic, source: tusimple_train, scenes: diverse, images: diverse, seeds: [0]}
+  table3_oasis_selection: {train: synthetic, source: tusimple_train, scenes: diverse, images: diverse,
+                           generator: oasis, seeds: [0]}

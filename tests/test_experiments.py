@@ -122,7 +122,7 @@ def test_a_generator_variant_is_checked_before_any_job_naming_its_key():
     with pytest.raises(InputError, match=r"generator_variants.attributes.condition.*masks.attributes"):
         _config(masks={"attributes": False})
     with pytest.raises(InputError, match=r"generator.width \(as generator_variants.p2p uses it\).*n_downsample"):
-        _config(generator={"width": 200, "n_blocks": 4, "n_downsample": 4},
+        _config(generator={"name": "oasis", "width": 200, "n_blocks": 4, "n_downsample": 4},
                 generator_variants={"p2p": {"name": "pix2pixhd"}})
     with pytest.raises(InputError, match=r"key 'generator_variants': 'a\+b' does not match"):
         _config(generator_variants={"a+b": {}})  # '+' joins a domain to a variant in paths
@@ -272,10 +272,15 @@ def test_table3_runs_learn_from_the_benchmark_source_and_are_scored_on_the_other
     for r in table3.values():  # validated on the benchmark source's own held-out frames
         assert r["train_domain"] == r["val_domain"] == "tusimple_train" and r["val_kind"] == "source"
     assert table3["table3_pix2pix-tusimple_train-s0"]["painting"] == "tusimple_train+pix2pixhd"
-    assert table3["table3_oasis_selection-tusimple_train-s0"]["painting"] == "tusimple_train"
+    assert table3["table3_oasis_selection-tusimple_train-s0"]["painting"] == "tusimple_train+oasis"
     # the HD-map experiments still train on the HD-map source only
     assert all(r["train_domain"] in ("source", "culane", "tusimple") for i, r in runs.items() if i not in table3)
-    assert paintings(config) == ["source", "source+attributes", "tusimple_train", "tusimple_train+pix2pixhd"]
+    assert paintings(config) == ["source", "source+attributes", "tusimple_train+oasis", "tusimple_train+pix2pixhd"]
+    # the paper's two SIS models as the paper trains them, beside the CPU default painter of the HD-map source
+    for variant in ("oasis", "pix2pixhd"):
+        gen = variant_generator_config(config, variant)
+        assert gen["name"] == variant and gen["lambda_reconstruction"] == gen["lambda_diversity"] == 0
+    assert config["generator"]["lambda_reconstruction"] > 0 and config["generator"]["lambda_diversity"] > 0
     pairs = {(e["id"], e["target"]) for e in evaluations(config)}
     for rid in table3:  # never scored on the benchmark it learned from
         assert (rid, "culane") in pairs and (rid, "tusimple") not in pairs

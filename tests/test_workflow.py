@@ -115,8 +115,8 @@ def test_smoke_run_writes_masks_tables_plots_and_metrics(smoke_run):
     assert (smoke_run / "results" / "report" / "fig4_selection_size.png").stat().st_size > 5000
     generators = metrics["data"]["source"]["generators"]
     assert set(generators) == {"source", "source+attributes"}
-    assert generators["source+attributes"]["quality"]["generator"] == "oasis (lanes_attributes)"
-    assert "| source+attributes | oasis (lanes_attributes) |" in tables
+    assert generators["source+attributes"]["quality"]["generator"] == "pix2pixhd (lanes_attributes)"
+    assert "| source+attributes | pix2pixhd (lanes_attributes) |" in tables
 
 
 def test_synthesis_selection_and_training_sets_of_the_experiments(smoke_run):
@@ -682,11 +682,11 @@ def test_a_benchmark_sourced_run_learns_from_the_benchmark_train_split_only(tmp_
     assert set(photos["benchmark_image"]) == train_split and len(photos) == 12
     assert not {p.lstrip("/") for p in photos["benchmark_image"]} & {p.lstrip("/") for p in held_out}
     # both generators learned from those photos, every one of them
-    for painting in ("tusimple_train", "tusimple_train+pix2pixhd"):
+    for painting in ("tusimple_train+oasis", "tusimple_train+pix2pixhd"):
         assert json.loads((res / "generator" / painting / "train.json").read_text())["n_training_pairs"] == 12
     scenes = pd.read_parquet(res / "surroundings" / "tusimple_train" / "scenes.parquet")
     assert set(scenes["frame_id"]) <= set(photos["frame_id"])
-    allowed = [(res / "photos" / "tusimple_train").resolve(), (res / "surroundings" / "tusimple_train").resolve(),
+    allowed = [(res / "photos" / "tusimple_train").resolve(), (res / "surroundings" / "tusimple_train+oasis").resolve(),
                (res / "surroundings" / "tusimple_train+pix2pixhd").resolve()]
     for run in runs:
         for name in ("train", "val"):

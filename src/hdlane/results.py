@@ -369,7 +369,7 @@ def claims_paragraph(experiments: dict[str, Any], stated: Sequence[dict[str, Any
               + (" With one run per side an interval covers the test frames only, not the seed-to-seed spread of "
                  "training: a difference that holds with one seed may not hold with another "
                  "(`config/paper.yaml` runs three)." if single else "")
-              + " The embedded world is a stylised renderer and the generator a CPU-sized OASIS, so these numbers "
+              + " The embedded world is a stylised renderer and the generators are CPU-sized, so these numbers "
               "test the framework, not the paper's absolute figures.", ""]
     return "\n".join(lines)
 
