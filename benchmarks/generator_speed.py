@@ -1,6 +1,6 @@
 """Surroundings-generator training and synthesis throughput on this machine's CPU.
 
-    python benchmarks/generator_speed.py [--threads 2] [--steps 4] [--only 'CPU default']
+    python benchmarks/generator_speed.py [--threads 2] [--steps 4] [--only 'CPU default'] [--model pix2pixhd]
 
 Times full OASIS training iterations — the trainer's own batch drawing (random pairs, flips with
 mirrored slots) and update step (G step, D step on real + fake, LabelMix, EMA update; batch 4), in
@@ -9,9 +9,12 @@ grad) at the default CPU configuration (192 x 64, channels 8, 4 blocks, no spect
 detector's input resolution (384 x 128, 5 blocks, so the same 8 x 24 latent grid; D one level
 deeper) and at the paper's (768 x 256, channels 64, 6 blocks, z 64, SPADE hidden 128, D
 128/128/256/256/512/512), on random labels (throughput does not depend on the pixels); then the
-same for pix2pixHD (its LSGAN + feature-matching step, two PatchGANs) at the CPU default and at the
-reference global generator's widths (ngf 64, 4 downsamplings, 9 residual blocks, D 64/128/256/512)
-at the paper's 768 x 256. Without native bf16 (the first line says), oneDNN emulates it.
+same for pix2pixHD (its LSGAN + feature-matching step, two PatchGANs) at the CPU default — with the
+photo and diversity terms of the default config (every label painted twice per G step) and
+without them —, at the detector's input resolution (384 x 128, the same 3 downsamplings) with the
+terms, and at the reference global generator's widths (ngf 64, 4 downsamplings, 9 residual blocks,
+D 64/128/256/512) at the paper's 768 x 256. Without native bf16 (the first line says), oneDNN
+emulates it.
 """
 
 from __future__ import annotations
@@ -25,9 +28,12 @@ import torch
 
 from hdlane.generator import build_generator
 from hdlane.generator.inputs import one_hot
-from hdlane.generator.train import gan_step, training_batch
+from hdlane.generator.train import PairedTerms, gan_step, training_batch
 from hdlane.labels import SLOTS
 from hdlane.registry import cpu_has_native_bf16
+
+TERMS = {"lambda_reconstruction": 10.0, "lambda_diversity": 4.0}  # the default config's
+P2P = dict(channels=8, n_blocks=4, n_downsample=3, z_dim=16, d_channels=[16, 32, 32, 64], n_discriminators=2)
 
 CONFIGS = (
     ("oasis", "CPU default", dict(width=192, height=64, channels=8, n_blocks=4, z_dim=16, spade_hidden=16,
@@ -36,8 +42,9 @@ CONFIGS = (
                                      d_channels=[16, 32, 32, 64, 64], spectral_norm=[])),
     ("oasis", "paper", dict(width=768, height=256, channels=64, n_blocks=6, z_dim=64, spade_hidden=128,
                             d_channels=[128, 128, 256, 256, 512, 512])),
-    ("pix2pixhd", "CPU default", dict(width=192, height=64, channels=8, n_blocks=4, n_downsample=3, z_dim=16,
-                                      d_channels=[16, 32, 32, 64], n_discriminators=2)),
+    ("pix2pixhd", "CPU default", dict(width=192, height=64, **P2P, **TERMS)),
+    ("pix2pixhd", "CPU default", dict(width=192, height=64, **P2P)),
+    ("pix2pixhd", "detector input", dict(width=384, height=128, **P2P, **TERMS)),
     ("pix2pixhd", "reference", dict(width=768, height=256, channels=64, n_blocks=9, n_downsample=4, z_dim=16,
                                     d_channels=[64, 128, 256, 512], n_discriminators=2)),
 )
@@ -45,7 +52,8 @@ CONFIGS = (
 
 def train_rate(model: str, kw: dict, precision: str, steps: int, batch: int) -> float:
     """Training iterations/s of fresh networks (the first iteration, warm-up, is not timed)."""
-    g, d = build_generator(model, n_classes=SLOTS.n_classes, **kw)
+    paired = PairedTerms.from_config(kw)
+    g, d = build_generator(model, n_classes=SLOTS.n_classes, **network_kwargs(kw))
     ema = copy.deepcopy(g).eval()
     opt_g = torch.optim.Adam(g.parameters(), lr=1e-4, betas=(0.0, 0.999))
     opt_d = torch.optim.Adam(d.parameters(), lr=4e-4, betas=(0.0, 0.999))
@@ -59,13 +67,17 @@ def train_rate(model: str, kw: dict, precision: str, steps: int, batch: int) -> 
             start = time.perf_counter()
         real, lab, z, gen = training_batch(images, labels, i, 0, batch, g.noise_shape(), "cpu")
         gan_step(g, d, ema, opt_g, opt_d, real, lab, z, gen, i, lambda_labelmix=5.0, ema_decay=0.999,
-                 precision=precision)
+                 precision=precision, paired=paired)
     return steps / (time.perf_counter() - start)
+
+
+def network_kwargs(kw: dict) -> dict:
+    return {k: v for k, v in kw.items() if k not in TERMS}
 
 
 def synthesis_rate(model: str, kw: dict, steps: int) -> tuple[float, float, float]:
     """(EMA-generator images/s at batch 8 without grad, G and D parameters in millions)."""
-    g, d = build_generator(model, n_classes=SLOTS.n_classes, **kw)
+    g, d = build_generator(model, n_classes=SLOTS.n_classes, **network_kwargs(kw))
     g.eval()
     z = torch.randn(8, *g.noise_shape())
     labels = np.random.default_rng(0).integers(0, SLOTS.n_classes, (1, kw["height"], kw["width"]), dtype=np.uint8)
@@ -86,6 +98,8 @@ def main() -> None:
     parser.add_argument("--batch", type=int, default=4)
     parser.add_argument("--only", choices=sorted({name for _, name, _ in CONFIGS}), action="append",
                         help="configurations to time (default: all; the paper-size rows take many minutes on a CPU)")
+    parser.add_argument("--model", choices=sorted({model for model, _, _ in CONFIGS}), action="append",
+                        help="generators to time (default: both)")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
@@ -95,12 +109,13 @@ def main() -> None:
           "autocast | synthesis images/s (fp32) |")
     print("|---|---|---|---|---|---|")
     for model, name, kw in CONFIGS:
-        if args.only and name not in args.only:
+        if (args.only and name not in args.only) or (args.model and model not in args.model):
             continue
         steps = {"CPU default": args.steps, "detector input": max(1, args.steps // 2)}.get(name, 1)
         rates = [train_rate(model, kw, precision, steps, args.batch) for precision in ("fp32", "bf16")]
         synth, ng, nd = synthesis_rate(model, kw, steps)
-        print(f"| {model} | {name}: {kw['width']} x {kw['height']}, ch {kw['channels']}, {kw['n_blocks']} blocks | "
+        terms = ", photo + diversity terms" if PairedTerms.from_config(kw).active else ""
+        print(f"| {model} | {name}: {kw['width']} x {kw['height']}, ch {kw['channels']}, {kw['n_blocks']} blocks{terms} | "
               f"{ng:.2f}M / {nd:.2f}M | {rates[0]:.2f} | {rates[1]:.2f} | {synth:.1f} |", flush=True)
 
 
