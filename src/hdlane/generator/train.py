@@ -227,6 +227,17 @@ class PairedTerms:
         return total, {"loss_g_reconstruction": float(rec.detach()), "noise_sensitivity": float(spread.detach())}
 
 
+def paint_for_g_step(g, onehot, z, gen, paired: PairedTerms | None):
+    """G's paintings for its step: one per label, or with ``paired`` two (z, then a second draw
+    from ``gen``), stacked. Returns (paintings, copies per label, the second noise or None)."""
+    import torch
+
+    if paired is None:
+        return g(onehot, z), 1, None
+    z2 = paired.second_noise(z, gen)
+    return g(torch.cat([onehot, onehot]), torch.cat([z, z2])), 2, z2
+
+
 def update_ema(ema, g, iteration: int, ema_decay: float) -> None:
     """EMA with a warm-up, so a short CPU run does not sample from near-initial weights."""
     import torch
@@ -268,19 +279,13 @@ def pix2pixhd_update(g, d, opt_g, opt_d, real, onehot, z, lambda_feat: float, ca
 
     g.train()
     opt_g.zero_grad(set_to_none=True)
-    extra, parts = 0.0, {}
     with cast:
-        if paired is None:
-            fakes, cond, reals = g(onehot, z), onehot, real
-        else:
-            z2 = paired.second_noise(z, gen)
-            cond, reals = torch.cat([onehot, onehot]), torch.cat([real, real])
-            fakes = g(cond, torch.cat([z, z2]))
+        fakes, copies, z2 = paint_for_g_step(g, onehot, z, gen, paired)
+        cond = torch.cat([onehot] * copies) if copies > 1 else onehot
         fake_maps = d(cond, fakes)
         with torch.no_grad():
-            real_maps = d(cond, reals)
-    if paired is not None:
-        extra, parts = paired.loss(fakes, real, z, z2)
+            real_maps = d(cond, torch.cat([real] * copies) if copies > 1 else real)
+    extra, parts = paired.loss(fakes, real, z, z2) if z2 is not None else (0.0, {})
     fake = fakes.float()[: len(real)]
     loss_gan = _lsgan(fake_maps, 1.0)
     loss_feat = feature_matching(fake_maps, real_maps)
@@ -312,17 +317,11 @@ def oasis_update(g, d, opt_g, opt_d, real, labels, z, gen, lambda_labelmix: floa
     # Generator step: fool the segmenter into seeing the right lane classes.
     g.train()
     opt_g.zero_grad(set_to_none=True)
-    extra, parts = 0.0, {}
     with cast:
-        if paired is None:
-            fakes, seg_labels = g(onehot, z), labels
-        else:
-            z2 = paired.second_noise(z, gen)
-            fakes, seg_labels = g(torch.cat([onehot, onehot]), torch.cat([z, z2])), torch.cat([labels, labels])
+        fakes, copies, z2 = paint_for_g_step(g, onehot, z, gen, paired)
         logits = d(fakes)
-    if paired is not None:
-        extra, parts = paired.loss(fakes, real, z, z2)
-    loss_g = class_balanced_ce(logits.float(), seg_labels) + extra
+    extra, parts = paired.loss(fakes, real, z, z2) if z2 is not None else (0.0, {})
+    loss_g = class_balanced_ce(logits.float(), torch.cat([labels] * copies) if copies > 1 else labels) + extra
     loss_g.backward()
     opt_g.step()
 
