@@ -1,20 +1,20 @@
 """Surroundings-generator training and synthesis throughput on this machine's CPU.
 
-    python benchmarks/generator_speed.py [--threads 2] [--steps 4] [--only 'CPU default'] [--model pix2pixhd]
+    python benchmarks/generator_speed.py [--threads 2] [--steps 4] [--only default] [--model pix2pixhd]
 
-Times full OASIS training iterations — the trainer's own batch drawing (random pairs, flips with
-mirrored slots) and update step (G step, D step on real + fake, LabelMix, EMA update; batch 4), in
-fp32 and under bf16 autocast (``generator.precision``) — and EMA-generator synthesis (batch 8, no
-grad) at the default CPU configuration (192 x 64, channels 8, 4 blocks, no spectral norm), at the
-detector's input resolution (384 x 128, 5 blocks, so the same 8 x 24 latent grid; D one level
-deeper) and at the paper's (768 x 256, channels 64, 6 blocks, z 64, SPADE hidden 128, D
-128/128/256/256/512/512), on random labels (throughput does not depend on the pixels); then the
-same for pix2pixHD (its LSGAN + feature-matching step, two PatchGANs) at the CPU default — with the
-photo and diversity terms of the default config (every label painted twice per G step) and
-without them —, at the detector's input resolution (384 x 128, the same 3 downsamplings) with the
-terms, and at the reference global generator's widths (ngf 64, 4 downsamplings, 9 residual blocks,
-D 64/128/256/512) at the paper's 768 x 256. Without native bf16 (the first line says), oneDNN
-emulates it.
+Times full training iterations — the trainer's own batch drawing (random pairs, flips with mirrored
+slots) and update step, in fp32 (NCHW and channels-last) and under bf16 autocast
+(``generator.precision``) — and EMA-generator synthesis (batch 8, no grad), on random labels
+(throughput does not depend on the pixels). OASIS (G step, D step on real + fake, LabelMix, EMA update; batch 4; channels 8, no
+spectral norm) at 192 x 64 (4 blocks), at the detector's input resolution 384 x 128 (5 blocks, so
+the same 8 x 24 latent grid; D one level deeper) and at the paper's 768 x 256 (channels 64, 6
+blocks, z 64, SPADE hidden 128, D 128/128/256/256/512/512). pix2pixHD (its LSGAN +
+feature-matching step, two PatchGANs, 3 downsamplings) at 192 x 64 batch 4 with the photo and
+diversity terms (every label painted twice per G step) and without them, at 384 x 128 batch 4 with
+the terms, as the default config trains it (384 x 128, batch 1, resize upsampling, the terms), and
+at the reference global generator's widths (ngf 64, 4 downsamplings, 9 residual blocks, D
+64/128/256/512) at the paper's 768 x 256. A configuration's own batch size (``batch_size``) wins
+over ``--batch``. Without native bf16 (the first line says), oneDNN emulates it.
 """
 
 from __future__ import annotations
@@ -36,24 +36,28 @@ TERMS = {"lambda_reconstruction": 10.0, "lambda_diversity": 4.0}  # the default 
 P2P = dict(channels=8, n_blocks=4, n_downsample=3, z_dim=16, d_channels=[16, 32, 32, 64], n_discriminators=2)
 
 CONFIGS = (
-    ("oasis", "CPU default", dict(width=192, height=64, channels=8, n_blocks=4, z_dim=16, spade_hidden=16,
-                                  d_channels=[16, 32, 32, 64], spectral_norm=[])),
-    ("oasis", "detector input", dict(width=384, height=128, channels=8, n_blocks=5, z_dim=16, spade_hidden=16,
-                                     d_channels=[16, 32, 32, 64, 64], spectral_norm=[])),
+    ("oasis", "192 x 64", dict(width=192, height=64, channels=8, n_blocks=4, z_dim=16, spade_hidden=16,
+                               d_channels=[16, 32, 32, 64], spectral_norm=[])),
+    ("oasis", "384 x 128", dict(width=384, height=128, channels=8, n_blocks=5, z_dim=16, spade_hidden=16,
+                                d_channels=[16, 32, 32, 64, 64], spectral_norm=[])),
     ("oasis", "paper", dict(width=768, height=256, channels=64, n_blocks=6, z_dim=64, spade_hidden=128,
                             d_channels=[128, 128, 256, 256, 512, 512])),
-    ("pix2pixhd", "CPU default", dict(width=192, height=64, **P2P, **TERMS)),
-    ("pix2pixhd", "CPU default", dict(width=192, height=64, **P2P)),
-    ("pix2pixhd", "detector input", dict(width=384, height=128, **P2P, **TERMS)),
+    ("pix2pixhd", "192 x 64", dict(width=192, height=64, **P2P, **TERMS)),
+    ("pix2pixhd", "192 x 64", dict(width=192, height=64, **P2P)),
+    ("pix2pixhd", "384 x 128", dict(width=384, height=128, **P2P, **TERMS)),
+    ("pix2pixhd", "default", dict(width=384, height=128, batch_size=1, upsample="resize", **P2P, **TERMS)),
     ("pix2pixhd", "reference", dict(width=768, height=256, channels=64, n_blocks=9, n_downsample=4, z_dim=16,
                                     d_channels=[64, 128, 256, 512], n_discriminators=2)),
 )
 
 
-def train_rate(model: str, kw: dict, precision: str, steps: int, batch: int) -> float:
-    """Training iterations/s of fresh networks (the first iteration, warm-up, is not timed)."""
+def train_rate(model: str, kw: dict, precision: str, steps: int, batch: int, nhwc: bool = False) -> float:
+    """Training iterations/s of fresh networks (the first iteration, warm-up, is not timed); ``nhwc``
+    keeps both networks' weights and the photos channels-last."""
     paired = PairedTerms.from_config(kw)
     g, d = build_generator(model, n_classes=SLOTS.n_classes, **network_kwargs(kw))
+    layout = torch.channels_last if nhwc else torch.contiguous_format
+    g, d = g.to(memory_format=layout), d.to(memory_format=layout)
     ema = copy.deepcopy(g).eval()
     opt_g = torch.optim.Adam(g.parameters(), lr=1e-4, betas=(0.0, 0.999))
     opt_d = torch.optim.Adam(d.parameters(), lr=4e-4, betas=(0.0, 0.999))
@@ -66,13 +70,14 @@ def train_rate(model: str, kw: dict, precision: str, steps: int, batch: int) -> 
         if i == 1:
             start = time.perf_counter()
         real, lab, z, gen = training_batch(images, labels, i, 0, batch, g.noise_shape(), "cpu")
+        real = real.contiguous(memory_format=layout)
         gan_step(g, d, ema, opt_g, opt_d, real, lab, z, gen, i, lambda_labelmix=5.0, ema_decay=0.999,
                  precision=precision, paired=paired)
     return steps / (time.perf_counter() - start)
 
 
 def network_kwargs(kw: dict) -> dict:
-    return {k: v for k, v in kw.items() if k not in TERMS}
+    return {k: v for k, v in kw.items() if k not in TERMS and k != "batch_size"}
 
 
 def synthesis_rate(model: str, kw: dict, steps: int) -> tuple[float, float, float]:
@@ -103,20 +108,24 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
-    print(f"torch {torch.__version__}, {args.threads} threads, training batch {args.batch}, synthesis batch 8; "
+    print(f"torch {torch.__version__}, {args.threads} threads, training batch {args.batch} (unless a row names its own), synthesis batch 8; "
           f"native bf16 on this CPU: {cpu_has_native_bf16()} (without it oneDNN emulates bf16)\n")
-    print("| generator | configuration | G / D parameters | train iterations/s fp32 | train iterations/s bf16 "
-          "autocast | synthesis images/s (fp32) |")
-    print("|---|---|---|---|---|---|")
+    print("| generator | configuration | G / D parameters | train iterations/s fp32 | fp32 channels-last | "
+          "bf16 autocast | synthesis images/s (fp32) |")
+    print("|---|---|---|---|---|---|---|")
     for model, name, kw in CONFIGS:
         if (args.only and name not in args.only) or (args.model and model not in args.model):
             continue
-        steps = {"CPU default": args.steps, "detector input": max(1, args.steps // 2)}.get(name, 1)
-        rates = [train_rate(model, kw, precision, steps, args.batch) for precision in ("fp32", "bf16")]
+        steps = {"192 x 64": args.steps, "384 x 128": max(1, args.steps // 2), "default": args.steps}.get(name, 1)
+        batch = kw.get("batch_size", args.batch)
+        rates = [train_rate(model, kw, "fp32", steps, batch), train_rate(model, kw, "fp32", steps, batch, nhwc=True),
+                 train_rate(model, kw, "bf16", steps, batch)]
         synth, ng, nd = synthesis_rate(model, kw, steps)
         terms = ", photo + diversity terms" if PairedTerms.from_config(kw).active else ""
-        print(f"| {model} | {name}: {kw['width']} x {kw['height']}, ch {kw['channels']}, {kw['n_blocks']} blocks{terms} | "
-              f"{ng:.2f}M / {nd:.2f}M | {rates[0]:.2f} | {rates[1]:.2f} | {synth:.1f} |", flush=True)
+        up = f", {kw['upsample']} upsampling" if "upsample" in kw else ""
+        print(f"| {model} | {name}: {kw['width']} x {kw['height']}, batch {batch}, ch {kw['channels']}, "
+              f"{kw['n_blocks']} blocks{up}{terms} | "
+              f"{ng:.2f}M / {nd:.2f}M | {rates[0]:.2f} | {rates[1]:.2f} | {rates[2]:.2f} | {synth:.1f} |", flush=True)
 
 
 if __name__ == "__main__":

@@ -124,6 +124,14 @@ def test_a_generator_variant_is_checked_before_any_job_naming_its_key():
     with pytest.raises(InputError, match=r"generator.width \(as generator_variants.p2p uses it\).*n_downsample"):
         _config(generator={"name": "oasis", "width": 200, "n_blocks": 4, "n_downsample": 4},
                 generator_variants={"p2p": {"name": "pix2pixhd"}})
+    # a variant may paint at its own size; the size is checked against its own depth and named as its key
+    with pytest.raises(InputError, match=r"generator_variants.small.width: 100 is not a multiple of 2\^\("
+                                         r"generator.n_downsample \(as generator_variants.small uses it\)\) = 8"):
+        _config(generator={"name": "pix2pixhd"}, generator_variants={"small": {"width": 100}})
+    small = variant_generator_config(_config(generator_variants={"small": {"width": 192, "height": 64,
+                                                                           "batch_size": 4, "upsample": None}}),
+                                     "small")
+    assert (small["width"], small["height"], small["batch_size"]) == (192, 64, 4)
     with pytest.raises(InputError, match=r"key 'generator_variants': 'a\+b' does not match"):
         _config(generator_variants={"a+b": {}})  # '+' joins a domain to a variant in paths
 

@@ -7,6 +7,7 @@ import pandas as pd
 import pyarrow as pa
 import pytest
 import torch
+from torch import nn
 
 from hdlane.errors import InputError
 from hdlane.generator import build_generator, known_generators, load_generator
@@ -276,6 +277,29 @@ def test_pix2pixhd_shapes_and_multiscale_feature_maps(size, down):
     with pytest.raises(ValueError, match="multiples of 2\\^n_downsample"):
         build_generator("pix2pixhd", n_classes=5, width=100, height=32, n_downsample=3)
     assert "pix2pixhd" in known_generators()
+
+
+def test_pix2pixhd_resize_upsampling_paints_no_checkerboard():
+    """A smooth (constant) feature map comes out of a 3 x 3 stride-2 transposed conv with a period-2
+    pattern (its taps overlap unevenly: even and odd output pixels sum different weights), out of the
+    resize + conv upsampler as a constant; the generator is built with the one the config names."""
+    from hdlane.generator.pix2pixhd import UPSAMPLERS
+
+    torch.manual_seed(0)
+    x = torch.ones(1, 4, 8, 8)
+    with torch.no_grad():
+        transposed = nn.Sequential(*UPSAMPLERS["transposed"](4, 2))(x)[..., 2:-2, 2:-2]
+        resized = nn.Sequential(*UPSAMPLERS["resize"](4, 2))(x)
+    assert transposed.shape[-1] == resized.shape[-1] - 4 == 12
+    even_odd = transposed[..., ::2, ::2] - transposed[..., 1::2, 1::2]
+    assert even_odd.abs().min() > 1e-4  # the checkerboard
+    assert torch.allclose(resized, resized[..., :1, :1].expand_as(resized), atol=1e-6)
+    kinds = {up: {type(m) for m in build_generator("pix2pixhd", n_classes=5, width=64, height=32, channels=2,
+                                                   n_blocks=1, n_downsample=2, upsample=up)[0].modules()}
+             for up in ("transposed", "resize")}
+    assert nn.ConvTranspose2d in kinds["transposed"] and nn.ConvTranspose2d not in kinds["resize"]
+    with pytest.raises(ValueError, match="upsample must be one of"):
+        build_generator("pix2pixhd", n_classes=5, width=64, height=32, n_downsample=2, upsample="bilinear")
 
 
 def test_pix2pixhd_noise_makes_candidates_differ_and_z_dim_0_is_deterministic():

@@ -572,6 +572,13 @@ properties:
         default: 3
         minimum: 1
         maximum: 6
+      upsample:
+        type: string
+        enum: [transposed, resize]
+        description: pix2pixhd only - how the generator upsamples back from its bottleneck - transposed = the
+          reference's 3 x 3 stride-2 transposed convs; resize = nearest 2x resize + 3 x 3 conv, which paints no
+          checkerboard (Odena et al., Distill 2016).
+        default: transposed
       adam_beta1:
         type: number
         description: Adam's first-moment decay for both networks (OASIS 0, pix2pixHD 0.5); the second is 0.999.
@@ -761,6 +768,37 @@ properties:
           - lanes_attributes
           - null
           description: What the generator paints around (null = generator.condition).
+          default: null
+        width:
+          type:
+          - integer
+          - 'null'
+          minimum: 8
+          description: Width of its painted images (null = generator.width).
+          default: null
+        height:
+          type:
+          - integer
+          - 'null'
+          minimum: 8
+          description: Height of its painted images (null = generator.height).
+          default: null
+        batch_size:
+          type:
+          - integer
+          - 'null'
+          minimum: 1
+          description: Image/label pairs per iteration (null = generator.batch_size).
+          default: null
+        upsample:
+          type:
+          - string
+          - 'null'
+          enum:
+          - transposed
+          - resize
+          - null
+          description: pix2pixhd's upsampling (null = generator.upsample).
           default: null
         iterations:
           type:

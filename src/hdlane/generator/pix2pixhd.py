@@ -2,8 +2,11 @@
 sized by config for CPU.
 
 Generator: 7 x 7 conv stem, ``n_downsample`` stride-2 convs doubling the width, ``n_blocks``
-residual blocks, as many transposed convs back, 7 x 7 conv to RGB, tanh; instance norm (no affine)
-and reflection padding as in the reference. pix2pixHD paints one image per label; the reference
+residual blocks, as many 2x upsamplings back, 7 x 7 conv to RGB, tanh; instance norm (no affine)
+and reflection padding as in the reference. The reference upsamples with 3 x 3 stride-2 transposed
+convs (``upsample: transposed``), whose uneven kernel overlap paints a checkerboard (Odena et al.,
+"Deconvolution and checkerboard artifacts", Distill 2016) that a short CPU run does not train away;
+``upsample: resize`` is their fix, a nearest-neighbour 2x resize followed by a 3 x 3 conv. pix2pixHD paints one image per label; the reference
 gets its variety from an instance-wise feature encoder trained on instance maps, which lane labels
 do not have, so here a noise field of ``z_dim`` channels on the bottleneck grid (nearest-upsampled,
 each cell owning a patch) is stacked onto the one-hot label (``z_dim: 0`` is the deterministic
@@ -37,14 +40,27 @@ class ResidualBlock(nn.Module):
         return x + self.body(x)
 
 
+def _transposed_up(fin: int, fout: int) -> list[nn.Module]:
+    return [nn.ConvTranspose2d(fin, fout, 3, stride=2, padding=1, output_padding=1)]
+
+
+def _resize_up(fin: int, fout: int) -> list[nn.Module]:
+    return [nn.Upsample(scale_factor=2, mode="nearest"), nn.ReflectionPad2d(1), nn.Conv2d(fin, fout, 3)]
+
+
+UPSAMPLERS = {"transposed": _transposed_up, "resize": _resize_up}
+
+
 class Pix2PixHDGenerator(nn.Module):
     family = "pix2pixhd"
 
     def __init__(self, n_classes: int, width: int, height: int, channels: int = 8, n_blocks: int = 4,
-                 z_dim: int = 16, n_downsample: int = 3, n_attributes: int = 0):
+                 z_dim: int = 16, n_downsample: int = 3, n_attributes: int = 0, upsample: str = "transposed"):
         super().__init__()
         if n_downsample < 1 or n_blocks < 1:
             raise ValueError("n_downsample and n_blocks must be at least 1")
+        if upsample not in UPSAMPLERS:
+            raise ValueError(f"upsample must be one of {sorted(UPSAMPLERS)}, not {upsample!r}")
         scale = 2 ** n_downsample
         if width % scale or height % scale:
             raise ValueError(f"width and height must be multiples of 2^n_downsample = {scale}")
@@ -58,8 +74,7 @@ class Pix2PixHDGenerator(nn.Module):
             ch *= 2
         layers += [ResidualBlock(ch) for _ in range(n_blocks)]
         for _ in range(n_downsample):
-            layers += [nn.ConvTranspose2d(ch, ch // 2, 3, stride=2, padding=1, output_padding=1),
-                       nn.InstanceNorm2d(ch // 2), nn.ReLU(True)]
+            layers += [*UPSAMPLERS[upsample](ch, ch // 2), nn.InstanceNorm2d(ch // 2), nn.ReLU(True)]
             ch //= 2
         layers += [nn.ReflectionPad2d(3), nn.Conv2d(ch, 3, 7), nn.Tanh()]
         self.body = nn.Sequential(*layers)
@@ -138,8 +153,8 @@ def init_weights(module: nn.Module) -> None:
 def build_pix2pixhd(n_classes: int, width: int, height: int, channels: int = 8, n_blocks: int = 4, z_dim: int = 16,
                     n_downsample: int = 3,
                     d_channels: tuple[int, ...] = (64, 128, 256, 512), n_discriminators: int = 2,
-                    n_attributes: int = 0, **_: object):
-    g = Pix2PixHDGenerator(n_classes, width, height, channels, n_blocks, z_dim, n_downsample, n_attributes)
+                    n_attributes: int = 0, upsample: str = "transposed", **_: object):
+    g = Pix2PixHDGenerator(n_classes, width, height, channels, n_blocks, z_dim, n_downsample, n_attributes, upsample)
     d = MultiscaleDiscriminator(n_classes, tuple(d_channels), n_discriminators, n_attributes)
     init_weights(g)
     init_weights(d)
