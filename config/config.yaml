@@ -172,11 +172,12 @@ detector:               # ERFNet (background + 4 lane slots + existence head), C
 generator:              # lane labels -> photo. CPU default: pix2pixHD + the diversity-sensitive terms (README "generator"):
                         # at this budget OASIS paints lanes the detector barely reads (0.09-0.12 of its F1 on photos)
   name: pix2pixhd       # the paper's is oasis (generator_variants.oasis in config/table3.yaml and config/paper.yaml)
-  width: 192            # painted at half the mask resolution on CPU; the detector resizes to its input
-  height: 64
+  width: 384            # the detector's input width and the masks' resolution
+  height: 128
   channels: 8
   n_blocks: 4           # pix2pixhd: residual blocks at its bottleneck (oasis: SPADE blocks)
-  n_downsample: 3       # pix2pixhd: a 24 x 8 bottleneck
+  n_downsample: 3       # pix2pixhd: a 48 x 16 bottleneck
+  upsample: resize      # pix2pixhd: nearest 2x + conv, no checkerboard (transposed = the reference)
   z_dim: 16             # pix2pixhd: a 16-channel noise field on the bottleneck grid
   spade_hidden: 16      # oasis only
   d_channels: [16, 32, 32, 64]
@@ -184,10 +185,10 @@ generator:              # lane labels -> photo. CPU default: pix2pixHD + the div
   adam_beta1: 0.5       # pix2pixHD's (OASIS 0)
   lr_g: 0.0004
   lr_d_factor: 4.0
-  batch_size: 4
-  iterations: 1800      # pix2pixHD with both terms runs ~3.8 it/s on 2 threads here (OASIS 0.86)
+  batch_size: 1         # pix2pixHD's own; at 384 x 128 one pair costs what four did at 192 x 64
+  iterations: 1800      # pix2pixHD with both terms, batch 1, runs ~4.3 it/s on 2 threads here
   lambda_reconstruction: 10.0   # L1 of the mean of two paintings to the label's photo (Yang et al. 2019)
-  lambda_diversity: 4.0         # their diversity-sensitive term: the noise must change the painting
+  lambda_diversity: 8.0         # their diversity-sensitive term: the noise must change the painting
   lambda_labelmix: 5.0  # oasis only
   sample_every: 600
   threads: 1           # one core, so the source and target detectors train beside it on 2 cores

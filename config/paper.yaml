@@ -20,9 +20,12 @@ surroundings:
 # Tables I and II: one row per experiment and detector ("Source only - ERFNet", "Ours - GANet", ...)
 generator_variants:
   attributes: {condition: lanes_attributes}
-  # Table III's SIS models as the paper trains them (no photo or diversity terms)
-  pix2pixhd: {name: pix2pixhd, lambda_reconstruction: 0.0, lambda_diversity: 0.0, iterations: 600, sample_every: 200}
-  oasis: {name: oasis, lambda_reconstruction: 0.0, lambda_diversity: 0.0, iterations: 600, sample_every: 200}
+  # Table III's SIS models as the paper trains them (no photo or diversity terms), at 192 x 64, batch 4
+  # as the README's Table III was measured (leave out the size keys to paint at generator's)
+  pix2pixhd: {name: pix2pixhd, lambda_reconstruction: 0.0, lambda_diversity: 0.0, iterations: 600, sample_every: 200,
+             width: 192, height: 64, batch_size: 4, upsample: transposed}
+  oasis: {name: oasis, lambda_reconstruction: 0.0, lambda_diversity: 0.0, iterations: 600, sample_every: 200,
+         width: 192, height: 64, batch_size: 4}
 domains:                         # Table III: the TuSimple-like train split as the source (config/table3.yaml)
   source: {}
   tusimple: {kind: tusimple}

@@ -11,9 +11,12 @@ domains:
   tusimple_train:
     kind: source
     from_benchmark: tusimple
-generator_variants:             # the paper's two SIS models as the paper trains them: no photo or diversity terms
-  pix2pixhd: {name: pix2pixhd, lambda_reconstruction: 0.0, lambda_diversity: 0.0, iterations: 600, sample_every: 200}
-  oasis: {name: oasis, lambda_reconstruction: 0.0, lambda_diversity: 0.0, iterations: 600, sample_every: 200}
+generator_variants:             # the paper's two SIS models as the paper trains them: no photo or diversity terms;
+                                # 192 x 64, batch 4: the size the README's Table III was measured at
+  pix2pixhd: {name: pix2pixhd, lambda_reconstruction: 0.0, lambda_diversity: 0.0, iterations: 600, sample_every: 200,
+             width: 192, height: 64, batch_size: 4, upsample: transposed}
+  oasis: {name: oasis, lambda_reconstruction: 0.0, lambda_diversity: 0.0, iterations: 600, sample_every: 200,
+         width: 192, height: 64, batch_size: 4}
 experiments:
   table3_source_only: {train: source, source: tusimple_train, seeds: [0]}
   # "Pix2pix" and "OASIS": every painted candidate of random scenes, no selection at either stage
