@@ -7,9 +7,10 @@ import shutil
 import cv2
 import numpy as np
 import pytest
+import yaml
 
 from conftest import ROOT, write_culane_frame, write_culane_lists
-from hdlane.config import load_config
+from hdlane.config import deep_update, load_config
 from hdlane.datasets import culane as culane_ds
 from hdlane.detector.sets import build_training_sets
 from hdlane.error_analysis import analyse_errors, geometric_slots
@@ -351,3 +352,22 @@ def test_table3_is_its_own_table_and_a_tusimple_gain_with_more_false_lanes_says_
     assert "FP rate rose too (40.0 → 60.0 %)" in claims_paragraph(experiments, [claim])
     experiments["ours"]["tusimple"] = entry("source", "tusimple", accuracy=0.65, fp=0.30)
     assert "FP rate rose" not in claims_paragraph(experiments, [claim])
+
+
+def test_default_paints_at_the_detectors_input_and_the_gpu_config_at_the_papers_size():
+    """The default config paints every painting at the masks' resolution, the detector's input width
+    (not half of it); config/gpu.yaml on top of config/paper.yaml paints every painting — Table III's
+    variants included, which paper.yaml pins to their CPU size — at the paper's 768 x 256."""
+    config = _config()
+    for painting in paintings(config):
+        gen = variant_generator_config(config, painting_parts(painting)[1])
+        assert (gen["width"], gen["height"]) == (config["masks"]["width"], config["masks"]["height"])
+        assert gen["width"] == config["detector"]["input_width"]
+    paper = yaml.safe_load((ROOT / "config" / "paper.yaml").read_text())
+    gpu = yaml.safe_load((ROOT / "config" / "gpu.yaml").read_text())
+    big = _config(**deep_update(paper, gpu))
+    assert {p.split("+")[-1] for p in paintings(big)} >= {"oasis", "pix2pixhd", "attributes"}
+    for painting in paintings(big):
+        gen = variant_generator_config(big, painting_parts(painting)[1])
+        assert (gen["width"], gen["height"]) == (768, 256) == (big["masks"]["width"], big["masks"]["height"])
+    assert big["generator"]["name"] == "oasis" and big["detector"]["input_width"] == 768
