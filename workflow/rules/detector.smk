@@ -44,7 +44,7 @@ rule train_detector:
         "results/benchmarks/train_detector/{run}.tsv"
     threads: config["detector"]["threads"]
     resources:
-        mem_mb=1250,  # peak 793 MB in the default run, x 1.5
+        mem_mb=1350,  # peak 899 MB in the default run, x 1.5
         gpu=0,
     conda:
         "../../envs/hdlane.yaml"

@@ -75,7 +75,7 @@ rule synthesize:
     priority: CRITICAL_PATH
     threads: 1
     resources:
-        mem_mb=750,  # peak 451 MB in the default run, x 1.5
+        mem_mb=1000,  # peak 650 MB in the default run (384 x 128 paintings), x 1.5
         gpu=0,
     conda:
         "../../envs/hdlane.yaml"
@@ -99,7 +99,7 @@ rule image_similarity:
     priority: CRITICAL_PATH
     threads: 1
     resources:
-        mem_mb=1000,  # peak 547 MB in the default run, x 1.5
+        mem_mb=1650,  # peak 1079 MB in the default run (384 x 128 paintings), x 1.5
     conda:
         "../../envs/hdlane.yaml"
     script:
@@ -214,7 +214,7 @@ rule surroundings_report:
         "results/benchmarks/surroundings_report/{painting}.tsv"
     threads: 1
     resources:
-        mem_mb=750,  # peak 422 MB in the default run, x 1.5
+        mem_mb=800,  # peak 526 MB in the default run (384 x 128 paintings), x 1.5
     conda:
         "../../envs/hdlane.yaml"
     script:
