@@ -5,16 +5,17 @@
 Times full training iterations — the trainer's own batch drawing (random pairs, flips with mirrored
 slots) and update step, in fp32 (NCHW and channels-last) and under bf16 autocast
 (``generator.precision``) — and EMA-generator synthesis (batch 8, no grad), on random labels
-(throughput does not depend on the pixels). OASIS (G step, D step on real + fake, LabelMix, EMA update; batch 4; channels 8, no
-spectral norm) at 192 x 64 (4 blocks), at the detector's input resolution 384 x 128 (5 blocks, so
-the same 8 x 24 latent grid; D one level deeper) and at the paper's 768 x 256 (channels 64, 6
-blocks, z 64, SPADE hidden 128, D 128/128/256/256/512/512). pix2pixHD (its LSGAN +
-feature-matching step, two PatchGANs, 3 downsamplings) at 192 x 64 batch 4 with the photo and
-diversity terms (every label painted twice per G step) and without them, at 384 x 128 batch 4 with
-the terms, as the default config trains it (384 x 128, batch 1, resize upsampling, the terms), and
-at the reference global generator's widths (ngf 64, 4 downsamplings, 9 residual blocks, D
-64/128/256/512) at the paper's 768 x 256. A configuration's own batch size (``batch_size``) wins
-over ``--batch``. Without native bf16 (the first line says), oneDNN emulates it.
+(throughput does not depend on the pixels). OASIS (G step, D step on real + fake, LabelMix, EMA
+update; batch 4; channels 8, no spectral norm) at 192 x 64 (4 blocks), at the detector's input
+resolution 384 x 128 (5 blocks, so the same 8 x 24 latent grid; D one level deeper) and at the
+paper's 768 x 256 (channels 64, 6 blocks, z 64, SPADE hidden 128, D 128/128/256/256/512/512).
+pix2pixHD (its LSGAN + feature-matching step, two PatchGANs, 3 downsamplings) at 192 x 64 batch 4
+with the photo and diversity terms (every label painted twice per G step) and without them, at 384 x
+128 batch 4 with the terms, as the default config trains it (384 x 128, batch 1, resize upsampling,
+the terms), and at the reference global generator's widths (ngf 64, 4 downsamplings, 9 residual
+blocks, D 64/128/256/512) at the paper's 768 x 256. A configuration's own batch size
+(``batch_size``) wins over ``--batch``. Without native bf16 (the first line says), oneDNN emulates
+it.
 """
 
 from __future__ import annotations
@@ -32,7 +33,8 @@ from hdlane.generator.train import PairedTerms, gan_step, training_batch
 from hdlane.labels import SLOTS
 from hdlane.registry import cpu_has_native_bf16
 
-TERMS = {"lambda_reconstruction": 10.0, "lambda_diversity": 4.0}  # the default config's
+# the default config's terms (the step's cost does not depend on their weights)
+TERMS = {"lambda_reconstruction": 10.0, "lambda_diversity": 8.0}
 P2P = dict(channels=8, n_blocks=4, n_downsample=3, z_dim=16, d_channels=[16, 32, 32, 64], n_discriminators=2)
 
 CONFIGS = (
@@ -108,7 +110,8 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
-    print(f"torch {torch.__version__}, {args.threads} threads, training batch {args.batch} (unless a row names its own), synthesis batch 8; "
+    print(f"torch {torch.__version__}, {args.threads} threads, training batch {args.batch} (unless a row names its "
+          f"own), synthesis batch 8; "
           f"native bf16 on this CPU: {cpu_has_native_bf16()} (without it oneDNN emulates bf16)\n")
     print("| generator | configuration | G / D parameters | train iterations/s fp32 | fp32 channels-last | "
           "bf16 autocast | synthesis images/s (fp32) |")

@@ -2,16 +2,17 @@
 sized by config for CPU.
 
 Generator: 7 x 7 conv stem, ``n_downsample`` stride-2 convs doubling the width, ``n_blocks``
-residual blocks, as many 2x upsamplings back, 7 x 7 conv to RGB, tanh; instance norm (no affine)
-and reflection padding as in the reference. The reference upsamples with 3 x 3 stride-2 transposed
-convs (``upsample: transposed``), whose uneven kernel overlap paints a checkerboard (Odena et al.,
+residual blocks, as many 2x upsamplings back, 7 x 7 conv to RGB, tanh; instance norm (no affine) and
+reflection padding as in the reference. The reference upsamples with 3 x 3 stride-2 transposed convs
+(``upsample: transposed``), whose uneven kernel overlap paints a checkerboard (Odena et al.,
 "Deconvolution and checkerboard artifacts", Distill 2016) that a short CPU run does not train away;
-``upsample: resize`` is their fix, a nearest-neighbour 2x resize followed by a 3 x 3 conv. pix2pixHD paints one image per label; the reference
-gets its variety from an instance-wise feature encoder trained on instance maps, which lane labels
-do not have, so here a noise field of ``z_dim`` channels on the bottleneck grid (nearest-upsampled,
-each cell owning a patch) is stacked onto the one-hot label (``z_dim: 0`` is the deterministic
-reference). It is always a field: a vector broadcast over the image would add a constant to each
-channel of the first convolution, which the instance norm after it subtracts again.
+``upsample: resize`` is their fix, a nearest-neighbour 2x resize followed by a 3 x 3 conv. pix2pixHD
+paints one image per label; the reference gets its variety from an instance-wise feature encoder
+trained on instance maps, which lane labels do not have, so here a noise field of ``z_dim`` channels
+on the bottleneck grid (nearest-upsampled, each cell owning a patch) is stacked onto the one-hot
+label (``z_dim: 0`` is the deterministic reference). It is always a field: a vector broadcast over
+the image would add a constant to each channel of the first convolution, which the instance norm
+after it subtracts again.
 
 Discriminator: ``n_discriminators`` PatchGANs on the (label, image) pair at full, 1/2, 1/4 ...
 resolution (3 x 3 average pool, stride 2, between them), each conv 4 x 4 with the widths of

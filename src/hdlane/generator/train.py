@@ -238,6 +238,14 @@ def paint_for_g_step(g, onehot, z, gen, paired: PairedTerms | None):
     return g(torch.cat([onehot, onehot]), torch.cat([z, z2])), 2, z2
 
 
+def stack_copies(x, copies: int):
+    """``x`` stacked ``copies`` times along the batch, to pair each painting with its label or
+    photo (no copy when there is one painting per label)."""
+    import torch
+
+    return x if copies == 1 else torch.cat([x] * copies)
+
+
 def update_ema(ema, g, iteration: int, ema_decay: float) -> None:
     """EMA with a warm-up, so a short CPU run does not sample from near-initial weights."""
     import torch
@@ -281,11 +289,11 @@ def pix2pixhd_update(g, d, opt_g, opt_d, real, onehot, z, lambda_feat: float, ca
     opt_g.zero_grad(set_to_none=True)
     with cast:
         fakes, copies, z2 = paint_for_g_step(g, onehot, z, gen, paired)
-        cond = torch.cat([onehot] * copies) if copies > 1 else onehot
+        cond = stack_copies(onehot, copies)
         fake_maps = d(cond, fakes)
         with torch.no_grad():
-            real_maps = d(cond, torch.cat([real] * copies) if copies > 1 else real)
-    extra, parts = paired.loss(fakes, real, z, z2) if z2 is not None else (0.0, {})
+            real_maps = d(cond, stack_copies(real, copies))
+    extra, parts = paired.loss(fakes, real, z, z2) if paired is not None else (0.0, {})
     fake = fakes.float()[: len(real)]
     loss_gan = _lsgan(fake_maps, 1.0)
     loss_feat = feature_matching(fake_maps, real_maps)
@@ -320,8 +328,8 @@ def oasis_update(g, d, opt_g, opt_d, real, labels, z, gen, lambda_labelmix: floa
     with cast:
         fakes, copies, z2 = paint_for_g_step(g, onehot, z, gen, paired)
         logits = d(fakes)
-    extra, parts = paired.loss(fakes, real, z, z2) if z2 is not None else (0.0, {})
-    loss_g = class_balanced_ce(logits.float(), torch.cat([labels] * copies) if copies > 1 else labels) + extra
+    extra, parts = paired.loss(fakes, real, z, z2) if paired is not None else (0.0, {})
+    loss_g = class_balanced_ce(logits.float(), stack_copies(labels, copies)) + extra
     loss_g.backward()
     opt_g.step()
 
