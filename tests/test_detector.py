@@ -146,10 +146,78 @@ def test_resume_gives_the_same_model_as_an_uninterrupted_run(tmp_path):
     b = torch.load(tmp_path / "m.pt", weights_only=True)["model"]
     assert all(torch.equal(a[k], b[k]) for k in a)
     assert whole["history"][-1]["val"] == second["history"][-1]["val"]
-    # Another config gets its own checkpoint folder and starts afresh instead of resuming.
+    # Another config gets its own checkpoint folder and starts afresh instead of resuming; the
+    # folder of the finished run it replaces is removed, not left to grow.
     other = train_detector(manifest, {**CFG, "lr": 0.01}, 0, tmp_path / "m2.pt", tmp_path / "ck2", val, POST,
                            stop_after_steps=2)
-    assert other["interrupted_after_step"] == 2 and len(list((tmp_path / "ck2").glob("*/latest.pt"))) == 2
+    assert other["interrupted_after_step"] == 2 and list((tmp_path / "ck2").glob("*/latest.pt")) != [latest]
+    assert len(list((tmp_path / "ck2").glob("*/latest.pt"))) == 1
+
+
+def test_a_rerun_on_other_data_trains_afresh_and_equals_a_fresh_run(tmp_path, capsys):
+    """The stale-resume bug: the same config in the same checkpoint folder after the training data
+    changed (same paths, same manifest bytes, other images: a rerun in one results folder) must
+    not take the finished checkpoint of the old data as an interrupted run of the new."""
+    folder, ck = tmp_path / "set", tmp_path / "ck"
+    manifest, val = _lane_set(folder, n=8, seed=0)
+    train_detector(manifest, CFG, 0, tmp_path / "a.pt", ck, val, POST)
+    old_manifest = manifest.read_bytes()
+    (old_folder,) = [p for p in ck.iterdir() if p.is_dir()]
+    capsys.readouterr()
+    manifest, val = _lane_set(folder, n=8, seed=1)  # data B written over data A
+    assert manifest.read_bytes() == old_manifest  # only the images and the validation lanes differ
+    second = train_detector(manifest, CFG, 0, tmp_path / "b.pt", ck, val, POST)
+    log = capsys.readouterr().out
+    assert "resuming from" not in log and f"not resuming {old_folder}: made with other training data" in log
+    assert [h["step"] for h in second["history"]] == [2, 4] and not old_folder.exists()
+    fresh = train_detector(manifest, CFG, 0, tmp_path / "fresh.pt", tmp_path / "ck_fresh", val, POST)
+    a, b, f = (torch.load(tmp_path / n, weights_only=True)["model"] for n in ("a.pt", "b.pt", "fresh.pt"))
+    assert all(torch.equal(b[k], f[k]) for k in f)  # B's weights, bit for bit
+    assert not all(torch.equal(a[k], b[k]) for k in a)
+    assert second["history"] == fresh["history"]
+    # An interrupted run on B resumes on B (same data, same folder) and still ends at the same weights.
+    train_detector(manifest, CFG, 0, tmp_path / "c.pt", tmp_path / "ck_c", val, POST, stop_after_steps=2)
+    resumed = train_detector(manifest, CFG, 0, tmp_path / "c.pt", tmp_path / "ck_c", val, POST)
+    assert "resuming from" in capsys.readouterr().out and [h["step"] for h in resumed["history"]] == [2, 4]
+    c = torch.load(tmp_path / "c.pt", weights_only=True)["model"]
+    assert all(torch.equal(c[k], f[k]) for k in f)
+
+
+def test_a_rerun_after_the_trainer_code_changed_trains_afresh(tmp_path, capsys, monkeypatch):
+    """Snakemake reruns training when the trainer's code changes (its lib_hash param); the finished
+    checkpoint of the old code must not be taken up as if the run had been interrupted."""
+    import hdlane.detector.train as trainer
+
+    manifest, val = _lane_set(tmp_path, n=8)
+    train_detector(manifest, {**CFG, "steps": 2}, 0, tmp_path / "m.pt", tmp_path / "ck", val, POST)
+    (old,) = (tmp_path / "ck").glob("*/latest.pt")
+    monkeypatch.setattr(trainer, "source_hash", lambda *m: "an edited trainer")
+    capsys.readouterr()
+    again = train_detector(manifest, {**CFG, "steps": 2}, 0, tmp_path / "m.pt", tmp_path / "ck", val, POST)
+    log = capsys.readouterr().out
+    assert "made with other detector training code" in log and "resuming from" not in log
+    assert f"not resuming {old.parent}" in log and list((tmp_path / "ck").glob("*/latest.pt")) != [old]
+    assert [h["step"] for h in again["history"]] == [2]
+
+
+def test_training_data_digest_follows_every_file_the_trainer_reads(tmp_path):
+    from hdlane.detector.data import training_data_digest
+
+    manifest, val = _lane_set(tmp_path / "set", n=3)
+    before = training_data_digest(manifest, val)
+    assert training_data_digest(manifest, val) == before
+    for name in ("train1_m.png", "train2.png"):  # one label, one image: each changes the digest
+        path = tmp_path / "set" / name
+        data = path.read_bytes()
+        image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+        image[0, 0] = image[0, 0] + 1
+        cv2.imwrite(str(path), image)
+        assert training_data_digest(manifest, val) != before
+        path.write_bytes(data)
+        assert training_data_digest(manifest, val) == before  # content, not modification time
+    (tmp_path / "set" / "train0.png").unlink()
+    with pytest.raises(InputError, match="train0.png.*image file does not exist"):
+        training_data_digest(manifest, val)
 
 
 def test_bf16_path_gives_a_finite_loss_and_the_same_prediction_format(tmp_path):
@@ -189,6 +257,19 @@ def test_cache_is_reused_and_rebuilt_when_the_manifest_or_an_image_changes(tmp_p
     cv2.imwrite(str(tmp_path / "train0.png"), np.zeros((32, 96, 3), np.uint8))
     changed = load_cached(manifest, (96, 32), with_labels=True)
     assert changed["images"][0].max() == 0 and list((tmp_path / "cache").glob("*.npz")) != [rebuilt]
+
+
+def test_cache_is_rebuilt_when_the_code_that_prepares_images_changes(tmp_path, monkeypatch):
+    import hdlane
+
+    manifest, _ = _lane_set(tmp_path, n=2)
+    load_cached(manifest, (96, 32), with_labels=True)
+    (cached,) = (tmp_path / "cache").glob("*.npz")
+    real = hdlane.source_hash
+    monkeypatch.setattr(hdlane, "source_hash", lambda *m: real(*m) + "-edited")  # as after an edit of the cut/resize
+    load_cached(manifest, (96, 32), with_labels=True)
+    (rebuilt,) = (tmp_path / "cache").glob("*.npz")
+    assert rebuilt != cached
 
 
 def test_a_damaged_cache_is_rebuilt(tmp_path):

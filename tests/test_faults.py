@@ -514,6 +514,16 @@ def test_sigterm_during_synthesis_keeps_painted_scenes_for_the_rerun(source_pair
     for p in sorted((tmp_path / "whole").rglob("*.png")):
         assert p.read_bytes() == (out / p.relative_to(tmp_path / "whole")).read_bytes()
     assert pd.read_parquet(out / "index.parquet").equals(pd.read_parquet(tmp_path / "whole" / "index.parquet"))
+    # A scene painted before the stop is not taken up when its mask changed since: same scene table
+    # bytes, same model, other label pixels (masks redrawn with another line width, say).
+    calls.clear()
+    with pytest.raises(Preempted, match="2 painted scene"):
+        synthesize.synthesize_chunk(*args, tmp_path / "again" / "chunk0")
+    (source_pairs.parent / "m0.png").write_bytes((source_pairs.parent / "m3.png").read_bytes())
+    calls.clear()
+    monkeypatch.setattr(synthesize, "synthesize_images", lambda *a, **k: (calls.append(1), painted(*a, **k))[1])
+    synthesize.synthesize_chunk(*args, tmp_path / "again" / "chunk0")
+    assert len(calls) == 4  # every scene painted again: the kept ones were made from the old mask
 
 
 # --- corrupt cache ---------------------------------------------------------------------------

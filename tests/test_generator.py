@@ -2,6 +2,7 @@
 
 import json
 
+import cv2
 import numpy as np
 import pandas as pd
 import pyarrow as pa
@@ -180,6 +181,48 @@ def test_train_resume_restores_optimizer_state(source_pairs, tmp_path):
     assert all(torch.allclose(a[k].float(), b[k].float(), atol=1e-5) for k in a)
     assert any(p.name.startswith("iter_") for p in latest.parent.iterdir())
     assert list((latest.parent / "samples").glob("iter_*.png"))
+
+
+def _repaint_photos(photos_index, seed):
+    """Other photos at the same paths (same index bytes): the source drive changed, its frames did not."""
+    rng = np.random.default_rng(seed)
+    base = photos_index.parent
+    for path in sorted(base.glob("p*.png")):
+        photo = cv2.imread(str(path))
+        write_png(path, np.clip(photo.astype(int) + rng.integers(-40, 40, 3), 0, 255).astype(np.uint8))
+
+
+def test_a_rerun_on_other_photos_trains_afresh_and_equals_a_fresh_run(source_pairs, tmp_path, capsys):
+    ck = tmp_path / "ck"
+    train_generator(source_pairs, TINY, 0, tmp_path / "a.pt", ck)
+    (old_folder,) = [p.parent for p in ck.glob("*/latest.pt")]
+    index = source_pairs.read_bytes()
+    _repaint_photos(source_pairs, 1)
+    assert source_pairs.read_bytes() == index
+    capsys.readouterr()
+    second = train_generator(source_pairs, TINY, 0, tmp_path / "b.pt", ck)
+    log = capsys.readouterr().out
+    assert "resuming from" not in log and f"not resuming {old_folder}: made with other training data" in log
+    assert [h["iteration"] for h in second["history"]] == [1, 2, 3, 4] and not old_folder.exists()
+    train_generator(source_pairs, TINY, 0, tmp_path / "fresh.pt", tmp_path / "ck_fresh")
+    a, b, f = (torch.load(tmp_path / n, weights_only=True)["ema"] for n in ("a.pt", "b.pt", "fresh.pt"))
+    assert all(torch.equal(b[k], f[k]) for k in f)  # the new photos' generator, bit for bit
+    assert not all(torch.equal(a[k], b[k]) for k in a)
+    # An interrupted run on the new photos still resumes on them.
+    train_generator(source_pairs, TINY, 0, tmp_path / "c.pt", tmp_path / "ck_c", stop_after_iterations=2)
+    train_generator(source_pairs, TINY, 0, tmp_path / "c.pt", tmp_path / "ck_c")
+    assert "resuming from" in capsys.readouterr().out
+    c = torch.load(tmp_path / "c.pt", weights_only=True)["ema"]
+    assert all(torch.allclose(c[k].float(), f[k].float(), atol=1e-5) for k in f)
+
+
+def test_a_rerun_after_the_masks_changed_trains_afresh(source_pairs, tmp_path, capsys):
+    ck = tmp_path / "ck"
+    train_generator(source_pairs, TINY, 0, tmp_path / "a.pt", ck, stop_after_iterations=2)
+    write_png(source_pairs.parent / "m0.png", _label(64, 128, shift=9))
+    capsys.readouterr()
+    out = train_generator(source_pairs, TINY, 0, tmp_path / "a.pt", ck)
+    assert "other training data" in capsys.readouterr().out and out["history"][0]["iteration"] == 1
 
 
 def test_checkpoint_from_another_config_is_refused(source_pairs, tmp_path):
@@ -398,9 +441,11 @@ def test_pix2pixhd_trains_resumes_to_the_same_weights_and_synthesizes_by_seed(so
 def test_a_model_of_one_generator_is_refused_by_the_other(source_pairs, tmp_path):
     ck = tmp_path / "ck"
     train_generator(source_pairs, TINY, 0, tmp_path / "a.pt", ck)
-    # another generator in the same checkpoint folder trains in its own run folder, never from OASIS's
+    (oasis_folder,) = [p.parent for p in ck.glob("*/latest.pt")]
+    # another generator in the same checkpoint folder trains in its own run folder, never from
+    # OASIS's, which is removed as another config's
     train_generator(source_pairs, TINY_P2P, 0, tmp_path / "b.pt", ck, stop_after_iterations=1)
-    assert len(list(ck.glob("*/latest.pt"))) == 2
+    assert [p.parent for p in ck.glob("*/latest.pt")] != [oasis_folder] and not oasis_folder.exists()
     state = torch.load(tmp_path / "a.pt", weights_only=True)
     state["name"] = "pix2pixhd"
     torch.save(state, tmp_path / "swapped.pt")

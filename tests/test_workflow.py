@@ -448,6 +448,58 @@ def _training_run_at_step_4(tmp_path, **popen):
     return proc, slow, log
 
 
+def test_an_upstream_change_retrains_the_detector_and_equals_a_fresh_run(smoke_run, tmp_path, snakemake):
+    """Change a parameter upstream of a detector that is not in the detector's own config
+    (``surroundings.K_image``: other image selections, a new training manifest) and rerun in the
+    same results folder: the detector trains again on the new set, not "resumes" the finished
+    checkpoint of the old one, and gives what a run with no checkpoint gives.
+
+    At 4 steps the smoke detectors find no lane at the default thresholds, so every score would
+    be 0 before and after; with both thresholds at 0 each slot's arg-max is drawn and the scores
+    follow the weights."""
+    import shutil
+
+    import torch
+
+    from hdlane.digest import compare_digests, output_digests
+
+    run = "results/detector/ours-source-s0"
+    scores = ["results/evaluation/ours-source-s0/culane.json", "results/evaluation/ours-source-s0/tusimple.json"]
+    thresholds = {"detector": {"existence_threshold": 0.0, "point_threshold": 0.0}}
+    configs = {}
+    for name, cfg in (("before", thresholds), ("after", {**thresholds, "surroundings": {"K_image": 2}})):
+        configs[name] = tmp_path / f"{name}.yaml"
+        configs[name].write_text(yaml.safe_dump(cfg))
+
+    def run_to_scores(workdir, config):
+        snakemake(workdir, "--cores", "2", *scores, "--configfile", str(ROOT / "config" / "smoke.yaml"), str(config))
+        model = torch.load(workdir / run / "model.pt", weights_only=True)["model"]
+        return model, [json.loads((workdir / s).read_text()) for s in scores]
+
+    in_place = tmp_path / "in_place"
+    shutil.copytree(smoke_run, in_place, symlinks=True)
+    before_model, before_scores = run_to_scores(in_place, configs["before"])
+    fresh = tmp_path / "fresh"
+    shutil.copytree(in_place, fresh, symlinks=True)
+    after_model, after_scores = run_to_scores(in_place, configs["after"])
+    log = (in_place / "results/logs/train_detector/ours-source-s0.log").read_text()
+    assert "resuming from" not in log and "made with other training data" in log
+    assert not all(torch.equal(before_model[k], after_model[k]) for k in after_model)
+    assert before_scores[1]["accuracy"] != after_scores[1]["accuracy"]
+
+    # The same change where no checkpoint is left: every detector trains from nothing.
+    for folder in (fresh / "results" / "detector").glob("*/checkpoints"):
+        shutil.rmtree(folder)
+    fresh_model, fresh_scores = run_to_scores(fresh, configs["after"])
+    assert all(torch.equal(fresh_model[k], after_model[k]) for k in after_model)
+    assert fresh_scores == after_scores
+    # Every output equal, the retrained run's checkpoint folder too (the others' were only removed).
+    kept = lambda digests: {p: d for p, d in digests.items()  # noqa: E731
+                            if "/checkpoints/" not in p or p.startswith("detector/ours-source-s0/")}
+    differ = compare_digests(kept(output_digests(fresh / "results")), kept(output_digests(in_place / "results")))
+    assert not any(differ.values()), differ
+
+
 def test_killed_training_resumes_and_leaves_no_partial_model(tmp_path, snakemake):
     import os
     import signal

@@ -10,12 +10,13 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import hashlib
 import json
 import os
 import shutil
 import tempfile
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any, Iterator, Sequence
 
 import numpy as np
 import pyarrow as pa
@@ -258,3 +259,26 @@ def read_image(path: str | Path, flags: int | None = None) -> np.ndarray:
     if image is None:
         raise InputError(path, "not a decodable image (corrupt or unsupported format)")
     return image
+
+
+def file_digest(path: str | Path, what: str = "file") -> str:
+    """SHA-256 of a file's bytes; a missing file is an InputError naming it."""
+    h = hashlib.sha256()
+    try:
+        with open(path, "rb") as fh:
+            for block in iter(lambda: fh.read(1 << 20), b""):
+                h.update(block)
+    except FileNotFoundError:
+        raise InputError(path, f"{what} does not exist") from None
+    except IsADirectoryError:
+        raise InputError(path, f"{what} is a folder, not a file") from None
+    return h.hexdigest()
+
+
+def files_digest(paths: Sequence[str | Path], what: str = "file") -> str:
+    """One SHA-256 over the contents of ``paths`` in their order. Names do not enter it (a
+    table that lists the files is hashed with them), so a results folder that moves keeps it."""
+    h = hashlib.sha256()
+    for path in paths:
+        h.update(file_digest(path, what).encode())
+    return h.hexdigest()

@@ -1,12 +1,20 @@
 """Resumable training, written once for every trainer (detector, generator).
 
-A run is keyed by its config text: its checkpoint folder is ``checkpoint_dir/<config hash>``, so
-a changed config starts afresh and the same config resumes where an interrupted job stopped.
-``latest.pt`` there holds whatever the trainer needs to continue (models, optimizers, step,
-history) plus the config text, and a ``latest.pt`` whose config differs from the run's is refused
-rather than silently mixed in. :meth:`ResumableRun.loop` runs the steps inside
-:func:`~hdlane.preemption.stop_on_sigterm`: on SIGTERM (or after ``stop_after`` steps, as a
-preempted job would) it saves the state at the step boundary and stops.
+A run is keyed by **what decides its result**: its config text, a digest of the data it trains on
+(the trainer says what that is: a manifest and every image and label it lists, a photo index and
+its photos and masks) and a digest of the library code that trains
+(:func:`hdlane.source_hash`). Its checkpoint folder is ``checkpoint_dir/<hash of the three>``, so
+only an interrupted run of the same config, on the same data, with the same code resumes; a run
+with any of them changed starts at step 0. Keying by the config alone let a rerun after the data
+changed "resume" the finished checkpoint of the old data and keep the old model.
+
+``latest.pt`` in the folder holds whatever the trainer needs to continue (models, optimizers,
+step, history) plus the three identities, and one whose identities differ from the run's is
+refused rather than silently mixed in. ``run.json`` beside it records them in plain text, so a
+later run can say why an old folder is not resumed; such folders are removed, not left to grow.
+:meth:`ResumableRun.loop` runs the steps inside :func:`~hdlane.preemption.stop_on_sigterm`: on
+SIGTERM (or after ``stop_after`` steps, as a preempted job would) it saves the state at the step
+boundary and stops.
 """
 
 from __future__ import annotations
@@ -18,39 +26,87 @@ from typing import Any, Callable, Sequence
 
 from .config import config_hash
 from .errors import InputError
-from .io import atomic_path
+from .io import atomic_path, write_json
 from .model_files import load_model_file, save_model_file
 from .preemption import stop_on_sigterm
 
+# The identities of a run, in the order a stale folder's differences are told, with what each means.
+IDENTITY = {"config": "another {what} training config",
+            "data": "other training data (the training set, its images or labels changed)",
+            "code": "other {what} training code (the hdlane library changed)"}
+RECORD = "run.json"
+
 
 class ResumableRun:
-    """The checkpoint of one training run (``what``: "detector", "generator") of ``config_text``."""
+    """The checkpoint of one training run (``what``: "detector", "generator") of ``config_text`` on
+    the data whose digest is ``data_digest``, trained by the code whose digest is ``code_digest``."""
 
     def __init__(self, checkpoint_dir: str | Path, config_text: str, what: str, keys: Sequence[str],
-                 unit: str = "step"):
+                 data_digest: str, code_digest: str, unit: str = "step"):
+        self.identity = {"config": config_text, "data": data_digest, "code": code_digest}
         self.config_text = config_text
         self.what, self.keys, self.unit = what, tuple(keys), unit
-        self.dir = Path(checkpoint_dir) / config_hash(config_text)
+        self.root = Path(checkpoint_dir)
+        self.dir = self.root / config_hash(self.identity)
         self.latest = self.dir / "latest.pt"
 
     def restore(self, device: Any = "cpu") -> dict[str, Any] | None:
-        """The saved state of this run, or None when there is none yet."""
+        """The saved state of this run, or None when there is none yet. Folders of other runs
+        (another config, other data or code) are removed first, each with a line saying why."""
+        removed = self.remove_stale()
+        self.mark()
         if not self.latest.is_file():
+            if removed:
+                print(f"training this {self.what} from the start ({self.dir})", flush=True)
             return None
-        state = load_model_file(self.latest, f"{self.what} training checkpoint", (*self.keys, "config"), device,
+        state = load_model_file(self.latest, f"{self.what} training checkpoint", (*self.keys, *IDENTITY), device,
                                 remedy="delete it to start training over")
-        if state["config"] != self.config_text:
-            raise InputError(self.latest, f"checkpoint was made with another {self.what} training config; "
-                                          "delete it to start over")
+        for key, meaning in IDENTITY.items():
+            if state[key] != self.identity[key]:
+                raise InputError(self.latest, f"checkpoint was made with {meaning.format(what=self.what)}; "
+                                              "delete it to start over")
         return state
 
+    def remove_stale(self) -> list[Path]:
+        """Remove the checkpoint folders under ``checkpoint_dir`` that are not this run's (a folder
+        is one when it holds ``latest.pt`` or ``run.json``; anything else is left alone)."""
+        if not self.root.is_dir():
+            return []
+        removed = []
+        for folder in sorted(p for p in self.root.iterdir() if p.is_dir() and p != self.dir):
+            if not ((folder / "latest.pt").exists() or (folder / RECORD).exists()):
+                continue
+            print(f"not resuming {folder}: made with {self.why_stale(folder)}; removed it", flush=True)
+            shutil.rmtree(folder)
+            removed.append(folder)
+        return removed
+
+    def why_stale(self, folder: Path) -> str:
+        try:
+            recorded = json.loads((folder / RECORD).read_text())
+        except (OSError, ValueError):
+            return "an unrecorded config, data or code (no readable run.json: an older hdlane?)"
+        if not isinstance(recorded, dict):
+            recorded = {}
+        reasons = [meaning.format(what=self.what) for key, meaning in IDENTITY.items()
+                   if recorded.get(key) != self.identity[key]]
+        return " and ".join(reasons) or "the same identities under another folder name"
+
+    def mark(self) -> None:
+        """Create the run's folder with its ``run.json`` (so anything the trainer keeps there, such
+        as sample grids, is known to be this run's)."""
+        self.dir.mkdir(parents=True, exist_ok=True)
+        if not (self.dir / RECORD).is_file():
+            write_json(self.dir / RECORD, self.identity)
+
     def save(self, state: dict[str, Any]) -> None:
-        """Write ``state`` as ``latest.pt``, atomically. It holds the run's config text under
-        ``config``, placed by the trainer (the file's bytes follow the dict's order)."""
+        """Write ``state`` plus the run's identities as ``latest.pt``, atomically. ``state`` holds
+        the run's config text under ``config``, placed by the trainer (the file's bytes follow the
+        dict's order)."""
         if state.get("config") != self.config_text:
             raise ValueError("a checkpoint of this run must hold this run's config text")
-        self.dir.mkdir(parents=True, exist_ok=True)
-        save_model_file(self.latest, state)
+        self.mark()
+        save_model_file(self.latest, {**state, "data": self.identity["data"], "code": self.identity["code"]})
 
     def keep(self, name: str) -> Path:
         """A copy of ``latest.pt`` under ``name`` in the run's folder (a kept snapshot)."""

@@ -34,7 +34,7 @@ import pyarrow as pa
 from ..datasets.culane import lines_name, read_lines_file, read_train_list
 from ..datasets.tusimple import lane_points, read_labels
 from ..errors import InputError
-from ..io import atomic_path, read_image, read_table, write_table
+from ..io import atomic_path, file_digest, files_digest, read_image, read_table, write_table
 from ..labels import SLOTS
 
 # Caffe-style BGR means of the reference ERFNet setup; inputs are (BGR - mean) / 255.
@@ -189,9 +189,30 @@ def prepare_label(label: np.ndarray, size: tuple[int, int], cut_top: float, wher
     return cv2.resize(label[crop_rows(label.shape[0], cut_top):], size, interpolation=cv2.INTER_NEAREST)
 
 
+def listed_files(manifest: str | Path, with_labels: bool) -> list[Path]:
+    """The images (and, for a training manifest, the labels) a manifest lists, as paths."""
+    cols = {"image": "image path"} | ({"label": "label path"} if with_labels else {})
+    rows = read_table(manifest, cols).to_pandas()
+    base = Path(manifest).parent
+    return [base / p for p in rows["image"]] + ([base / p for p in rows["label"]] if with_labels else [])
+
+
+def training_data_digest(manifest: str | Path, val_manifest: str | Path) -> str:
+    """Digest of everything a detector training run reads: both manifests' bytes and the content
+    of every image and label they list (the validation set decides which step's weights are kept)."""
+    parts = [file_digest(manifest, "training manifest"), file_digest(val_manifest, "validation manifest"),
+             files_digest(listed_files(manifest, True), "image file"),
+             files_digest(listed_files(val_manifest, False), "image file")]
+    return hashlib.sha256(" ".join(parts).encode()).hexdigest()
+
+
 def _cache_key(manifest: Path, paths: list[Path], size: tuple[int, int], extra: str) -> str:
+    from .. import source_hash
+
     h = hashlib.sha256()
-    h.update(f"v{CACHE_VERSION} {size} {extra}\n".encode())
+    # The code that decodes, cuts and resizes is part of the key: an edit of it must not reuse
+    # arrays an earlier version made.
+    h.update(f"v{CACHE_VERSION} {source_hash('hdlane.detector.data')} {size} {extra}\n".encode())
     h.update(manifest.read_bytes())
     for p in paths:
         try:

@@ -12,8 +12,9 @@ the training domain. Both kinds share everything else below.
 * **Selection.** Every ``val_every`` steps (and at the end) the model is scored on the validation
   manifest (CULane F1 with the run's post-processing); ``model.pt`` holds the best-scoring weights,
   ``train.json`` the step chosen and every score. No test split is ever read.
-* **Resume.** ``checkpoint_dir/<config hash>/latest.pt`` (model, optimizer, step, best weights,
-  history) is written at every validation; the same config resumes from it
+* **Resume.** ``checkpoint_dir/<run hash>/latest.pt`` (model, optimizer, step, best weights,
+  history) is written at every validation; a run of the same config on the same data (both
+  manifests and every file they list) with the same code resumes from it, any other starts afresh
   (:class:`~hdlane.resumable.ResumableRun`, shared with the generator's trainer).
 """
 
@@ -27,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import source_hash
 from ..checks import check_number
 from ..errors import InputError
 from ..io import read_table, write_json
@@ -35,7 +37,7 @@ from ..model_files import save_model_file
 from ..registry import autocast, pick_device, resolve_precision
 from ..resumable import ResumableRun, history_of, load_states
 from . import KEYPOINT_DETECTORS, build_detector, detector_kwargs
-from .data import augment, load_cached, to_input
+from .data import augment, load_cached, to_input, training_data_digest
 from .infer import LanePredictor
 from .validate import ValidationSet
 
@@ -107,7 +109,11 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
     weights = torch.tensor(class_weights(cfg), device=device)
     steps, batch, n = cfg["steps"], cfg["batch_size"], len(exists)
     config_text = json.dumps({**cfg, "seed": seed}, sort_keys=True)
-    run = ResumableRun(checkpoint_dir, config_text, "detector", RESUME_KEYS)
+    # Keyed by what decides the weights, so a rerun after the data or the trainer changed trains
+    # afresh instead of "resuming" the finished checkpoint of the old data.
+    run = ResumableRun(checkpoint_dir, config_text, "detector", RESUME_KEYS,
+                       data_digest=training_data_digest(manifest, val_manifest),
+                       code_digest=source_hash("hdlane.detector.train"))
     start_step, history, best, losses = 0, [], {"step": -1, "f1": -1.0, "state": None}, []
     state = run.restore(device)
     if state is not None:

@@ -16,10 +16,11 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 
+from .. import source_hash
 from ..checks import check_number
 from ..errors import InputError
 from ..ids import check_frame_id
-from ..io import atomic_dir, read_table, write_png, write_table, write_text
+from ..io import atomic_dir, file_digest, files_digest, read_table, write_png, write_table, write_text
 from ..preemption import stop_on_sigterm
 from ..registry import pick_device
 from . import load_generator
@@ -74,7 +75,9 @@ def synthesize_chunk(model: str | Path, scenes: str | Path, chunk: int, n_candid
     # Scenes painted before a preemption wait here (keyed by everything that decides their pixels)
     # and are taken up by the rerun instead of painted again.
     partial = out_dir.parent / f".{out_dir.name}.partial"
-    key = {"model": _file_digest(model), "scenes": _file_digest(scenes), "chunk": chunk,
+    label_files = [base / f for c in ("mask", "attributes") if c in columns for f in mine[c]]
+    key = {"model": file_digest(model, "generator"), "scenes": file_digest(scenes, "scene table"), "chunk": chunk,
+           "labels": files_digest(label_files, "label file"), "code": source_hash("hdlane.generator.synthesize"),
            "n_candidates": n_candidates, "global_seed": global_seed}
     with stop_on_sigterm() as stop, atomic_dir(out_dir) as tmp:
         resumed = _take_partial(partial, key, Path(tmp), n_candidates)
@@ -104,14 +107,6 @@ def synthesize_chunk(model: str | Path, scenes: str | Path, chunk: int, n_candid
                     metadata={"global_seed": global_seed, "n_candidates": n_candidates})
     shutil.rmtree(partial, ignore_errors=True)
     return len(rows)
-
-
-def _file_digest(path: str | Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 def _take_partial(partial: Path, key: dict, work: Path, n_candidates: int) -> set[str]:

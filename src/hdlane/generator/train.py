@@ -5,14 +5,16 @@ One G step then one D step per iteration; Adam(``adam_beta1``, 0.999) with lr_D 
 copy of G whose batch-norm statistics are recomputed before it samples or is saved. Seeded;
 progress printed; ``latest.pt`` (G, D, EMA, both optimizers, iteration, config text) every
 ``checkpoint_every`` iterations plus a kept ``iter_<n>.pt`` snapshot; a sample grid of fixed
-labels and seeds every ``sample_every`` iterations. Training with the same config resumes from the
-latest checkpoint (:class:`~hdlane.resumable.ResumableRun`); the final EMA generator is written with its config, loadable with
-``weights_only=True``.
+labels and seeds every ``sample_every`` iterations. Training with the same config on the same
+photos and masks (:func:`training_pairs_digest`) with the same code resumes from the latest
+checkpoint, any other starts afresh (:class:`~hdlane.resumable.ResumableRun`); the final EMA
+generator is written with its config, loadable with ``weights_only=True``.
 """
 
 from __future__ import annotations
 
 import copy
+import hashlib
 import json
 import shutil
 import time
@@ -22,9 +24,10 @@ from typing import Any
 import cv2
 import numpy as np
 
+from .. import source_hash
 from ..checks import check_number
 from ..errors import InputError
-from ..io import atomic_dir, read_image, read_table, write_json, write_png
+from ..io import atomic_dir, file_digest, files_digest, read_image, read_table, write_json, write_png
 from ..labels import SLOTS
 from ..model_files import save_model_file
 from ..registry import pick_device, resolve_precision
@@ -57,6 +60,17 @@ def load_training_pairs(photos_index: str | Path, width: int, height: int, attri
             label = np.stack([label, load_attributes(base / r.attributes, width, height)])
         labels.append(label)
     return np.stack(images), np.stack(labels), list(table["frame_id"])
+
+
+def training_pairs_digest(photos_index: str | Path, attributes: bool = False) -> str:
+    """Digest of what :func:`load_training_pairs` reads: the index's bytes and the content of every
+    photo and mask (and attribute map) it lists."""
+    columns = ["photo", "mask"] + (["attributes"] if attributes else [])
+    table = read_table(photos_index, {c: f"{c} path" for c in columns}).to_pandas()
+    base = Path(photos_index).parent
+    files = [base / p for c in columns for p in table[c]]
+    return hashlib.sha256(f"{file_digest(photos_index, 'photo index')} {files_digest(files, 'image file')}"
+                          .encode()).hexdigest()
 
 
 def class_balanced_ce(logits, labels):
@@ -385,7 +399,9 @@ def train_generator(photos_index: str | Path, cfg: dict[str, Any], seed: int, ou
     opt_g = torch.optim.Adam(g.parameters(), lr=cfg["lr_g"], betas=betas)
     opt_d = torch.optim.Adam(d.parameters(), lr=cfg["lr_d_factor"] * cfg["lr_g"], betas=betas)
     config_text = json.dumps({**cfg, "seed": seed}, sort_keys=True)
-    run = ResumableRun(checkpoint_dir, config_text, "generator", RESUME_KEYS, unit="iteration")
+    run = ResumableRun(checkpoint_dir, config_text, "generator", RESUME_KEYS, unit="iteration",
+                       data_digest=training_pairs_digest(photos_index, cfg["condition"] == "lanes_attributes"),
+                       code_digest=source_hash("hdlane.generator.train"))
     nets = {"g": g, "d": d, "ema": ema, "opt_g": opt_g, "opt_d": opt_d}
     start, history = 0, []
     state = run.restore(device)
