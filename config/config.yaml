@@ -41,6 +41,8 @@ domains:
     render:             # source photos, at the masks' training resolution
       supersample: 2
       n_chunks: 2
+      sessions: 5       # the drive is 5 sessions along the route, each with its own look (README "Sessions")
+      session_jitter: 0.1
       style:            # deliberately narrow: one city, daytime, one camera
         lighting: {day: 0.7, overcast: 0.3}
         asphalt: [85.0, 110.0]
@@ -145,7 +147,7 @@ structure:              # diverse core set of lane structures (eigenlanes + eq. 
   kappa: auto           # missing-lane cost; auto = 95th percentile of lane distances of random mask pairs
   n_blocks: 2           # row blocks of the distance table
   distances: table      # table (stored, N^2 x 4 bytes) | on_demand (no table: for N far beyond ~20k masks)
-  K_scene: 60           # masks selected
+  K_scene: 110          # masks selected: 20 % of the 540 training-split masks, so K_scene x K_image >= source_only's photos
   method: greedy_swap   # greedy | greedy_swap | literal | kcenter | random
 
 source_preselection:    # thin a large source pose set to the least similar frames before rendering
@@ -207,12 +209,16 @@ experiments:            # each trains through the same rule, with the same budge
   target_only: {train: target, seeds: [0]}     # each target's own train split: the upper bound
   # Painted images of K_scene scenes x K_image candidates (Tables I-III):
   random:      {train: synthetic, scenes: random,  images: random,  seeds: [0]}
-  scenes_only: {train: synthetic, scenes: diverse, images: random,  seeds: [0]}
-  images_only: {train: synthetic, scenes: random,  images: diverse, seeds: [0]}
   ours:        {train: synthetic, scenes: diverse, images: diverse, seeds: [0]}
   # Beyond the paper: the same scenes and image selection, painted by the attribute-conditioned generator
   ours_attributes: {train: synthetic, scenes: diverse, images: diverse, generator: attributes, seeds: [0]}
-  # Fig. 4's K_image ablation and 3 seeds per experiment: config/paper.yaml
+  # Controls that say where a gap to source_only comes from (README "Results"):
+  photos_of_scenes: {train: scene_photos, scenes: diverse, seeds: [0]}   # ours' masks, photographed not painted
+  ours_plus_photos: {train: synthetic, scenes: diverse, images: diverse, with_source_photos: true, seeds: [0]}
+  source_augmented: {train: source, augment: [photometric, randconv], seeds: [0]}  # the single-source DG baseline
+  # A reference row that sees each target's unlabelled train images (Table I's domain adaptation):
+  max_squares: {train: source, adapt: max_squares, seeds: [0], detectors: [erfnet]}  # its loss needs slot probabilities
+  # scenes_only / images_only, ADVENT's entropy, Fig. 4, Table III, GANet and 3 seeds: config/paper.yaml
 
 report:
   curvature_bins: 30

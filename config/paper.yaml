@@ -39,6 +39,13 @@ experiments:
   images_only: {train: synthetic, scenes: random,  images: diverse, seeds: [0, 1, 2]}
   ours:        {train: synthetic, scenes: diverse, images: diverse, seeds: [0, 1, 2]}
   ours_attributes: {train: synthetic, scenes: diverse, images: diverse, generator: attributes, seeds: [0, 1, 2]}
+  # The controls and reference rows of the default config, with three seeds (ERFNet: the adaptation
+  # losses act on slot probabilities, which GANet-small has not)
+  photos_of_scenes: {train: scene_photos, scenes: diverse, seeds: [0, 1, 2]}
+  ours_plus_photos: {train: synthetic, scenes: diverse, images: diverse, with_source_photos: true, seeds: [0, 1, 2]}
+  source_augmented: {train: source, augment: [photometric, randconv], seeds: [0, 1, 2]}
+  max_squares: {train: source, adapt: max_squares, seeds: [0, 1, 2], detectors: [erfnet]}
+  entropy:     {train: source, adapt: entropy, seeds: [0, 1, 2], detectors: [erfnet]}   # ADVENT's MinEnt
   # Fig. 4: random 10 of the candidates vs diverse 2 / 5 (= ours) / 10, on the diverse scenes
   # Table III as the paper ran it (one detector family, as the paper's table)
   table3_source_only:     {train: source, source: tusimple_train, seeds: [0, 1, 2], detectors: [erfnet]}

@@ -71,6 +71,11 @@ experiments:
   ours: {train: synthetic, scenes: diverse, images: diverse, seeds: [0, 1]}
   ours_attributes: {train: synthetic, scenes: diverse, images: diverse, generator: attributes, seeds: [0],
                     detectors: [erfnet]}
+  photos_of_scenes: {train: scene_photos, scenes: diverse, seeds: [0], detectors: [erfnet]}
+  ours_plus_photos: {train: synthetic, scenes: diverse, images: diverse, with_source_photos: true, seeds: [0],
+                     detectors: [erfnet]}
+  source_augmented: {train: source, augment: [photometric, randconv], seeds: [0], detectors: [erfnet]}
+  max_squares: {train: source, adapt: max_squares, seeds: [0], detectors: [erfnet]}
   fig4_random10: {train: synthetic, scenes: diverse, images: random, K_image: 4, seeds: [0], detectors: [erfnet]}
   fig4_diverse2: {train: synthetic, scenes: diverse, images: diverse, K_image: 2, seeds: [0], detectors: [erfnet]}
   fig4_diverse10: {train: synthetic, scenes: diverse, images: diverse, K_image: 4, seeds: [0], detectors: [erfnet]}

@@ -11,7 +11,8 @@ import torch
 from hdlane.datasets.culane import format_lines
 from hdlane.detector import build_detector, known_detectors
 from hdlane.detector.checkpoint import load_detector
-from hdlane.detector.data import augment, load_cached, source_val_frames
+from hdlane.detector.data import augment, load_cached
+from hdlane.splits import source_val_frames
 from hdlane.detector.infer import CULANE_ROWS, LanePredictor, probabilities_to_lanes, sample_rows
 from hdlane.detector.train import batch_indices, learning_rate, train_detector
 from hdlane.errors import InputError

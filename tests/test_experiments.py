@@ -63,7 +63,8 @@ def test_every_experiment_trains_each_of_its_detectors_on_the_same_data_and_budg
     same = ("experiment", "train_domain", "val_domain", "seed", "train", "scenes", "images", "K_image", "steps")
     assert {k: g[k] for k in same} == {k: by_id["ours-source-s0"][k] for k in same}
     assert not any(r["detector"] == "ganet_small" for r in runs if r["experiment"] == "target_only")
-    assert {r["experiment"] for r in runs if r["detector"] == "ganet_small"} == set(config["experiments"]) - {"target_only"}
+    own_list = {"target_only", "max_squares"}  # experiments that name their detectors (max_squares: slot models only)
+    assert {r["experiment"] for r in runs if r["detector"] == "ganet_small"} == set(config["experiments"]) - own_list
     # each detector's own options: ganet's lr and block, erfnet's config untouched by detector.ganet
     cfg_g, cfg_e = training_config(config["detector"], "ganet_small"), training_config(config["detector"], "erfnet")
     assert cfg_g["name"] == "ganet_small" and cfg_g["lr"] == 0.002 and set(cfg_g["ganet"]) == {
@@ -110,7 +111,8 @@ def test_a_generator_variant_paints_the_same_scenes_with_its_own_generator():
     assert paintings(_config(experiments={"ours": {"train": "source"}, "ours_attributes": {"train": "source",
                                                                                           "generator": None},
                                           "random": {"train": "source"}, "scenes_only": {"train": "source"},
-                                          "images_only": {"train": "source"}})) == []
+                                          "images_only": {"train": "source"},
+                                          "ours_plus_photos": {"train": "source", "with_source_photos": False}})) == []
 
 
 def test_a_generator_variant_is_checked_before_any_job_naming_its_key():

@@ -267,7 +267,7 @@ def test_resume_from_a_damaged_latest_checkpoint_names_it(tmp_path):
 
 @pytest.mark.parametrize("override, key", [
     ({"experiments": {"ours": {"K_image": 30}}}, "experiments.ours.K_image"),
-    ({"surroundings": {"n_candidates": 4}}, "surroundings.K_image (used by experiments.images_only)"),
+    ({"surroundings": {"n_candidates": 4}}, "surroundings.K_image (used by experiments.ours)"),
     ({"structure": {"K_scene": 700}}, "structure.K_scene"),
     ({"source_preselection": {"n_frames": 50}, "structure": {"K_scene": 60}}, "structure.K_scene"),
     ({"surroundings": {"n_chunks": 100}, "structure": {"K_scene": 20}}, "surroundings.n_chunks"),

@@ -631,3 +631,38 @@ def test_the_diversity_term_makes_the_noise_change_the_painting_and_reconstructi
     _, rec_error = train(PairedTerms(reconstruction=10.0))
     assert diverse_spread > 1.5 * plain_spread
     assert rec_error < plain_error
+
+
+# --- DiffAugment -----------------------------------------------------------------------------------
+
+def test_diffaugment_moves_the_label_with_the_image_and_is_differentiable():
+    from hdlane.generator.diffaugment import DiffAugment
+
+    aug = DiffAugment(["translation"])
+    image = torch.zeros(2, 3, 32, 64)
+    image[:, :, 10:14, 20:24] = 1.0
+    cond = torch.zeros(2, 5, 32, 64)
+    cond[:, 2, 10:14, 20:24] = 1.0  # the label of that patch
+    params = aug.draw(image, torch.Generator().manual_seed(3))
+    c2, x2 = aug(cond, image, params)
+    assert torch.equal(c2[:, 2] > 0.5, x2[:, 0] > 0.5)  # the pair stays aligned
+    assert not torch.equal(x2, image)
+    colour = DiffAugment(["color", "cutout"])
+    x = torch.rand(2, 3, 32, 64, requires_grad=True)
+    c3, x3 = colour(cond, x, colour.draw(x, torch.Generator().manual_seed(4)))
+    assert torch.equal(c3, cond)  # colour and cutout leave the label alone
+    x3.sum().backward()
+    assert x.grad is not None and x.grad.abs().sum() > 0
+    with pytest.raises(ValueError, match="unknown DiffAugment policies"):
+        DiffAugment(["mixup"])
+
+
+def test_pix2pixhd_trains_with_diffaugment_seeded_and_oasis_refuses_it(source_pairs, tmp_path):
+    cfg = {**TINY_P2P, "diffaugment": ["color", "translation", "cutout"]}
+    train_generator(source_pairs, cfg, 0, tmp_path / "a.pt", tmp_path / "ck_a")
+    train_generator(source_pairs, cfg, 0, tmp_path / "b.pt", tmp_path / "ck_b")
+    train_generator(source_pairs, TINY_P2P, 0, tmp_path / "c.pt", tmp_path / "ck_c")
+    a, b, c = (torch.load(tmp_path / n, weights_only=True)["ema"] for n in ("a.pt", "b.pt", "c.pt"))
+    assert all(torch.equal(a[k], b[k]) for k in a) and not all(torch.equal(a[k], c[k]) for k in a)
+    with pytest.raises(InputError, match="generator.diffaugment.*pix2pixhd"):
+        train_generator(source_pairs, {**TINY, "diffaugment": ["color"]}, 0, tmp_path / "o.pt", tmp_path / "ck_o")

@@ -173,6 +173,64 @@ def test_synthesis_selection_and_training_sets_of_the_experiments(smoke_run):
         assert (json.loads(state["kwargs"])["n_attributes"] > 0) == with_attributes
 
 
+def test_controls_contain_what_they_say_and_no_training_set_holds_a_held_out_frame(smoke_run):
+    import pandas as pd
+
+    from hdlane.splits import source_val_frames
+
+    res = smoke_run / "results"
+    read = lambda run: pd.read_parquet(res / "detector" / run / "train.parquet")  # noqa: E731
+    photos = pd.read_parquet(res / "photos" / "source" / "photos.parquet")
+    held = source_val_frames(photos["frame_id"], 0.1, 10, 0)  # the smoke config's held-out split
+    val = pd.read_parquet(res / "detector" / "source_only-source-s0" / "val.parquet")
+    assert set(val["frame_id"]) == held
+    diverse = pd.read_parquet(res / "structure" / "source" / "selected_scenes.parquet")
+    random = pd.read_parquet(res / "structure" / "source" / "random_scenes.parquet")
+    # The scene pools, the generators' photos and every training set leave the held-out frames out,
+    # so painting -> photo transfer is measured on frames no run (nor its painter) learned from.
+    assert held.isdisjoint(diverse["frame_id"]) and held.isdisjoint(random["frame_id"])
+    for painting in ("source", "source+attributes"):
+        summary = json.loads((res / "generator" / painting / "train.json").read_text())
+        assert summary["n_training_pairs"] == len(photos) - len(held) and summary["holdout"]["fraction"] == 0.1
+    metrics = json.loads((res / "metrics.json").read_text())
+    runs = {rid for targets in metrics["experiments"].values() for e in targets.values() for rid in e["runs"]}
+    for run in runs:
+        assert held.isdisjoint(read(run)["source_frame"]) or run.startswith("target_only"), run
+    # Painted sets hold K_scene x K_image images of K_scene masks; the photos of those masks are
+    # photos_of_scenes; ours_plus_photos is ours' painted set plus the source training photos.
+    ours, source = read("ours-source-s0"), read("source_only-source-s0")
+    assert len(ours) == 8 * 3 and ours["label"].nunique() == 8
+    scene_photos = read("photos_of_scenes-source-s0")
+    assert set(scene_photos["frame_id"]) == set(diverse["frame_id"]) and len(scene_photos) == 8
+    assert scene_photos["image"].str.contains("/photos/source/").all()
+    mixed = read("ours_plus_photos-source-s0")
+    assert sorted(mixed["image"]) == sorted(list(ours["image"]) + list(source["image"]))
+    assert sorted(read("source_augmented-source-s0")["image"]) == sorted(source["image"])
+    sessions = json.loads((res / "report" / "source_sessions.json").read_text())
+    assert len(sessions) == 5 and sum(s["frames"] for s in sessions.values()) == 40
+    assert (res / "report" / "source_sessions.png").stat().st_size > 5000
+    logged = {rid: r for targets in metrics["experiments"].values() for e in targets.values()
+              for rid, r in e["runs"].items()}
+    assert logged["ours-source-s0"]["distinct_masks"] == 8 and logged["source_augmented-source-s0"]["augment"] == [
+        "photometric", "randconv"]
+    assert 1 <= logged["ours_plus_photos-source-s0"]["distinct_sessions"] <= 5
+    # Maximum Squares: one run per target, scored there only, marked as seeing target images.
+    for target in ("culane", "tusimple"):
+        run = f"max_squares-source-{target}-s0"
+        assert list(metrics["experiments"]["max_squares"]) == ["culane", "tusimple"]
+        assert list(metrics["experiments"]["max_squares"][target]["runs"]) == [run]
+        assert logged[run]["adapt"]["method"] == "max_squares" and logged[run]["uses_target_images"]
+        adapt = pd.read_parquet(res / "detector" / run / "adapt.parquet")
+        assert len(adapt) == {"culane": 6, "tusimple": 4}[target] and set(adapt.columns) == {"frame_id", "image",
+                                                                                             "cut_top"}
+    tables = (res / "report" / "tables.md").read_text()
+    assert "| max_squares ‡ |" in tables and "## Painting → photo transfer" in tables
+    assert set(metrics["transfer"]) >= {"ours", "random", "photos_of_scenes", "source_augmented", "source_only"}
+    ref = logged["source_only-source-s0"]["selected_val_f1"]
+    assert metrics["transfer"]["ours"]["reference_val_f1"] == ref  # ratios are to source_only's held-out F1
+    assert metrics["transfer"]["ours"]["val_f1"]["mean"] == logged["ours-source-s0"]["selected_val_f1"]
+
+
 def test_runs_validate_on_their_own_domain_with_equal_budgets_and_error_analysis(smoke_run):
     import pandas as pd
 

@@ -254,6 +254,19 @@ def with_section_defaults(data: dict[str, Any], where: str) -> dict[str, Any]:
     return {**defaults, **data}
 
 
+def block_with_defaults(data: dict[str, Any] | None, where: str, key: str) -> dict[str, Any]:
+    """The object-valued key ``key`` of section ``where`` (e.g. detector.photometric) with the
+    schema's defaults for whatever ``data`` leaves out, nested keys included."""
+    _, steps = SCHEMA_SECTIONS[where]
+    schema = _schema()
+    for step in steps:
+        schema = schema[step]
+    block = copy.deepcopy(dict(data or {}))
+    for _ in _validator_with_defaults()(schema["properties"][key]).iter_errors(block):
+        pass  # filling is a side effect of validating; ranges are check_section's
+    return block
+
+
 def from_mapping(cls, data: dict[str, Any] | None, where: str):
     """Build a parameter dataclass from a config mapping: unknown keys are an InputError naming
     ``where``, values outside the schema's documented ranges too (for the blocks in

@@ -390,6 +390,113 @@ properties:
         description: Random rotation augmentation, +- degrees.
         default: 1.0
         minimum: 0
+      augment:
+        type: array
+        items:
+          type: string
+          enum:
+          - photometric
+          - randconv
+        uniqueItems: true
+        description: 'Single-source augmentation beyond rotation (an experiment''s augment replaces it):
+          ''photometric'' (per image: brightness, contrast, gamma, hue, blur, sensor noise) and ''randconv''
+          (Xu et al. ICLR 2021: the batch passed through a random-weight convolution of random size, mixed with
+          the original by a random share). [] = the paper''s rotation only.'
+        default: []
+      photometric:
+        type: object
+        description: Ranges of the photometric augmentation (each change applied to an image with probability p).
+        default: {}
+        additionalProperties: false
+        properties:
+          p:
+            type: number
+            description: Probability of each photometric change.
+            default: 0.5
+            minimum: 0
+            maximum: 1
+          brightness:
+            type: number
+            description: Additive brightness, +- this share of 255.
+            default: 0.25
+            minimum: 0
+          contrast:
+            type: number
+            description: Contrast factor in [1 - c, 1 + c].
+            default: 0.35
+            minimum: 0
+            maximum: 1
+          gamma:
+            type: number
+            description: Gamma in [1 - g, 1 + g].
+            default: 0.35
+            minimum: 0
+            maximum: 0.9
+          hue_deg:
+            type: number
+            description: Hue rotation, +- degrees.
+            default: 18.0
+            minimum: 0
+          blur_sigma:
+            type: number
+            description: Largest Gaussian blur sigma, pixels of the network input.
+            default: 1.2
+            minimum: 0
+          noise:
+            type: number
+            description: Largest sensor-noise standard deviation, grey levels.
+            default: 8.0
+            minimum: 0
+      randconv:
+        type: object
+        description: RandConv (Xu et al. ICLR 2021), applied to a training batch with probability p.
+        default: {}
+        additionalProperties: false
+        properties:
+          p:
+            type: number
+            description: Probability a batch is passed through a random convolution (else it is left as it is).
+            default: 0.5
+            minimum: 0
+            maximum: 1
+          kernel_sizes:
+            type: array
+            items:
+              type: integer
+              minimum: 1
+            minItems: 1
+            description: Kernel sizes a batch's convolution is drawn from (odd).
+            default:
+            - 1
+            - 3
+            - 5
+            - 7
+          mix:
+            type: boolean
+            description: Blend the convolved batch with the original by a share drawn from U(0, 1) (RandConv's RC-mix).
+            default: true
+      adapt:
+        type:
+        - string
+        - 'null'
+        enum:
+        - max_squares
+        - entropy
+        - null
+        description: 'Unsupervised domain adaptation to one target (an experiment''s adapt sets it; erfnet only): besides
+          the source loss, a loss on unlabelled images of the target''s train split, never its labels.
+          ''max_squares'' (Chen et al. ICCV 2019): -1/2 x mean over target pixels of the summed squared class
+          probabilities; ''entropy'' (ADVENT''s MinEnt, Vu et al. CVPR 2019): mean per-pixel entropy / log(classes).
+          null = none.'
+        default: null
+      adapt_weight:
+        type:
+        - number
+        - 'null'
+        minimum: 0
+        description: 'Weight of the adaptation loss (null = the method''s published weight: max_squares 0.1, entropy
+          0.001).'
+        default: null
       device:
         type: string
         description: 'Where the detector trains and predicts (rules train_detector and predict): ''auto'' (CUDA if
@@ -686,6 +793,19 @@ properties:
           it with saturated pixels.
         default: 1.0
         exclusiveMinimum: 0
+      diffaugment:
+        type: array
+        items:
+          type: string
+          enum:
+          - color
+          - translation
+          - cutout
+        uniqueItems: true
+        description: 'DiffAugment (Zhao et al. NeurIPS 2020; pix2pixhd): what the discriminator sees, real and fake
+          pairs alike, goes through these differentiable augmentations (translation moves the label with the image).
+          [] = off, the reference recipe.'
+        default: []
       lambda_labelmix:
         type: number
         description: Weight of the LabelMix consistency loss (OASIS 5 on Cityscapes; 0 turns it off).
@@ -829,6 +949,26 @@ properties:
           minimum: 0
           description: Weight of the diversity-sensitive term (null = generator.lambda_diversity; 0 = none).
           default: null
+        diversity_cap:
+          type:
+          - number
+          - 'null'
+          exclusiveMinimum: 0
+          description: The bound on the diversity term's ratio (null = generator.diversity_cap).
+          default: null
+        diffaugment:
+          type:
+          - array
+          - 'null'
+          items:
+            type: string
+            enum:
+            - color
+            - translation
+            - cutout
+          uniqueItems: true
+          description: DiffAugment policies (null = generator.diffaugment).
+          default: null
   surroundings:
     type: object
     description: Candidate images per selected scene and the diverse selection among them (pairwise MS-SSIM).
@@ -904,9 +1044,11 @@ properties:
           - source
           - target
           - synthetic
+          - scene_photos
           description: '''source'': the source photos (evaluated on every target); ''target'': each target''s own training
             split (evaluated on that target: an upper bound); ''synthetic'': painted images of a scene set (below),
-            evaluated on every target.'
+            evaluated on every target; ''scene_photos'': the source photos of a scene set (scenes below), unpainted,
+            evaluated on every target: the control that tells the masks chosen from the images painted.'
           default: source
         scenes:
           type: string
@@ -975,6 +1117,33 @@ properties:
           - 'null'
           description: 'Synthetic only: the generator that paints its images, a name in generator_variants (null =
             the generator config). Scenes and image selection follow the experiment''s own scenes / images keys.'
+          default: null
+        with_source_photos:
+          type: boolean
+          description: 'Synthetic only: train on the painted set plus the source training photos (beyond the paper).'
+          default: false
+        augment:
+          type:
+          - array
+          - 'null'
+          items:
+            type: string
+            enum:
+            - photometric
+            - randconv
+          uniqueItems: true
+          description: The single-source augmentation of this experiment's runs (null = detector.augment).
+          default: null
+        adapt:
+          type:
+          - string
+          - 'null'
+          enum:
+          - max_squares
+          - entropy
+          - null
+          description: 'Source only: adapt to each target with its unlabelled train images (detector.adapt): one run per
+            target, scored on that target only. A reference row that sees target images, never target labels.'
           default: null
   detectors:
     type:
@@ -1675,6 +1844,24 @@ $defs:
             description: Shards the photos are rendered in (fixed, so the DAG is known).
             default: 2
             minimum: 1
+          sessions:
+            type:
+            - integer
+            - 'null'
+            minimum: 1
+            description: 'Source only: the drive is this many sessions, contiguous stretches of the route (poses in
+              frame order) each with its own surroundings drawn once from style (lighting, asphalt, ground, roadside
+              density, traffic, marking wear, camera noise and exposure) plus small per-frame jitter, as a real
+              mapping drive is a few drives on a few days. null: every frame''s style drawn on its own (how a
+              benchmark is sampled across many drives; targets always are).'
+            default: null
+          session_jitter:
+            type: number
+            minimum: 0
+            maximum: 1
+            description: 'Source with sessions only: per-frame spread around the session''s look, as a share of each
+              style range (standard deviation, clipped to the range).'
+            default: 0.1
       benchmark:
         type: object
         description: Benchmark splits of a target domain (ignored for the source).

@@ -15,7 +15,9 @@ running the workflow.
   ``steps``, else ``detector.steps``): the same for every experiment unless a config says otherwise,
   so the training data is the only difference between the compared runs.
 * **Evaluations**: source and synthetic runs on every target (except the benchmark their source is
-  made of: a Table III run is never scored on its own benchmark), target runs on their own target.
+  made of: a Table III run is never scored on its own benchmark), target runs on their own target,
+  a domain-adaptation run (``adapt``: it also sees one target's unlabelled train images, never its
+  labels) on that target only: ``<experiment>-<domain>-<target>-s<seed>``.
 * A **source domain** is an HD map (world, masks, photos) or, with ``from_benchmark``, a target
   benchmark's train split (its images and seg labels; Table III as the paper ran it). An
   experiment's ``source`` picks one; null is the HD-map source, of which a config has exactly one.
@@ -112,20 +114,42 @@ def experiment_runs(config: dict[str, Any]) -> list[dict[str, Any]]:
     for name in sorted(config["experiments"]):
         exp = config["experiments"][name]
         domains = targets if exp["train"] == "target" else experiment_sources(config, exp)
+        adapt = exp.get("adapt") or None
+        # An adaptation run learns one target's unlabelled images: one run per target, scored there.
+        adapt_targets = [t for t in targets if learned_from(config, domains[0]) != t] if adapt else [None]
         for detector in experiment_detectors(config, exp):
             other = "" if detector == primary else f"-{detector}"
             for domain in domains:
                 val_domain = domain  # a source's held-out frames, a target's own val split
-                for seed in exp["seeds"]:
-                    runs.append({"id": f"{name}{other}-{domain}-s{seed}", "experiment": name, "detector": detector,
-                                 "label": name if not other else f"{name} - {detector}", "train_domain": domain,
-                                 "val_domain": val_domain, "val_kind": config["domains"][val_domain]["kind"],
-                                 "seed": seed, "train": exp["train"], "scenes": exp["scenes"],
-                                 "images": exp["images"], "K_image": image_k(config, exp),
-                                 "painting": (painting_name(domain, exp.get("generator"))
-                                              if exp["train"] == "synthetic" else None),
-                                 "steps": exp["steps"] or config["detector"]["steps"]})
+                for adapt_target in adapt_targets:
+                    towards = f"-{adapt_target}" if adapt_target else ""
+                    for seed in exp["seeds"]:
+                        runs.append({
+                            "id": f"{name}{other}-{domain}{towards}-s{seed}", "experiment": name, "detector": detector,
+                            "label": name if not other else f"{name} - {detector}", "train_domain": domain,
+                            "val_domain": val_domain, "val_kind": config["domains"][val_domain]["kind"],
+                            "seed": seed, "train": exp["train"], "scenes": exp["scenes"],
+                            "images": exp["images"], "K_image": image_k(config, exp),
+                            "painting": (painting_name(domain, exp.get("generator"))
+                                         if exp["train"] == "synthetic" else None),
+                            "with_source_photos": bool(exp.get("with_source_photos")),
+                            "augment": exp.get("augment"), "adapt": adapt, "adapt_target": adapt_target,
+                            "steps": exp["steps"] or config["detector"]["steps"]})
     return runs
+
+
+def run_training_config(config: dict[str, Any], run: dict[str, Any]) -> dict[str, Any]:
+    """The detector training config of a run: its detector's options
+    (:func:`hdlane.detector.training_config`) with what its experiment sets: steps, augmentation,
+    adaptation."""
+    from .detector import training_config
+
+    cfg = training_config(config["detector"], run["detector"])
+    cfg["steps"] = run["steps"]
+    if run.get("augment") is not None:
+        cfg["augment"] = list(run["augment"])
+    cfg["adapt"] = run.get("adapt")
+    return cfg
 
 
 def experiment_detectors(config: dict[str, Any], exp: dict[str, Any]) -> list[str]:
@@ -137,7 +161,8 @@ def evaluations(config: dict[str, Any], runs: list[dict[str, Any]] | None = None
     """(run, target) pairs scored."""
     runs = experiment_runs(config) if runs is None else runs
     return [{**r, "target": t} for r in runs for t in target_domains(config)
-            if (r["train_domain"] == t if r["train"] == "target" else learned_from(config, r["train_domain"]) != t)]
+            if (r["train_domain"] == t if r["train"] == "target" else
+                r["adapt_target"] == t if r.get("adapt_target") else learned_from(config, r["train_domain"]) != t)]
 
 
 def check_experiments(config: dict[str, Any]) -> None:
@@ -152,6 +177,9 @@ def check_experiments(config: dict[str, Any]) -> None:
         if keypoint_runs and value % 32:
             raise InputError(where, f"{value} is not a multiple of 32, which ganet_small needs "
                                     f"(trained by experiments {', '.join(keypoint_runs)})")
+    if det.get("adapt"):
+        raise InputError("detector.adapt", "is set per experiment (experiments.<name>.adapt), which says the target "
+                                           "each run adapts to")
     for name, domain in config["domains"].items():
         bench = domain.get("from_benchmark")
         if bench is None:
@@ -171,6 +199,17 @@ def check_experiments(config: dict[str, Any]) -> None:
             if config["domains"].get(source, {}).get("kind") != "source":
                 known = ", ".join(source_domains(config))
                 raise InputError(f"experiments.{name}.source", f"'{source}' is not a source domain (sources: {known})")
+        if exp.get("with_source_photos") and exp["train"] != "synthetic":
+            raise InputError(f"experiments.{name}.with_source_photos", f"adds the source photos to a painted set; "
+                                                                       f"a {exp['train']} experiment has none")
+        if exp.get("adapt"):
+            if exp["train"] != "source":
+                raise InputError(f"experiments.{name}.adapt", f"adapts a source-trained detector to a target; "
+                                                              f"{name} trains on {exp['train']}")
+            keypoint = [d for d in experiment_detectors(config, exp) if d in ("ganet_small",)]
+            if keypoint:
+                raise InputError(f"experiments.{name}.adapt", f"adaptation losses act on slot probabilities, which "
+                                                              f"{keypoint[0]} has not (erfnet only)")
         variant = exp.get("generator")
         if variant is not None and variant not in config.get("generator_variants", {}):
             known = ", ".join(sorted(config.get("generator_variants", {}))) or "none"

@@ -36,7 +36,7 @@ from .io import atomic_dir, not_a_file, read_image, read_table, write_jpeg, writ
 from .labels import SLOTS, TUSIMPLE_GT_SLOTS, TUSIMPLE_H_SAMPLES, culane_label_rows, tusimple_label_rows
 from .masks import MaskProjector, MaskSpec, chunk_slice
 from .poses import load_poses
-from .render import SceneRenderer, Style, StyleSpace, sample_style
+from .render import SceneRenderer, Style, StyleSpace, sample_style, session_frame_style, session_lengths
 from .tiles import read_tiles
 
 CATEGORY_STYLE = {
@@ -88,18 +88,32 @@ def plan_photos(domain: dict[str, Any], tiles_dir: str | Path, poses_path: str |
     base_style = domain["render"]["style"]
     rows: list[dict[str, Any]] = []
 
-    def add(i: int, split: str, category: str, style: Style, gt: Any, curvature: float, slots=()) -> None:
+    def add(i: int, split: str, category: str, style: Style, gt: Any, curvature: float, slots=(),
+            session: int = -1) -> None:
         row = {"frame_id": poses.frame_ids[i], "split": split, "category": category, "pose_index": i,
-               "curvature_per_m": curvature, "gt": json.dumps(gt), "slots": json.dumps([int(s) for s in slots])}
+               "curvature_per_m": curvature, "gt": json.dumps(gt), "slots": json.dumps([int(s) for s in slots]),
+               "session": session}
         row.update({f"style_{k}": v for k, v in style.record().items()})
         rows.append(row)
 
     if kind == "source":
         space = _space(base_style, None)
-        for i in range(len(poses)):
-            add(i, "train", "", sample_style(space, rng), None, float("nan"))
+        sessions = domain["render"].get("sessions")
+        if sessions is None:  # every frame on its own (session -1)
+            for i in range(len(poses)):
+                add(i, "train", "", sample_style(space, rng), None, float("nan"))
+        else:
+            # Poses are in drive order (frame ids follow the route), so a session is a contiguous stretch.
+            jitter = float(domain["render"].get("session_jitter", 0.1))
+            i = 0
+            for session, length in enumerate(session_lengths(len(poses), int(sessions), rng)):
+                look = sample_style(space, rng)
+                for _ in range(length):
+                    add(i, "train", "", session_frame_style(look, space, rng, jitter), None, float("nan"),
+                        session=session)
+                    i += 1
         write_table(out_plan, pd.DataFrame(rows).pipe(pa.Table.from_pandas, preserve_index=False),
-                    {"hdlane:kind": kind})
+                    {"hdlane:kind": kind, "hdlane:sessions": sessions})
         return {"train": len(rows)}
 
     bench = domain["benchmark"]

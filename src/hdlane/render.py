@@ -15,7 +15,8 @@ rasterizer (and ``supersample`` > 1 renders larger and area-downsamples, for sma
 6. camera: exposure, sensor noise, blur, vignetting.
 
 Every style parameter is drawn per frame by :func:`sample_style` from a configurable distribution
-and returned as a flat record, so each photo says how it was made.
+— or, for a source drive of sessions, once per session and jittered per frame
+(:func:`session_frame_style`) — and returned as a flat record, so each photo says how it was made.
 """
 
 from __future__ import annotations
@@ -132,6 +133,56 @@ def sample_style(space: StyleSpace, rng: np.random.Generator, **overrides: Any) 
     for key, value in overrides.items():
         setattr(style, key, value)
     return style
+
+
+def session_frame_style(session: Style, space: StyleSpace, rng: np.random.Generator, jitter: float) -> Style:
+    """One frame of a drive session: the session's look (``session``, drawn once with
+    :func:`sample_style`) with small per-frame changes. What a session fixes is what one drive on one
+    day in one district shares: the lighting, the district's asphalt, ground and roadside density,
+    the paint's age, the traffic level and the camera's settings; these move by ``jitter`` x their
+    range (sd, clipped to the range). What happens frame by frame is drawn per frame: how many
+    vehicles (Poisson around the session's traffic), cast shadows (the space's probability, in sun
+    only), motion blur, arrows, glare, and the object-placement seed."""
+    def near(value: float, bounds: tuple[float, float]) -> float:
+        low, high = min(bounds), max(bounds)
+        return float(np.clip(value + rng.normal(0.0, jitter * (high - low)), low, high))
+
+    shadows = session.lighting in ("day", "dusk") and rng.random() < space.shadow_probability
+    return Style(
+        lighting=session.lighting,
+        sun=float(session.sun * (1.0 + rng.normal(0.0, jitter * 0.2))),  # clouds passing
+        ambient=float(session.ambient * (1.0 + rng.normal(0.0, jitter * 0.2))),
+        sky_hue=near(session.sky_hue, (-1.0, 1.0)),
+        asphalt=near(session.asphalt, space.asphalt),
+        asphalt_tint=near(session.asphalt_tint, space.asphalt_tint),
+        ground=session.ground,
+        marking_fade=near(session.marking_fade, space.marking_fade),
+        n_vehicles=int(np.clip(rng.poisson(max(session.n_vehicles, 0.25)), *space.vehicles)),
+        shadow_strength=near(session.shadow_strength or float(np.mean(space.shadow_strength)), space.shadow_strength)
+        if shadows else 0.0,
+        n_shadows=int(rng.integers(space.shadows[0], space.shadows[1] + 1)) if shadows else 0,
+        roadside_density=near(session.roadside_density, space.roadside_density),
+        glare=float(rng.uniform(0.6, 1.0)) if rng.random() < space.glare_probability else 0.0,
+        arrows=int(rng.integers(1, 3)) if rng.random() < space.arrow_probability else 0,
+        crossroad=False,
+        noise=near(session.noise, space.noise),
+        blur=float(rng.uniform(0.5, 1.2)) if rng.random() < space.blur_probability else 0.0,
+        exposure=near(session.exposure, space.exposure),
+        seed=int(rng.integers(0, 2 ** 31 - 1)),
+    )
+
+
+def session_lengths(n_frames: int, n_sessions: int, rng: np.random.Generator) -> np.ndarray:
+    """Frames per session along the drive: unequal stretches (Dirichlet(4) shares, as the drives of a
+    campaign differ in length), each at least one frame, summing to ``n_frames``."""
+    if n_sessions > n_frames:
+        raise InputError("render.sessions", f"{n_sessions} sessions for a drive of {n_frames} frames")
+    extra = n_frames - n_sessions
+    shares = rng.dirichlet(np.full(n_sessions, 4.0))
+    counts = np.floor(shares * extra).astype(int)
+    for i in np.argsort(-(shares * extra - counts))[: extra - counts.sum()]:
+        counts[i] += 1  # largest remainders
+    return counts + 1
 
 
 def _hash01(*keys: int) -> float:

@@ -73,11 +73,13 @@ def run_metadata(config_hash: str, seed: int) -> dict[str, Any]:
 
 
 def write_metrics(out: str | Path, statistics: dict[str, dict[str, Any]], experiments: dict[str, Any],
-                  metadata: dict[str, Any], comparisons: list[dict[str, Any]] | None = None) -> None:
+                  metadata: dict[str, Any], comparisons: list[dict[str, Any]] | None = None,
+                  transfer: dict[str, Any] | None = None) -> None:
     """``results/metrics.json``: run metadata, the data each domain produced, one entry per
-    experiment x target, and every stated comparison with its paired-bootstrap interval."""
+    experiment x target, every stated comparison with its paired-bootstrap interval, and each
+    experiment's painting → photo transfer (:func:`hdlane.results.transfer`)."""
     write_json(out, {"run": metadata, "data": statistics, "experiments": experiments,
-                     "comparisons": comparisons or []})
+                     "comparisons": comparisons or [], "transfer": transfer or {}})
 
 
 
@@ -182,6 +184,77 @@ def contact_sheets(domains, kinds, plans, source_index, target_roots, out_dir: s
                            overlay=True)
                     written.append(f"{domain}_{category}.png")
     return written
+
+
+def session_sheet(photos_index: str | Path, frames_path: str | Path, lanes_path: str | Path, out_png: str | Path,
+                  title: str, n_photos: int = 4) -> dict[str, Any]:
+    """One row per session of a source drive: photos spread over the session, its lane-count
+    histogram, and its look (lighting, ground, asphalt, roadside density, traffic, paint wear) with
+    the median |curvature| of its lanes, so a reader sees which roads went with which look. A drive
+    without sessions (session -1: every frame drawn on its own) is one row. Returns the per-session
+    summary (also what the figure prints)."""
+    import cv2
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .io import read_image
+
+    index = read_table(photos_index, {"photo": "photo path"}).to_pandas()
+    if "session" not in index:
+        index["session"] = -1
+    frames = read_table(frames_path, {"n_lanes": "lanes per frame"}).to_pandas().set_index("frame_id")
+    lanes = read_table(lanes_path, {"curvature_per_m": "lane curvature"}).to_pandas()
+    base = Path(photos_index).parent
+    sessions = sorted(index["session"].unique())
+    fig, axes = plt.subplots(len(sessions), n_photos + 2, figsize=(2.4 * n_photos + 5.2, 1.25 * len(sessions) + 0.6),
+                             squeeze=False, gridspec_kw={"width_ratios": [1.6] * n_photos + [0.9, 1.5]})
+    summary = {}
+    for row, session in zip(axes, sessions):
+        part = index[index["session"] == session]
+        ids = list(part["frame_id"])
+        counts = frames.loc[ids, "n_lanes"].to_numpy()
+        curvature = lanes.loc[lanes["frame_id"].isin(ids), "curvature_per_m"].to_numpy(dtype=float)
+        curvature = np.abs(curvature[np.isfinite(curvature)])
+        look = {"frames": len(ids), "first": ids[0], "last": ids[-1],
+                "lane_count_histogram": {int(k): int((counts == k).sum()) for k in range(5)},
+                "median_abs_curvature_per_km": float(np.median(curvature) * 1000) if len(curvature) else None}
+        for key in ("lighting", "ground"):
+            if f"style_{key}" in part:
+                look[key] = "/".join(sorted(part[f"style_{key}"].astype(str).unique()))
+        for key in ("asphalt", "roadside_density", "n_vehicles", "marking_fade"):
+            if f"style_{key}" in part:
+                look[key] = float(part[f"style_{key}"].mean())
+        summary[int(session)] = look
+        for ax, i in zip(row[:n_photos], np.linspace(0, len(part) - 1, n_photos).round().astype(int)):
+            image = read_image(base / part["photo"].iloc[i], cv2.IMREAD_COLOR)
+            ax.imshow(cv2.cvtColor(image, cv2.COLOR_BGR2RGB))
+            ax.set_title(part["frame_id"].iloc[i], fontsize=6, pad=1)
+            ax.set_axis_off()
+        row[0].text(-0.04, 0.5, f"session {session}" if session >= 0 else "no sessions", rotation=90,
+                    transform=row[0].transAxes, ha="right", va="center", fontsize=7)
+        hist = row[n_photos]
+        hist.bar(range(5), [look["lane_count_histogram"][k] for k in range(5)], color="#4477aa")
+        hist.set_xticks(range(5))
+        hist.tick_params(labelsize=6)
+        hist.set_title("lanes per frame", fontsize=6, pad=1)
+        text = row[n_photos + 1]
+        text.set_axis_off()
+        curv = look["median_abs_curvature_per_km"]
+        lines = [f"{look['frames']} frames ({look['first']} … {look['last']})",
+                 f"median |curvature| {curv:.1f}/km" if curv is not None else "no lanes"]
+        if "lighting" in look:
+            lines += [f"{look['lighting']}, {look.get('ground', '')}",
+                      f"asphalt {look.get('asphalt', float('nan')):.0f}, roadside {look.get('roadside_density', float('nan')):.2f}",
+                      f"vehicles {look.get('n_vehicles', float('nan')):.1f}, paint wear {look.get('marking_fade', float('nan')):.2f}"]
+        text.text(0.0, 0.5, "\n".join(lines), fontsize=6.5, va="center", family="monospace")
+    fig.suptitle(title, fontsize=9)
+    fig.tight_layout(pad=0.3)
+    with atomic_path(out_png) as tmp:
+        fig.savefig(tmp, format="png", dpi=120)
+    plt.close(fig)
+    return summary
 
 
 def _image_features(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

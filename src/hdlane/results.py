@@ -39,6 +39,9 @@ def collect_metrics(runs: Sequence[dict[str, Any]], evaluation_paths: Sequence[s
             "result": result, "train_seconds": log["train_seconds"], "train_images": log["images"],
             "steps": log["steps"], "batch_size": log["batch_size"], "images_seen": log["images_seen"],
             "selected_step": log["selected_step"], "selected_val_f1": log["selected_val"]["f1"],
+            "distinct_masks": log.get("distinct_masks"), "distinct_sessions": log.get("distinct_sessions"),
+            "augment": log.get("augment", []), "adapt": log.get("adapt"),
+            "uses_target_images": bool(run.get("adapt")) or run.get("train") == "target",
             "device": log["device"], "precision": log["precision"], "channels_last": log["channels_last"]}
     for experiment in out.values():
         for entry in experiment.values():
@@ -118,14 +121,26 @@ def paired_bootstrap(results_a: Sequence[dict[str, Any]], results_b: Sequence[di
             "runs_resampled": len(ta) > 1 or len(tb) > 1, "excludes_zero": bool(low > 0 or high < 0)}
 
 
-# Comparisons the report states, (a, b, claim): a - b > 0 is the claim (the paper's, but for the last).
+# Comparisons the report states, (a, b, claim): a - b > 0 is the claim (the paper's, then the controls').
 COMPARISONS = (
     ("ours", "source_only", "painted diverse scenes beat the source photos"),
+    ("ours_attributes", "source_only", "painted diverse scenes with the map's attributes beat the source photos"),
     ("ours", "random", "diverse scenes + images beat random scenes + images"),
     ("scenes_only", "random", "diverse scenes alone beat random"),
     ("images_only", "random", "diverse images alone beat random"),
     # beyond the paper: the same scenes and image rule, painted with the map's marking attributes
     ("ours_attributes", "ours", "painting the map's marking attributes beats painting the lanes only (beyond the paper)"),
+    # controls that say where a gap to the source photos comes from
+    ("photos_of_scenes", "source_only", "control: the diverse masks' own photos beat all source photos (masks vs "
+                                        "how many)"),
+    ("ours", "photos_of_scenes", "control: painting the diverse masks teaches what photographing them does"),
+    ("ours_plus_photos", "source_only", "control: ours' paintings added to the source photos beat the photos alone"),
+    ("source_augmented", "source_only", "control: photometric + RandConv augmentation beats the plain source photos"),
+    ("ours", "source_augmented", "painted diverse scenes beat the augmented source photos"),
+    # reference rows that see the target's unlabelled images (domain adaptation, Table I)
+    ("max_squares", "source_only", "reference: Maximum Squares (target images) beats source only"),
+    ("entropy", "source_only", "reference: entropy minimisation (target images) beats source only"),
+    ("ours", "max_squares", "painted diverse scenes (no target image) beat Maximum Squares (target images)"),
     # Table III: a benchmark's train split as the source (config/table3.yaml)
     ("table3_oasis_selection", "table3_source_only", "Table III: OASIS + our selection beats the benchmark's own photos"),
     ("table3_oasis_selection", "table3_oasis", "Table III: our selection beats OASIS without selection"),
@@ -163,6 +178,65 @@ def comparisons(runs: Sequence[dict[str, Any]], evaluation_paths: Sequence[str |
     return out
 
 
+def transfer(experiments: dict[str, Any], reference: str = "source_only") -> dict[str, Any]:
+    """Painting → photo transfer: what each run reads on the held-out source photos (F1 of its
+    selected step on the validation frames of its training domain, which no training set holds)
+    against ``reference``'s runs validated on the same frames. The in-domain question "do paintings
+    teach what photos teach?", free of any domain shift. Per experiment: the mean over its runs,
+    the ratio to the reference's mean, and what the training sets held."""
+    runs: dict[str, dict[str, dict]] = {}
+    for label, targets in experiments.items():
+        for entry in targets.values():
+            for rid, r in entry["runs"].items():
+                runs.setdefault(label, {})[rid] = r
+    if reference not in runs:
+        return {}
+    ref_domain = {r["validated_on"] for r in runs[reference].values()}
+    ref = float(np.mean([r["selected_val_f1"] for r in runs[reference].values()]))
+    out = {}
+    for label, by_id in runs.items():
+        same = [r for r in by_id.values() if r["validated_on"] in ref_domain]
+        if not same:
+            continue
+        f1 = [r["selected_val_f1"] for r in same]
+        out[label] = {"val_f1": _mean_sd(f1), "reference": reference, "reference_val_f1": ref,
+                      "ratio": float(np.mean(f1) / ref) if ref > 0 else None, "validated_on": sorted(ref_domain),
+                      "train_images": int(np.mean([r["train_images"] for r in same])),
+                      "distinct_masks": same[0].get("distinct_masks"), "distinct_sessions": same[0].get("distinct_sessions"),
+                      "uses_target_images": any(r.get("uses_target_images") for r in same)}
+    return out
+
+
+def transfer_markdown(rows: dict[str, Any], scene_sets: dict[str, dict[str, Any]] | None = None) -> str:
+    if not rows:
+        return ""
+    ref = next(iter(rows.values()))["reference"]
+    shares = [f"{d}: K_scene = {s['K_scene']} of the {s['pool']} masks outside the held-out frames "
+              f"({100 * s['share']:.0f} %)" for d, s in (scene_sets or {}).items() if s.get("share")]
+    lines = ["## Painting → photo transfer (held-out source photos)", "",
+             f"F1 (IoU 0.5) of each run's selected step on the held-out source frames — outside every training set "
+             f"(detectors', generator's, scene pools) — and its ratio to `{ref}`'s: does a training set teach what "
+             "the source photos teach, with no domain shift? Target: ≥ 0.9 for the painted rows."
+             + (f" Scene sets: {'; '.join(shares)}." if shares else ""), "",
+             f"| experiment | images | distinct masks | sessions | val F1 | × {ref} |", "|---|---|---|---|---|---|"]
+    for label, r in rows.items():
+        ratio = "-" if r["ratio"] is None else f"{r['ratio']:.2f}"
+        masks, sessions = (("-" if r[k] is None else r[k]) for k in ("distinct_masks", "distinct_sessions"))
+        lines.append(f"| {_marked(label, r)} | {r['train_images']} | {masks} | {sessions} | "
+                     f"{_fmt(r['val_f1'], 1.0, 3)} | {ratio} |")
+    return "\n".join(lines + ["", TARGET_IMAGES_NOTE, ""]) + "\n"
+
+
+TARGET_IMAGES_NOTE = ("‡ a reference row that saw the target's unlabelled train images (domain adaptation); never "
+                      "a target label.")
+
+
+def _marked(label: str, entry: dict[str, Any]) -> str:
+    """A row label, with ‡ when the row saw target images without being the target-trained bound."""
+    adapted = entry.get("adapt") if "adapt" in entry else any(r.get("adapt") for r in entry.get("runs", {}).values())
+    return f"{label} ‡" if adapted or (entry.get("uses_target_images") and "target_only" not in label) else label
+
+
 def _fmt(stat: dict[str, float], scale: float = 100.0, digits: int = 1) -> str:
     if stat["n"] > 1:
         return f"{stat['mean'] * scale:.{digits}f} ± {stat['sd'] * scale:.{digits}f}"
@@ -182,16 +256,17 @@ def tables_markdown(experiments: dict[str, Any]) -> str:
         for e, t, d in culane:
             s = d["summary"]
             cells = [_fmt(s[f"{c}_fp"], 1.0, 0) if c == "cross" else _fmt(s[f"{c}_f1"]) for c in CATEGORIES]
-            lines.append("| " + " | ".join([e, t] + cells + [_fmt(s["total_f1"])]) + " |")
+            lines.append("| " + " | ".join([_marked(e, d), t] + cells + [_fmt(s["total_f1"])]) + " |")
         lines.append("")
     if tusimple:
         lines += ["## Table II — TuSimple-layout target: Accuracy, FP, FN (%)", ""]
         lines += ["| experiment | target | Accuracy | FP | FN |", "|---|---|---|---|---|"]
         for e, t, d in tusimple:
             s = d["summary"]
-            lines.append(f"| {e} | {t} | {_fmt(s['accuracy'])} | {_fmt(s['fp'])} | {_fmt(s['fn'])} |")
+            lines.append(f"| {_marked(e, d)} | {t} | {_fmt(s['accuracy'])} | {_fmt(s['fp'])} | {_fmt(s['fn'])} |")
         lines.append("")
-    lines.append("Mean ± sd over seeds where an experiment has several. Model selection never used a test split.")
+    lines.append("Mean ± sd over seeds where an experiment has several. Model selection never used a test split. "
+                 + TARGET_IMAGES_NOTE)
     return "\n".join(lines) + "\n"
 
 
@@ -231,7 +306,8 @@ def _headline_rows(experiments: dict[str, Any], rows: Sequence[str]) -> list[str
                 cells[0:3] = [_fmt(sm["total_f1"]), _fmt(sm["normal_f1"]), _fmt(sm["curve_f1"])]
             elif "accuracy" in sm:
                 cells[3:6] = [_fmt(sm["accuracy"]), _fmt(sm["fp"]), _fmt(sm["fn"])]
-        lines.append("| " + " | ".join([e, _trained_on(experiments[e])] + cells) + " |")
+        runs = {rid: r for entry in experiments[e].values() for rid, r in entry["runs"].items()}
+        lines.append("| " + " | ".join([_marked(e, {"runs": runs}), _trained_on(experiments[e])] + cells) + " |")
     return lines
 
 
@@ -378,10 +454,13 @@ def write_report(runs: Sequence[dict[str, Any]], evaluation_paths: Sequence[str 
                  out_tables: str | Path, selection_ablation: Sequence[str] = (), fig4: dict[str, str] | None = None,
                  out_fig4: str | Path | None = None, seed: int = 0,
                  surroundings: dict[str, dict[str, Any]] | None = None,
-                 table3: Sequence[str] = ()) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+                 table3: Sequence[str] = (), scene_sets: dict[str, dict[str, Any]] | None = None
+                 ) -> tuple[dict[str, Any], list[dict[str, Any]], dict[str, Any]]:
     experiments = collect_metrics(runs, evaluation_paths, train_logs)
     stated = comparisons(runs, evaluation_paths, fig4, seed=seed)
-    text = tables_markdown(experiments) + "\n" + training_markdown(experiments)
+    transfer_rows = transfer(experiments)
+    text = tables_markdown(experiments) + "\n" + transfer_markdown(transfer_rows, scene_sets) + "\n" \
+        + training_markdown(experiments)
     if surroundings:
         text += "\n" + surroundings_markdown(surroundings)
     text += ("\n" + ablation_markdown(experiments, selection_ablation, fig4 or {}, table3) + "\n"
@@ -389,7 +468,7 @@ def write_report(runs: Sequence[dict[str, Any]], evaluation_paths: Sequence[str 
     write_text(out_tables, text)
     if out_fig4 is not None:
         fig4_plot(experiments, fig4 or {}, out_fig4)
-    return experiments, stated
+    return experiments, stated, transfer_rows
 
 
 def surroundings_markdown(surroundings: dict[str, dict[str, Any]]) -> str:

@@ -18,7 +18,7 @@ Ties always go to the lowest index, so results are deterministic. A similarity m
 
 from __future__ import annotations
 
-from typing import Any, Protocol
+from typing import Any, Protocol, Sequence
 
 import numpy as np
 
@@ -88,6 +88,33 @@ class DenseMatrix:
 
     def row_sums(self) -> np.ndarray:
         return self.m.sum(axis=1) - np.diag(self.m)
+
+
+class SubsetRows:
+    """The rows and columns ``keep`` (indices into ``source``) of a row source, as a row source of
+    its own: selection from a pool that leaves some items out (held-out frames) without a copy of
+    the table. Indices it returns are positions in ``keep``."""
+
+    def __init__(self, source: RowSource, keep: Sequence[int]):
+        self.inner, self.keep = source, np.asarray(keep, dtype=np.int64)
+        self.n = len(self.keep)
+        self.row_dtype = getattr(source, "row_dtype", np.float64)
+
+    def row(self, i: int) -> np.ndarray:
+        return np.asarray(self.inner.row(int(self.keep[i])))[self.keep]
+
+    def farthest_pair(self) -> tuple[int, int]:
+        best, pair = -np.inf, (0, min(1, self.n - 1))
+        for i in range(self.n):
+            values = self.row(i)
+            values[i] = -np.inf
+            j = int(np.argmax(values))
+            if values[j] > best:
+                best, pair = values[j], (i, j)
+        return tuple(sorted(pair))
+
+    def row_sums(self) -> np.ndarray:
+        return np.array([self.row(i).sum() - self.row(i)[i] for i in range(self.n)])
 
 
 class _CheckedRows:

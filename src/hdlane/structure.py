@@ -499,24 +499,41 @@ def open_distances(block_paths: Sequence[str | Path] | None = None, eigenlanes_p
 
 def select_scenes(block_paths: Sequence[str | Path] | None, k: int, method: str, seed: int, out_parquet: str | Path,
                   out_csv: str | Path, parameters: dict[str, Any], eigenlanes_path: str | Path | None = None,
-                  frames_path: str | Path | None = None, kappa: float | str = "auto", workers: int = 1
+                  frames_path: str | Path | None = None, kappa: float | str = "auto", workers: int = 1,
+                  all_frames_path: str | Path | None = None, holdout: dict[str, Any] | None = None
                   ) -> dict[str, Any]:
     """The selected-scene manifest: ``rank, frame_id, frame_index, marginal_gain, objective, method,
     parameters``; objective is the sum of pairwise distances of the first ``rank`` picks.
-    Distances come from the stored blocks, or (no blocks) on demand from the eigenlanes."""
+    Distances come from the stored blocks, or (no blocks) on demand from the eigenlanes.
+
+    With ``holdout`` the held-out source frames (:func:`hdlane.splits.held_out` over every frame of
+    ``all_frames_path``, as the detector's validation split is drawn) are not in the pool: no
+    training set may hold a frame its runs are validated on. ``frame_index`` stays the position in
+    the whole table."""
     import pandas as pd
 
     from .io import write_text
-    from .selection import select_diverse
+    from .selection import SubsetRows, select_diverse
+    from .splits import held_out
 
     matrix = open_distances(block_paths, eigenlanes_path, frames_path, kappa, seed)
     if isinstance(matrix, SceneDistance):
         matrix.workers = workers
-    if k > matrix.n:
-        raise InputError("structure.K_scene", f"{k} is larger than the number of masks with lanes ({matrix.n})")
-    chosen, gains = select_diverse(matrix, k, method=method, seed=seed, return_gains=True)
-    params = json.dumps({**parameters, "K_scene": k, "method": method, "seed": seed, "kappa": matrix.kappa},
-                        sort_keys=True)
+    pool = np.arange(matrix.n)
+    if holdout is not None:
+        if all_frames_path is None:
+            raise ValueError("a holdout needs the table of every frame it is drawn over")
+        every = read_table(all_frames_path, {"frame_id": "frame id"}).column("frame_id").to_pylist()
+        held = held_out(every, holdout)
+        pool = np.array([i for i, f in enumerate(matrix.frame_ids) if f not in held], dtype=np.int64)
+    if k > len(pool):
+        raise InputError("structure.K_scene", f"{k} is larger than the number of masks with lanes outside the "
+                                              f"held-out frames ({len(pool)} of {matrix.n})")
+    picked, gains = select_diverse(SubsetRows(matrix, pool) if holdout is not None else matrix, k, method=method,
+                                   seed=seed, return_gains=True)
+    chosen = pool[np.asarray(picked, dtype=np.int64)]
+    params = json.dumps({**parameters, "K_scene": k, "method": method, "seed": seed, "kappa": matrix.kappa,
+                         "holdout": holdout, "pool": int(len(pool))}, sort_keys=True)
     df = pd.DataFrame({"rank": np.arange(1, len(chosen) + 1, dtype=np.int32),
                        "frame_id": [matrix.frame_ids[c] for c in chosen],
                        "frame_index": np.asarray(chosen, np.int32),
@@ -524,7 +541,7 @@ def select_scenes(block_paths: Sequence[str | Path] | None, k: int, method: str,
                        "method": method, "parameters": params})
     write_table(out_parquet, pa.Table.from_pandas(df, preserve_index=False))
     write_text(out_csv, df.to_csv(index=False, float_format="%.6f"))
-    return {"selected": len(chosen), "objective": float(df["objective"].iloc[-1])}
+    return {"selected": len(chosen), "pool": int(len(pool)), "objective": float(df["objective"].iloc[-1])}
 
 
 ON_DEMAND_REPORT_BUDGET = 2e8  # row entries the report may recompute per curve point without a table
@@ -623,3 +640,12 @@ def structure_report(block_paths: Sequence[str | Path] | None, manifest_path: st
                "abs_curvature_per_km_median_selected": float(np.nanmedian(np.abs(k_sel_v)))}
     write_json(out_json, summary)
     return summary
+
+
+def scene_set_share(manifest_path: str | Path) -> dict[str, Any]:
+    """How large the diverse scene set is against the pool it was drawn from (the masks with lanes
+    outside the held-out frames): ``K_scene``, ``pool`` and their ratio, read from the manifest."""
+    manifest = read_table(manifest_path, {"parameters": "selection parameters"}).to_pandas()
+    params = json.loads(manifest["parameters"].iloc[0])
+    pool = params.get("pool")
+    return {"K_scene": int(len(manifest)), "pool": pool, "share": len(manifest) / pool if pool else None}

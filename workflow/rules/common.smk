@@ -6,10 +6,9 @@ from snakemake.utils import validate
 import hdlane
 from hdlane.config import check_consistency, config_hash
 from hdlane.detector import postprocess_config as detector_postprocess_config
-from hdlane.detector import training_config as detector_training_config
 from hdlane.experiments import (benchmark_source_domains, evaluations, experiment_runs, image_k, learned_from,
-                                map_source_domains, paintings, painting_parts, source_domains, target_domains,
-                                variant_generator_config)
+                                map_source_domains, paintings, painting_parts, run_training_config, source_domains,
+                                target_domains, variant_generator_config)
 
 # Validate before anything reads the config; fills every default from the schema.
 validate(config, schema="../schemas/config.schema.yaml")
@@ -270,6 +269,10 @@ def training_set_inputs(wildcards):
     d = run["train_domain"]
     if run["train"] == "source":
         inputs = {"photos": f"results/photos/{d}/photos.parquet", "frames": f"results/masks/{d}/frames.parquet"}
+    elif run["train"] == "scene_photos":  # the photos of a scene set: the same manifests the paintings use
+        chosen = "selected_scenes" if run["scenes"] == "diverse" else "random_scenes"
+        inputs = {"photos": f"results/photos/{d}/photos.parquet", "frames": f"results/masks/{d}/frames.parquet",
+                  "scenes": f"results/structure/{d}/{chosen}.parquet"}
     elif run["train"] == "synthetic":
         p = run["painting"]  # scenes are the domain's; candidates and their selection the painting's
         inputs = {"scenes": f"results/surroundings/{d}/scenes.parquet",
@@ -285,16 +288,47 @@ def training_set_inputs(wildcards):
     return inputs
 
 
+def source_holdout():
+    """The held-out source frames (hdlane.splits.held_out): they validate every source and synthetic
+    run, so no training set takes them: not the detectors', the generator's or the scene pools."""
+    return {"fraction": config["detector"]["source_val_fraction"], "block": config["detector"]["source_val_block"],
+            "seed": config["seed"]}
+
+
 def training_set_params(wildcards):
     run = RUN_BY_ID[wildcards.run]
     spec = {"train": run["train"], "kind": cut_kind(run["train_domain"]),
             "cut_top": config["domains"][run["train_domain"]]["cut_top"],
             "horizon_margin": config["detector"]["horizon_margin"],
-            "val_fraction": config["detector"]["source_val_fraction"],
-            "val_block": config["detector"]["source_val_block"], "val_seed": config["seed"]}
+            "val_fraction": source_holdout()["fraction"], "val_block": source_holdout()["block"],
+            "val_seed": source_holdout()["seed"]}
     if run["train"] == "synthetic":
         spec.update(scenes=run["scenes"], images=run["images"], K_image=run["K_image"], seed=run["seed"])
+        if run["with_source_photos"]:
+            spec["with_source_photos"] = True
+    elif run["train"] == "scene_photos":
+        spec["scenes"] = run["scenes"]
     return spec
+
+
+def adaptation_set_inputs(wildcards):
+    """The target root (and camera) an adaptation run takes its unlabelled images from."""
+    target = RUN_BY_ID[wildcards.run]["adapt_target"]
+    inputs = {"root": target_root_of(target)}
+    if camera_of(target):
+        inputs["camera"] = camera_of(target)
+    return inputs
+
+
+def adaptation_set_params(wildcards):
+    target = RUN_BY_ID[wildcards.run]["adapt_target"]
+    return {"kind": cut_kind(target), "cut_top": config["domains"][target]["cut_top"],
+            "horizon_margin": config["detector"]["horizon_margin"]}
+
+
+def adaptation_input(wildcards):
+    """A domain-adaptation run also reads its target's unlabelled images."""
+    return {"adapt": f"results/detector/{wildcards.run}/adapt.parquet"} if RUN_BY_ID[wildcards.run]["adapt"] else {}
 
 
 def run_seed(wildcards):
@@ -302,12 +336,9 @@ def run_seed(wildcards):
 
 
 def detector_config(wildcards):
-    """The training config of a run: its detector's options only (hdlane.detector.training_config);
-    the experiment may set its own steps."""
-    run = RUN_BY_ID[wildcards.run]
-    cfg = detector_training_config(config["detector"], run["detector"])
-    cfg["steps"] = run["steps"]
-    return cfg
+    """The training config of a run: its detector's options only, with what its experiment sets
+    (steps, augmentation, adaptation: hdlane.experiments.run_training_config)."""
+    return run_training_config(config, RUN_BY_ID[wildcards.run])
 
 
 def postprocess_config(wildcards):
@@ -342,7 +373,8 @@ def target_kind(wildcards):
 
 def evaluation_runs():
     """Run records, in the order of evaluation_files(), passed to the report."""
-    keys = ("id", "experiment", "detector", "label", "train", "train_domain", "val_domain", "seed", "target")
+    keys = ("id", "experiment", "detector", "label", "train", "train_domain", "val_domain", "seed", "target", "adapt",
+            "adapt_target")
     return [{k: e[k] for k in keys} for e in EVALUATIONS]
 
 

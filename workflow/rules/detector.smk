@@ -24,8 +24,31 @@ rule training_set:
         "../scripts/training_set.py"
 
 
+rule adaptation_set:
+    input:
+        unpack(adaptation_set_inputs),
+    output:
+        manifest="results/detector/{run}/adapt.parquet",
+    params:
+        made_by=made_by,
+        spec=adaptation_set_params,
+        lib=lib_hash("hdlane.detector.sets"),
+    log:
+        "results/logs/adaptation_set/{run}.log",
+    benchmark:
+        "results/benchmarks/adaptation_set/{run}.tsv"
+    threads: 1
+    resources:
+        mem_mb=500,
+    conda:
+        "../../envs/hdlane.yaml"
+    script:
+        "../scripts/adaptation_set.py"
+
+
 rule train_detector:
     input:
+        unpack(adaptation_input),
         manifest="results/detector/{run}/train.parquet",
         val="results/detector/{run}/val.parquet",
     output:

@@ -14,6 +14,7 @@ rule train_generator:
         cfg=generator_config,
         seed=config["generator"]["seed"],
         checkpoints="results/generator/{painting}/checkpoints",
+        holdout=source_holdout(),
         lib=lib_hash("hdlane.generator.train"),
     log:
         "results/logs/train_generator/{painting}.log",

@@ -116,4 +116,5 @@ rule photos:
         expand("results/photos/{domain}/photos.parquet", domain=SOURCE_DOMAINS),
         benchmark_outputs(),
         "results/report/contact_sheets",
+        expand("results/report/{domain}_sessions.png", domain=SOURCE_DOMAINS),
         "results/report/domain_gap.png",

@@ -30,12 +30,43 @@ rule lane_statistics:
         "../scripts/lane_statistics.py"
 
 
+rule source_sessions:
+    input:
+        photos="results/photos/{domain}/photos.parquet",
+        frames="results/masks/{domain}/frames.parquet",
+        lanes="results/masks/{domain}/lanes.parquet",
+    output:
+        plot=report(
+            "results/report/{domain}_sessions.png",
+            caption="../report/sessions.rst",
+            category="Photos",
+            labels={"domain": "{domain}"},
+        ),
+        summary="results/report/{domain}_sessions.json",
+    params:
+        made_by=made_by,
+        lib=lib_hash("hdlane.report"),
+    log:
+        "results/logs/source_sessions/{domain}.log",
+    benchmark:
+        "results/benchmarks/source_sessions/{domain}.tsv"
+    threads: 1
+    resources:
+        mem_mb=500,
+    conda:
+        "../../envs/hdlane.yaml"
+    script:
+        "../scripts/source_sessions.py"
+
+
 rule metrics:
     input:
         stats=expand("results/report/{domain}_lane_statistics.json", domain=SOURCE_DOMAINS),
+        sessions=expand("results/report/{domain}_sessions.json", domain=SOURCE_DOMAINS),
         gap="results/report/domain_gap.json",
         sheets="results/report/contact_sheets",
         selection=expand("results/report/{domain}_selection.json", domain=SOURCE_DOMAINS),
+        scenes=expand("results/structure/{domain}/selected_scenes.parquet", domain=SOURCE_DOMAINS),
         evaluations=evaluation_files(),
         errors=error_analysis_files(),
         train_logs=train_logs(),

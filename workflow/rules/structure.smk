@@ -55,6 +55,7 @@ rule scene_distance_block:
 rule select_scenes:
     input:
         unpack(distance_inputs),
+        all_frames="results/masks/{domain}/frames.parquet",
     output:
         manifest="results/structure/{domain}/selected_scenes.parquet",
         csv="results/structure/{domain}/selected_scenes.csv",
@@ -65,6 +66,7 @@ rule select_scenes:
         seed=config["structure"]["seed"],
         kappa=config["structure"]["kappa"],
         parameters=structure_parameters(),
+        holdout=source_holdout(),
         lib=lib_hash("hdlane.structure"),
     log:
         "results/logs/select_scenes/{domain}.log",

@@ -6,6 +6,7 @@
 rule select_random_scenes:
     input:
         unpack(distance_inputs),
+        all_frames="results/masks/{domain}/frames.parquet",
     output:
         manifest="results/structure/{domain}/random_scenes.parquet",
         csv="results/structure/{domain}/random_scenes.csv",
@@ -16,6 +17,7 @@ rule select_random_scenes:
         seed=config["structure"]["seed"],
         kappa=config["structure"]["kappa"],
         parameters=structure_parameters(),
+        holdout=source_holdout(),
         lib=lib_hash("hdlane.structure"),
     log:
         "results/logs/select_random_scenes/{domain}.log",

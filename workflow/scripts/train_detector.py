@@ -10,4 +10,5 @@ from hdlane.detector.train import train_detector
 
 train_detector(snakemake.input.manifest, snakemake.params.cfg, snakemake.params.seed, snakemake.output.model,
                snakemake.params.checkpoints, snakemake.input.val, snakemake.params.post,
-               out_log=snakemake.output.summary, threads=snakemake.threads)
+               out_log=snakemake.output.summary, threads=snakemake.threads,
+               adapt_manifest=snakemake.input.get("adapt"))

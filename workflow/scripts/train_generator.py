@@ -10,4 +10,5 @@ from hdlane.generator.train import train_generator
 
 train_generator(snakemake.input.photos, snakemake.params.cfg, snakemake.params.seed, snakemake.output.model,
                 snakemake.params.checkpoints, out_log=snakemake.output.summary,
-                out_samples=snakemake.output.samples, threads=snakemake.threads)
+                out_samples=snakemake.output.samples, threads=snakemake.threads,
+                holdout=snakemake.params.holdout)

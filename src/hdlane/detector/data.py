@@ -36,30 +36,11 @@ from ..datasets.tusimple import lane_points, read_labels
 from ..errors import InputError
 from ..io import atomic_path, file_digest, files_digest, read_image, read_table, write_table
 from ..labels import SLOTS
+from ..splits import source_val_frames
 
 # Caffe-style BGR means of the reference ERFNet setup; inputs are (BGR - mean) / 255.
 BGR_MEAN = np.array([103.939, 116.779, 123.68], np.float32)
 CACHE_VERSION = 1
-
-
-# --- which source frames are held out -------------------------------------------------------------
-
-def source_val_frames(frame_ids: list[str], fraction: float, block: int, seed: int) -> set[str]:
-    """Held-out source frames: every k-th block of ``block`` consecutive frames (frame-id order =
-    drive order), with a seeded offset, so validation frames span the whole drive and a validation
-    frame's near-duplicate neighbours are mostly held out with it."""
-    if not 0.0 < fraction < 1.0:
-        raise InputError("detector.source_val_fraction", f"must be in (0, 1), got {fraction}")
-    ids = sorted(frame_ids)
-    n_blocks = int(np.ceil(len(ids) / block))
-    every = max(2, int(round(1.0 / fraction)))
-    # A small set still holds out one block (the offset wraps to the blocks there are).
-    offset = int(np.random.default_rng(seed).integers(every)) % min(every, n_blocks)
-    held = [b for b in range(n_blocks) if b % every == offset]
-    out = {fid for b in held for fid in ids[b * block:(b + 1) * block]}
-    if not out or len(out) == len(ids):
-        raise InputError("detector.source_val_fraction", f"leaves no frames to validate or train on ({len(ids)} frames)")
-    return out
 
 
 # --- training manifests --------------------------------------------------------------------------
@@ -72,17 +53,33 @@ def _exists(slots) -> list[int]:
     return SLOTS.exists(slots)
 
 
-def manifest_from_source(photos_index: str | Path, frames_path: str | Path, out: str | Path, cut_top: float,
-                         val_fraction: float, val_block: int, val_seed: int) -> int:
-    """The source photos minus the held-out validation frames."""
+def source_rows(photos_index: str | Path, frames_path: str | Path, base_out: Path, cut_top: float,
+                val_fraction: float, val_block: int, val_seed: int, only: set[str] | None = None) -> list[dict]:
+    """Manifest rows of the source photos minus the held-out validation frames (and, with ``only``,
+    of those frames alone); each row names its source frame and drive session."""
     photos = read_table(photos_index, {"photo": "photo path", "mask": "mask path"}).to_pandas()
     frames = read_table(frames_path, {"slots": "lane slots"}).to_pandas().set_index("frame_id")
     held = source_val_frames(list(photos["frame_id"]), val_fraction, val_block, val_seed)
-    base_in, base_out = Path(photos_index).parent, Path(out).parent
-    rows = [{"frame_id": r.frame_id, "image": _rel(base_in / r.photo, base_out), "label": _rel(base_in / r.mask, base_out),
-             "exists": _exists(frames.loc[r.frame_id, "slots"]), "cut_top": cut_top}
-            for r in photos.itertuples() if r.frame_id not in held]
-    return _write(rows, out)
+    sessions = _sessions(photos)
+    base_in = Path(photos_index).parent
+    return [{"frame_id": r.frame_id, "image": _rel(base_in / r.photo, base_out), "label": _rel(base_in / r.mask, base_out),
+             "exists": _exists(frames.loc[r.frame_id, "slots"]), "cut_top": cut_top, "source_frame": r.frame_id,
+             "session": sessions[r.frame_id]}
+            for r in photos.itertuples() if r.frame_id not in held and (only is None or r.frame_id in only)]
+
+
+def _sessions(photos: pd.DataFrame) -> dict[str, int]:
+    """frame id -> drive session (-1: a drive without sessions, or a benchmark source)."""
+    column = photos["session"] if "session" in photos else pd.Series(-1, index=photos.index)
+    return dict(zip(photos["frame_id"], column.astype(int)))
+
+
+def manifest_from_source(photos_index: str | Path, frames_path: str | Path, out: str | Path, cut_top: float,
+                         val_fraction: float, val_block: int, val_seed: int, only: set[str] | None = None) -> int:
+    """The source photos minus the held-out validation frames (``only``: of those frames alone,
+    the photos of a scene set)."""
+    return _write(source_rows(photos_index, frames_path, Path(out).parent, cut_top, val_fraction, val_block, val_seed,
+                              only), out)
 
 
 def manifest_from_culane_list(root: str | Path, train_list: str | Path, out: str | Path, cut_top: float) -> int:
@@ -96,18 +93,39 @@ def manifest_from_culane_list(root: str | Path, train_list: str | Path, out: str
 
 def manifest_from_synthetic(scenes: str | Path, candidate_dirs: list[str | Path], selected: str | Path | None,
                             frames_path: str | Path, scene_set: str, images: str, k: int, seed: int,
-                            out: str | Path, cut_top: float) -> int:
+                            out: str | Path, cut_top: float, photos_index: str | Path | None = None,
+                            with_source: dict | None = None) -> int:
     """Painted candidates of a scene set (diverse or random scenes; diverse or random K images each),
-    labelled with their scene's lane mask; painted with the source camera, so cut like it."""
+    labelled with their scene's lane mask; painted with the source camera, so cut like it. With
+    ``with_source`` (the held-out split's ``val_fraction``, ``val_block``, ``val_seed``) the source
+    training photos are added (``photos_index`` names them; it also gives each scene's session)."""
     from ..surroundings import synthetic_training_rows
 
     frames = read_table(frames_path, {"slots": "lane slots"}).to_pandas().set_index("frame_id")
+    sessions = _sessions(read_table(photos_index, {"photo": "photo path"}).to_pandas()) if photos_index else {}
     base_out = Path(out).parent
     rows = [{"frame_id": r["frame_id"], "image": _rel(Path(r["image"]), base_out),
              "label": _rel(Path(r["label"]), base_out), "exists": _exists(frames.loc[r["scene_id"], "slots"]),
-             "cut_top": cut_top}
+             "cut_top": cut_top, "source_frame": r["scene_id"], "session": sessions.get(r["scene_id"], -1)}
             for r in synthetic_training_rows(scenes, candidate_dirs, selected, scene_set, images, k, seed)]
+    if with_source is not None:
+        if photos_index is None:
+            raise ValueError("adding the source photos needs the photo index")
+        rows += source_rows(photos_index, frames_path, base_out, cut_top, with_source["val_fraction"],
+                            with_source["val_block"], with_source["val_seed"])
     return _write(rows, out)
+
+
+def manifest_of_target_images(kind: str, root: str | Path, out: str | Path, cut_top: float) -> int:
+    """The unlabelled images of a target's train split (``frame_id, image, cut_top``) that a
+    domain-adaptation run learns from (:func:`hdlane.datasets.unlabelled_train_images`: an image
+    list, never a label)."""
+    from ..datasets import unlabelled_train_images
+
+    root, base_out = Path(root), Path(out).parent
+    rows = [{"frame_id": Path(e).with_suffix("").as_posix().replace("/", "_"), "image": _rel(root / e, base_out),
+             "cut_top": cut_top} for e in unlabelled_train_images(kind, root)]
+    return _write(rows, out, "adaptation set (target images)")
 
 
 def _write(rows: list[dict], out: str | Path, what: str = "training set") -> int:
@@ -197,13 +215,27 @@ def listed_files(manifest: str | Path, with_labels: bool) -> list[Path]:
     return [base / p for p in rows["image"]] + ([base / p for p in rows["label"]] if with_labels else [])
 
 
-def training_data_digest(manifest: str | Path, val_manifest: str | Path) -> str:
-    """Digest of everything a detector training run reads: both manifests' bytes and the content
-    of every image and label they list (the validation set decides which step's weights are kept)."""
+def training_data_digest(manifest: str | Path, val_manifest: str | Path, adapt_manifest: str | Path | None = None
+                         ) -> str:
+    """Digest of everything a detector training run reads: the manifests' bytes and the content of
+    every image and label they list (the validation set decides which step's weights are kept; an
+    adaptation run's target images are trained on)."""
     parts = [file_digest(manifest, "training manifest"), file_digest(val_manifest, "validation manifest"),
              files_digest(listed_files(manifest, True), "image file"),
              files_digest(listed_files(val_manifest, False), "image file")]
+    if adapt_manifest is not None:
+        parts += [file_digest(adapt_manifest, "adaptation manifest"),
+                  files_digest(listed_files(adapt_manifest, False), "image file")]
     return hashlib.sha256(" ".join(parts).encode()).hexdigest()
+
+
+def training_set_counts(manifest: str | Path) -> dict[str, int]:
+    """What a training set holds: images, distinct masks (label files: a painted set has several
+    images per mask) and distinct drive sessions of the source they come from (0 when unknown)."""
+    rows = read_table(manifest, {"label": "label path"}).to_pandas()
+    sessions = set(rows["session"]) - {-1} if "session" in rows else set()
+    return {"images": int(len(rows)), "distinct_masks": int(rows["label"].nunique()),
+            "distinct_sessions": len(sessions)}
 
 
 def _cache_key(manifest: Path, paths: list[Path], size: tuple[int, int], extra: str) -> str:

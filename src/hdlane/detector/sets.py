@@ -14,8 +14,9 @@ from typing import Any
 from ..camera import Camera
 from ..datasets import split_files
 from ..experiments import camera_cut
-from .data import (manifest_from_culane_list, manifest_from_source, manifest_from_synthetic, val_from_culane,
-                   val_from_source, val_from_tusimple)
+from ..io import read_table
+from .data import (manifest_from_culane_list, manifest_from_source, manifest_from_synthetic,
+                   manifest_of_target_images, val_from_culane, val_from_source, val_from_tusimple)
 
 
 def build_training_sets(spec: dict[str, Any], inputs: dict[str, Any], out_train: str | Path,
@@ -31,10 +32,16 @@ def build_training_sets(spec: dict[str, Any], inputs: dict[str, Any], out_train:
         return {"train": n_train, "val": n_val, "cut_top": cut}
     if spec["train"] == "source":
         n_train = manifest_from_source(inputs["photos"], inputs["frames"], out_train, cut, *val_args)
+    elif spec["train"] == "scene_photos":  # the photos of a scene set's masks, unpainted
+        only = set(read_table(inputs["scenes"], {"frame_id": "scene id"}).column("frame_id").to_pylist())
+        n_train = manifest_from_source(inputs["photos"], inputs["frames"], out_train, cut, *val_args, only=only)
     else:
+        with_source = dict(zip(("val_fraction", "val_block", "val_seed"), val_args)) \
+            if spec.get("with_source_photos") else None
         n_train = manifest_from_synthetic(inputs["scenes"], inputs["candidates"], inputs.get("selected"),
                                           inputs["frames"], spec["scenes"], spec["images"], spec["K_image"],
-                                          spec["seed"], out_train, cut)
+                                          spec["seed"], out_train, cut, photos_index=inputs["photos"],
+                                          with_source=with_source)
     n_val = val_from_source(inputs["photos"], inputs["frames"], _camera_size(camera, inputs["frames"]), out_val, cut,
                             *val_args)
     return {"train": n_train, "val": n_val, "cut_top": cut}
@@ -50,3 +57,9 @@ def _camera_size(camera: str | Path | None, frames: str | Path) -> tuple[int, in
 
     table = read_table(frames)
     return int(table_metadata(table, "hdlane:camera_width")), int(table_metadata(table, "hdlane:camera_height"))
+
+
+def build_adaptation_set(spec: dict[str, Any], inputs: dict[str, Any], out: str | Path) -> int:
+    """The unlabelled target images of a domain-adaptation run, cut as the target's own images are."""
+    cut = camera_cut(spec["cut_top"], spec["kind"], inputs.get("camera"), spec["horizon_margin"])
+    return manifest_of_target_images(spec["kind"], inputs["root"], out, cut)

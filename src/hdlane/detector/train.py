@@ -37,11 +37,16 @@ from ..model_files import save_model_file
 from ..registry import autocast, pick_device, resolve_precision
 from ..resumable import ResumableRun, history_of, load_states
 from . import KEYPOINT_DETECTORS, build_detector, detector_kwargs
-from .data import augment, load_cached, to_input, training_data_digest
+from .adapt import LOSSES as ADAPT_LOSSES
+from .adapt import adaptation_weight
+from .augment import photometric, randconv
+from .data import augment, load_cached, to_input, training_data_digest, training_set_counts
 from .infer import LanePredictor
 from .validate import ValidationSet
 
 # What a resumable checkpoint (``latest.pt``) holds besides its config text.
+# The target batches of an adaptation run come from their own stream of per-epoch permutations.
+ADAPT_STREAM = 7919
 RESUME_KEYS = ("model", "optimizer", "step", "history", "losses", "best_step", "best_f1", "best_model", "torch_rng")
 
 
@@ -71,14 +76,17 @@ def class_weights(cfg: dict[str, Any]) -> list[float]:
 
 def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_model: str | Path,
                    checkpoint_dir: str | Path, val_manifest: str | Path, post: dict[str, Any],
-                   out_log: str | Path | None = None, threads: int = 1, stop_after_steps: int | None = None) -> dict:
+                   out_log: str | Path | None = None, threads: int = 1, stop_after_steps: int | None = None,
+                   adapt_manifest: str | Path | None = None) -> dict:
     """Train (or resume) a detector for ``cfg['steps']`` steps; keep the weights that score best
     on ``val_manifest``. ``stop_after_steps`` ends this call after that many steps of this call
-    (checkpoint written, no final model), as a preempted job would; the next call resumes."""
+    (checkpoint written, no final model), as a preempted job would; the next call resumes.
+    With ``cfg['adapt']`` each step also takes a batch of the unlabelled target images of
+    ``adapt_manifest`` (:mod:`.adapt`)."""
     import torch
     from torch.nn import functional as F
 
-    from ..config import check_section
+    from ..config import block_with_defaults, check_section
 
     check_section(cfg, "detector")  # a hand-made config gets the schema's ranges too
     check_number("seed", seed, 0, integer=True)
@@ -90,10 +98,20 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
     device = pick_device(cfg["device"])
     precision = resolve_precision(cfg["precision"], device)
     size = (cfg["input_width"], cfg["input_height"])
+    adapt = cfg.get("adapt")
+    if adapt and adapt_manifest is None:
+        raise InputError("detector.adapt", f"'{adapt}' needs the target images to adapt to (adapt_manifest)")
+    if adapt and cfg["name"] in KEYPOINT_DETECTORS:
+        raise InputError("detector.adapt", f"acts on slot probabilities; {cfg['name']} has none (erfnet only)")
+    augment_with = set(cfg.get("augment") or ())
+    # The ranges of each augmentation, with the schema's defaults for what a hand-made config leaves out.
+    photometric_spec = block_with_defaults(cfg.get("photometric"), "detector", "photometric")
+    randconv_spec = block_with_defaults(cfg.get("randconv"), "detector", "randconv")
     t0 = time.perf_counter()
     data = load_cached(manifest, size, with_labels=True)
     exists = data["exists"]
     val = ValidationSet(val_manifest, size)
+    target_images = load_cached(adapt_manifest, size, with_labels=False)["images"] if adapt else None
     prep_seconds = time.perf_counter() - t0
     model = build_detector(cfg["name"], num_lanes=SLOTS.count, **detector_kwargs(cfg)).to(device)
     keypoints = cfg["name"] in KEYPOINT_DETECTORS
@@ -112,7 +130,7 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
     # Keyed by what decides the weights, so a rerun after the data or the trainer changed trains
     # afresh instead of "resuming" the finished checkpoint of the old data.
     run = ResumableRun(checkpoint_dir, config_text, "detector", RESUME_KEYS,
-                       data_digest=training_data_digest(manifest, val_manifest),
+                       data_digest=training_data_digest(manifest, val_manifest, adapt_manifest if adapt else None),
                        code_digest=source_hash("hdlane.detector.train"))
     start_step, history, best, losses = 0, [], {"step": -1, "f1": -1.0, "state": None}, []
     state = run.restore(device)
@@ -153,7 +171,11 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
         rng = np.random.default_rng([seed, 1, step])
         items = [augment(data["images"][i], data["labels"][i], exists[i], rng, cfg["rotation_deg"],
                          cfg["flip_probability"]) for i in batch_indices(n, batch, step, seed)]
+        if "photometric" in augment_with:
+            items = [(photometric(a, rng, photometric_spec), b, c) for a, b, c in items]
         x = torch.from_numpy(to_input(np.stack([a for a, _, _ in items]))).to(device)
+        if "randconv" in augment_with:
+            x = randconv(x, torch.Generator().manual_seed(int(seed) * 1_000_003 + step), randconv_spec)
         if cfg["channels_last"]:
             x = x.contiguous(memory_format=torch.channels_last)
         y = torch.from_numpy(np.stack([b for _, b, _ in items]).astype(np.int64)).to(device)
@@ -168,6 +190,14 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
             seg, exist = outputs
             loss = F.cross_entropy(seg.float(), y, weight=weights, ignore_index=255) + \
                 cfg["existence_weight"] * F.binary_cross_entropy(exist.float(), e)
+        if adapt:  # a batch of unlabelled target images through the same network; no label read
+            picks = batch_indices(len(target_images), batch, step, seed + ADAPT_STREAM)
+            xt = torch.from_numpy(to_input(target_images[picks])).to(device)
+            if cfg["channels_last"]:
+                xt = xt.contiguous(memory_format=torch.channels_last)
+            with autocast(device, precision):
+                seg_t, _ = model(xt)
+            loss = loss + adapt_weight * ADAPT_LOSSES[adapt](seg_t)
         if not torch.isfinite(loss):
             raise InputError(manifest, f"training loss became {loss.item()} at step {step + 1}; lower detector.lr "
                                        "or use detector.precision: fp32")
@@ -179,6 +209,7 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
         if (step + 1) % cfg["val_every"] == 0 or step + 1 == steps:
             validate(step + 1)
 
+    adapt_weight = adaptation_weight(cfg) if adapt else 0.0
     model.train()
     stopped = run.loop(start_step, steps, train_step, save_checkpoint, stop_after_steps)
     if stopped is not None:
@@ -196,7 +227,10 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
                "selection": "best validation F1 (IoU 0.5) on the training domain's validation split",
                "val_frames": len(val), "history": history, "device": str(device), "precision": precision,
                "channels_last": bool(cfg["channels_last"]), "threads": threads,
-               "train_seconds": train_seconds, "prepare_seconds": prep_seconds, "seed": seed}
+               "train_seconds": train_seconds, "prepare_seconds": prep_seconds, "seed": seed,
+               **training_set_counts(manifest), "augment": sorted(augment_with),
+               "adapt": ({"method": adapt, "weight": adapt_weight, "target_images": len(target_images)}
+                         if adapt else None)}
     if out_log:
         write_json(out_log, summary)
     return summary

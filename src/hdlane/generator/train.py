@@ -32,7 +32,9 @@ from ..labels import SLOTS
 from ..model_files import save_model_file
 from ..registry import pick_device, resolve_precision
 from ..resumable import ResumableRun, history_of, load_states
+from ..splits import held_out
 from . import build_generator, generator_kwargs
+from .diffaugment import DiffAugment
 from .inputs import (condition_planes, label_tile, load_attributes, load_label, noise_for_seed, slot_labels,
                      to_tensor_images, to_uint8)
 
@@ -41,15 +43,26 @@ RESUME_KEYS = ("g", "d", "ema", "opt_g", "opt_d", "iteration", "history")
 MIRROR = SLOTS.mirror_lookup()  # label lookup of a horizontally flipped image
 
 
-def load_training_pairs(photos_index: str | Path, width: int, height: int, attributes: bool = False):
-    """(images uint8 N x H x W x 3 RGB, labels uint8 N x H x W) of every source photo + mask; with
-    ``attributes`` the labels are N x 2 x H x W, the slots stacked with the marking attributes."""
+def training_rows(photos_index: str | Path, attributes: bool = False, holdout: dict[str, Any] | None = None):
+    """The rows of the photo index the generator learns from: every photo + mask (+ attribute map)
+    but the held-out source frames (:func:`hdlane.splits.held_out`), which validate the detectors."""
     columns = {"photo": "photo path", "mask": "mask path"}
     if attributes:
         columns["attributes"] = "attribute map path (generator.condition lanes_attributes needs masks.attributes)"
     table = read_table(photos_index, columns).to_pandas()
+    held = held_out(table["frame_id"], holdout)
+    table = table[~table["frame_id"].isin(held)].reset_index(drop=True)
     if table.empty:
         raise InputError(photos_index, "no source photos to train the generator on")
+    return table
+
+
+def load_training_pairs(photos_index: str | Path, width: int, height: int, attributes: bool = False,
+                        holdout: dict[str, Any] | None = None):
+    """(images uint8 N x H x W x 3 RGB, labels uint8 N x H x W) of every source photo + mask of
+    :func:`training_rows`; with ``attributes`` the labels are N x 2 x H x W, the slots stacked with
+    the marking attributes."""
+    table = training_rows(photos_index, attributes, holdout)
     base = Path(photos_index).parent
     images, labels = [], []
     for r in table.itertuples():
@@ -62,14 +75,16 @@ def load_training_pairs(photos_index: str | Path, width: int, height: int, attri
     return np.stack(images), np.stack(labels), list(table["frame_id"])
 
 
-def training_pairs_digest(photos_index: str | Path, attributes: bool = False) -> str:
-    """Digest of what :func:`load_training_pairs` reads: the index's bytes and the content of every
-    photo and mask (and attribute map) it lists."""
+def training_pairs_digest(photos_index: str | Path, attributes: bool = False,
+                          holdout: dict[str, Any] | None = None) -> str:
+    """Digest of what :func:`load_training_pairs` reads: the index's bytes, the frames it keeps and
+    the content of every photo and mask (and attribute map) of those."""
+    table = training_rows(photos_index, attributes, holdout)
     columns = ["photo", "mask"] + (["attributes"] if attributes else [])
-    table = read_table(photos_index, {c: f"{c} path" for c in columns}).to_pandas()
     base = Path(photos_index).parent
     files = [base / p for c in columns for p in table[c]]
-    return hashlib.sha256(f"{file_digest(photos_index, 'photo index')} {files_digest(files, 'image file')}"
+    kept = hashlib.sha256(" ".join(table["frame_id"]).encode()).hexdigest()
+    return hashlib.sha256(f"{file_digest(photos_index, 'photo index')} {kept} {files_digest(files, 'image file')}"
                           .encode()).hexdigest()
 
 
@@ -173,22 +188,27 @@ def training_batch(images: np.ndarray, labels: np.ndarray, iteration: int, seed:
 
 def gan_step(g, d, ema, opt_g, opt_d, real, labels, z, gen, iteration: int, lambda_labelmix: float,
              ema_decay: float, lambda_feat: float = 10.0, precision: str = "fp32",
-             paired: "PairedTerms | None" = None) -> dict[str, float]:
+             paired: "PairedTerms | None" = None, diffaug: DiffAugment | None = None) -> dict[str, float]:
     """One iteration of the model's own recipe (OASIS: a G step, a D step with real pixels -> their
     class, fake -> class 0, plus LabelMix; pix2pixHD: :func:`pix2pixhd_losses`), and the EMA update.
     The one update step the trainer, the benchmark and the tests run. ``precision`` 'bf16' runs the
     networks under bf16 autocast (weights, batch-norm statistics and losses stay fp32). ``paired``
     adds the photo reconstruction and diversity terms of :class:`PairedTerms` to the G step (two
-    noise draws per label). Returns the losses."""
+    noise draws per label). ``diffaug`` (pix2pixHD) passes what D sees through DiffAugment. Returns the losses."""
     from ..registry import autocast
 
     cast = autocast(real.device, precision)
     if paired is not None and not paired.active:
         paired = None
+    if diffaug is not None and not diffaug.active:
+        diffaug = None
     if getattr(g, "family", "oasis") == "pix2pixhd":
         losses = pix2pixhd_update(g, d, opt_g, opt_d, real, condition_planes(labels), z, lambda_feat, cast,
-                                  paired, gen)
+                                  paired, gen, diffaug)
     else:
+        if diffaug is not None:
+            raise InputError("generator.diffaugment", "is implemented for pix2pixhd (OASIS's D labels every pixel, "
+                                                      "so a translation would have to move its targets too)")
         losses = oasis_update(g, d, opt_g, opt_d, real, labels, z, gen, lambda_labelmix, cast, paired)
     update_ema(ema, g, iteration, ema_decay)
     return losses
@@ -292,7 +312,8 @@ def feature_matching(fake_maps, real_maps):
 
 
 def pix2pixhd_update(g, d, opt_g, opt_d, real, onehot, z, lambda_feat: float, cast,
-                     paired: PairedTerms | None = None, gen=None) -> dict[str, float]:
+                     paired: PairedTerms | None = None, gen=None, diffaug: DiffAugment | None = None
+                     ) -> dict[str, float]:
     """A G step (LSGAN towards "real" + lambda_feat x feature matching; no VGG term; + ``paired``'s
     terms, both paintings scored by D) then a D step (LSGAN: real pairs -> 1, fake pairs -> 0, halved
     as in the reference; on the first painting). The networks run inside ``cast``
@@ -301,12 +322,15 @@ def pix2pixhd_update(g, d, opt_g, opt_d, real, onehot, z, lambda_feat: float, ca
 
     g.train()
     opt_g.zero_grad(set_to_none=True)
+    # What D sees: the pairs as they are, or through one DiffAugment draw shared by real and fake.
+    seen = (lambda c, x, params: (c, x)) if diffaug is None else diffaug  # noqa: E731
     with cast:
         fakes, copies, z2 = paint_for_g_step(g, onehot, z, gen, paired)
         cond = stack_copies(onehot, copies)
-        fake_maps = d(cond, fakes)
+        params = diffaug.draw(fakes, gen) if diffaug is not None else {}
+        fake_maps = d(*seen(cond, fakes, params))
         with torch.no_grad():
-            real_maps = d(cond, stack_copies(real, copies))
+            real_maps = d(*seen(cond, stack_copies(real, copies), params))
     extra, parts = paired.loss(fakes, real, z, z2) if paired is not None else (0.0, {})
     fake = fakes.float()[: len(real)]
     loss_gan = _lsgan(fake_maps, 1.0)
@@ -317,7 +341,11 @@ def pix2pixhd_update(g, d, opt_g, opt_d, real, onehot, z, lambda_feat: float, ca
 
     opt_d.zero_grad(set_to_none=True)
     with cast:
-        fake_maps, real_maps = d(onehot, fake.detach()), d(onehot, real)
+        if diffaug is None:
+            fake_maps, real_maps = d(onehot, fake.detach()), d(onehot, real)
+        else:  # a draw each for the fake and the real pairs
+            fake_maps = d(*diffaug(onehot, fake.detach(), diffaug.draw(fake, gen)))
+            real_maps = d(*diffaug(onehot, real, diffaug.draw(real, gen)))
     loss_d_fake = _lsgan(fake_maps, 0.0)
     loss_d_real = _lsgan(real_maps, 1.0)
     (0.5 * (loss_d_fake + loss_d_real)).backward()
@@ -372,9 +400,10 @@ def oasis_update(g, d, opt_g, opt_d, real, labels, z, gen, lambda_labelmix: floa
 def train_generator(photos_index: str | Path, cfg: dict[str, Any], seed: int, out_model: str | Path,
                     checkpoint_dir: str | Path, out_log: str | Path | None = None,
                     out_samples: str | Path | None = None, threads: int = 1,
-                    stop_after_iterations: int | None = None) -> dict:
-    """Train (or resume) the generator. ``stop_after_iterations`` ends this call after that many
-    iterations with a checkpoint and no final model, as a preempted job would."""
+                    stop_after_iterations: int | None = None, holdout: dict[str, Any] | None = None) -> dict:
+    """Train (or resume) the generator on the source photos but the ``holdout`` frames (see
+    :func:`training_rows`). ``stop_after_iterations`` ends this call after that many iterations with
+    a checkpoint and no final model, as a preempted job would."""
     import torch
 
     from ..config import check_section, with_section_defaults
@@ -390,8 +419,8 @@ def train_generator(photos_index: str | Path, cfg: dict[str, Any], seed: int, ou
     device = pick_device(cfg["device"])
     precision = resolve_precision(cfg["precision"], device)
     width, height = cfg["width"], cfg["height"]
-    images, labels, _ = load_training_pairs(photos_index, width, height,
-                                            attributes=cfg["condition"] == "lanes_attributes")
+    attributes = cfg["condition"] == "lanes_attributes"
+    images, labels, _ = load_training_pairs(photos_index, width, height, attributes=attributes, holdout=holdout)
     g, d = build_generator(cfg["name"], **generator_kwargs(cfg))
     g, d = g.to(device), d.to(device)
     ema = copy.deepcopy(g).eval()
@@ -400,7 +429,7 @@ def train_generator(photos_index: str | Path, cfg: dict[str, Any], seed: int, ou
     opt_d = torch.optim.Adam(d.parameters(), lr=cfg["lr_d_factor"] * cfg["lr_g"], betas=betas)
     config_text = json.dumps({**cfg, "seed": seed}, sort_keys=True)
     run = ResumableRun(checkpoint_dir, config_text, "generator", RESUME_KEYS, unit="iteration",
-                       data_digest=training_pairs_digest(photos_index, cfg["condition"] == "lanes_attributes"),
+                       data_digest=training_pairs_digest(photos_index, attributes, holdout),
                        code_digest=source_hash("hdlane.generator.train"))
     nets = {"g": g, "d": d, "ema": ema, "opt_g": opt_g, "opt_d": opt_d}
     start, history = 0, []
@@ -429,12 +458,13 @@ def train_generator(photos_index: str | Path, cfg: dict[str, Any], seed: int, ou
 
     total = cfg["iterations"]
     paired = PairedTerms.from_config(cfg)
+    diffaug = DiffAugment(cfg.get("diffaugment") or ())
     t0 = time.perf_counter()
 
     def iteration_step(it: int) -> None:
         real, lab_t, z, gen = training_batch(images, labels, it, seed, cfg["batch_size"], g.noise_shape(), device)
         losses = gan_step(g, d, ema, opt_g, opt_d, real, lab_t, z, gen, it, cfg["lambda_labelmix"], cfg["ema_decay"],
-                          cfg["lambda_feat"], precision, paired)
+                          cfg["lambda_feat"], precision, paired, diffaug)
         done = it + 1
         if done % cfg["log_every"] == 0 or done == total:
             rate = (done - start) / (time.perf_counter() - t0)
@@ -460,7 +490,7 @@ def train_generator(photos_index: str | Path, cfg: dict[str, Any], seed: int, ou
              "kwargs": json.dumps(generator_kwargs(cfg)), "iterations": total}
     save_model_file(out_model, final)
     summary = {"iterations": total, "seed": seed, "config": json.loads(config_text), "history": history,
-               "n_training_pairs": int(len(images)), "device": str(device), "precision": precision}
+               "n_training_pairs": int(len(images)), "holdout": holdout, "device": str(device), "precision": precision}
     if out_samples is not None:
         with atomic_dir(out_samples) as tmp:
             for p in sorted(samples_dir.glob("iter_*.png")):
