@@ -2,7 +2,7 @@
 pipeline itself on a finished default run.
 
     python benchmarks/generator_budget.py RUN_DIR [--iterations 600 1800 5400] [--diffaugment 1800]
-        [--work benchmarks/out/generator_budget] [--cores 2] [--configfile EXTRA.yaml ...]
+        [--work benchmarks/out/generator_budget] [--cores 2] [--threads N] [--configfile CONFIG.yaml ...]
 
 RUN_DIR is a folder in which the default pipeline finished (it holds ``results/`` and
 ``.snakemake/``). For each point the folder is copied to ``WORK/<point>`` and Snakemake is run
@@ -49,15 +49,18 @@ def point_settings(run_dir: Path) -> dict:
 
 
 def run_point(run_dir: Path, work: Path, iterations: int, diffaugment: list[str], cores: int,
-              extra_configs: list[str]) -> Path:
+              extra_configs: list[str], threads: int | None = None) -> Path:
     """A copy of RUN_DIR with the painter changed, rerun up to ours' scores; returns the folder."""
     name = f"it{iterations}" + ("-diffaugment" if diffaugment else "")
     folder = work / name
     if folder.exists():
         shutil.rmtree(folder)
-    shutil.copytree(run_dir, folder, symlinks=True, ignore=shutil.ignore_patterns("*.tmp"))
+    shutil.copytree(run_dir, folder, symlinks=True, ignore=shutil.ignore_patterns("*.tmp", ".venv", ".git"))
     override = folder / "budget.yaml"
-    override.write_text(yaml.safe_dump({"generator": {"iterations": iterations, "diffaugment": diffaugment}}))
+    generator = {"iterations": iterations, "diffaugment": diffaugment}
+    if threads:  # its speed (and, through the order of float sums, its weights a little)
+        generator["threads"] = threads
+    override.write_text(yaml.safe_dump({"generator": generator}))
     cmd = [sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"), "--directory", str(folder),
            "--cores", str(cores), *TARGETS, "--configfile", *extra_configs, str(override)]
     print(f"[{name}] {' '.join(cmd[3:])}", flush=True)
@@ -88,6 +91,7 @@ def main() -> None:
     parser.add_argument("--diffaugment", type=int, nargs="*", default=[1800], metavar="ITERATIONS")
     parser.add_argument("--work", type=Path, default=ROOT / "benchmarks/out/generator_budget")
     parser.add_argument("--cores", type=int, default=2)
+    parser.add_argument("--threads", type=int, default=None, help="generator.threads of the retrained painter")
     parser.add_argument("--configfile", nargs="*", default=[str(ROOT / "config/config.yaml")],
                         help="the config files RUN_DIR was run with (the override goes on top)")
     args = parser.parse_args()
@@ -99,7 +103,7 @@ def main() -> None:
     for iterations, diffaugment in points:
         same = iterations == base["iterations"] and sorted(diffaugment) == sorted(base["diffaugment"])
         folder = run_dir if same else run_point(run_dir, args.work.resolve(), iterations, diffaugment, args.cores,
-                                                args.configfile)
+                                                args.configfile, args.threads)
         rows.append(row(folder, source_only))
     print("\n| generator iterations | DiffAugment | it/s | label consistency | within-scene MS-SSIM | "
           "ours val F1 (held-out photos) | transfer (x source_only) | CULane-like F1 | TuSimple-like Acc |")

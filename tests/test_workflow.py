@@ -194,8 +194,8 @@ def test_controls_contain_what_they_say_and_no_training_set_holds_a_held_out_fra
         assert summary["n_training_pairs"] == len(photos) - len(held) and summary["holdout"]["fraction"] == 0.1
     metrics = json.loads((res / "metrics.json").read_text())
     runs = {rid for targets in metrics["experiments"].values() for e in targets.values() for rid in e["runs"]}
-    for run in runs:
-        assert held.isdisjoint(read(run)["source_frame"]) or run.startswith("target_only"), run
+    for run in (r for r in runs if not r.startswith("target_only")):
+        assert held.isdisjoint(read(run)["source_frame"]), run
     # Painted sets hold K_scene x K_image images of K_scene masks; the photos of those masks are
     # photos_of_scenes; ours_plus_photos is ours' painted set plus the source training photos.
     ours, source = read("ours-source-s0"), read("source_only-source-s0")

@@ -1175,14 +1175,18 @@ properties:
         type: array
         items:
           type: string
-        description: Experiments in the HD-map selection-ablation table (what the detector is trained on), in
-          order; names not run are skipped.
+        description: Experiments in the HD-map selection-ablation table (what the detector is trained on, the
+          controls beside the paper's rows), in order; names not run are skipped.
         default:
         - source_only
+        - source_augmented
+        - photos_of_scenes
         - random
         - scenes_only
         - images_only
         - ours
+        - ours_attributes
+        - ours_plus_photos
       table3:
         type: array
         items:
