@@ -317,9 +317,12 @@ def test_source_validation_frames_are_whole_blocks_and_never_everything():
     held = source_val_frames(ids, 0.1, 10, 0)
     assert len(held) == 10 and held == set(ids[min(int(i[1:]) for i in held):][:10])
     assert source_val_frames(ids, 0.1, 10, 0) == held  # deterministic
-    assert len(source_val_frames(ids[:30], 0.1, 10, 0)) == 10  # a small set still holds out a block
+    # a drive shorter than block / fraction holds out blocks of its fraction's size, not a whole block:
+    # 12 frames keep 10 or 11 to train on, not 2
+    assert len(source_val_frames(ids[:30], 0.1, 10, 0)) == 3
+    assert len(source_val_frames(ids[:12], 0.1, 10, 0)) == 1
     with pytest.raises(InputError, match="source_val_fraction"):
-        source_val_frames(ids[:5], 0.1, 10, 0)
+        source_val_frames(ids[:1], 0.1, 10, 0)
 
 
 def test_checkpoint_from_an_incompatible_config_is_a_clear_error(tmp_path):

@@ -273,7 +273,8 @@ def test_resume_from_a_damaged_latest_checkpoint_names_it(tmp_path):
     ({"surroundings": {"n_chunks": 100}, "structure": {"K_scene": 20}}, "surroundings.n_chunks"),
     ({"masks": {"max_left": 3, "max_right": 1}}, "config key 'masks/max_left'"),  # the label contract, in the schema
     ({"structure": {"rank": 12}, "masks": {"n_rows": 10}}, "structure.rank"),
-    ({"detector": {"source_val_block": 700}}, "detector.source_val_block"),
+    ({"source_preselection": {"n_frames": 1}, "structure": {"K_scene": 1}, "surroundings": {"n_chunks": 1}},
+     "source_preselection.n_frames"),
     ({"generator": {"width": 196, "n_blocks": 4}}, "generator.width"),
     ({"generator": {"name": "pix2pixhd", "height": 64, "n_downsample": 4, "width": 200}}, "generator.width"),
     ({"generator": {"name": "oasis", "n_blocks": 9}}, "generator.n_blocks"),

@@ -316,6 +316,7 @@ def test_lanelet2_map_gives_plausible_masks(tmp_path, lanelet2_map, snakemake):
     config = yaml.safe_load((ROOT / "config" / "lanelet2_example.yaml").read_text())
     config["domains"]["source"]["map"]["path"] = str(lanelet2_map)
     config["domains"]["source"]["poses"]["n_frames"] = 60
+    config["structure"] = {"K_scene": 20}  # the default's 110 scenes would not fit in 60 frames
     path = tmp_path / "ll2.yaml"
     path.write_text(yaml.safe_dump(config))
     snakemake(tmp_path, "--cores", "2", "masks", "--configfile", str(path))
@@ -777,7 +778,8 @@ def test_a_benchmark_sourced_run_learns_from_the_benchmark_train_split_only(tmp_
     train_gt.txt frames: none from its test or validation split, none from another domain."""
     import pandas as pd
 
-    overlay = tmp_path / "table3_smoke.yaml"  # a train split big enough for K_scene and the val blocks
+    # a train split big enough for K_scene once its validation frames (1 of 12) are held out
+    overlay = tmp_path / "table3_smoke.yaml"
     overlay.write_text(yaml.safe_dump({"domains": {"tusimple": {"benchmark": {"n_train": 12}}}}))
     runs = ["table3_source_only-tusimple_train-s0", "table3_oasis_selection-tusimple_train-s0",
             "table3_pix2pix-tusimple_train-s0"]

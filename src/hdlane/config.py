@@ -137,10 +137,10 @@ def _check_source_frames(config: dict[str, Any], available: float | None, count_
 
     uses = [e for e in config["experiments"].values() if e["train"] in ("source", "synthetic")
             and domain in experiment_sources(config, e)]
-    block = config["detector"]["source_val_block"]
-    if uses and available is not None and available <= block:
-        raise InputError("detector.source_val_block", f"blocks of {block} frames leave nothing to train on "
-                                                      f"(or validate on) from {available:g} frames of {domain}")
+    # The held-out blocks shrink to fit a short drive (hdlane.splits), but one frame cannot be both.
+    if uses and available is not None and available < 2:
+        raise InputError(count_key, f"{available:g} frame of {domain} leaves nothing to train on once the "
+                                    "validation frames (detector.source_val_fraction) are held out")
     if not any(e["train"] == "synthetic" for e in uses):
         return
     k_scene = config["structure"]["K_scene"]

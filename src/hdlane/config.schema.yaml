@@ -312,7 +312,8 @@ properties:
         exclusiveMaximum: 1
       source_val_block:
         type: integer
-        description: Consecutive source frames held out together (neighbouring frames of a drive look alike).
+        description: Consecutive source frames held out together (neighbouring frames of a drive look alike); a
+          drive shorter than source_val_block / source_val_fraction frames holds out blocks of that share instead.
         default: 10
         minimum: 1
       horizon_margin:

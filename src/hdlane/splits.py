@@ -16,10 +16,15 @@ from .errors import InputError
 def source_val_frames(frame_ids: Iterable[str], fraction: float, block: int, seed: int) -> set[str]:
     """Held-out source frames: every k-th block of ``block`` consecutive frames (frame-id order =
     drive order), with a seeded offset, so validation frames span the whole drive (every session of
-    it) and a validation frame's near-duplicate neighbours are mostly held out with it."""
+    it) and a validation frame's near-duplicate neighbours are mostly held out with it. The held-out
+    share stays near ``fraction`` on short drives too (the block shrinks to fit)."""
     if not 0.0 < fraction < 1.0:
         raise InputError("detector.source_val_fraction", f"must be in (0, 1), got {fraction}")
     ids = sorted(frame_ids)
+    # A drive shorter than block / fraction frames holds out blocks of its fraction's size instead:
+    # one whole block of 10 would be most of a 12-frame benchmark split, and nothing would be left
+    # to select scenes from or train on.
+    block = max(1, min(block, int(len(ids) * fraction)))
     n_blocks = int(np.ceil(len(ids) / block))
     every = max(2, int(round(1.0 / fraction)))
     # A small set still holds out one block (the offset wraps to the blocks there are).

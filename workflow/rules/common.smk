@@ -385,9 +385,10 @@ def image_selection_files():
 
 def consistency_run(domain):
     """The run whose detector reads the painted images for the label consistency figure: the first
-    that trains detector.name on this domain's source photos (None: no such experiment)."""
+    that trains detector.name on this domain's source photos alone (None: no such experiment).
+    Plain runs only: an augmented or adapted detector has seen more than the source's photos."""
     runs = [r for r in RUNS if r["train"] == "source" and r["train_domain"] == domain
-            and r["detector"] == config["detector"]["name"]]
+            and r["detector"] == config["detector"]["name"] and not r.get("augment") and not r.get("adapt")]
     return runs[0]["id"] if runs else None
 
 
