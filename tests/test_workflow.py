@@ -237,7 +237,8 @@ def test_runs_validate_on_their_own_domain_with_equal_budgets_and_error_analysis
     res = smoke_run / "results"
     source_train = pd.read_parquet(res / "detector" / "source_only-source-s0" / "train.parquet")
     source_val = pd.read_parquet(res / "detector" / "source_only-source-s0" / "val.parquet")
-    assert set(source_train["frame_id"]).isdisjoint(source_val["frame_id"]) and len(source_val) == 10
+    # 10 % of the 40-frame smoke drive, in one block (a drive under 100 frames holds out smaller blocks)
+    assert set(source_train["frame_id"]).isdisjoint(source_val["frame_id"]) and len(source_val) == 4
     assert len(source_train) + len(source_val) == 40
     ours_val = pd.read_parquet(res / "detector" / "ours-source-s0" / "val.parquet")
     assert list(ours_val["frame_id"]) == list(source_val["frame_id"])  # painted runs validate on source frames
@@ -793,9 +794,11 @@ def test_a_benchmark_sourced_run_learns_from_the_benchmark_train_split_only(tmp_
     photos = pd.read_parquet(res / "photos" / "tusimple_train" / "photos.parquet")
     assert set(photos["benchmark_image"]) == train_split and len(photos) == 12
     assert not {p.lstrip("/") for p in photos["benchmark_image"]} & {p.lstrip("/") for p in held_out}
-    # both generators learned from those photos, every one of them
+    # both generators learned from those photos, every one but the split's held-out validation frame
+    held = set(pd.read_parquet(res / "detector" / "table3_source_only-tusimple_train-s0" / "val.parquet")["frame_id"])
+    assert len(held) == 1 and held <= set(photos["frame_id"])
     for painting in ("tusimple_train+oasis", "tusimple_train+pix2pixhd"):
-        assert json.loads((res / "generator" / painting / "train.json").read_text())["n_training_pairs"] == 12
+        assert json.loads((res / "generator" / painting / "train.json").read_text())["n_training_pairs"] == 11
     scenes = pd.read_parquet(res / "surroundings" / "tusimple_train" / "scenes.parquet")
     assert set(scenes["frame_id"]) <= set(photos["frame_id"])
     allowed = [(res / "photos" / "tusimple_train").resolve(), (res / "surroundings" / "tusimple_train+oasis").resolve(),
