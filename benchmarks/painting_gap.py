@@ -33,10 +33,12 @@ def _eval(results: Path, run: str) -> dict | None:
         return None
     # The error analysis is not an input of the evaluation: in a folder where only the evaluation
     # was asked for again (a budget point) it may be the older predictions'. Skip it then.
-    if errors.exists() and errors.stat().st_mtime < (results / "predictions" / run / "culane").stat().st_mtime:
+    if not errors.exists():
+        errors = None
+    elif errors.stat().st_mtime < (results / "predictions" / run / "culane").stat().st_mtime:
         print(f"{errors} is older than {run}'s predictions: not read (ask Snakemake for it to refresh it)")
         errors = None
-    return {"evaluation": evaluation, "errors": errors if errors is not None and errors.exists() else None}
+    return {"evaluation": evaluation, "errors": errors}
 
 
 def main() -> None:

@@ -26,6 +26,9 @@ from .labels import SLOTS
 MIN_FREQUENCY = 0.04  # cycles per pixel
 HIGH_FREQUENCY = 0.25
 WEDGE_DEG = 10.0
+# A marking: a label pixel this many grey levels brighter than the asphalt within this many px beside it.
+MARKING_DELTA = 8.0
+MARKING_BAND = 3
 
 
 def road_rows(height: int, cut_top: float) -> slice:
@@ -33,42 +36,46 @@ def road_rows(height: int, cut_top: float) -> slice:
     return slice(int(round(height * cut_top)), height)
 
 
-def paint_coverage(lum: np.ndarray, label: np.ndarray, slot: int, band: int = 3, delta: float = 8.0) -> float:
-    """Share of the rows of ``slot``'s label where the marking is at least ``delta`` grey levels
-    brighter than the non-lane pixels within ``band`` px beside it (NaN: the slot is not in the
-    label). A solid painted line covers ~1; a dashed one the dash's duty cycle."""
+def _marking_rows(lum: np.ndarray, label: np.ndarray, slot: int, band: int, delta: float) -> tuple[np.ndarray, np.ndarray]:
+    """For each row of ``slot``'s label with asphalt (non-lane pixels) within ``band`` px beside it:
+    whether the marking there is ``delta`` brighter than that asphalt, and how many pixels of the
+    label and the band are ``delta`` brighter than its darker side (paint bleeding into the band
+    must not raise the reference)."""
     on = label == slot
-    rows = np.nonzero(on.any(axis=1))[0]
-    if rows.size == 0:
-        return float("nan")
-    lanes = label > 0
-    near = cv2.dilate(on.astype(np.uint8), np.ones((1, 2 * band + 1), np.uint8)).astype(bool) & ~lanes
-    covered = counted = 0
-    for r in rows:
-        side = near[r]
-        if not side.any():
-            continue
-        counted += 1
-        covered += float(lum[r, on[r]].mean() - lum[r, side].mean()) > delta
-    return covered / counted if counted else float("nan")
-
-
-def marking_width(lum: np.ndarray, label: np.ndarray, slot: int, band: int = 3, delta: float = 8.0) -> float:
-    """Mean width in px of the paint of ``slot`` on the rows it covers (:func:`paint_coverage`): the
-    pixels of the label and of the ``band`` px beside it that are ``delta`` brighter than the asphalt
-    there (NaN: no painted row). Compared with the photos', it says whether strokes are too wide."""
-    on = label == slot
-    lanes = label > 0
     wide = cv2.dilate(on.astype(np.uint8), np.ones((1, 2 * band + 1), np.uint8)).astype(bool)
-    near = wide & ~lanes
-    widths = []
+    near = wide & ~(label > 0)
+    painted, widths = [], []
     for r in np.nonzero(on.any(axis=1))[0]:
         if not near[r].any():
             continue
-        asphalt = lum[r, near[r]].min()  # the darker side: paint bleeding into the band must not raise it
-        if float(lum[r, on[r]].mean() - lum[r, near[r]].mean()) > delta:
-            widths.append(int((lum[r, wide[r]] > asphalt + delta).sum()))
-    return float(np.mean(widths)) if widths else float("nan")
+        side = lum[r, near[r]]
+        painted.append(float(lum[r, on[r]].mean() - side.mean()) > delta)
+        widths.append(int((lum[r, wide[r]] > side.min() + delta).sum()))
+    return np.array(painted, bool), np.array(widths, float)
+
+
+def paint_coverage(lum: np.ndarray, label: np.ndarray, slot: int, band: int = MARKING_BAND,
+                   delta: float = MARKING_DELTA) -> float:
+    """Share of the rows of ``slot``'s label where the marking is at least ``delta`` grey levels
+    brighter than the non-lane pixels within ``band`` px beside it (NaN: the slot is not in the
+    label). A solid painted line covers ~1; a dashed one the dash's duty cycle."""
+    painted, _ = _marking_rows(lum, label, slot, band, delta)
+    return float(painted.mean()) if painted.size else float("nan")
+
+
+def marking_width(lum: np.ndarray, label: np.ndarray, slot: int, band: int = MARKING_BAND,
+                  delta: float = MARKING_DELTA) -> float:
+    """Mean width in px of the paint of ``slot`` on the rows it covers (:func:`paint_coverage`): the
+    pixels of the label and of the ``band`` px beside it that are ``delta`` brighter than the asphalt
+    there (NaN: no painted row). Compared with the photos', it says whether strokes are too wide."""
+    painted, widths = _marking_rows(lum, label, slot, band, delta)
+    return float(widths[painted].mean()) if painted.any() else float("nan")
+
+
+def _nanmean(values: Sequence[float]) -> float:
+    """The mean of the finite values (NaN: none is)."""
+    values = np.asarray(values, float)
+    return float(np.nanmean(values)) if np.isfinite(values).any() else float("nan")
 
 
 def power_spectrum(gray: np.ndarray) -> np.ndarray:
@@ -110,10 +117,12 @@ def image_measures(image_bgr: np.ndarray, label: np.ndarray, cut_top: float) -> 
     lab = label[rows]
     lum = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY).astype(np.float32)
     power = power_spectrum(lum)
-    widths = np.array([marking_width(lum, lab, s) for s in range(1, SLOTS.count + 1)], float)
-    return {"lane_contrast": lane_contrast(rgb, lab),
-            "coverage": {s: paint_coverage(lum, lab, s) for s in range(1, SLOTS.count + 1)},
-            "marking_width": float(np.nanmean(widths)) if np.isfinite(widths).any() else float("nan"),
+    coverage, widths = {}, []
+    for slot in range(1, SLOTS.count + 1):  # one pass per slot gives both (as paint_coverage / marking_width)
+        painted, slot_widths = _marking_rows(lum, lab, slot, MARKING_BAND, MARKING_DELTA)
+        coverage[slot] = float(painted.mean()) if painted.size else float("nan")
+        widths.append(float(slot_widths[painted].mean()) if painted.any() else float("nan"))
+    return {"lane_contrast": lane_contrast(rgb, lab), "coverage": coverage, "marking_width": _nanmean(widths),
             "luminance": float(lum.mean()), "power": power, **spectral_shares(power)}
 
 
@@ -141,13 +150,12 @@ def _set_measures(rows: list[dict], base: Path, frames: set[str], per_frame: int
         images.append(m)
 
     def mean(key: str) -> float:
-        values = np.array([m[key] for m in images], float)
-        return float(np.nanmean(values)) if np.isfinite(values).any() else float("nan")
+        return _nanmean([m[key] for m in images])
 
     coverage = {}
     for s in range(1, SLOTS.count + 1):
-        values = np.array([m["coverage"][s] for m in images], float)
-        coverage[str(s)] = float(np.nanmean(values)) if np.isfinite(values).any() else None
+        value = _nanmean([m["coverage"][s] for m in images])
+        coverage[str(s)] = None if np.isnan(value) else value  # None: no image of the set has this slot
     lum = np.array([m["luminance"] for m in images])
     return {"images": len(images), "frames": len(kept), "lane_contrast": mean("lane_contrast"),
             "marking_width_px": mean("marking_width"),
@@ -192,10 +200,11 @@ def painting_gap(painted_manifest: str | Path, photo_manifest: str | Path, out_j
     result: dict[str, Any] = {"painted_manifest": str(painted_manifest), "photo_manifest": str(photo_manifest),
                               "shared_masks": len(shared), "sets": sets,
                               "note": "measured below each image's cut_top; coverage = share of a slot's label rows "
-                                      "whose marking is >= 8 grey levels brighter than the asphalt within 3 px; "
+                                      f"whose marking is >= {MARKING_DELTA:g} grey levels brighter than the asphalt within "
+                                      f"{MARKING_BAND} px; "
                                       f"spectral shares of the power above {MIN_FREQUENCY} cycles/px"}
-    detectors = {"painted": _detector_summary(**(painted_eval or {})) if painted_eval else None,
-                 "photos": _detector_summary(**(photo_eval or {})) if photo_eval else None}
+    detectors = {"painted": _detector_summary(**painted_eval) if painted_eval else None,
+                 "photos": _detector_summary(**photo_eval) if photo_eval else None}
     if any(detectors.values()):
         result["detectors"] = detectors
     if out_png is not None:
