@@ -281,6 +281,8 @@ def test_resume_from_a_damaged_latest_checkpoint_names_it(tmp_path):
     ({"masks": {"attributes": False}, "generator": {"condition": "lanes_attributes"}}, "generator.condition"),
     ({"generator": {"keep_every": 150, "checkpoint_every": 100}}, "generator.keep_every"),
     ({"generator": {"name": "pix2pixhd", "z_dim": 0, "lambda_diversity": 1.0}}, "generator.lambda_diversity"),
+    ({"generator": {"name": "oasis", "style_dim": 4}}, "generator.style_dim"),
+    ({"generator_variants": {"attributes": {"diversity_scale": 200}}}, "generator_variants.attributes.diversity_scale"),
     ({"domains": {"culane": {"benchmark": {"n_test": 600, "n_val": 100}}}}, "domains.culane.benchmark"),
     ({"domains": {"tusimple": {"benchmark": {"root": "/no/such/root"}}}}, "/no/such/root"),
     ({"domains": {"source": {"map": {"kind": "lanelet2", "path": None}}}}, "domains.source.map.path"),

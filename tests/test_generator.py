@@ -633,6 +633,64 @@ def test_the_diversity_term_makes_the_noise_change_the_painting_and_reconstructi
     assert rec_error < plain_error
 
 
+def test_the_coarse_diversity_term_rewards_a_change_of_look_and_not_of_texture():
+    from hdlane.generator.train import PairedTerms
+
+    real = torch.zeros(1, 3, 16, 32)
+    z1, z2 = torch.zeros(1, 4), torch.ones(1, 4)  # mean |z1 - z2| = 1
+    rows, cols = torch.meshgrid(torch.arange(16), torch.arange(32), indexing="ij")
+    checker = (((rows + cols) % 2) * 2 - 1).float().expand(1, 3, -1, -1) * 0.2
+    texture = torch.cat([checker, -checker])  # same look, other texture
+    look = torch.cat([torch.full_like(real, -0.2), torch.full_like(real, 0.2)])  # a darker and a lighter image
+    fine, coarse = PairedTerms(diversity=1.0), PairedTerms(diversity=1.0, scale=4)
+    assert fine.loss(texture, real, z1, z2)[1]["noise_sensitivity"] == pytest.approx(0.4)
+    assert coarse.loss(texture, real, z1, z2)[1]["noise_sensitivity"] == pytest.approx(0.0, abs=1e-7)
+    assert coarse.loss(look, real, z1, z2)[1]["noise_sensitivity"] == pytest.approx(0.4)
+    odd = torch.zeros(2, 3, 15, 30)  # a pool that does not divide the image still covers all of it
+    assert PairedTerms(diversity=1.0, scale=4).loss(odd, odd[:1], z1, z2)[1]["noise_sensitivity"] == 0.0
+    with pytest.raises(ValueError, match="at least 1"):
+        PairedTerms(scale=0)
+
+
+def test_pix2pixhd_style_vector_starts_as_the_style_free_painter_and_can_learn_a_global_look():
+    kw = dict(n_classes=5, width=64, height=32, channels=4, n_blocks=1, z_dim=2, n_downsample=2, d_channels=[4, 8])
+    plain, _ = build_generator("pix2pixhd", **kw)
+    styled, _ = build_generator("pix2pixhd", **kw, style_dim=3)
+    assert styled.noise_shape() == (2 * 8 * 16 + 3,)  # one flat vector: the field's cells, then the style
+    missing = styled.load_state_dict(plain.state_dict(), strict=False).missing_keys
+    assert missing and all(k.startswith("style.") for k in missing)
+    labels = one_hot(torch.from_numpy(_label(32, 64)[None]).long())
+    field = torch.randn(1, *plain.noise_shape())
+    with torch.no_grad():  # zero-initialised heads: the same painting whatever the style
+        assert torch.equal(plain(labels, field), styled(labels, torch.cat([field.flatten(1), torch.randn(1, 3)], 1)))
+    with torch.no_grad():  # the instance norms cancel a global offset of the field: it paints the same image
+        assert torch.allclose(plain(labels, field - 1.0), plain(labels, field + 1.0), atol=1e-4)
+    # the style sets it back: training its heads alone teaches two styles to paint one label and
+    # field darker and lighter
+    dark, light = (torch.cat([field.flatten(1), torch.full((1, 3), v)], 1) for v in (-1.0, 1.0))
+    opt = torch.optim.Adam(styled.style.parameters(), lr=0.05)
+    for _ in range(100):
+        opt.zero_grad()
+        loss = (styled(labels, dark).mean() + 0.5) ** 2 + (styled(labels, light).mean() - 0.5) ** 2
+        loss.backward()
+        opt.step()
+    with torch.no_grad():
+        assert float(styled(labels, light).mean() - styled(labels, dark).mean()) > 0.6
+    with pytest.raises(ValueError, match="pix2pixhd option"):
+        build_generator("oasis", n_classes=5, width=64, height=32, n_blocks=3, style_dim=2)
+
+
+def test_pix2pixhd_with_a_style_vector_and_coarse_diversity_trains_and_paints_by_seed(source_pairs, tmp_path):
+    cfg = {**TINY_P2P, "style_dim": 2, "diversity_scale": 4, "lambda_diversity": 1.0, "lambda_reconstruction": 1.0}
+    out = train_generator(source_pairs, cfg, 0, tmp_path / "a.pt", tmp_path / "ck")
+    assert "noise_sensitivity" in out["history"][-1]
+    g, saved = load_generator(tmp_path / "a.pt")
+    assert g.style_dim == 2 and saved["diversity_scale"] == 4
+    label = load_label(source_pairs.parent / "m0.png", saved["width"], saved["height"])
+    x, y = synthesize_images(g, label, [5, 6]), synthesize_images(g, label, [6])
+    assert np.array_equal(x[1], y[0]) and not np.array_equal(x[0], x[1])
+
+
 # --- DiffAugment -----------------------------------------------------------------------------------
 
 def test_diffaugment_moves_the_label_with_the_image_and_is_differentiable():

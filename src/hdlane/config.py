@@ -175,9 +175,16 @@ def _check_generator(gen: dict[str, Any], masks: dict[str, Any], prefix: str,
         if gen[key] % scale:
             raise InputError(where(key), f"{gen[key]} is not a multiple of 2^({depth_key}) = "
                                          f"{scale} (the latent grid is the image size / {scale})")
-    if gen["lambda_diversity"] > 0 and gen["z_dim"] == 0:
+    if gen["lambda_diversity"] > 0 and gen["z_dim"] == 0 and gen["style_dim"] == 0:
         raise InputError(where("lambda_diversity"), f"{gen['lambda_diversity']} weights the change that the noise "
-                                                    f"makes, but {where('z_dim')} is 0: the generator has no noise")
+                                                    f"makes, but {where('z_dim')} and {where('style_dim')} are 0: "
+                                                    "the generator has no noise")
+    if gen["style_dim"] and gen["name"] != "pix2pixhd":
+        raise InputError(where("style_dim"), f"{gen['style_dim']}: the style vector is a pix2pixhd option ("
+                                             f"{gen['name']}'s SPADE layers already read a global noise vector)")
+    if gen["diversity_scale"] > min(gen["width"], gen["height"]):
+        raise InputError(where("diversity_scale"), f"{gen['diversity_scale']} is larger than the painted image "
+                                                   f"({gen['width']} x {gen['height']})")
     if gen["keep_every"] and gen["keep_every"] % gen["checkpoint_every"]:
         raise InputError(where("keep_every"), f"{gen['keep_every']} is not a multiple of "
                                               f"{where('checkpoint_every')} ({gen['checkpoint_every']}); snapshots "

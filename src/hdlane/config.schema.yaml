@@ -794,6 +794,20 @@ properties:
           it with saturated pixels.
         default: 1.0
         exclusiveMinimum: 0
+      diversity_scale:
+        type: integer
+        description: The diversity term compares the two paintings after an average pool of this many pixels a side
+          (1 = per pixel, the paper's). Larger rewards only changes of the look (light, tint, layout), not of
+          texture such as streaks (beyond the paper).
+        default: 1
+        minimum: 1
+      style_dim:
+        type: integer
+        description: pix2pixhd only - a per-image style vector of this many noise values that sets a scale and shift
+          after each of the generator's top-level instance norms (AdaIN), so the noise can change an image's global
+          look (its light), which the norms otherwise remove (0 = none, the reference; beyond it).
+        default: 0
+        minimum: 0
       diffaugment:
         type: array
         items:
@@ -956,6 +970,20 @@ properties:
           - 'null'
           exclusiveMinimum: 0
           description: The bound on the diversity term's ratio (null = generator.diversity_cap).
+          default: null
+        diversity_scale:
+          type:
+          - integer
+          - 'null'
+          minimum: 1
+          description: The diversity term's comparison pool (null = generator.diversity_scale).
+          default: null
+        style_dim:
+          type:
+          - integer
+          - 'null'
+          minimum: 0
+          description: pix2pixhd's per-image style vector (null = generator.style_dim).
           default: null
         diffaugment:
           type:

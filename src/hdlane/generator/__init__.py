@@ -37,7 +37,7 @@ def generator_kwargs(cfg: dict[str, Any]) -> dict[str, Any]:
     from ..markings import N_ATTRIBUTES
 
     keys = ("channels", "n_blocks", "z_dim", "spade_hidden", "spatial_noise", "d_channels", "n_downsample",
-            "n_discriminators", "spectral_norm", "upsample")
+            "n_discriminators", "spectral_norm", "upsample", "style_dim")
     n_attributes = N_ATTRIBUTES if cfg.get("condition", "lanes") == "lanes_attributes" else 0
     return {"n_classes": SLOTS.n_classes, "width": cfg["width"], "height": cfg["height"],
             "n_attributes": n_attributes, **{k: cfg[k] for k in keys}}

@@ -174,7 +174,10 @@ def init_weights(module: nn.Module, gain: float = 0.02) -> None:
 def build_oasis(n_classes: int, width: int, height: int, channels: int = 8, n_blocks: int = 5, z_dim: int = 32,
                 spade_hidden: int = 32, spatial_noise: bool = False,
                 d_channels: tuple[int, ...] = (32, 32, 64, 64, 128), n_attributes: int = 0,
-                spectral_norm: tuple[str, ...] = ("generator", "discriminator"), **_: object):
+                spectral_norm: tuple[str, ...] = ("generator", "discriminator"), style_dim: int = 0, **_: object):
+    if style_dim:  # SPADE already modulates every norm with the noise it is given
+        raise ValueError("style_dim is a pix2pixhd option: OASIS's SPADE layers already read a global noise vector "
+                         "(spatial_noise: false)")
     g = OASISGenerator(n_classes, width, height, channels, n_blocks, z_dim, spade_hidden, spatial_noise, n_attributes,
                        sn="generator" in spectral_norm)
     d = OASISDiscriminator(n_classes, tuple(d_channels), sn="discriminator" in spectral_norm)

@@ -14,6 +14,14 @@ label (``z_dim: 0`` is the deterministic reference). It is always a field: a vec
 the image would add a constant to each channel of the first convolution, which the instance norm
 after it subtracts again.
 
+That same instance norm (no affine) removes every per-image channel mean and scale at each layer,
+so nothing in the noise field can set an image's global look (its light, its overall tint) except
+through spatial patterns — the field paints texture. ``style_dim`` > 0 (beyond the reference) adds
+a per-image style vector that sets them back: after each of the generator's top-level instance
+norms, a scale and shift are read from it by a linear map (adaptive instance normalisation, Huang &
+Belongie, ICCV 2017, as in MUNIT's decoder), zero-initialised so training starts from the style-free
+painter. The noise is then one flat vector per image (the field's cells, then the style).
+
 Discriminator: ``n_discriminators`` PatchGANs on the (label, image) pair at full, 1/2, 1/4 ...
 resolution (3 x 3 average pool, stride 2, between them), each conv 4 x 4 with the widths of
 ``d_channels`` (stride 2 except the last), instance norm after the first, LeakyReLU 0.2, then a
@@ -56,7 +64,8 @@ class Pix2PixHDGenerator(nn.Module):
     family = "pix2pixhd"
 
     def __init__(self, n_classes: int, width: int, height: int, channels: int = 8, n_blocks: int = 4,
-                 z_dim: int = 16, n_downsample: int = 3, n_attributes: int = 0, upsample: str = "transposed"):
+                 z_dim: int = 16, n_downsample: int = 3, n_attributes: int = 0, upsample: str = "transposed",
+                 style_dim: int = 0):
         super().__init__()
         if n_downsample < 1 or n_blocks < 1:
             raise ValueError("n_downsample and n_blocks must be at least 1")
@@ -65,7 +74,9 @@ class Pix2PixHDGenerator(nn.Module):
         scale = 2 ** n_downsample
         if width % scale or height % scale:
             raise ValueError(f"width and height must be multiples of 2^n_downsample = {scale}")
-        self.n_classes, self.z_dim, self.n_attributes = n_classes, z_dim, n_attributes
+        if style_dim < 0:
+            raise ValueError("style_dim must be at least 0")
+        self.n_classes, self.z_dim, self.n_attributes, self.style_dim = n_classes, z_dim, n_attributes, style_dim
         self.latent = (height // scale, width // scale)
         layers: list[nn.Module] = [nn.ReflectionPad2d(3), nn.Conv2d(n_classes + n_attributes + z_dim, channels, 7),
                                    nn.InstanceNorm2d(channels), nn.ReLU(True)]
@@ -79,18 +90,43 @@ class Pix2PixHDGenerator(nn.Module):
             ch //= 2
         layers += [nn.ReflectionPad2d(3), nn.Conv2d(ch, 3, 7), nn.Tanh()]
         self.body = nn.Sequential(*layers)
+        if style_dim:
+            # One (scale, shift) head per top-level norm, keyed by its index in body.
+            self.style = nn.ModuleDict({str(i): nn.Linear(style_dim, 2 * layer.num_features)
+                                        for i, layer in enumerate(layers) if isinstance(layer, nn.InstanceNorm2d)})
+            for head in self.style.values():
+                nn.init.zeros_(head.weight)
+                nn.init.zeros_(head.bias)
 
     def noise_shape(self) -> tuple[int, ...]:
-        return (self.z_dim, *self.latent)
+        if not self.style_dim:
+            return (self.z_dim, *self.latent)
+        return (self.z_dim * self.latent[0] * self.latent[1] + self.style_dim,)
+
+    def split_noise(self, z):
+        """(noise field or None, style vector or None) of a batch of noise."""
+        if not self.style_dim:
+            return (z if self.z_dim else None), None
+        cells = self.z_dim * self.latent[0] * self.latent[1]
+        field = z[:, :cells].reshape(z.shape[0], self.z_dim, *self.latent) if self.z_dim else None
+        return field, z[:, cells:]
 
     def forward(self, labels_onehot, z=None):
         b, _, h, w = labels_onehot.shape
         x = labels_onehot
-        if self.z_dim:
-            if z is None:
-                z = torch.randn(b, *self.noise_shape(), device=labels_onehot.device)
-            x = torch.cat([labels_onehot, F.interpolate(z, size=(h, w), mode="nearest")], dim=1)
-        return self.body(x)
+        if z is None and (self.z_dim or self.style_dim):
+            z = torch.randn(b, *self.noise_shape(), device=labels_onehot.device)
+        field, style = self.split_noise(z) if z is not None else (None, None)
+        if field is not None:
+            x = torch.cat([labels_onehot, F.interpolate(field, size=(h, w), mode="nearest")], dim=1)
+        if style is None:
+            return self.body(x)
+        for i, layer in enumerate(self.body):
+            x = layer(x)
+            if str(i) in self.style:
+                scale, shift = self.style[str(i)](style).chunk(2, dim=1)
+                x = x * (1 + scale[:, :, None, None]) + shift[:, :, None, None]
+        return x
 
 
 class PatchDiscriminator(nn.Module):
@@ -154,8 +190,9 @@ def init_weights(module: nn.Module) -> None:
 def build_pix2pixhd(n_classes: int, width: int, height: int, channels: int = 8, n_blocks: int = 4, z_dim: int = 16,
                     n_downsample: int = 3,
                     d_channels: tuple[int, ...] = (64, 128, 256, 512), n_discriminators: int = 2,
-                    n_attributes: int = 0, upsample: str = "transposed", **_: object):
-    g = Pix2PixHDGenerator(n_classes, width, height, channels, n_blocks, z_dim, n_downsample, n_attributes, upsample)
+                    n_attributes: int = 0, upsample: str = "transposed", style_dim: int = 0, **_: object):
+    g = Pix2PixHDGenerator(n_classes, width, height, channels, n_blocks, z_dim, n_downsample, n_attributes, upsample,
+                           style_dim)
     d = MultiscaleDiscriminator(n_classes, tuple(d_channels), n_discriminators, n_attributes)
     init_weights(g)
     init_weights(d)

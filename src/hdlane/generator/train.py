@@ -225,11 +225,17 @@ class PairedTerms:
       the average surroundings look like, and no single sample is pulled to the conditional mean;
     - ``diversity``: their diversity-sensitive term, ``-min(mean|G(z1) - G(z2)| / mean|z1 - z2|, cap)``,
       so the noise cannot be ignored (pix2pixHD's z is otherwise all but dropped: within-scene MS-SSIM
-      0.97 on the Table III source).
+      0.97 on the Table III source). With ``scale`` > 1 the two paintings are compared after a
+      ``scale`` x ``scale`` average pool (beyond the paper): a change of texture, streaks included,
+      averages out within a cell, so only changes of the look (light, tint, what stands where) are
+      rewarded as diversity.
     """
 
-    def __init__(self, reconstruction: float = 0.0, diversity: float = 0.0, cap: float = 1.0):
+    def __init__(self, reconstruction: float = 0.0, diversity: float = 0.0, cap: float = 1.0, scale: int = 1):
         self.reconstruction, self.diversity, self.cap = float(reconstruction), float(diversity), float(cap)
+        self.scale = int(scale)
+        if self.scale < 1:
+            raise ValueError("the diversity scale must be at least 1")
 
     @property
     def active(self) -> bool:
@@ -238,7 +244,7 @@ class PairedTerms:
     @classmethod
     def from_config(cls, cfg: dict[str, Any]) -> "PairedTerms":
         return cls(cfg.get("lambda_reconstruction", 0.0), cfg.get("lambda_diversity", 0.0),
-                   cfg.get("diversity_cap", 1.0))
+                   cfg.get("diversity_cap", 1.0), cfg.get("diversity_scale", 1))
 
     @staticmethod
     def second_noise(z, gen):
@@ -255,7 +261,9 @@ class PairedTerms:
         if z1.numel() == 0:  # a deterministic generator (pix2pixhd z_dim 0) has no noise to be sensitive to
             spread = torch.zeros((), device=f1.device)
         else:
-            spread = torch.mean(torch.abs(f1 - f2)) / torch.mean(torch.abs(z1 - z2)).clamp_min(1e-8)
+            a, b = (f1, f2) if self.scale == 1 else (torch.nn.functional.avg_pool2d(f1, self.scale, ceil_mode=True),
+                                                     torch.nn.functional.avg_pool2d(f2, self.scale, ceil_mode=True))
+            spread = torch.mean(torch.abs(a - b)) / torch.mean(torch.abs(z1 - z2)).clamp_min(1e-8)
         spread = torch.clamp(spread, max=self.cap)
         total = self.reconstruction * rec - self.diversity * spread
         return total, {"loss_g_reconstruction": float(rec.detach()), "noise_sensitivity": float(spread.detach())}
