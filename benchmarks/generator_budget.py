@@ -13,7 +13,11 @@ nothing else (the attribute painter, the photos, the other detectors are reused)
 ``generator.iterations`` alone (``--iterations``), with ``generator.diffaugment: [color,
 translation, cutout]`` (``--diffaugment``), or any ``generator`` keys (``--lever NAME KEY=VALUE ...``,
 values read as YAML, repeatable: ``--lever style8 style_dim=8 diversity_scale=8``). A point whose
-settings equal RUN_DIR's is read from RUN_DIR itself.
+settings equal RUN_DIR's is read from RUN_DIR itself. ``--reuse-upstream`` is for a library that
+changed since RUN_DIR was made in ways that do not touch what comes before the painter (a new
+painter option): the copy's painter outputs are removed and Snakemake reruns by file times only
+(``--rerun-triggers mtime``), so the painter and everything after it rerun and the world, masks
+and photos are reused instead of remade for the code change.
 
 Prints one row per point: the painter's settings that differ from RUN_DIR's, its training seconds
 (the rule's benchmark file: compare only points run alike) and iterations/s, label consistency of
@@ -59,7 +63,7 @@ def changed(base: dict, overrides: dict) -> dict:
 
 
 def run_point(run_dir: Path, work: Path, name: str, overrides: dict, cores: int, extra_configs: list[str],
-              threads: int | None = None) -> Path:
+              threads: int | None = None, reuse_upstream: bool = False) -> Path:
     """A copy of RUN_DIR with the painter's ``generator`` keys changed, rerun up to ours' scores;
     returns the folder."""
     folder = work / name
@@ -73,6 +77,10 @@ def run_point(run_dir: Path, work: Path, name: str, overrides: dict, cores: int,
     override.write_text(yaml.safe_dump({"generator": generator}))
     cmd = [sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"), "--directory", str(folder),
            "--cores", str(cores), *TARGETS, "--configfile", *extra_configs, str(override)]
+    if reuse_upstream:
+        for out in ("model.pt", "train.json"):
+            (folder / "results/generator/source" / out).unlink()
+        cmd += ["--rerun-triggers", "mtime"]
     print(f"[{name}] {' '.join(cmd[3:])}", flush=True)
     subprocess.run(cmd, check=True, cwd=folder, stdout=subprocess.DEVNULL)
     return folder
@@ -113,6 +121,8 @@ def main() -> None:
     parser.add_argument("--work", type=Path, default=ROOT / "benchmarks/out/generator_budget")
     parser.add_argument("--cores", type=int, default=2)
     parser.add_argument("--threads", type=int, default=None, help="generator.threads of the retrained painter")
+    parser.add_argument("--reuse-upstream", action="store_true",
+                        help="keep RUN_DIR's outputs before the painter although the library changed since")
     parser.add_argument("--configfile", nargs="*", default=[str(ROOT / "config/config.yaml")],
                         help="the config files RUN_DIR was run with (the override goes on top)")
     args = parser.parse_args()
@@ -126,7 +136,7 @@ def main() -> None:
     for name, overrides in points:
         diff = changed(base, overrides)
         folder = run_dir if not diff else run_point(run_dir, args.work.resolve(), name, overrides, args.cores,
-                                                    args.configfile, args.threads)
+                                                    args.configfile, args.threads, args.reuse_upstream)
         rows.append(row(folder, source_only, ", ".join(f"{k} {v}" for k, v in diff.items()) or "RUN_DIR's"))
     print("\n| painter (changed keys) | iterations | training s | it/s | label consistency | within-scene MS-SSIM | "
           "ours val F1 (held-out photos) | transfer (x source_only) | CULane-like F1 | TuSimple-like Acc |")
