@@ -58,6 +58,25 @@ def test_pairwise_equals_pytorch_msssim_on_every_pair(kind):
     assert len(torch.unique(ours)) > 10  # not a constant matrix
 
 
+@pytest.mark.parametrize("workers", [1, 2])
+def test_pairwise_gives_the_same_values_inside_inference_mode_no_grad_and_from_several_threads(workers):
+    """Evaluation code runs under inference_mode / no_grad, and its worker threads are not in it."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    x = _road_like(5, 96, 128, seed=4)
+    plain = pairwise_ms_ssim(x, workers=workers)
+    with torch.inference_mode():
+        inside = pairwise_ms_ssim(_road_like(5, 96, 128, seed=4), workers=workers)  # an inference tensor in
+        assert inside.is_inference()
+    with torch.no_grad():
+        assert torch.equal(pairwise_ms_ssim(x, workers=workers), plain)
+    assert torch.equal(inside, plain) and not plain.is_inference()
+    plain[0, 1] = 0.0  # the caller's own tensor, writable
+    with ThreadPoolExecutor(max_workers=3) as pool:
+        at_once = list(pool.map(lambda _: pairwise_ms_ssim(x, workers=workers), range(3)))
+    assert all(torch.equal(m, inside) for m in at_once)
+
+
 def test_identical_images_have_similarity_one_and_odd_sizes_work():
     x = _road_like(3, 171, 233, seed=3)
     x = torch.cat([x, x[:1]])

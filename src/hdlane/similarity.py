@@ -233,21 +233,29 @@ def pairwise_ms_ssim(images, win_size: int = 11, win_sigma: float = 1.5, k: tupl
     previous_cv, previous_torch = cv2.getNumThreads(), torch.get_num_threads()
     cv2.setNumThreads(1)  # every worker thread runs single-threaded kernels
     torch.set_num_threads(1)
-    try:
-        with torch.no_grad():
-            if workers == 1:
-                image_statistics(range(n))
-                rows(range(n - 1))
-            else:
-                # One thread per share of the images, then of the pairs (OpenCV and ATen release
-                # the GIL): on CPU this beats intra-op threading of these small filters.
-                from concurrent.futures import ThreadPoolExecutor
+    def in_inference_mode(work):
+        # Inference and grad modes are thread-local: a worker thread does not inherit its caller's,
+        # and writing in place, outside inference mode, to a tensor made inside it is refused.
+        # Every thread of this function therefore runs in inference mode, whatever the caller's.
+        def run(share):
+            with torch.inference_mode():
+                return work(share)
+        return run
 
-                with ThreadPoolExecutor(max_workers=workers) as pool:
-                    list(pool.map(image_statistics, [range(w_, n, workers) for w_ in range(workers)]))
-                    shares = [list(range(w_, n - 1, workers)) for w_ in range(workers)]  # interleaved: balanced
-                    list(pool.map(rows, shares))
+    try:
+        if workers == 1:
+            in_inference_mode(image_statistics)(range(n))
+            in_inference_mode(rows)(range(n - 1))
+        else:
+            # One thread per share of the images, then of the pairs (OpenCV and ATen release
+            # the GIL): on CPU this beats intra-op threading of these small filters.
+            from concurrent.futures import ThreadPoolExecutor
+
+            with ThreadPoolExecutor(max_workers=workers) as pool:
+                list(pool.map(in_inference_mode(image_statistics), [range(w_, n, workers) for w_ in range(workers)]))
+                shares = [list(range(w_, n - 1, workers)) for w_ in range(workers)]  # interleaved: balanced
+                list(pool.map(in_inference_mode(rows), shares))
     finally:
         cv2.setNumThreads(previous_cv)
         torch.set_num_threads(previous_torch)
-    return result
+    return result  # made in the caller's mode: an ordinary tensor unless the caller is in inference mode
