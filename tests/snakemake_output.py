@@ -20,10 +20,41 @@ from __future__ import annotations
 import re
 from collections import Counter
 from dataclasses import dataclass, field
+from pathlib import Path
 
 _HEADER = re.compile(r"^(local)?(rule|checkpoint) (?P<rule>\w+):$")
 _FIELD = re.compile(r"^    (?P<key>\w+): (?P<value>.*)$")
 _STATS_ROW = re.compile(r"^(?P<rule>\w+)\s+(?P<count>\d+)$")
+_RULE_DEF = re.compile(r"^(rule|checkpoint) (?P<rule>\w+):", re.MULTILINE)
+RULES_DIR = Path(__file__).resolve().parents[1] / "workflow" / "rules"
+
+
+def workflow_rules(rules_dir: Path = RULES_DIR) -> frozenset[str]:
+    """Every rule and checkpoint the workflow's rule files define."""
+    names = {m["rule"] for smk in rules_dir.glob("*.smk") for m in _RULE_DEF.finditer(smk.read_text())}
+    assert names, f"no rule definitions found under {rules_dir}"
+    return frozenset(names)
+
+
+class Schedule(Counter):
+    """{rule: jobs} that refuses a rule the workflow does not define: asking how many jobs a renamed
+    rule got would otherwise read 0 and pass every "not scheduled" check."""
+
+    def __init__(self, counts, rules: frozenset[str]):
+        super().__init__(counts)
+        self.rules = rules
+
+    def _known(self, rule) -> str:
+        if rule not in self.rules:
+            raise KeyError(f"the workflow has no rule {rule!r} (renamed?); it has {sorted(self.rules)}")
+        return rule
+
+    def __missing__(self, rule):
+        self._known(rule)
+        return 0
+
+    def __contains__(self, rule) -> bool:
+        return super().__contains__(self._known(rule))
 
 
 @dataclass
@@ -94,13 +125,16 @@ def job_stats(text: str) -> Counter:
     raise AssertionError("Snakemake's job stats table has no total row")
 
 
-def scheduled(text: str) -> Counter:
-    """{rule: number of jobs} of a dry run, from the job blocks, checked against the job stats table."""
+def scheduled(text: str, rules: frozenset[str] | None = None) -> Schedule:
+    """{rule: number of jobs} of a dry run, from the job blocks, checked against the job stats table;
+    asking for a rule the workflow (``rules``, default: its rule files) does not define raises."""
     counts = Counter(job.rule for job in parse_jobs(text))
     stats = job_stats(text)
     assert counts == stats, f"job blocks {dict(counts)} differ from the job stats {dict(stats)}"
-    return counts
+    return Schedule(counts, rules if rules is not None else workflow_rules())
 
 
 def jobs_of(text: str, rule: str) -> list[Job]:
+    if rule not in workflow_rules():
+        raise KeyError(f"the workflow has no rule {rule!r} (renamed?)")
     return [job for job in parse_jobs(text) if job.rule == rule]

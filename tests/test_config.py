@@ -48,7 +48,9 @@ def test_workflow_schema_is_the_package_schema():
 
 
 def test_shipped_configs_validate():
-    for path in (ROOT / "config").glob("*.yaml"):
+    shipped = sorted((ROOT / "config").glob("*.yaml"))
+    assert {"config.yaml", "smoke.yaml", "paper.yaml", "gpu.yaml"} <= {p.name for p in shipped}
+    for path in shipped:
         load_config(path)
 
 

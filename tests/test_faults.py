@@ -514,7 +514,9 @@ def test_sigterm_during_synthesis_keeps_painted_scenes_for_the_rerun(source_pair
     synthesize.synthesize_chunk(*args, out)
     assert len(calls) == 2  # only the two scenes not painted before the stop
     assert _leftovers(out.parent) == ["chunk0"]
-    for p in sorted((tmp_path / "whole").rglob("*.png")):
+    whole_pngs = sorted((tmp_path / "whole").rglob("*.png"))
+    assert whole_pngs
+    for p in whole_pngs:
         assert p.read_bytes() == (out / p.relative_to(tmp_path / "whole")).read_bytes()
     assert pd.read_parquet(out / "index.parquet").equals(pd.read_parquet(tmp_path / "whole" / "index.parquet"))
     # A scene painted before the stop is not taken up when its mask changed since: same scene table

@@ -2,6 +2,10 @@
 paths, own photos, reruns."""
 
 import json
+import re
+import shlex
+import shutil
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -269,7 +273,6 @@ def test_runs_validate_on_their_own_domain_with_equal_budgets_and_error_analysis
 
 def test_time_table_and_snakemake_report_of_the_smoke_run(smoke_run, tmp_path, snakemake):
     """Runs before any test that reruns jobs in the smoke folder (the table times the latest run)."""
-    import zipfile
 
     snakemake(smoke_run, "--cores", "1", "results/report/time_table.md", *_smoke_args())
     summary = json.loads((smoke_run / "results/report/time_table.json").read_text())
@@ -294,6 +297,23 @@ def test_time_table_and_snakemake_report_of_the_smoke_run(smoke_run, tmp_path, s
         assert any(n.endswith(item) for n in names), item
     sheets = sorted((smoke_run / "results/report/contact_sheets").glob("*.png"))  # a folder's files come one by one
     assert sheets and all(any(n.endswith("/" + sheet.name) for n in names) for sheet in sheets)
+
+
+def test_the_readme_report_command_works_right_after_the_quick_start(smoke_run, snakemake, tmp_path):
+    """The quick start's report command, as the README writes it, on a run made by its pipeline
+    command (results/metrics.json; no time table, which only rule `all` builds)."""
+
+    readme = (ROOT / "README.md").read_text()
+    (command,) = {c for c in re.findall(r"`(\.venv/bin/snakemake --report [^`]+)`", readme)}
+    args = shlex.split(command)[1:]
+    run = tmp_path / "run"
+    shutil.copytree(smoke_run, run, symlinks=True)
+    for made_by_all in (run / "results/report").glob("time_table.*"):
+        made_by_all.unlink()
+    report = run / args[args.index("--report") + 1]
+    snakemake(run, *args, *_smoke_args())
+    names = zipfile.ZipFile(report).namelist()
+    assert any(n.endswith("tables.md") for n in names) and any(n.endswith("domain_gap.png") for n in names)
 
 
 def test_rerun_with_nothing_changed_does_nothing(smoke_run, snakemake):
@@ -424,7 +444,6 @@ def test_changing_k_image_reruns_image_selection_and_downstream_only(smoke_run, 
 def test_a_lost_synthesis_chunk_is_redone_alone(smoke_run, snakemake):
     """As after a synthesis job killed before it finished (its atomic output never appeared, nor
     anything downstream of it): only that chunk and what reads it are redone."""
-    import shutil
 
     res = smoke_run / "results" / "surroundings" / "source"
     moved = {res / "candidates" / "chunk1": smoke_run / "chunk1.bak",
@@ -447,7 +466,6 @@ def test_a_real_benchmark_root_replaces_the_rendered_target(smoke_run, tmp_path,
     """Point a target at a dataset root (here a copy of the rendered CULane-layout set, standing in
     for a real CULane download): nothing of that domain is rendered and the scores are read from
     the root, equal to those of the rendered original."""
-    import shutil
 
     root = tmp_path / "CULane"
     shutil.copytree(smoke_run / "results" / "targets" / "culane", root)
@@ -517,7 +535,6 @@ def test_an_upstream_change_retrains_the_detector_and_equals_a_fresh_run(smoke_r
     At 4 steps the smoke detectors find no lane at the default thresholds, so every score would
     be 0 before and after; with both thresholds at 0 each slot's arg-max is drawn and the scores
     follow the weights."""
-    import shutil
 
     import torch
 
@@ -548,7 +565,9 @@ def test_an_upstream_change_retrains_the_detector_and_equals_a_fresh_run(smoke_r
     assert before_scores[1]["accuracy"] != after_scores[1]["accuracy"]
 
     # The same change where no checkpoint is left: every detector trains from nothing.
-    for folder in (fresh / "results" / "detector").glob("*/checkpoints"):
+    checkpoints = sorted((fresh / "results" / "detector").glob("*/checkpoints"))
+    assert checkpoints
+    for folder in checkpoints:
         shutil.rmtree(folder)
     fresh_model, fresh_scores = run_to_scores(fresh, configs["after"])
     assert all(torch.equal(fresh_model[k], after_model[k]) for k in after_model)
@@ -682,7 +701,6 @@ def test_own_photos_give_the_rendered_routes_masks_index_and_generator(smoke_run
     """A user's mapping drive: the smoke run's source photos written to a folder as a user has them,
     its poses as a table and its camera as a calibration file (at the photos' size). The masks, the
     photo index and the generator trained on them equal the rendered route's; nothing is rendered."""
-    import shutil
 
     import cv2
     import torch
