@@ -29,6 +29,18 @@ def _cli(*args):
     return subprocess.run([sys.executable, "-m", "hdlane.cli", *args], capture_output=True, text=True)
 
 
+# --- config files ----------------------------------------------------------------------------
+
+@pytest.mark.parametrize("text", ["", "\n\n", "# only a comment\n"])
+def test_an_empty_config_file_is_refused_by_the_cli_naming_it_and_writing_nothing(tmp_path, text):
+    config = tmp_path / "empty.yaml"
+    config.write_text(text)
+    proc = _cli("world", "--config", str(config), "--domain", "source", "--out", str(tmp_path / "world"))
+    assert proc.returncode != 0
+    assert f"{config}: config file is empty" in proc.stderr and "Traceback" not in proc.stderr
+    assert not (tmp_path / "world").exists()
+
+
 # --- numeric options -------------------------------------------------------------------------
 
 @pytest.mark.parametrize("option, value, says", [

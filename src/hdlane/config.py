@@ -196,11 +196,14 @@ def load_config(path: str | Path, overrides: dict[str, Any] | None = None) -> di
     if not path.is_file():
         raise InputError(path, "config file does not exist")
     try:
-        data = yaml.safe_load(path.read_bytes().decode("utf-8")) or {}
+        data = yaml.safe_load(path.read_bytes().decode("utf-8"))
     except UnicodeDecodeError:
         raise InputError(path, "config file is not UTF-8 text") from None
     except yaml.YAMLError as exc:
         raise InputError(path, yaml_problem(exc)) from None
+    if data is None:  # almost always a mistake (a truncated copy, the wrong file); Snakemake refuses it too
+        raise InputError(path, "config file is empty (no keys, only comments or nothing); the defaults are "
+                               "config/config.yaml")
     if overrides:
         data = deep_update(data, overrides)
     config = validate_config(data, str(path))
