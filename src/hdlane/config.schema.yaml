@@ -548,6 +548,16 @@ properties:
         maximum: 1
         description: Tracking window as a share of the map width.
         default: 0.06
+      reversal_slope:
+        type:
+        - number
+        - 'null'
+        exclusiveMinimum: 0
+        description: Lane continuity (slot models) - of each decoded lane's points keep the most probable subsequence
+          that never reverses direction between two consecutive steps both steeper than this (|dx/dy|), so a lane
+          cannot zig-zag between two ridges of its map or jump back to a far column (null = off, the reference decoder;
+          1.5 = 30 px per 20-px CULane row).
+        default: null
       ganet:
         type: object
         description: 'GANet-small only (runs of ganet_small; an erfnet run ignores this block, so changing it reruns

@@ -13,7 +13,7 @@ from .registry import DETECTORS
 # Post-processing options by how a model outputs lanes: per-slot probability maps (erfnet) or
 # keypoints with start-point offsets (ganet_small, options under ``detector.ganet``).
 SLOT_POSTPROCESS_KEYS = ("existence_threshold", "point_threshold", "blur", "lane_probability", "point_search",
-                         "track_window")
+                         "track_window", "reversal_slope")
 KEYPOINT_POSTPROCESS_KEYS = ("keypoint_threshold", "start_radius", "assign_radius", "min_points")
 KEYPOINT_DETECTORS = ("ganet_small",)
 # Options of the run, not of the training itself (they do not enter the checkpoint's config hash).

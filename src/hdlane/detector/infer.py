@@ -31,6 +31,7 @@ from ..datasets.tusimple import TuSimpleFrame, read_labels, write_predictions
 from ..io import atomic_dir, read_image
 from ..labels import CULANE_OUTPUT_ROW_STEP, CULANE_OUTPUT_ROWS, culane_output_rows
 from . import KEYPOINT_DETECTORS, KEYPOINT_POSTPROCESS_KEYS, SLOT_POSTPROCESS_KEYS
+from .continuity import smooth_chain
 from .data import crop_rows, prepare_image, to_input
 
 CULANE_ROWS = CULANE_OUTPUT_ROWS
@@ -57,7 +58,7 @@ def lane_maps(prob: np.ndarray, mode: str) -> np.ndarray:
 def probabilities_to_lanes(prob: np.ndarray, exist: np.ndarray, rows: Sequence[float], native_w: int, native_h: int,
                            existence_threshold: float = 0.5, point_threshold: float = 0.3, blur: int = 9,
                            lane_probability: str = "slot", point_search: str = "row",
-                           track_window: float = 0.06, cut_top: float = 0.0
+                           track_window: float = 0.06, cut_top: float = 0.0, reversal_slope: float | None = None
                            ) -> list[tuple[int, list[tuple[float, float]]]]:
     """(slot, [(x, y) in native pixels]) for every detected lane; ``prob`` is (5, H, W) softmax of
     the image below row ``cut_top`` x ``native_h``.
@@ -65,6 +66,9 @@ def probabilities_to_lanes(prob: np.ndarray, exist: np.ndarray, rows: Sequence[f
     ``point_search='row'`` takes each row's arg-max (the reference). ``'track'`` follows the lane
     from the bottom row up, searching each row only within ``track_window`` x map width of the
     previous point, so a map that mixes up slots far from the car cannot make the lane jump.
+    ``reversal_slope`` (not None) keeps of each lane's points the most probable subsequence that
+    does not reverse direction between two steps steeper than it (|dx / dy|;
+    :func:`.continuity.smooth_chain`), so a lane cannot zig-zag between two ridges of its map.
     """
     _, h, w = prob.shape
     cut = crop_rows(native_h, cut_top)
@@ -79,7 +83,7 @@ def probabilities_to_lanes(prob: np.ndarray, exist: np.ndarray, rows: Sequence[f
         p = maps[slot - 1].astype(np.float32) * 255.0
         if blur > 1:
             p = cv2.blur(p, (blur, blur))
-        found: dict[int, float] = {}
+        found: dict[int, tuple[float, float]] = {}  # row index -> (native x, blurred probability)
         previous = None
         for k in order:
             y = rows[k]
@@ -90,9 +94,15 @@ def probabilities_to_lanes(prob: np.ndarray, exist: np.ndarray, rows: Sequence[f
                 (max(previous - window, 0), min(previous + window + 1, w))
             x = lo + int(np.argmax(p[r, lo:hi]))
             if p[r, x] > point_threshold * 255.0:
-                found[int(k)] = (x + 0.5) * native_w / w - 0.5
+                found[int(k)] = ((x + 0.5) * native_w / w - 0.5, float(p[r, x]))
                 previous = x
-        points = [(found[k], float(rows[k])) for k in range(len(rows)) if k in found]
+        kept = [k for k in range(len(rows)) if k in found]
+        if reversal_slope is not None and len(kept) >= 3:
+            # a step within 1.5 map columns has no direction: one column is the decoder's resolution
+            chain = smooth_chain([found[k][0] for k in kept], [rows[k] for k in kept],
+                                 [found[k][1] for k in kept], reversal_slope, flat_dx=1.5 * native_w / w)
+            kept = [kept[i] for i in chain]
+        points = [(found[k][0], float(rows[k])) for k in kept]
         if len(points) >= 2:
             lanes.append((slot, points))
     return lanes
