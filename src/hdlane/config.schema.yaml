@@ -555,9 +555,10 @@ properties:
         exclusiveMinimum: 0
         description: Lane continuity (slot models) - of each decoded lane's points keep the most probable subsequence
           that never reverses direction between two consecutive steps both steeper than this (|dx/dy|), so a lane
-          cannot zig-zag between two ridges of its map or jump back to a far column (null = off, the reference decoder;
-          1.5 = 30 px per 20-px CULane row).
-        default: null
+          cannot zig-zag between two ridges of its map or hop back and forth (null = off, the reference decoder;
+          1.5 = 30 px per 20-px CULane row). On the default run it removed every zig-zag lane (2-17 % of each run's)
+          and raised every score by 0-3.6 points (docs/experiments.md).
+        default: 1.5
       ganet:
         type: object
         description: 'GANet-small only (runs of ganet_small; an erfnet run ignores this block, so changing it reruns
