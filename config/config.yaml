@@ -191,6 +191,7 @@ generator:              # lane labels -> photo. CPU default: pix2pixHD + the div
   iterations: 1800      # pix2pixHD with both terms, batch 1, runs ~4.3 it/s on 2 threads here
   lambda_reconstruction: 10.0   # L1 of the mean of two paintings to the label's photo (Yang et al. 2019)
   lambda_diversity: 8.0         # their diversity-sensitive term: the noise must change the painting
+  diversity_scale: 8            # ... judged on 8 x 8 cell means: a change of look, not of texture (docs/experiments.md)
   lambda_labelmix: 5.0  # oasis only
   sample_every: 600
   threads: 1           # one core, so the source and target detectors train beside it on 2 cores
