@@ -130,6 +130,32 @@ def test_onnx_export_equals_pytorch_and_detects_the_same_lanes(model, images, tm
         np.testing.assert_allclose(np.array(a, float), np.array(b, float), atol=0.01)
 
 
+def test_a_bf16_trained_model_detects_in_bf16_where_the_cpu_has_it_and_in_fp32_gives_the_onnx_lanes(
+        model, images, tmp_path):
+    """A run trained with precision auto predicts in bf16 on a CPU with native bf16 (as the
+    workflow's predict does); --precision fp32 computes what the fp32 ONNX export computes."""
+    from hdlane.registry import cpu_has_native_bf16
+
+    state = torch.load(model, weights_only=True)
+    auto = tmp_path / "auto.pt"
+    torch.save({**state, "config": json.dumps({**CFG, "precision": "auto"})}, auto)
+    export_onnx(auto, tmp_path / "m.onnx")
+    native = cpu_has_native_bf16()
+    as_trained = detect_folder(images, tmp_path / "model", model=auto, post=ALL_LANES)
+    assert as_trained["precision"] == ("bf16" if native else "fp32")
+    fp32 = detect_folder(images, tmp_path / "fp32", model=auto, post=ALL_LANES, precision="fp32")
+    onnx = detect_folder(images, tmp_path / "onnx", onnx=tmp_path / "m.onnx", post=ALL_LANES)
+    assert fp32["precision"] == onnx["precision"] == "fp32"
+    for rel in ("a.lines.txt", "drive1/b.lines.txt", "drive1/c.lines.txt"):
+        a = (tmp_path / "fp32" / rel).read_text().split()
+        b = (tmp_path / "onnx" / rel).read_text().split()
+        assert len(a) == len(b) > 0
+        np.testing.assert_allclose(np.array(a, float), np.array(b, float), atol=0.01)
+    with pytest.raises(InputError, match="an ONNX model runs in fp32"):
+        detect_folder(images, tmp_path / "x", onnx=tmp_path / "m.onnx", precision="bf16")
+    assert not (tmp_path / "x").exists()
+
+
 def test_inference_runs_on_the_device_it_is_given_not_the_training_one(model):
     """The workflow's predict rule passes detector.device (what the SLURM profile's GPU is for);
     a model trained with device 'cpu' then runs where it is told."""

@@ -86,8 +86,9 @@ def _detect(args: argparse.Namespace) -> None:
                               ("point_threshold", args.point_threshold)) if v is not None}
     summary = detect_folder(args.images, args.out, model=args.model, onnx=args.onnx, fmt=args.format,
                             overlay=args.overlay, cut_top=args.cut_top, post=post, batch=args.batch,
-                            threads=args.threads)
-    print(json.dumps({k: summary[k] for k in ("images", "lanes", "format", "cut_top", "cut_from", "images_per_s")}))
+                            threads=args.threads, precision=args.precision)
+    print(json.dumps({k: summary[k] for k in ("images", "lanes", "format", "cut_top", "cut_from", "precision",
+                                              "images_per_s")}))
 
 
 def _export(args: argparse.Namespace) -> None:
@@ -178,6 +179,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="lane probability a point needs, in [0, 1] (default: the config default)")
     p.add_argument("--batch", type=cli_type(int, 1, 1024), default=8, help="images per batch, 1..1024")
     p.add_argument("--threads", type=cli_type(int, 1, 1024), default=None, help="CPU threads (default: torch's)")
+    p.add_argument("--precision", choices=("model", "fp32", "bf16", "auto"), default="model",
+                   help="a checkpoint's arithmetic: model = what its run trained with (bf16 on a CPU or GPU that has "
+                        "it, for a run trained so), fp32 = the ONNX export's (the same lanes as --onnx)")
     p.set_defaults(func=_detect)
 
     p = sub.add_parser("export", help="write a detector checkpoint as ONNX (dynamic batch)")

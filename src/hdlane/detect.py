@@ -127,17 +127,25 @@ class OnnxPredictor:
         return LanePredictor.lanes(self, images, rows, cut_top, post, native_sizes)
 
 
-def _load(model: str | Path | None, onnx: str | Path | None, threads: int | None):
-    """(predictor, recorded cut or None, what was loaded)."""
+PRECISIONS = ("model", "fp32", "bf16", "auto")
+
+
+def _load(model: str | Path | None, onnx: str | Path | None, threads: int | None, precision: str = "model"):
+    """(predictor, recorded cut or None, what was loaded, the precision it computes in)."""
     if (model is None) == (onnx is None):
         raise InputError("model/onnx", "give exactly one of a checkpoint (model) or an ONNX file (onnx)")
+    check_choice("precision", precision, PRECISIONS)
     if onnx is not None:
+        if precision == "bf16":
+            raise InputError("precision", "an ONNX model runs in fp32 (onnxruntime's CPU provider); give fp32 or "
+                                          "model")
         predictor = OnnxPredictor(onnx, threads)
-        return predictor, predictor.cut_top, {"onnx": str(onnx)}
+        return predictor, predictor.cut_top, {"onnx": str(onnx)}, "fp32"
     from .detector.infer import LanePredictor
 
     net, cfg, cut = load_checkpoint(model)
-    return LanePredictor(net, cfg, threads=threads), cut, {"model": str(model)}
+    predictor = LanePredictor(net, cfg, threads=threads, precision=None if precision == "model" else precision)
+    return predictor, cut, {"model": str(model)}, predictor.precision
 
 
 def load_checkpoint(model: str | Path):
@@ -166,9 +174,12 @@ def draw_lanes(image: np.ndarray, lanes: Sequence[tuple[int, Sequence[tuple[floa
 def detect_folder(images_dir: str | Path, out_dir: str | Path, model: str | Path | None = None,
                   onnx: str | Path | None = None, fmt: str = "culane", overlay: bool = False,
                   cut_top: float | None = None, post: dict[str, Any] | None = None, batch: int = 8,
-                  threads: int | None = None, progress_every: int = 50) -> dict[str, Any]:
+                  threads: int | None = None, progress_every: int = 50, precision: str = "model") -> dict[str, Any]:
     """Lanes of every image under ``images_dir`` (module docstring); returns the summary written
-    to ``<out_dir>/detect.json``."""
+    to ``<out_dir>/detect.json``. ``precision`` of a checkpoint's network: ``model`` = what its
+    run trained with (as the workflow's ``predict``: bf16 autocast for a run trained in bf16 where
+    the device has it), ``fp32`` = the ONNX export's arithmetic, so both give the same lanes,
+    ``bf16`` / ``auto`` as for training."""
     check_choice("format", fmt, FORMATS)
     check_number("batch", batch, 1, integer=True)
     if threads is not None:
@@ -179,7 +190,7 @@ def detect_folder(images_dir: str | Path, out_dir: str | Path, model: str | Path
     for key in ("existence_threshold", "point_threshold"):
         check_number(key, post[key], 0.0, 1.0)
     images = find_images(images_dir)
-    predictor, recorded, source = _load(model, onnx, threads)
+    predictor, recorded, source, computed_in = _load(model, onnx, threads, precision)
     cut = cut_top if cut_top is not None else recorded if recorded is not None else REFERENCE_CUT
     cut_from = "given" if cut_top is not None else "checkpoint" if recorded is not None else "CULane reference"
     root = Path(images_dir)
@@ -214,7 +225,8 @@ def detect_folder(images_dir: str | Path, out_dir: str | Path, model: str | Path
                 part.write_text("".join(json.dumps(f, sort_keys=True) + "\n" for f in frames))
         seconds = time.perf_counter() - t0
         summary = {**source, "images": len(images), "lanes": n_lanes, "format": fmt, "overlay": overlay,
-                   "cut_top": cut, "cut_from": cut_from, "post": post, "input_size": list(predictor.size),
+                   "cut_top": cut, "cut_from": cut_from, "post": post, "precision": computed_in,
+                   "input_size": list(predictor.size),
                    "seconds": seconds, "images_per_s": len(images) / max(seconds, 1e-9)}
         write_json(tmp / "detect.json", summary)
     return summary
