@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from .errors import InputError, yaml_problem
+from .errors import InputError, check_nesting, yaml_problem
 from .geometry import OPTICAL_TO_VEHICLE, rpy_to_matrix
 
 
@@ -98,11 +98,16 @@ class Camera:
         if not path.is_file():
             raise InputError(path, "calibration file does not exist")
         try:
-            data = yaml.safe_load(path.read_bytes().decode("utf-8"))
+            text = path.read_bytes().decode("utf-8")
         except UnicodeDecodeError:
             raise InputError(path, "calibration is not UTF-8 text") from None
+        check_nesting(text, path, "calibration")
+        try:
+            data = yaml.safe_load(text)
         except yaml.YAMLError as exc:
             raise InputError(path, yaml_problem(exc).replace("YAML", "YAML/JSON", 1)) from None
+        except RecursionError:  # PyYAML builds nested collections recursively
+            raise InputError(path, "calibration is nested too deeply to be a calibration") from None
         return cls.from_dict(data, path)
 
     def to_dict(self) -> dict:

@@ -30,6 +30,25 @@ class OutputError(RuntimeError):
         super().__init__(f"{self.where}: {problem}")
 
 
+MAX_NESTING = 100  # a config or calibration nests a few levels; PyYAML slows quadratically with depth
+
+
+def check_nesting(text: str, where, what: str, limit: int = MAX_NESTING) -> None:
+    """Refuse a YAML / JSON text whose brackets nest deeper than ``limit`` before parsing it: PyYAML
+    takes minutes over 100,000 nested '[' (found by tests/test_fuzz_readers.py) before its recursion
+    error. Brackets inside strings count too, which only makes the bound safe."""
+    depth = deepest = 0
+    for ch in text:
+        if ch in "[{":
+            depth += 1
+            if depth > deepest:
+                deepest = depth
+                if deepest > limit:
+                    raise InputError(where, f"{what} nests brackets more than {limit} levels deep")
+        elif ch in "]}":
+            depth = max(depth - 1, 0)
+
+
 def yaml_problem(exc: Exception) -> str:
     """A YAML parser error as one line: where (line, column) and what."""
     mark = getattr(exc, "problem_mark", None)

@@ -155,6 +155,8 @@ def parse_xml(path: str | Path, what: str):
         raise InputError(path, f"{what} uses XML entities; they are refused for safety") from None
     except ET.ParseError as exc:
         raise InputError(path, f"not well-formed XML ({exc})") from None
+    except LookupError as exc:  # found by tests/test_fuzz_readers.py: <?xml ... encoding='UTF1e309'?>
+        raise InputError(path, f"{what} declares an encoding Python does not know ({exc})") from None
 
 
 def write_text(path: str | Path, text: str) -> None:
@@ -188,6 +190,8 @@ def read_json(path: str | Path) -> Any:
         return json.loads(read_text(path, "JSON file"))
     except json.JSONDecodeError as exc:
         raise InputError(path, f"not valid JSON (line {exc.lineno}: {exc.msg})") from None
+    except RecursionError:  # json decodes nested arrays recursively
+        raise InputError(path, "JSON nested too deeply to read") from None
 
 
 def write_table(path: str | Path, table: pa.Table, metadata: dict[str, Any] | None = None) -> None:
@@ -255,6 +259,8 @@ def read_image(path: str | Path, flags: int | None = None) -> np.ndarray:
     if not path.is_file():
         raise InputError(path, "image file does not exist")
     data = np.frombuffer(path.read_bytes(), dtype=np.uint8)
+    if data.size == 0:  # OpenCV asserts on an empty buffer instead of returning None
+        raise InputError(path, "image file is empty")
     image = cv2.imdecode(data, cv2.IMREAD_UNCHANGED if flags is None else flags)
     if image is None:
         raise InputError(path, "not a decodable image (corrupt or unsupported format)")

@@ -92,7 +92,7 @@ def load_poses(path: str | Path) -> Poses:
             raise InputError(path, not_a_file(path))
         try:
             df = pd.read_csv(path, dtype={"frame_id": str, "sequence": str})
-        except (pd.errors.ParserError, UnicodeDecodeError) as exc:
+        except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
             raise InputError(path, f"not a readable CSV file ({exc})") from None
     else:
         df = read_table(path).to_pandas()

@@ -40,6 +40,8 @@ def _load_lines(path: Path) -> list[tuple[int, Any]]:
             out.append((number, json.loads(line)))
         except json.JSONDecodeError as exc:
             raise InputError(path, f"line {number}: not valid JSON ({exc.msg})") from None
+        except RecursionError:  # json decodes nested arrays recursively
+            raise InputError(path, f"line {number}: JSON nested too deeply to be a label") from None
     return out
 
 
