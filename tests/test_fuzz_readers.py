@@ -210,13 +210,15 @@ def test_a_mutated_file_is_read_or_refused_naming_it(seed, suffix, read, tmp_pat
 
 @pytest.mark.parametrize("seed, suffix, read, data", [
     (LANELET2, ".osm", read_lanelet2, LANELET2.replace(b"UTF-8", b"UTF1e309")),  # unknown XML encoding
+    (LANELET2, ".osm", read_lanelet2, LANELET2.replace(b"<nd ref='1'/>", b"<nd ref='1e309'/>")),  # int()
+    (LANELET2, ".osm", read_lanelet2, LANELET2.replace(b"<nd ref='3'/>", b"<nd _ref='3'/>")),  # int(None)
     (POSES_CSV, ".csv", load_poses, b""),  # pandas' EmptyDataError
     (None, ".png", read_image, b""),  # OpenCV asserts on an empty buffer
     (None, ".yaml", _calibration_reader, b"[" * 5000),  # PyYAML's RecursionError
     (None, ".json", _calibration_reader, b"[" * 100000),  # PyYAML: minutes before its RecursionError
     (None, ".yaml", _config_reader, b"{a: " * 5000),
     (None, ".json", read_labels, b"[" * 100000 + b"\n"),  # json's RecursionError
-], ids=["xml_encoding", "empty_csv", "empty_png", "deep_yaml", "deep_json_calibration", "deep_config",
+], ids=["xml_encoding", "osm_id_not_integer", "osm_ref_missing", "empty_csv", "empty_png", "deep_yaml", "deep_json_calibration", "deep_config",
         "deep_json_lines"])
 def test_crashes_found_by_fuzzing(seed, suffix, read, data, tmp_path):
     path = tmp_path / f"input{suffix}"

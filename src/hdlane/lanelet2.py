@@ -107,6 +107,14 @@ def _live(root, tag: str):
     return (e for e in root.iter(tag) if e.get("action") != "delete")
 
 
+def _osm_id(value, path: Path, what: str) -> int:
+    """An OSM element id or reference (integers; negative for elements an editor has not uploaded)."""
+    try:
+        return int(value)
+    except (TypeError, ValueError):  # found by tests/test_fuzz_readers.py: ref='1e309', a missing ref
+        raise InputError(path, f"{what} {value!r} is not an integer id") from None
+
+
 def read_lanelet2(path: str | Path, origin: list[float] | None = None) -> MapFeatures:
     path = Path(path)
     if not path.is_file():
@@ -151,8 +159,8 @@ def read_lanelet2(path: str | Path, origin: list[float] | None = None) -> MapFea
 
     ways: dict[int, tuple[list[int], dict[str, str]]] = {}
     for way in _live(root, "way"):
-        wid = int(way.get("id"))
-        refs = [int(nd.get("ref")) for nd in way.iter("nd")]
+        wid = _osm_id(way.get("id"), path, "way id")
+        refs = [_osm_id(nd.get("ref"), path, f"way {wid}: node reference") for nd in way.iter("nd")]
         for ref in refs:
             if ref not in index:
                 raise InputError(path, f"way {wid} references node {ref}, which is not in the file")
@@ -173,8 +181,9 @@ def read_lanelet2(path: str | Path, origin: list[float] | None = None) -> MapFea
         tags = {t.get("k"): t.get("v") for t in rel.iter("tag")}
         if tags.get("type") != "lanelet":
             continue
-        rid = int(rel.get("id"))
-        members = {m.get("role"): int(m.get("ref")) for m in rel.iter("member") if m.get("type") == "way"}
+        rid = _osm_id(rel.get("id"), path, "relation id")
+        members = {m.get("role"): _osm_id(m.get("ref"), path, f"lanelet {rid}: member reference")
+                   for m in rel.iter("member") if m.get("type") == "way"}
         if "left" not in members or "right" not in members:
             raise InputError(path, f"lanelet {rid} lacks a left or right bound")
         for role in ("left", "right", "centerline"):
