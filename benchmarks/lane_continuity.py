@@ -61,7 +61,7 @@ def run_rows(run_dir: Path) -> dict[tuple[str, str], dict]:
 
 def ground_truth(run_dir: Path) -> dict[str, tuple[int, int]]:
     targets = run_dir / "results/targets"
-    test = [e for e in culane_ds.read_list(targets / "culane/list/test.txt")]
+    test = culane_ds.read_list(targets / "culane/list/test.txt")
     culane = [[tuple(p) for p in lane] for entry in test
               for lane in culane_ds.read_lines_file(targets / "culane" / culane_ds.lines_name(entry.lstrip("/")))]
     tusimple = [[tuple(p) for p in lane_points(lane, f.h_samples)]

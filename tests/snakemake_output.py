@@ -20,6 +20,7 @@ from __future__ import annotations
 import re
 from collections import Counter
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 
 _HEADER = re.compile(r"^(local)?(rule|checkpoint) (?P<rule>\w+):$")
@@ -29,6 +30,7 @@ _RULE_DEF = re.compile(r"^(rule|checkpoint) (?P<rule>\w+):", re.MULTILINE)
 RULES_DIR = Path(__file__).resolve().parents[1] / "workflow" / "rules"
 
 
+@lru_cache(maxsize=None)  # the rule files do not change during a test session
 def workflow_rules(rules_dir: Path = RULES_DIR) -> frozenset[str]:
     """Every rule and checkpoint the workflow's rule files define."""
     names = {m["rule"] for smk in rules_dir.glob("*.smk") for m in _RULE_DEF.finditer(smk.read_text())}

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from .errors import InputError, check_nesting, yaml_problem
+from .errors import InputError
 from .geometry import OPTICAL_TO_VEHICLE, rpy_to_matrix
 
 
@@ -97,17 +97,9 @@ class Camera:
         path = Path(path)
         if not path.is_file():
             raise InputError(path, "calibration file does not exist")
-        try:
-            text = path.read_bytes().decode("utf-8")
-        except UnicodeDecodeError:
-            raise InputError(path, "calibration is not UTF-8 text") from None
-        check_nesting(text, path, "calibration")
-        try:
-            data = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            raise InputError(path, yaml_problem(exc).replace("YAML", "YAML/JSON", 1)) from None
-        except RecursionError:  # PyYAML builds nested collections recursively
-            raise InputError(path, "calibration is nested too deeply to be a calibration") from None
+        from .io import read_yaml
+
+        data = read_yaml(path, "calibration", kind="YAML/JSON")
         return cls.from_dict(data, path)
 
     def to_dict(self) -> dict:

@@ -16,7 +16,7 @@ from typing import Any
 
 import yaml
 
-from .errors import InputError, check_nesting, yaml_problem
+from .errors import InputError
 
 SCHEMA_PATH = Path(__file__).with_name("config.schema.yaml")
 
@@ -195,17 +195,9 @@ def load_config(path: str | Path, overrides: dict[str, Any] | None = None) -> di
     path = Path(path)
     if not path.is_file():
         raise InputError(path, "config file does not exist")
-    try:
-        text = path.read_bytes().decode("utf-8")
-    except UnicodeDecodeError:
-        raise InputError(path, "config file is not UTF-8 text") from None
-    check_nesting(text, path, "config file")
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise InputError(path, yaml_problem(exc)) from None
-    except RecursionError:  # PyYAML builds nested collections recursively
-        raise InputError(path, "config file is nested too deeply to be a config") from None
+    from .io import read_yaml  # lazily: hdlane.io loads pyarrow, which the workflow's start-up does not need
+
+    data = read_yaml(path, "config file")
     if data is None:  # almost always a mistake (a truncated copy, the wrong file); Snakemake refuses it too
         raise InputError(path, "config file is empty (no keys, only comments or nothing); the defaults are "
                                "config/config.yaml")

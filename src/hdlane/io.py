@@ -184,6 +184,26 @@ def write_json(path: str | Path, obj: Any) -> None:
     write_text(path, dumps_json(obj))
 
 
+def read_yaml(path: str | Path, what: str, kind: str = "YAML") -> Any:
+    """A user's YAML (or JSON, a subset) file as Python data: not UTF-8, nested too deeply or not
+    valid ``kind`` is an InputError naming it. Brackets nested deeper than
+    :data:`~hdlane.errors.MAX_NESTING` are refused before parsing (PyYAML's scanner is quadratic in
+    depth); block nesting PyYAML cannot build ends in its RecursionError, refused too."""
+    import yaml
+
+    from .errors import check_nesting, yaml_problem
+
+    path = Path(path)
+    text = read_text(path, what)
+    check_nesting(text, path, what)
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise InputError(path, yaml_problem(exc).replace("YAML", kind, 1)) from None
+    except RecursionError:  # PyYAML builds nested collections recursively
+        raise InputError(path, f"{what} is nested too deeply to read") from None
+
+
 def read_json(path: str | Path) -> Any:
     path = Path(path)
     try:
