@@ -755,15 +755,23 @@ def test_an_opendrive_source_runs_the_whole_chain(tmp_path, snakemake):
     cfg = tmp_path / "xodr.yaml"
     cfg.write_text(yaml.safe_dump({"domains": {"source": {"map": example["map"],
                                                           "frame_prefix": example["frame_prefix"]}}}))
-    snakemake(tmp_path, "--cores", "2", "results/metrics.json", *_smoke_args(), str(cfg))
+    # Two rows stand for the whole table (results/metrics.json trains every experiment of the smoke
+    # config, which the smoke_run fixture already does on the embedded world): the source photos, and
+    # painted images of the diverse scenes (structure, generator, synthesis, image selection).
+    runs = ["source_only-source-s0", "ours-source-s0"]
+    snakemake(tmp_path, "--cores", "2", *[f"results/evaluation/{run}/culane.json" for run in runs], *_smoke_args(),
+              str(cfg))
     res = tmp_path / "results"
     manifest = json.loads((res / "world/source/tiles/manifest.json").read_text())
     assert manifest["source"]["format"] == "opendrive"
     frames = pq.read_table(res / "masks/source/frames.parquet").to_pandas()
     assert frames["frame_id"].str.startswith("xodr").all()
     assert (frames["n_lanes"] >= 3).mean() > 0.8  # 3 + 3 lanes: the ego lane's two lines and a neighbour
-    metrics = json.loads((res / "metrics.json").read_text())
-    assert "culane" in metrics["experiments"]["source_only"]
+    scenes = pq.read_table(res / "structure/source/selected_scenes.parquet").to_pandas()
+    assert len(scenes) and scenes["frame_id"].str.startswith("xodr").all()
+    for run in runs:
+        scored = json.loads((res / "evaluation" / run / "culane.json").read_text())
+        assert scored["kind"] == "culane" and scored["total"]["frames"] == len(scored["frames"]) > 0, run
 
 
 def test_an_attribute_conditioned_generator_paints_through_the_workflow(tmp_path, snakemake):
@@ -799,7 +807,10 @@ def test_a_benchmark_sourced_run_learns_from_the_benchmark_train_split_only(tmp_
 
     # a train split big enough for K_scene once its validation frames (1 of 12) are held out
     overlay = tmp_path / "table3_smoke.yaml"
-    overlay.write_text(yaml.safe_dump({"domains": {"tusimple": {"benchmark": {"n_train": 12}}}}))
+    # ... and table3.yaml's two generators at the smoke size (it trains them at 192 x 64 for 600 steps)
+    small = {"iterations": 3, "sample_every": 2, "width": 96, "height": 32, "batch_size": 2}
+    overlay.write_text(yaml.safe_dump({"domains": {"tusimple": {"benchmark": {"n_train": 12}}},
+                                       "generator_variants": {"pix2pixhd": small, "oasis": small}}))
     runs = ["table3_source_only-tusimple_train-s0", "table3_oasis_selection-tusimple_train-s0",
             "table3_pix2pix-tusimple_train-s0"]
     snakemake(tmp_path, "--cores", "2", *[f"results/detector/{r}/train.json" for r in runs], "--configfile",
