@@ -303,6 +303,15 @@ TINY_P2P = {**TINY, "name": "pix2pixhd", "n_blocks": 2, "n_downsample": 2, "n_di
             "lambda_feat": 10.0, "d_channels": [8, 16]}
 
 
+def _assert_paints_by_seed(g, label):
+    """Each seed its own painting, the same on every call; a seed painted alone gives its image to
+    within one grey level (oneDNN may sum a convolution in another order for another batch size; the
+    workflow paints each scene's seeds in fixed batches, so its candidates are reproduced exactly)."""
+    x, y = synthesize_images(g, label, [5, 6]), synthesize_images(g, label, [6])
+    assert np.array_equal(x, synthesize_images(g, label, [5, 6])) and not np.array_equal(x[0], x[1])
+    assert np.abs(x[1].astype(int) - y[0]).max() <= 1
+
+
 @pytest.mark.parametrize("size,down", [((64, 32), 2), ((192, 64), 3), ((384, 96), 3)])
 def test_pix2pixhd_shapes_and_multiscale_feature_maps(size, down):
     w, h = size
@@ -434,8 +443,7 @@ def test_pix2pixhd_trains_resumes_to_the_same_weights_and_synthesizes_by_seed(so
     assert all(torch.allclose(a["ema"][k].float(), b["ema"][k].float(), atol=1e-5) for k in a["ema"])
     g, cfg = load_generator(tmp_path / "a.pt")
     label = load_label(source_pairs.parent / "m0.png", cfg["width"], cfg["height"])
-    x, y = synthesize_images(g, label, [5, 6]), synthesize_images(g, label, [6])
-    assert np.array_equal(x[1], y[0]) and not np.array_equal(x[0], x[1])
+    _assert_paints_by_seed(g, label)
 
 
 def test_a_model_of_one_generator_is_refused_by_the_other(source_pairs, tmp_path):
@@ -687,8 +695,7 @@ def test_pix2pixhd_with_a_style_vector_and_coarse_diversity_trains_and_paints_by
     g, saved = load_generator(tmp_path / "a.pt")
     assert g.style_dim == 2 and saved["diversity_scale"] == 4
     label = load_label(source_pairs.parent / "m0.png", saved["width"], saved["height"])
-    x, y = synthesize_images(g, label, [5, 6]), synthesize_images(g, label, [6])
-    assert np.array_equal(x[1], y[0]) and not np.array_equal(x[0], x[1])
+    _assert_paints_by_seed(g, label)
 
 
 # --- DiffAugment -----------------------------------------------------------------------------------

@@ -45,7 +45,7 @@ properties:
           attributes column) - the lane lines in the class of their marking (white / yellow x solid / dashed / double,
           other colours), with the gaps of dashed lines where the map's dash pattern puts them. The slot masks, and so
           the detector's labels, do not change.
-        default: false
+        default: true
       n_chunks:
         type: integer
         description: Number of shards the frames are split into (fixed, so the DAG is known).
@@ -239,7 +239,7 @@ properties:
         type: integer
         minimum: 1
         description: Number of masks in the diverse core set.
-        default: 60
+        default: 110
       method:
         type: string
         enum:
@@ -532,7 +532,7 @@ properties:
         - slot
         - argmax
         description: 'Per-slot map: the slot''s own probability (reference) or 1 - p(background) assigned to the most likely
-          slot (for a network that finds lanes but does not separate slots; see the README).'
+          slot (for a network that finds lanes but does not separate slots; see docs/stages.md, stage "detector").'
         default: slot
       point_search:
         type: string
@@ -650,7 +650,7 @@ properties:
         - oasis
         - pix2pixhd
         description: Generator from the registry (oasis = OASIS, the paper's; pix2pixhd = pix2pixHD without its VGG loss).
-        default: oasis
+        default: pix2pixhd
       condition:
         type: string
         enum:
@@ -664,13 +664,13 @@ properties:
         type: integer
         description: Width of the painted images (a multiple of 2^(n_blocks-1) for oasis, 2^n_downsample for pix2pixhd;
           the paper 768).
-        default: 192
+        default: 384
         minimum: 8
       height:
         type: integer
         description: Height of the painted images (a multiple of 2^(n_blocks-1) for oasis, 2^n_downsample for pix2pixhd;
           the paper 256).
-        default: 64
+        default: 128
         minimum: 8
       channels:
         type: integer
@@ -697,11 +697,11 @@ properties:
         description: pix2pixhd only - how the generator upsamples back from its bottleneck - transposed = the
           reference's 3 x 3 stride-2 transposed convs; resize = nearest 2x resize + 3 x 3 conv, which paints no
           checkerboard (Odena et al., Distill 2016).
-        default: transposed
+        default: resize
       adam_beta1:
         type: number
         description: Adam's first-moment decay for both networks (OASIS 0, pix2pixHD 0.5); the second is 0.999.
-        default: 0.0
+        default: 0.5
         minimum: 0
         exclusiveMaximum: 1
       precision:
@@ -716,10 +716,10 @@ properties:
         type: array
         description: oasis only - the networks whose convolutions are spectrally normalized (OASIS - both). The CPU
           default normalizes neither - at its widths and 600 iterations the painted lanes are barely readable with
-          it (label consistency 0.002 against 0.36 without; README, stage "generator").
+          it (label consistency 0.002 against 0.36 without; docs/stages.md, stage "generator").
         items: {type: string, enum: [generator, discriminator]}
         uniqueItems: true
-        default: [generator, discriminator]
+        default: []
       n_discriminators:
         type: integer
         description: pix2pixhd only - PatchGAN discriminators at full, 1/2, 1/4 ... resolution (reference 2).
@@ -777,12 +777,12 @@ properties:
       batch_size:
         type: integer
         description: Image/label pairs per iteration.
-        default: 4
+        default: 1
         minimum: 1
       iterations:
         type: integer
         description: Training iterations (one G step and one D step each).
-        default: 800
+        default: 1800
         minimum: 1
       lambda_reconstruction:
         type: number
@@ -790,14 +790,14 @@ properties:
           photo (first-moment matching, Yang et al. ICLR 2019 "Diversity-sensitive conditional GANs"; beyond both
           reference recipes, which have no pixel loss). 0 turns it off. Needs photos drawn where the labels were (an
           HD-map source renders both from one pose; a benchmark's image and seg label are one frame).
-        default: 0.0
+        default: 10.0
         minimum: 0
       lambda_diversity:
         type: number
         description: Weight of the diversity-sensitive term -min(mean|G(z1)-G(z2)| / mean|z1-z2|, diversity_cap) of the
           same paper, so the noise changes the painting. 0 turns it off. Either term > 0 paints every label twice
           per G step.
-        default: 0.0
+        default: 8.0
         minimum: 0
       diversity_cap:
         type: number
@@ -810,7 +810,7 @@ properties:
         description: The diversity term compares the two paintings after an average pool of this many pixels a side
           (1 = per pixel, the paper's). Larger rewards only changes of the look (light, tint, layout), not of
           texture such as streaks (beyond the paper).
-        default: 1
+        default: 8
         minimum: 1
       style_dim:
         type: integer
@@ -857,7 +857,7 @@ properties:
       sample_every:
         type: integer
         description: Iterations between sample grids of fixed labels and seeds (0 = only at the end).
-        default: 200
+        default: 600
         minimum: 0
       checkpoint_every:
         type: integer
@@ -877,7 +877,7 @@ properties:
       threads:
         type: integer
         description: CPU threads of the training and synthesis jobs.
-        default: 2
+        default: 1
         minimum: 1
   generator_variants:
     type: object
