@@ -41,7 +41,7 @@ domains:
     render:             # source photos, at the masks' training resolution
       supersample: 2
       n_chunks: 2
-      sessions: 5       # the drive is 5 sessions along the route, each with its own look (README "Sessions")
+      sessions: 5       # the drive is 5 sessions along the route, each with its own look (docs/stages.md "Sessions")
       session_jitter: 0.1
       style:            # deliberately narrow: one city, daytime, one camera
         lighting: {day: 0.7, overcast: 0.3}
@@ -171,7 +171,7 @@ detector:               # ERFNet (background + 4 lane slots + existence head), C
   threads: 1
   blur: 3               # the reference 9 x 9 blur is for 976-px-wide maps
 
-generator:              # lane labels -> photo. CPU default: pix2pixHD + the diversity-sensitive terms (README "generator"):
+generator:              # lane labels -> photo. CPU default: pix2pixHD + the diversity-sensitive terms (docs/stages.md "generator"):
                         # at this budget OASIS paints lanes the detector barely reads (0.09-0.12 of its F1 on photos)
   name: pix2pixhd       # the paper's is oasis (generator_variants.oasis in config/table3.yaml and config/paper.yaml)
   width: 384            # the detector's input width and the masks' resolution

@@ -2,26 +2,15 @@ import pytest
 import yaml
 
 from hdlane.config import SCHEMA_PATH, SCHEMA_SECTIONS, check_section, load_config, validate_config
+from hdlane.config_docs import reference_markdown, resolve_ref
 from hdlane.errors import InputError
 
 from conftest import ROOT
 
 
-def _resolve(node, root):
-    """``node`` with its local ``$ref`` (``#/$defs/...``) merged in; the keywords beside the ``$ref``
-    (description, default) win, as they are what the referencing place says."""
-    if "$ref" not in node:
-        return node
-    assert node["$ref"].startswith("#/"), node["$ref"]
-    target = root
-    for step in node["$ref"][2:].split("/"):
-        target = target[step]
-    return {**_resolve(target, root), **{k: v for k, v in node.items() if k != "$ref"}}
-
-
 def _walk(schema, path="config", root=None):
     root = schema if root is None else root
-    schema = _resolve(schema, root)
+    schema = resolve_ref(schema, root)
     yield path, schema
     for name, sub in schema.get("properties", {}).items():
         yield from _walk(sub, f"{path}.{name}", root)
@@ -38,7 +27,7 @@ def test_every_schema_key_has_description_and_default_and_objects_are_closed():
         assert "default" in node, f"{path} has no default"
         if node.get("type") == "object":
             extra = node.get("additionalProperties")
-            extra = _resolve(extra, schema) if isinstance(extra, dict) else extra
+            extra = resolve_ref(extra, schema) if isinstance(extra, dict) else extra
             closed = extra is False or (isinstance(extra, dict) and extra.get("additionalProperties") is False)
             assert closed, f"{path} accepts unknown keys"
 
@@ -131,3 +120,50 @@ def test_unknown_domain_key_is_refused_with_its_path(domains, key):
 def test_schema_sections_point_at_schema_blocks(where):
     """check_section walks SCHEMA_SECTIONS' paths through the schema's keywords (no $ref)."""
     check_section({}, where)
+
+
+def test_the_configuration_reference_is_the_schemas():
+    """docs/configuration.md is generated; editing the schema without regenerating it fails here."""
+    committed = (ROOT / "docs" / "configuration.md").read_text()
+    assert committed == reference_markdown(), "docs/configuration.md is stale: hdlane config-docs --out docs/configuration.md"
+    schema = yaml.safe_load(SCHEMA_PATH.read_text())
+    for path, node in _walk(schema):  # every key the workflow validates has its row (domains once, as <d>)
+        if path.count(".") and not node.get("properties") and not isinstance(node.get("additionalProperties"), dict):
+            key = path.removeprefix("config.").replace("domains.source.", "domains.<d>.")
+            if not key.startswith("domains.<name>"):
+                assert f"| `{key}` |" in committed, key
+
+
+def _fixed_keys(config, schema, path=""):
+    """(dotted key, value, schema node) of every key config sets in a section of fixed keys; the
+    maps of user-named entries (domains, experiments, generator variants) are left out."""
+    for name, value in config.items():
+        node = resolve_ref(schema["properties"][name], ROOT_SCHEMA) if name in schema.get("properties", {}) else None
+        if node is None:
+            continue
+        key = f"{path}.{name}" if path else name
+        if isinstance(value, dict) and node.get("properties") and not isinstance(node.get("additionalProperties"), dict):
+            yield from _fixed_keys(value, node, key)
+        elif not isinstance(node.get("additionalProperties"), dict):
+            yield key, value, node
+
+
+ROOT_SCHEMA = yaml.safe_load(SCHEMA_PATH.read_text())
+
+
+def test_the_schema_defaults_are_the_default_configs_values():
+    """One owner per default: a key config/config.yaml sets has that value as its schema default, so
+    a config file that leaves the key out (a library call, a user's own file) gets what the default
+    run uses."""
+    config = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())
+    checked = {key: (value, node["default"]) for key, value, node in _fixed_keys(config, ROOT_SCHEMA)}
+    assert {"generator.name", "detector.steps", "structure.K_scene", "masks.attributes"} <= set(checked)
+    differ = {key: pair for key, pair in checked.items() if pair[0] != pair[1]}
+    assert not differ, differ
+
+
+def test_config_docs_command_prints_the_reference(capsys):
+    from hdlane.cli import main
+
+    assert main(["config-docs"]) == 0
+    assert capsys.readouterr().out == reference_markdown()

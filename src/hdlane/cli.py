@@ -115,6 +115,19 @@ def _digest(args: argparse.Namespace) -> int:
     return 1 if total else 0
 
 
+def _config_docs(args: argparse.Namespace) -> int:
+    from .config_docs import reference_markdown
+
+    text = reference_markdown()
+    if args.out:
+        from .io import write_text  # atomic: a failed write leaves the old reference
+
+        write_text(args.out, text)
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from .metrics.culane import MAX_CANVAS
 
@@ -188,6 +201,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--model", required=True, help="a detector checkpoint")
     p.add_argument("--onnx", required=True, help="the .onnx file to write")
     p.set_defaults(func=_export)
+
+    p = sub.add_parser("config-docs", help="the configuration reference (every key: type, default, description), "
+                                           "generated from the config schema, as Markdown")
+    p.add_argument("--out", help="write it here (docs/configuration.md in a checkout) instead of printing it")
+    p.set_defaults(func=_config_docs)
 
     p = sub.add_parser("digest", help="digests of a run's result files (timings left out), or their differences "
                                       "from an earlier run's")
