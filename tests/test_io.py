@@ -32,3 +32,21 @@ def test_failed_write_leaves_neither_file_nor_temporary(tmp_path):
             raise RuntimeError("interrupted")
     assert [p.name for p in tmp_path.iterdir()] == ["old"]
     assert (tmp_path / "old" / "keep.txt").read_text() == "previous"
+
+
+def test_a_write_removes_what_a_killed_write_of_the_same_output_left(tmp_path):
+    """SIGKILL runs no cleanup, so a killed write leaves its temporary sibling; the next write of
+    that output removes it (and only it: another output's, or a user's file, stay)."""
+    from hdlane.io import write_text
+
+    (tmp_path / ".a.txt.k3x9_q2z.tmp").write_text("half")
+    (tmp_path / ".chunk0.ab12cd34.tmp").mkdir()
+    (tmp_path / ".chunk0.ab12cd34.tmp" / "x.png").write_bytes(b"half")
+    kept = [tmp_path / ".b.txt.k3x9_q2z.tmp", tmp_path / ".a.txt.notes.tmp"]
+    for path in kept:
+        path.write_text("not this write's")
+    write_text(tmp_path / "a.txt", "whole")
+    with atomic_dir(tmp_path / "chunk0") as tmp:
+        (tmp / "y.png").write_bytes(b"whole")
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["a.txt", "chunk0", *[p.name for p in kept]])
+    assert (tmp_path / "a.txt").read_text() == "whole" and [p.name for p in (tmp_path / "chunk0").iterdir()] == ["y.png"]

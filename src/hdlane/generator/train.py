@@ -459,8 +459,11 @@ def train_generator(photos_index: str | Path, cfg: dict[str, Any], seed: int, ou
             yield condition_planes(torch.from_numpy(labels[chunk])).to(device)
 
     def save_checkpoint(iteration: int):
+        # The resumable state holds what decides the result, not how fast this attempt went: a
+        # resumed run's checkpoint equals an uninterrupted run's (benchmarks/kill_resume.py).
+        without_speed = [{k: v for k, v in h.items() if k != "iterations_per_s"} for h in history]
         run.save({**{k: v.state_dict() for k, v in nets.items()}, "iteration": iteration, "config": config_text,
-                  "history": json.dumps(history)})
+                  "history": json.dumps(without_speed)})
         if cfg["keep_every"] and iteration % cfg["keep_every"] == 0:
             run.keep(f"iter_{iteration:06d}.pt")
 
