@@ -165,3 +165,28 @@ def test_inference_runs_on_the_device_it_is_given_not_the_training_one(model):
     assert load_predictor(model, device="auto").device.type == ("cuda" if torch.cuda.is_available() else "cpu")
     predictor = load_predictor(model, device="meta")  # a device no CPU fallback could pass as
     assert predictor.device.type == "meta" and next(predictor.model.parameters()).device.type == "meta"
+
+
+def test_several_processes_detecting_with_one_model_give_what_one_gives(model, images, tmp_path):
+    """`hdlane detect` run from three processes at once on the same model file and images (as a
+    batch system starts array jobs) writes, in each output folder, exactly what one process alone
+    writes."""
+    def command(out):
+        return [sys.executable, "-m", "hdlane.cli", "detect", "--model", str(model), "--images", str(images),
+                "--out", str(out), "--existence-threshold", "0", "--point-threshold", "0", "--threads", "1"]
+
+    alone = tmp_path / "alone"
+    subprocess.run(command(alone), check=True, capture_output=True)
+    outs = [tmp_path / f"at_once{i}" for i in range(3)]
+    procs = [subprocess.Popen(command(out), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE) for out in outs]
+    for proc in procs:
+        _, err = proc.communicate(timeout=300)
+        assert proc.returncode == 0, err.decode()
+
+    def lanes(folder):
+        files = sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*.lines.txt"))
+        return {rel: (folder / rel).read_text() for rel in files}
+
+    want = lanes(alone)
+    assert len(want) == 3 and all(text.strip() for text in want.values())
+    assert all(lanes(out) == want for out in outs)

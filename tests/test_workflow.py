@@ -841,3 +841,28 @@ def test_a_benchmark_sourced_run_learns_from_the_benchmark_train_split_only(tmp_
                 assert all(i.is_relative_to(allowed[0]) for i in images)
     pix2pix = pd.read_parquet(res / "detector" / runs[2] / "train.parquet")
     assert all("tusimple_train+pix2pixhd" in p for p in pix2pix["image"])
+
+
+def test_two_pipelines_at_once_in_two_folders_give_what_one_gives(tmp_path, snakemake):
+    """Two runs of the same config started together in two folders (one user, two checkouts of an
+    experiment; shared caches would show here) end with the files one run alone makes."""
+    import subprocess
+
+    from hdlane.digest import compare_digests, output_digests
+
+    # source photos to a trained and scored detector: world, masks, rendering, training, predict
+    target = "results/evaluation/source_only-source-s0/culane.json"
+    alone, first, second = (tmp_path / name for name in ("alone", "first", "second"))
+    for folder in (alone, first, second):
+        folder.mkdir()
+    snakemake(alone, "--cores", "2", target, *_smoke_args())
+    procs = [subprocess.Popen(snakemake_command(folder, "--cores", "2", target, *_smoke_args()), cwd=folder,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE) for folder in (first, second)]
+    for proc in procs:
+        _, err = proc.communicate(timeout=900)
+        assert proc.returncode == 0, err.decode()[-3000:]
+    want = output_digests(alone / "results")
+    assert (tmp_path / "alone" / target).is_file() and len(want) > 50
+    for folder in (first, second):
+        differ = compare_digests(want, output_digests(folder / "results"))
+        assert not any(differ.values()), (folder.name, differ)
