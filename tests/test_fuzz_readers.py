@@ -3,10 +3,11 @@ raises one InputError naming the file — never another exception, never a hang.
 
 Mutations (hypothesis, several stacked per example): truncation, byte flips, inserted and deleted
 spans, numbers replaced by huge / negative / NaN / infinite ones, deep nesting, unicode (BOM,
-NUL, right-to-left mark, accents), wrong types. By default each reader gets 100 examples drawn
-from a fixed seed (``derandomize``: the same inputs on every run, so CI cannot fail on a draw);
-``HDLANE_FUZZ_EXAMPLES=2000 pytest tests/test_fuzz_readers.py`` explores 2,000 fresh ones per
-reader. Every crash found became a fix and a regression case (``test_crashes_found_by_fuzzing``).
+NUL, right-to-left mark, accents), wrong types. Each reader gets 200 examples in the fast suite and
+2,000 in the slow one, drawn from a fixed seed (``derandomize``: the same inputs on every run, so
+CI cannot fail on a draw); ``HDLANE_FUZZ_EXAMPLES=N pytest tests/test_fuzz_readers.py`` explores N
+fresh ones per reader in both. Every crash found became a fix and a regression case
+(``test_crashes_found_by_fuzzing``).
 """
 
 from __future__ import annotations
@@ -40,7 +41,8 @@ from hdlane.photos import _photo_table
 from hdlane.poses import load_poses
 
 ROOT = Path(__file__).resolve().parents[1]
-EXAMPLES = int(os.environ.get("HDLANE_FUZZ_EXAMPLES", "0")) or None  # None: the fixed 100
+EXAMPLES = int(os.environ.get("HDLANE_FUZZ_EXAMPLES", "0")) or None  # None: the fixed sets below
+FAST_EXAMPLES, SLOW_EXAMPLES = 200, 2000
 SECONDS_PER_INPUT = 10  # a hang, not a slow machine: the slowest reader takes ~50 ms on a seed
 
 NUMBERS = [b"1e309", b"-1e309", b"nan", b"NaN", b"inf", b"-inf", b"-0", b"0", b"-5", b"1e-320",
@@ -100,9 +102,10 @@ def read_or_refuse(read, path: Path, data: bytes) -> None:
         assert str(exc).startswith(str(path)), f"the error does not name the file first: {exc}"
 
 
-def fuzz(seed: bytes, suffix: str, read):
-    """A hypothesis test of ``read`` on mutations of ``seed`` written to a file with ``suffix``."""
-    @settings(max_examples=EXAMPLES or 100, derandomize=EXAMPLES is None, deadline=None, database=None,
+def fuzz(seed: bytes, suffix: str, read, examples: int):
+    """A hypothesis test of ``read`` on mutations of ``seed`` written to a file with ``suffix``:
+    ``examples`` of a fixed set, or HDLANE_FUZZ_EXAMPLES fresh ones."""
+    @settings(max_examples=EXAMPLES or examples, derandomize=EXAMPLES is None, deadline=None, database=None,
               suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
                                      HealthCheck.function_scoped_fixture])
     @given(data=mutated(seed))
@@ -141,6 +144,10 @@ def _parquet(df: pd.DataFrame) -> bytes:
 
 POSES_CSV = _poses_frame().to_csv(index=False).encode()
 POSES_PARQUET = _parquet(_poses_frame())
+# One byte of the pandas notes in the file's ARROW:schema (base64: '"numpy_type"' becomes '"a5mpy_type"'),
+# the flip that made to_pandas() raise KeyError; the pattern must be there (pinned pyarrow writes it).
+ONE_PANDAS_METADATA_FLIP = (b"IiwgIm51bX", b"IiwgImE1bX")
+assert ONE_PANDAS_METADATA_FLIP[0] in POSES_PARQUET
 CALIBRATION = {"image_width": 1640, "image_height": 590, "fx": 1000.0, "fy": 1000.0, "cx": 820.0, "cy": 295.0,
                "distortion": [0.0, 0.0, 0.0, 0.0, 0.0],
                "camera_to_vehicle": {"translation_m": [1.5, 0.0, 1.4],
@@ -202,10 +209,15 @@ NAMES = ["lanelet2_osm", "opendrive", "poses_csv", "poses_parquet", "calibration
          "tusimple_predictions", "photo_table_csv", "photo_table_parquet", "photo_png"]
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("seed, suffix, read", READERS, ids=NAMES)
 def test_a_mutated_file_is_read_or_refused_naming_it(seed, suffix, read, tmp_path_factory):
-    fuzz(seed, suffix, read)(tmp_path_factory.mktemp("fuzz"))
+    fuzz(seed, suffix, read, FAST_EXAMPLES)(tmp_path_factory.mktemp("fuzz"))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed, suffix, read", READERS, ids=NAMES)
+def test_many_mutated_files_are_read_or_refused_naming_them(seed, suffix, read, tmp_path_factory):
+    fuzz(seed, suffix, read, SLOW_EXAMPLES)(tmp_path_factory.mktemp("fuzz"))
 
 
 @pytest.mark.parametrize("seed, suffix, read, data", [
@@ -218,8 +230,13 @@ def test_a_mutated_file_is_read_or_refused_naming_it(seed, suffix, read, tmp_pat
     (None, ".json", _calibration_reader, b"[" * 100000),  # PyYAML: minutes before its RecursionError
     (None, ".yaml", _config_reader, b"{a: " * 5000),
     (None, ".json", read_labels, b"[" * 100000 + b"\n"),  # json's RecursionError
+    # found at 2,000 examples per reader:
+    (None, ".yaml", _calibration_reader, yaml.safe_dump({**CALIBRATION, "fx": 10**400}).encode()),  # float() overflows
+    (None, ".json", _calibration_reader, json.dumps({**CALIBRATION, "image_width": 10**30}).encode()),
+    (None, ".parquet", load_poses, POSES_PARQUET.replace(*ONE_PANDAS_METADATA_FLIP, 1)),  # to_pandas() KeyError
+    (None, ".parquet", _photo_table, _parquet(PHOTO_TABLE).replace(b"f000", b"\x80000")),  # not UTF-8, failed late
 ], ids=["xml_encoding", "osm_id_not_integer", "osm_ref_missing", "empty_csv", "empty_png", "deep_yaml", "deep_json_calibration", "deep_config",
-        "deep_json_lines"])
+        "deep_json_lines", "calibration_overflow", "calibration_huge_size", "parquet_pandas_metadata", "parquet_not_utf8"])
 def test_crashes_found_by_fuzzing(seed, suffix, read, data, tmp_path):
     path = tmp_path / f"input{suffix}"
     path.write_bytes(data)

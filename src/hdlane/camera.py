@@ -19,6 +19,7 @@ vectorised over points and agrees with ``cv2.projectPoints`` to 1e-6 px.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -28,6 +29,16 @@ import yaml
 
 from .errors import InputError
 from .geometry import OPTICAL_TO_VEHICLE, rpy_to_matrix
+
+# The largest image side a calibration may give (a 65,536-px-wide sensor is beyond any camera; a
+# larger number is a typo that would otherwise allocate masks of that size).
+MAX_IMAGE_SIDE = 65536
+
+
+def _shown(value: Any) -> str:
+    """A value for a message: a 400-digit number is not read, its start is enough."""
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
 
 
 @dataclass(frozen=True)
@@ -57,14 +68,20 @@ class Camera:
             raise InputError(source, f"calibration has unknown key(s): {', '.join(unknown)}")
 
         def number(key: str, value: Any) -> float:
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
-                raise InputError(source, f"'{key}' must be a finite number, got {value!r}")
+            # float() of an integer too large for a double overflows; YAML and JSON both allow one
+            try:
+                finite = not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(float(value))
+            except OverflowError:
+                finite = False
+            if not finite:
+                raise InputError(source, f"'{key}' must be a finite number, got {_shown(value)}")
             return float(value)
 
         width, height = data["image_width"], data["image_height"]
         for key, value in (("image_width", width), ("image_height", height)):
-            if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
-                raise InputError(source, f"'{key}' must be a positive integer, got {value!r}")
+            if isinstance(value, bool) or not isinstance(value, int) or not 0 < value <= MAX_IMAGE_SIDE:
+                raise InputError(source, f"'{key}' must be a positive integer up to {MAX_IMAGE_SIDE}, got "
+                                         f"{_shown(value)}")
         fx, fy = number("fx", data["fx"]), number("fy", data["fy"])
         cx, cy = number("cx", data["cx"]), number("cy", data["cy"])
         if fx <= 0 or fy <= 0:

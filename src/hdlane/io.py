@@ -18,13 +18,16 @@ import re
 import shutil
 import tempfile
 from pathlib import Path
-from typing import Any, Iterator, Sequence
+from typing import TYPE_CHECKING, Any, Iterator, Sequence
 
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
 from .errors import InputError, OutputError
+
+if TYPE_CHECKING:  # pandas is imported by to_pandas() when a reader asks for a DataFrame
+    import pandas as pd
 
 
 def _umask() -> int:
@@ -249,12 +252,24 @@ def read_table(path: str | Path, required: dict[str, str] | None = None) -> pa.T
         raise InputError(path, not_a_file(path))
     try:
         table = pq.read_table(path)
-    except (pa.ArrowInvalid, OSError) as exc:
+        table.validate(full=True)  # e.g. a string that is not UTF-8, which would fail far from here
+    except (pa.ArrowInvalid, OSError, UnicodeDecodeError) as exc:  # the last: a column name that is not UTF-8
         raise InputError(path, f"not a readable Parquet file ({exc})") from None
     for column, what in (required or {}).items():
         if column not in table.column_names:
             raise InputError(path, f"missing column '{column}' ({what})")
     return table
+
+
+def read_dataframe(path: str | Path, required: dict[str, str] | None = None) -> pd.DataFrame:
+    """A Parquet table of a user's as a DataFrame (see read_table); damaged pandas metadata in the
+    file (the index and dtype notes pandas writes) is named, not a KeyError or JSON error."""
+    table = read_table(path, required)
+    try:
+        return table.to_pandas()
+    except (KeyError, ValueError, TypeError, pa.ArrowException) as exc:
+        raise InputError(path, f"not a readable Parquet table: its pandas metadata is damaged ({type(exc).__name__}: "
+                               f"{exc})") from None
 
 
 def table_metadata(table: pa.Table, key: str) -> Any:

@@ -32,7 +32,7 @@ from .camera import Camera
 from .datasets import culane as culane_ds
 from .datasets.tusimple import TuSimpleFrame, write_labels
 from .errors import InputError
-from .io import atomic_dir, not_a_file, read_image, read_table, write_jpeg, write_png, write_table
+from .io import atomic_dir, not_a_file, read_dataframe, read_image, read_table, write_jpeg, write_png, write_table
 from .labels import SLOTS, TUSIMPLE_GT_SLOTS, TUSIMPLE_H_SAMPLES, culane_label_rows, tusimple_label_rows
 from .masks import MaskProjector, MaskSpec, chunk_slice
 from .poses import load_poses
@@ -386,7 +386,7 @@ def _photo_table(path: Path) -> dict[str, Path]:
         except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
             raise InputError(path, f"not a readable CSV file ({exc})") from None
     else:
-        df = read_table(path).to_pandas()
+        df = read_dataframe(path)
     missing = [c for c in ("frame_id", "photo") if c not in df.columns]
     if missing:
         raise InputError(path, f"photo table lacks the column(s) {', '.join(missing)} (needs frame_id, photo)")

@@ -17,7 +17,7 @@ import pyarrow as pa
 from .errors import InputError
 from .geometry import matrix_to_quat, quat_to_matrix, resample_polyline, rpy_to_matrix
 from .ids import check_frame_id
-from .io import not_a_file, read_table, write_table
+from .io import not_a_file, read_dataframe, write_table
 
 POSE_COLUMNS = ["frame_id", "x", "y", "z", "qw", "qx", "qy", "qz"]
 QUATERNION_TOLERANCE = 1e-3
@@ -95,7 +95,7 @@ def load_poses(path: str | Path) -> Poses:
         except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
             raise InputError(path, f"not a readable CSV file ({exc})") from None
     else:
-        df = read_table(path).to_pandas()
+        df = read_dataframe(path)
     return validate_poses(df, path)
 
 
