@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import contextlib
 import errno
-import glob
 import hashlib
 import json
 import os
@@ -70,16 +69,32 @@ def _mkdir(directory: Path) -> None:
         raise
 
 
+# Temporary siblings (see atomic_path) found in a folder when this process first wrote into it,
+# by the name of the output they were written for. Listing the folder once, not at every write,
+# keeps writing N files into one folder linear (a chunk of masks is thousands of files); a stale
+# sibling is left by an earlier, killed process, so it is already there at the first listing.
+_STALE_SIBLING = re.compile(r"\.(?P<name>.+)\.[A-Za-z0-9_]{8}\.tmp")
+_stale_siblings: dict[Path, dict[str, list[Path]]] = {}
+
+
 def _remove_stale_siblings(path: Path) -> None:
     """Remove the temporary siblings an earlier write of ``path`` left when it was killed
-    (SIGKILL runs no cleanup): they are named as below, ``.<name>.<8 random characters>.tmp``."""
-    stale = re.compile(re.escape(f".{path.name}.") + r"[A-Za-z0-9_]{8}\.tmp")
-    for sibling in path.parent.glob(f".{glob.escape(path.name)}.*.tmp"):
-        if stale.fullmatch(sibling.name):
-            if sibling.is_dir() and not sibling.is_symlink():
-                shutil.rmtree(sibling, ignore_errors=True)
-            else:
-                sibling.unlink(missing_ok=True)
+    (SIGKILL runs no cleanup): they are named as below, ``.<name>.<8 random characters>.tmp``.
+    Only ``path``'s own: another output's may belong to a job writing it right now."""
+    folder = path.parent
+    if folder not in _stale_siblings:
+        found: dict[str, list[Path]] = {}
+        with os.scandir(folder) as entries:
+            for entry in entries:
+                match = _STALE_SIBLING.fullmatch(entry.name)
+                if match:
+                    found.setdefault(match["name"], []).append(folder / entry.name)
+        _stale_siblings[folder] = found
+    for sibling in _stale_siblings[folder].pop(path.name, []):
+        if sibling.is_dir() and not sibling.is_symlink():
+            shutil.rmtree(sibling, ignore_errors=True)
+        else:
+            sibling.unlink(missing_ok=True)
 
 
 @contextlib.contextmanager
