@@ -1,13 +1,13 @@
 """Detector training and inference throughput on this machine (ERFNet and GANet-small): fp32 vs
 bf16 autocast, NCHW vs NHWC.
 
-    python benchmarks/detector_throughput.py [--threads 1] [--steps 12] [--batch 4] [--paper]
+    python benchmarks/detector_throughput.py [--threads 1] [--steps 12] [--batch 2] [--paper]
                                              [--detectors erfnet ganet_small]
 
 Each row times training steps (forward under the precision's autocast, fp32 loss, backward, Adam
 step — what ``hdlane.detector.train`` runs) and inference (no grad, softmax, as
 ``LanePredictor.probabilities``) at the default CPU configuration (width 0.5, 384 x 96 below the
-horizon cut, training batch 4 as the default config or ``--batch``, inference batch 8), on random inputs
+horizon cut, training batch 2 as the default config or ``--batch``, inference batch 8), on random inputs
 (throughput does not depend on the pixels). GANet-small's step includes building its keypoint
 targets from the label maps and its four losses, as the trainer runs them; its inference ends at
 the heatmap sigmoid. ``--paper`` adds the reference sizes: ERFNet width 1.0 at 768 x 192,
@@ -24,7 +24,7 @@ import torch
 from torch.nn import functional as F
 
 from hdlane.detector import build_detector
-from hdlane.registry import autocast, resolve_precision
+from hdlane.registry import adam, autocast, resolve_precision
 
 
 def _time(fn, steps: int) -> float:
@@ -55,7 +55,7 @@ def measure(name: str, width: float, h: int, w: int, precision: str, channels_la
     model = build_detector(name, input_height=h, input_width=w, width=width, **kwargs)
     if channels_last:
         model = model.to(memory_format=torch.channels_last)
-    opt = torch.optim.Adam(model.parameters(), lr=1e-3)
+    opt = adam(model.parameters(), device, lr=1e-3)  # the trainer's (fused where the device has it)
     x = torch.randn(batch, 3, h, w)
     if channels_last:
         x = x.contiguous(memory_format=torch.channels_last)
@@ -103,7 +103,7 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--threads", type=int, default=1, help="torch threads (the default config trains with 1)")
     parser.add_argument("--steps", type=int, default=12)
-    parser.add_argument("--batch", type=int, default=4, help="training batch (the default config: 4)")
+    parser.add_argument("--batch", type=int, default=2, help="training batch (the default config: 2)")
     parser.add_argument("--paper", action="store_true", help="also the reference sizes (see the docstring)")
     parser.add_argument("--detectors", nargs="+", default=["erfnet", "ganet_small"],
                         choices=["erfnet", "ganet_small"])

@@ -75,3 +75,17 @@ def autocast(device, precision: str):
     import torch
 
     return torch.autocast(device_type=device.type, dtype=torch.bfloat16, enabled=precision == "bf16")
+
+
+# Devices whose fused (single-kernel) Adam torch implements; elsewhere the per-tensor loop.
+FUSED_ADAM_DEVICES = ("cpu", "cuda")
+
+
+def adam(params, device, **options):
+    """``torch.optim.Adam`` in its fused form where the device has one: one kernel over all
+    tensors instead of a Python loop over ~240 small ones (ERFNet's Adam step took 21 ms of a
+    330-ms training step on one CPU core, fused 6 ms). Same update rule; the last bits of the
+    weights differ from the looped form, so a change to it retrains on purpose (code digest)."""
+    import torch
+
+    return torch.optim.Adam(params, fused=device.type in FUSED_ADAM_DEVICES, **options)

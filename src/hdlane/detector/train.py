@@ -34,7 +34,7 @@ from ..errors import InputError
 from ..io import read_table, write_json
 from ..labels import SLOTS
 from ..model_files import save_model_file
-from ..registry import autocast, pick_device, resolve_precision
+from ..registry import adam, autocast, pick_device, resolve_precision
 from ..resumable import ResumableRun, history_of, load_states
 from . import KEYPOINT_DETECTORS, build_detector, detector_kwargs
 from .adapt import LOSSES as ADAPT_LOSSES
@@ -123,7 +123,7 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
         optimizer = torch.optim.SGD(model.parameters(), lr=cfg["lr"], momentum=cfg["momentum"],
                                     weight_decay=cfg["weight_decay"])
     else:  # from scratch on a few hundred images, Adam converges within a CPU budget
-        optimizer = torch.optim.Adam(model.parameters(), lr=cfg["lr"], weight_decay=cfg["weight_decay"])
+        optimizer = adam(model.parameters(), device, lr=cfg["lr"], weight_decay=cfg["weight_decay"])
     weights = torch.tensor(class_weights(cfg), device=device)
     steps, batch, n = cfg["steps"], cfg["batch_size"], len(exists)
     config_text = json.dumps({**cfg, "seed": seed}, sort_keys=True)

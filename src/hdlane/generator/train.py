@@ -30,7 +30,7 @@ from ..errors import InputError
 from ..io import atomic_dir, file_digest, files_digest, read_image, read_table, write_json, write_png
 from ..labels import SLOTS
 from ..model_files import save_model_file
-from ..registry import pick_device, resolve_precision
+from ..registry import adam, pick_device, resolve_precision
 from ..resumable import ResumableRun, history_of, load_states
 from ..splits import held_out
 from . import build_generator, generator_kwargs
@@ -433,8 +433,8 @@ def train_generator(photos_index: str | Path, cfg: dict[str, Any], seed: int, ou
     g, d = g.to(device), d.to(device)
     ema = copy.deepcopy(g).eval()
     betas = (float(cfg["adam_beta1"]), 0.999)
-    opt_g = torch.optim.Adam(g.parameters(), lr=cfg["lr_g"], betas=betas)
-    opt_d = torch.optim.Adam(d.parameters(), lr=cfg["lr_d_factor"] * cfg["lr_g"], betas=betas)
+    opt_g = adam(g.parameters(), device, lr=cfg["lr_g"], betas=betas)
+    opt_d = adam(d.parameters(), device, lr=cfg["lr_d_factor"] * cfg["lr_g"], betas=betas)
     config_text = json.dumps({**cfg, "seed": seed}, sort_keys=True)
     run = ResumableRun(checkpoint_dir, config_text, "generator", RESUME_KEYS, unit="iteration",
                        data_digest=training_pairs_digest(photos_index, attributes, holdout),
