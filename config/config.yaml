@@ -161,7 +161,7 @@ detector:               # ERFNet (background + 4 lane slots + existence head), C
   input_width: 384      # the image below the horizon cut (domains.<d>.cut_top), resized; the paper: 768 x 256
   input_height: 96
   steps: 1000           # equal budget: optimizer steps of batch_size images for every experiment
-  batch_size: 4         # more, smaller steps separate the slots sooner than fewer, larger ones
+  batch_size: 2         # half the default run's detector time for 0.5-4.9 F1 of the instrument (docs/benchmarks.md); paper.yaml: 4
   warmup_steps: 100
   optimizer: adam       # the reference SGD (lr 0.01) assumes ImageNet weights; from scratch Adam converges on CPU
   lr: 0.006

@@ -3,13 +3,14 @@
 # Adds Fig. 4's K_image ablation and runs every experiment with 3 seeds, so each difference in the
 # report carries a paired-bootstrap interval combined over seeds, and trains ERFNet and GANet-small
 # for every experiment of Tables I and II (Fig. 4: ERFNet). On 2 CPU cores this is about 60 detector
-# runs (~2.5 min each); with a GPU, also raise the sizes below towards the paper's
+# runs (3–6 min each, by CPU, at batch 4); with a GPU, also raise the sizes below towards the paper's
 # (commented values: 768 x 256 masks and painted images, ERFNet width 1.0, 100 candidates).
 masks:
   attributes: true      # for generator_variants.attributes (ours_attributes)
   width: 384            # paper: 768
   height: 128           # paper: 256
 detector:
+  batch_size: 4         # twice the default's images per step: the sharper instrument (docs/benchmarks.md)
   width: 0.5            # paper: 1.0
   input_width: 384      # paper: 768 (the image below the cut)
   input_height: 96      # paper: 192
