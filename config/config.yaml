@@ -1,5 +1,5 @@
 # hdlane default configuration: the embedded synthetic world, sized for a 2-core laptop.
-# Every key is documented (with its default) in workflow/schemas/config.schema.yaml;
+# Every key is documented (with its default) in docs/configuration.md (generated from src/hdlane/schema/);
 # keys left out take their defaults, unknown keys are an error.
 
 seed: 0                 # global seed, recorded in results/metrics.json

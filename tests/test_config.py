@@ -1,7 +1,7 @@
 import pytest
 import yaml
 
-from hdlane.config import SCHEMA_PATH, SCHEMA_SECTIONS, check_section, load_config, validate_config
+from hdlane.config import SCHEMA_DIR, SCHEMA_PATH, SCHEMA_SECTIONS, check_section, load_config, load_schema, validate_config
 from hdlane.config_docs import reference_markdown, resolve_ref
 from hdlane.errors import InputError
 
@@ -19,7 +19,7 @@ def _walk(schema, path="config", root=None):
 
 
 def test_every_schema_key_has_description_and_default_and_objects_are_closed():
-    schema = yaml.safe_load(SCHEMA_PATH.read_text())
+    schema = load_schema()
     for path, node in _walk(schema):
         if path == "config":
             continue
@@ -74,7 +74,7 @@ def _nodes(node):
 def test_domain_block_is_defined_once():
     """Source and target domains share one definition ($defs/domain): a copy of the block would
     drift (a key added to one copy only)."""
-    schema = yaml.safe_load(SCHEMA_PATH.read_text())
+    schema = load_schema()
     domain = schema["$defs"]["domain"]
     domains = schema["properties"]["domains"]
     for where, site in (("domains.source", domains["properties"]["source"]),
@@ -85,13 +85,14 @@ def test_domain_block_is_defined_once():
               if isinstance(node, dict) and node.get("properties") == domain["properties"]]
     assert len(copies) == 1, f"the domain block is in the schema {len(copies)} times"
     # The text too (a YAML anchor/alias copy would load as one dict but is still a second place to read).
-    assert SCHEMA_PATH.read_text().count("Seed of everything random in this domain.") == 1
+    texts = [p.read_text() for p in SCHEMA_DIR.glob("*.yaml")]
+    assert sum(t.count("Seed of everything random in this domain.") for t in texts) == 1
 
 
 def test_source_and_target_domains_get_the_same_defaults():
     config = validate_config({"domains": {"source": {}, "culane": {"kind": "culane"}}})
     source, target = config["domains"]["source"], config["domains"]["culane"]
-    keys = set(yaml.safe_load(SCHEMA_PATH.read_text())["$defs"]["domain"]["properties"])
+    keys = set(load_schema()["$defs"]["domain"]["properties"])
     assert set(source) == set(target) == keys
     assert (source["kind"], target["kind"]) == ("source", "culane")
     assert {k: v for k, v in source.items() if k != "kind"} == {k: v for k, v in target.items() if k != "kind"}
@@ -103,6 +104,26 @@ def test_snakemake_validate_follows_the_domain_ref():
     config = {"domains": {"source": {}, "culane": {"kind": "culane"}}}
     validate(config, schema=str(SCHEMA_PATH))
     assert config == validate_config({"domains": {"source": {}, "culane": {"kind": "culane"}}})
+
+
+def test_each_section_is_its_own_schema_file_and_every_file_is_used():
+    """The schema is split by section: the top file refers to one file per section (relative $ref,
+    which Snakemake's validate and the library both follow), and holds no section's keys itself."""
+    top = yaml.safe_load(SCHEMA_PATH.read_text())
+    referenced = {node["$ref"].partition("#")[0] for node in _nodes(top) if isinstance(node, dict)
+                  and isinstance(node.get("$ref"), str) and not node["$ref"].startswith("#")}
+    files = {p.name for p in SCHEMA_DIR.glob("*.schema.yaml")} - {SCHEMA_PATH.name}
+    assert referenced == files
+    for name, node in top["properties"].items():
+        if isinstance(node.get("default"), dict) and name != "domains":  # a section of keys
+            assert node.get("$ref") == f"{name}.schema.yaml#/$defs/{name}" and "properties" not in node, name
+    # Snakemake's validate reads the files itself; it fills every section's defaults as the library does.
+    from snakemake.utils import validate
+
+    config = {"detector": {"steps": 7}}
+    validate(config, schema=str(ROOT / "workflow" / "schemas" / "config.schema.yaml"))
+    assert config == validate_config({"detector": {"steps": 7}})
+    assert config["detector"]["batch_size"] == load_schema()["properties"]["detector"]["properties"]["batch_size"]["default"]
 
 
 @pytest.mark.parametrize("domains, key", [
@@ -126,7 +147,7 @@ def test_the_configuration_reference_is_the_schemas():
     """docs/configuration.md is generated; editing the schema without regenerating it fails here."""
     committed = (ROOT / "docs" / "configuration.md").read_text()
     assert committed == reference_markdown(), "docs/configuration.md is stale: hdlane config-docs --out docs/configuration.md"
-    schema = yaml.safe_load(SCHEMA_PATH.read_text())
+    schema = load_schema()
     for path, node in _walk(schema):  # every key the workflow validates has its row (domains once, as <d>)
         if path.count(".") and not node.get("properties") and not isinstance(node.get("additionalProperties"), dict):
             key = path.removeprefix("config.").replace("domains.source.", "domains.<d>.")
@@ -148,7 +169,7 @@ def _fixed_keys(config, schema, path=""):
             yield key, value, node
 
 
-ROOT_SCHEMA = yaml.safe_load(SCHEMA_PATH.read_text())
+ROOT_SCHEMA = load_schema()
 
 
 def test_the_schema_defaults_are_the_default_configs_values():

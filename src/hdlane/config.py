@@ -1,8 +1,9 @@
 """Workflow configuration: safe YAML loading, JSON-schema validation with defaults, hashing.
 
-The schema (``config.schema.yaml`` in this package; ``workflow/schemas/`` links to it) gives
-every key a description and a default and forbids unknown keys, so a typo fails loudly with
-the key's path instead of being ignored.
+The schema (``schema/config.schema.yaml`` in this package, one file per section beside it that
+it refers to by relative ``$ref``; ``workflow/schemas/`` links to it) gives every key a
+description and a default and forbids unknown keys, so a typo fails loudly with the key's path
+instead of being ignored.
 """
 
 from __future__ import annotations
@@ -18,12 +19,33 @@ import yaml
 
 from .errors import InputError
 
-SCHEMA_PATH = Path(__file__).with_name("config.schema.yaml")
+SCHEMA_DIR = Path(__file__).with_name("schema")
+SCHEMA_PATH = SCHEMA_DIR / "config.schema.yaml"
+
+
+def bundle_schema(node: Any, base: Path) -> Any:
+    """``node`` with every reference to another schema file (a relative ``$ref``, ``file#/pointer``)
+    replaced by the schema it points at, its siblings (the default the referring file gives) kept beside it: the one
+    document the library's checks, defaults and docs walk. References inside the document
+    (``#/...``) are left as they are; Snakemake's ``validate`` resolves the files itself."""
+    if isinstance(node, list):
+        return [bundle_schema(v, base) for v in node]
+    if not isinstance(node, dict):
+        return node
+    ref = node.get("$ref")
+    if isinstance(ref, str) and not ref.startswith("#"):
+        name, _, pointer = ref.partition("#")
+        target = yaml.safe_load((base / name).read_text())
+        for step in filter(None, pointer.split("/")):
+            target = target[step]
+        siblings = {k: bundle_schema(v, base) for k, v in node.items() if k != "$ref"}
+        return {**bundle_schema(target, (base / name).parent), **siblings}
+    return {k: bundle_schema(v, base) for k, v in node.items()}
 
 
 @functools.lru_cache(maxsize=1)
 def _schema() -> dict[str, Any]:
-    return yaml.safe_load(SCHEMA_PATH.read_text())
+    return bundle_schema(yaml.safe_load(SCHEMA_PATH.read_text()), SCHEMA_DIR)
 
 
 def load_schema() -> dict[str, Any]:

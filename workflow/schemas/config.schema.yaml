@@ -1,1 +1,1 @@
-../../src/hdlane/config.schema.yaml
+../../src/hdlane/schema/config.schema.yaml
