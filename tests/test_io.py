@@ -50,3 +50,31 @@ def test_a_write_removes_what_a_killed_write_of_the_same_output_left(tmp_path):
         (tmp / "y.png").write_bytes(b"whole")
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["a.txt", "chunk0", *[p.name for p in kept]])
     assert (tmp_path / "a.txt").read_text() == "whole" and [p.name for p in (tmp_path / "chunk0").iterdir()] == ["y.png"]
+
+
+def test_a_saved_figure_is_a_whole_png_of_its_size_and_is_closed(tmp_path):
+    import cv2
+
+    from hdlane.figures import pyplot, save_figure
+
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(4, 2))
+    ax.plot([0, 1], [0, 1])
+    out = tmp_path / "plot.png"
+    save_figure(fig, out, dpi=50)
+    image = cv2.imread(str(out))
+    assert image.shape[:2] == (100, 200)  # 2 x 4 inches at 50 dpi
+    assert not plt.fignum_exists(fig.number)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["plot.png"]
+
+
+def test_a_figure_that_fails_to_save_leaves_no_file(tmp_path):
+    from hdlane.figures import pyplot, save_figure
+
+    plt = pyplot()
+    fig, ax = plt.subplots()
+    ax.text(0.5, 0.5, "$\\unknowncommand$")  # mathtext fails while the PNG is drawn
+    with pytest.raises(ValueError):
+        save_figure(fig, tmp_path / "broken.png", tight=False)
+    plt.close(fig)
+    assert list(tmp_path.iterdir()) == []

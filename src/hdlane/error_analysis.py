@@ -25,7 +25,7 @@ import numpy as np
 
 from .datasets import culane as culane_ds
 from .datasets.tusimple import lane_points, read_labels, read_predictions
-from .io import atomic_path, read_image, write_json, write_png
+from .io import read_image, write_json, write_png
 from .metrics.culane import match_frame
 
 SLOT_NAMES = ("1", "2", "3", "4", "outer")
@@ -127,10 +127,9 @@ def analyse_errors(kind: str, target_root: str | Path, predictions: str | Path, 
 
 
 def _plot(summary: dict[str, Any], out: str | Path, title: str) -> None:
-    import matplotlib
+    from .figures import pyplot, save_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     counts = np.array(summary["lane_counts"]["rows_gt_columns_pred"])
     fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
@@ -156,10 +155,7 @@ def _plot(summary: dict[str, Any], out: str | Path, title: str) -> None:
     ax.set_xlabel("IoU of assigned GT-prediction pairs")
     ax.set_title(f"{summary['false_lanes']} false of {summary['predicted_lanes']} predicted lanes")
     fig.suptitle(title)
-    fig.tight_layout()
-    with atomic_path(out) as tmp:
-        fig.savefig(tmp, format="png", dpi=100)
-    plt.close(fig)
+    save_figure(fig, out, dpi=100)
 
 
 def _sheet(frames, ranked, groups, out: str | Path, title: str, tile_width: int = 400) -> None:

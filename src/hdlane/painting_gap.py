@@ -19,7 +19,7 @@ import cv2
 import numpy as np
 
 from .errors import InputError
-from .io import atomic_path, read_image, read_json, read_table, write_json
+from .io import read_image, read_json, read_table, write_json
 from .labels import SLOTS
 
 # Spectral measures ignore the lowest frequencies (image-scale shading, the horizon, the window).
@@ -216,10 +216,9 @@ def painting_gap(painted_manifest: str | Path, photo_manifest: str | Path, out_j
 
 def _figure(painted, painted_base, photos, photo_base, shared: Sequence[str], powers, out_png,
             n_masks: int = 4, n_paintings: int = 3) -> None:
-    import matplotlib
+    from .figures import pyplot, save_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     picks = [shared[int(i)] for i in np.linspace(0, len(shared) - 1, min(n_masks, len(shared)))]
     fig, axes = plt.subplots(len(picks) + 1, 1 + n_paintings, figsize=(3.2 * (1 + n_paintings), 1.3 * (len(picks) + 1) + 1.2))
@@ -244,7 +243,4 @@ def _figure(painted, painted_base, photos, photo_base, shared: Sequence[str], po
     axes[-1, 2 if n_paintings >= 2 else -1].set_title("painted - photos (log10)", fontsize=7)
     for ax in axes[-1]:
         ax.axis("off")
-    fig.tight_layout()
-    with atomic_path(out_png) as tmp:
-        fig.savefig(tmp, format="png", dpi=110)
-    plt.close(fig)
+    save_figure(fig, out_png, dpi=110)

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from .io import atomic_path, read_table, write_json
+from .io import read_table, write_json
 from .labels import SLOT_COLOURS, slot_colour
 
 
@@ -36,10 +36,9 @@ def lane_statistics(lanes_path: str | Path, frames_path: str | Path) -> dict[str
 def plot_lane_statistics(lanes_path: str | Path, frames_path: str | Path, out_png: str | Path, title: str,
                          curvature_bins: int = 30) -> None:
     """Lane-count and curvature histograms of a mask set, side by side (like the paper's Fig. 2a)."""
-    import matplotlib
+    from .figures import pyplot, save_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     lanes = read_table(lanes_path).to_pandas()
     frames = read_table(frames_path).to_pandas()
@@ -56,10 +55,7 @@ def plot_lane_statistics(lanes_path: str | Path, frames_path: str | Path, out_pn
     ax2.set_xlabel("lane curvature (1/km, > 0 bends left)")
     ax2.set_ylabel("lanes")
     fig.suptitle(f"{title}: {len(frames)} frames, {len(lanes)} lanes")
-    fig.tight_layout()
-    with atomic_path(out_png) as tmp:
-        fig.savefig(tmp, format="png", dpi=110)
-    plt.close(fig)
+    save_figure(fig, out_png, dpi=110)
 
 
 def run_metadata(config_hash: str, seed: int) -> dict[str, Any]:
@@ -194,12 +190,11 @@ def session_sheet(photos_index: str | Path, frames_path: str | Path, lanes_path:
     without sessions (session -1: every frame drawn on its own) is one row. Returns the per-session
     summary (also what the figure prints)."""
     import cv2
-    import matplotlib
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    from .figures import pyplot, save_figure
     from .io import read_image
+
+    plt = pyplot()
 
     index = read_table(photos_index, {"photo": "photo path"}).to_pandas()
     if "session" not in index:
@@ -250,10 +245,7 @@ def session_sheet(photos_index: str | Path, frames_path: str | Path, lanes_path:
                       f"vehicles {look.get('n_vehicles', float('nan')):.1f}, paint wear {look.get('marking_fade', float('nan')):.2f}"]
         text.text(0.0, 0.5, "\n".join(lines), fontsize=6.5, va="center", family="monospace")
     fig.suptitle(title, fontsize=9)
-    fig.tight_layout(pad=0.3)
-    with atomic_path(out_png) as tmp:
-        fig.savefig(tmp, format="png", dpi=120)
-    plt.close(fig)
+    save_figure(fig, out_png, dpi=120, pad=0.3)
     return summary
 
 
@@ -278,12 +270,10 @@ def domain_gap(domains, kinds, plans, source_index, target_roots, cameras, sourc
     """Image and lane statistics of every domain, side by side (the paper's Fig. 2b)."""
     import json
 
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     from .camera import Camera
+    from .figures import pyplot, save_figure
+
+    plt = pyplot()
 
     sources = iter(zip(source_index, source_lanes, source_frames))
     targets = iter(target_roots)
@@ -351,10 +341,7 @@ def domain_gap(domains, kinds, plans, source_index, target_roots, cameras, sourc
     axes[2].set_title("lane statistics (relative to the largest)")
     for ax in axes:
         ax.legend(fontsize=8)
-    fig.tight_layout()
-    with atomic_path(out_png) as tmp:
-        fig.savefig(tmp, format="png", dpi=100)
-    plt.close(fig)
+    save_figure(fig, out_png, dpi=100)
     write_json(out_json, summary)
     return summary
 

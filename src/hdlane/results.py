@@ -350,12 +350,9 @@ def ablation_markdown(experiments: dict[str, Any], selection_ablation: Sequence[
 
 
 def fig4_plot(experiments: dict[str, Any], fig4: dict[str, str], out: str | Path) -> None:
-    import matplotlib
+    from .figures import pyplot, save_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from .io import atomic_path
+    plt = pyplot()
 
     labels = [label for label, e in fig4.items() if e in experiments]
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.4))
@@ -364,9 +361,7 @@ def fig4_plot(experiments: dict[str, Any], fig4: dict[str, str], out: str | Path
                  ha="center", va="center")
         for ax in axes:
             ax.set_axis_off()
-        with atomic_path(out) as tmp:
-            fig.savefig(tmp, format="png", dpi=110)
-        plt.close(fig)
+        save_figure(fig, out, dpi=110, tight=False)
         return
     for ax, kind, title in zip(axes, ("culane", "tusimple"), ("CULane-like: total F1 (%)", "TuSimple-like: accuracy (%)")):
         means, sds = [], []
@@ -382,10 +377,7 @@ def fig4_plot(experiments: dict[str, Any], fig4: dict[str, str], out: str | Path
         if finite:
             ax.set_ylim(max(0, min(finite) - 10), max(finite) + 5)
     fig.suptitle("Effect of the number of selected images per scene (Fig. 4)")
-    fig.tight_layout()
-    with atomic_path(out) as tmp:
-        fig.savefig(tmp, format="png", dpi=110)
-    plt.close(fig)
+    save_figure(fig, out, dpi=110)
 
 
 def _verdict(c: dict[str, Any]) -> str:

@@ -554,13 +554,12 @@ def structure_report(block_paths: Sequence[str | Path] | None, manifest_path: st
                      ) -> dict[str, Any]:
     """Objective of each method vs K, selected-vs-all lane statistics, and a grid of selected masks."""
     import cv2
-    import matplotlib
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from .io import atomic_path, read_image, write_json, write_png
+    from .figures import pyplot, save_figure
+    from .io import read_image, write_json, write_png
     from .selection import objective, select_diverse
+
+    plt = pyplot()
 
     matrix = open_distances(block_paths, eigenlanes_path, frames_path, kappa, seed)
     manifest = read_table(manifest_path).to_pandas()
@@ -590,10 +589,7 @@ def structure_report(block_paths: Sequence[str | Path] | None, manifest_path: st
     ax.set_ylabel("sum of pairwise scene distances")
     ax.set_title("Selection objective by method")
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    with atomic_path(out_objective) as tmp:
-        fig.savefig(tmp, format="png", dpi=100)
-    plt.close(fig)
+    save_figure(fig, out_objective, dpi=100)
 
     lanes = read_table(lanes_path).to_pandas()
     frames = read_table(frames_path).to_pandas()
@@ -618,10 +614,7 @@ def structure_report(block_paths: Sequence[str | Path] | None, manifest_path: st
     else:  # a benchmark source: image labels carry no metric geometry
         a2.text(0.5, 0.5, "no lane curvature: these masks come from\nimage labels, not a map", ha="center",
                 va="center", transform=a2.transAxes)
-    fig.tight_layout()
-    with atomic_path(out_histograms) as tmp:
-        fig.savefig(tmp, format="png", dpi=100)
-    plt.close(fig)
+    save_figure(fig, out_histograms, dpi=100)
 
     base = Path(frames_path).parent
     paths = frames.set_index("frame_id")["mask"]

@@ -232,10 +232,9 @@ def time_table(root: str | Path, threads_by_rule: dict[str, int], mem_mb_by_rule
 
 
 def _timeline_plot(jobs: list[Job], chain: list[Job], cores: int, out_png: str | Path) -> None:
-    import matplotlib
+    from .figures import pyplot, save_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     t0 = min(j.start for j in jobs)
     on_path = {id(j) for j in chain}
@@ -257,7 +256,4 @@ def _timeline_plot(jobs: list[Job], chain: list[Job], cores: int, out_png: str |
     ax.set_title(f"Jobs over time ({cores} cores; black edge = critical path)")
     handles = [plt.Rectangle((0, 0), 1, 1, color=colours[r]) for r in rules]
     ax.legend(handles, rules, fontsize=6, ncol=3, loc="upper left", bbox_to_anchor=(1.0, 1.0))
-    fig.tight_layout()
-    with atomic_path(out_png) as tmp:
-        fig.savefig(tmp, format="png", dpi=100)
-    plt.close(fig)
+    save_figure(fig, out_png, dpi=100)
