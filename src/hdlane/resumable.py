@@ -139,3 +139,25 @@ def load_states(state: dict[str, Any], modules: dict[str, Any]) -> None:
 
 def history_of(state: dict[str, Any] | None, key: str = "history") -> list:
     return json.loads(state[key]) if state is not None and key in state else []
+
+
+def start_training(cfg: dict[str, Any], section: str, seed: int, threads: int, stop_after: int | None = None,
+                   stop_name: str = "stop_after_steps"):
+    """The setup every trainer starts with: the config section's ranges checked (a hand-made config
+    gets them too), the call's own numbers checked, torch seeded and given its threads, and the
+    device and precision the config names resolved. Returns ``(device, precision)``."""
+    import torch
+
+    from .checks import check_number
+    from .config import check_section
+    from .registry import pick_device, resolve_precision
+
+    check_section(cfg, section)
+    check_number("seed", seed, 0, integer=True)
+    check_number("threads", threads, 1, integer=True)
+    if stop_after is not None:
+        check_number(stop_name, stop_after, 0, integer=True)
+    torch.manual_seed(seed)
+    torch.set_num_threads(max(1, threads))
+    device = pick_device(cfg["device"])
+    return device, resolve_precision(cfg["precision"], device)

@@ -29,13 +29,12 @@ from typing import Any
 import numpy as np
 
 from .. import source_hash
-from ..checks import check_number
 from ..errors import InputError
 from ..io import read_table, write_json
 from ..labels import SLOTS
 from ..model_files import save_model_file
-from ..registry import adam, autocast, pick_device, resolve_precision
-from ..resumable import ResumableRun, history_of, load_states
+from ..registry import adam, autocast
+from ..resumable import ResumableRun, history_of, load_states, start_training
 from . import KEYPOINT_DETECTORS, build_detector, detector_kwargs
 from .adapt import LOSSES as ADAPT_LOSSES
 from .adapt import adaptation_weight
@@ -86,17 +85,9 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
     import torch
     from torch.nn import functional as F
 
-    from ..config import block_with_defaults, check_section
+    from ..config import block_with_defaults
 
-    check_section(cfg, "detector")  # a hand-made config gets the schema's ranges too
-    check_number("seed", seed, 0, integer=True)
-    check_number("threads", threads, 1, integer=True)
-    if stop_after_steps is not None:
-        check_number("stop_after_steps", stop_after_steps, 0, integer=True)
-    torch.manual_seed(seed)
-    torch.set_num_threads(max(1, threads))
-    device = pick_device(cfg["device"])
-    precision = resolve_precision(cfg["precision"], device)
+    device, precision = start_training(cfg, "detector", seed, threads, stop_after_steps, "stop_after_steps")
     size = (cfg["input_width"], cfg["input_height"])
     adapt = cfg.get("adapt")
     if adapt and adapt_manifest is None:
