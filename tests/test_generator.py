@@ -601,6 +601,32 @@ def test_paired_terms_score_the_mean_painting_against_the_photo_and_the_spread_a
     assert not PairedTerms().active and PairedTerms(diversity=0.1).active
 
 
+def test_the_photo_term_with_a_lane_margin_leaves_out_the_lane_strokes_and_only_them():
+    from hdlane.generator.inputs import condition_planes
+    from hdlane.generator.train import PairedTerms
+
+    labels = torch.zeros(1, 8, 12, dtype=torch.long)
+    labels[0, :, 5] = 2  # one vertical lane stroke, column 5
+    onehot = condition_planes(labels)
+    real = torch.zeros(1, 3, 8, 12)
+    z1, z2 = torch.zeros(1, 4), torch.ones(1, 4)
+    # both paintings wrong by 1 on the stroke and its neighbours, by 0.5 everywhere else
+    fake = torch.full((1, 3, 8, 12), 0.5)
+    fake[..., 4:7] = 1.0
+    fakes = torch.cat([fake, fake])
+    _, every_pixel = PairedTerms(reconstruction=1.0).loss(fakes, real, z1, z2, onehot)
+    _, off_stroke = PairedTerms(reconstruction=1.0, lane_margin=0).loss(fakes, real, z1, z2, onehot)
+    _, off_band = PairedTerms(reconstruction=1.0, lane_margin=1).loss(fakes, real, z1, z2, onehot)
+    assert every_pixel["loss_g_reconstruction"] == pytest.approx((9 * 0.5 + 3 * 1.0) / 12)
+    assert off_stroke["loss_g_reconstruction"] == pytest.approx((9 * 0.5 + 2 * 1.0) / 11)  # column 5 left out
+    assert off_band["loss_g_reconstruction"] == pytest.approx(0.5)  # columns 4-6 left out
+    keep = PairedTerms(lane_margin=1).off_lanes(onehot)
+    assert keep.shape == (1, 1, 8, 12) and keep[0, 0, :, 4:7].sum() == 0 and keep.sum() == 8 * 9
+    with pytest.raises(ValueError, match="lane margin"):
+        PairedTerms(lane_margin=-1)
+    assert PairedTerms.from_config({"lambda_reconstruction": 1.0, "reconstruction_lane_margin": 2}).lane_margin == 2
+
+
 @pytest.mark.parametrize("name", ["oasis", "pix2pixhd"])
 def test_the_diversity_term_makes_the_noise_change_the_painting_and_reconstruction_pulls_it_to_the_photo(name):
     """Same fixed batch, same seeds, 12 steps: with lambda_diversity the two paintings of one label

@@ -25,13 +25,12 @@ import cv2
 import numpy as np
 
 from .. import source_hash
-from ..checks import check_number
 from ..errors import InputError
 from ..io import atomic_dir, file_digest, files_digest, read_image, read_table, write_json, write_png
 from ..labels import SLOTS
 from ..model_files import save_model_file
-from ..registry import adam, pick_device, resolve_precision
-from ..resumable import ResumableRun, history_of, load_states
+from ..registry import adam
+from ..resumable import ResumableRun, history_of, load_states, start_training
 from ..splits import held_out
 from . import build_generator, generator_kwargs
 from .diffaugment import DiffAugment
@@ -222,7 +221,10 @@ class PairedTerms:
     - ``reconstruction``: L1 between the *mean* of the two paintings and the label's own photo — the
       first-moment matching of Yang et al., "Diversity-sensitive conditional GANs" (ICLR 2019), which
       replaces pix2pix's per-sample L1: the photo fixes where and how bright the markings are and what
-      the average surroundings look like, and no single sample is pulled to the conditional mean;
+      the average surroundings look like, and no single sample is pulled to the conditional mean.
+      With ``lane_margin`` it leaves out the label's lane strokes (widened by that many pixels): a
+      lanes-only label cannot say where the photo's dashes are, and an L1 to the photo is smallest
+      for the per-pixel median, which paints a dashed lane as one stroke (beyond the paper);
     - ``diversity``: their diversity-sensitive term, ``-min(mean|G(z1) - G(z2)| / mean|z1 - z2|, cap)``,
       so the noise cannot be ignored (pix2pixHD's z is otherwise all but dropped: within-scene MS-SSIM
       0.97 on the Table III source). With ``scale`` > 1 the two paintings are compared after a
@@ -231,11 +233,15 @@ class PairedTerms:
       rewarded as diversity.
     """
 
-    def __init__(self, reconstruction: float = 0.0, diversity: float = 0.0, cap: float = 1.0, scale: int = 1):
+    def __init__(self, reconstruction: float = 0.0, diversity: float = 0.0, cap: float = 1.0, scale: int = 1,
+                 lane_margin: int | None = None):
         self.reconstruction, self.diversity, self.cap = float(reconstruction), float(diversity), float(cap)
         self.scale = int(scale)
+        self.lane_margin = None if lane_margin is None else int(lane_margin)
         if self.scale < 1:
             raise ValueError("the diversity scale must be at least 1")
+        if self.lane_margin is not None and self.lane_margin < 0:
+            raise ValueError("the lane margin of the photo term must be at least 0")
 
     @property
     def active(self) -> bool:
@@ -244,7 +250,7 @@ class PairedTerms:
     @classmethod
     def from_config(cls, cfg: dict[str, Any]) -> "PairedTerms":
         return cls(cfg.get("lambda_reconstruction", 0.0), cfg.get("lambda_diversity", 0.0),
-                   cfg.get("diversity_cap", 1.0), cfg.get("diversity_scale", 1))
+                   cfg.get("diversity_cap", 1.0), cfg.get("diversity_scale", 1), cfg.get("reconstruction_lane_margin"))
 
     @staticmethod
     def second_noise(z, gen):
@@ -252,12 +258,26 @@ class PairedTerms:
 
         return torch.randn(z.shape, generator=gen).to(z.device)
 
-    def loss(self, fakes, real, z1, z2) -> tuple[Any, dict[str, float]]:
-        """``fakes`` is the 2B batch G painted from (z1; z2); returns the weighted sum and its parts."""
+    def off_lanes(self, onehot):
+        """1 where the photo term applies, 0 on the label's lane strokes widened by ``lane_margin``
+        (``onehot``: the condition planes, background first, then the slots)."""
+        import torch
+
+        lanes = onehot[:, 1:1 + SLOTS.count].amax(dim=1, keepdim=True)
+        m = self.lane_margin
+        return 1.0 - (torch.nn.functional.max_pool2d(lanes, 2 * m + 1, stride=1, padding=m) if m else lanes)
+
+    def loss(self, fakes, real, z1, z2, onehot=None) -> tuple[Any, dict[str, float]]:
+        """``fakes`` is the 2B batch G painted from (z1; z2); returns the weighted sum and its parts.
+        ``onehot`` (the B labels' condition planes) is needed with a ``lane_margin``."""
         import torch
 
         f1, f2 = fakes.float().chunk(2)
-        rec = torch.nn.functional.l1_loss(0.5 * (f1 + f2), real)
+        if self.lane_margin is None:
+            rec = torch.nn.functional.l1_loss(0.5 * (f1 + f2), real)
+        else:
+            keep = self.off_lanes(onehot.float())
+            rec = (torch.abs(0.5 * (f1 + f2) - real) * keep).sum() / (keep.sum() * real.shape[1]).clamp_min(1.0)
         if z1.numel() == 0:  # a deterministic generator (pix2pixhd z_dim 0) has no noise to be sensitive to
             spread = torch.zeros((), device=f1.device)
         else:
@@ -339,7 +359,7 @@ def pix2pixhd_update(g, d, opt_g, opt_d, real, onehot, z, lambda_feat: float, ca
         fake_maps = d(*seen(cond, fakes, params))
         with torch.no_grad():
             real_maps = d(*seen(cond, stack_copies(real, copies), params))
-    extra, parts = paired.loss(fakes, real, z, z2) if paired is not None else (0.0, {})
+    extra, parts = paired.loss(fakes, real, z, z2, onehot) if paired is not None else (0.0, {})
     fake = fakes.float()[: len(real)]
     loss_gan = _lsgan(fake_maps, 1.0)
     loss_feat = feature_matching(fake_maps, real_maps)
@@ -378,7 +398,7 @@ def oasis_update(g, d, opt_g, opt_d, real, labels, z, gen, lambda_labelmix: floa
     with cast:
         fakes, copies, z2 = paint_for_g_step(g, onehot, z, gen, paired)
         logits = d(fakes)
-    extra, parts = paired.loss(fakes, real, z, z2) if paired is not None else (0.0, {})
+    extra, parts = paired.loss(fakes, real, z, z2, onehot) if paired is not None else (0.0, {})
     loss_g = class_balanced_ce(logits.float(), stack_copies(labels, copies)) + extra
     loss_g.backward()
     opt_g.step()
@@ -414,18 +434,11 @@ def train_generator(photos_index: str | Path, cfg: dict[str, Any], seed: int, ou
     a checkpoint and no final model, as a preempted job would."""
     import torch
 
-    from ..config import check_section, with_section_defaults
+    from ..config import with_section_defaults
 
-    check_section(cfg, "generator")  # a hand-made config gets the schema's ranges too
+    # The schema's defaults for what a hand-made config leaves out (they pass its range checks).
     cfg = with_section_defaults(cfg, "generator")
-    check_number("seed", seed, 0, integer=True)
-    check_number("threads", threads, 1, integer=True)
-    if stop_after_iterations is not None:
-        check_number("stop_after_iterations", stop_after_iterations, 0, integer=True)
-    torch.manual_seed(seed)
-    torch.set_num_threads(max(1, threads))
-    device = pick_device(cfg["device"])
-    precision = resolve_precision(cfg["precision"], device)
+    device, precision = start_training(cfg, "generator", seed, threads, stop_after_iterations, "stop_after_iterations")
     width, height = cfg["width"], cfg["height"]
     attributes = cfg["condition"] == "lanes_attributes"
     images, labels, _ = load_training_pairs(photos_index, width, height, attributes=attributes, holdout=holdout)

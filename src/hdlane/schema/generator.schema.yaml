@@ -178,6 +178,17 @@ $defs:
           texture such as streaks (beyond the paper).
         default: 8
         minimum: 1
+      reconstruction_lane_margin:
+        type:
+        - integer
+        - 'null'
+        description: The photo term (lambda_reconstruction) leaves out the label's lane strokes widened by this many
+          pixels a side, so the markings are painted by the critic's judgement alone (beyond the paper). A lanes-only
+          label draws a lane as one continuous line and cannot say where the photo's dashes are, so an L1 to the
+          photo is smallest for the per-pixel median of the photos, which is paint wherever dashes cover half of a
+          lane's rows. null = every pixel (Yang et al.'s term).
+        default: null
+        minimum: 0
       style_dim:
         type: integer
         description: pix2pixhd only - a per-image style vector of this many noise values that sets a scale and shift
