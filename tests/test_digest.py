@@ -65,3 +65,38 @@ def test_model_files_are_byte_identical_for_equal_states_and_digested_by_content
     assert file_digest(tmp_path / "old.pt") == file_digest(tmp_path / "a.pt")
     save_model_file(tmp_path / "c.pt", {**state, "config": "{\"x\": 1}"})
     assert file_digest(tmp_path / "c.pt") != file_digest(tmp_path / "a.pt")
+
+
+def test_a_resumed_optimizer_state_is_written_as_the_uninterrupted_one(tmp_path):
+    """Pickle refers back to a string wherever the same object recurs, so which equal strings are
+    one object changed a checkpoint's bytes: a resumed run's Adam state holds "step" as read from
+    its checkpoint, the uninterrupted run's the code's own. Equal states must give equal files."""
+    import io
+
+    import torch
+
+    from hdlane.model_files import save_model_file
+
+    def step(model, opt):
+        opt.zero_grad()
+        model(torch.ones(1, 3)).sum().backward()
+        opt.step()
+
+    def two_steps(resume: bool, out):
+        torch.manual_seed(0)
+        model = torch.nn.Linear(3, 2)
+        opt = torch.optim.Adam(model.parameters(), lr=0.1)
+        step(model, opt)
+        if resume:  # the checkpoint round trip of a killed and resumed run
+            buf = io.BytesIO()
+            torch.save({"model": model.state_dict(), "optimizer": opt.state_dict()}, buf)
+            buf.seek(0)
+            saved = torch.load(buf, weights_only=True)
+            model.load_state_dict(saved["model"])
+            opt = torch.optim.Adam(model.parameters(), lr=0.1)
+            opt.load_state_dict(saved["optimizer"])
+        step(model, opt)
+        save_model_file(out, {"model": model.state_dict(), "optimizer": opt.state_dict(), "step": 2})
+        return out.read_bytes()
+
+    assert two_steps(False, tmp_path / "a.pt") == two_steps(True, tmp_path / "b.pt")

@@ -11,6 +11,7 @@ a file refused for safety must not be loaded another way.
 from __future__ import annotations
 
 import pickle
+import sys
 import zipfile
 from pathlib import Path
 from typing import Any, Sequence
@@ -52,12 +53,34 @@ def load_model_file(path: str | Path, what: str, required: Sequence[str] = (), d
     return state
 
 
+def canonical_strings(value: Any) -> Any:
+    """``value`` with every string in its dicts, lists and tuples replaced by its interned copy.
+    Pickle writes a string once and refers back to it wherever the *same object* recurs, so the
+    bytes of a state depend on which of its equal strings are one object: a resumed run's
+    optimizer state holds the key "step" as read from its checkpoint, the uninterrupted run's the
+    code's own "step" — equal states, different files (the random-kill test found it)."""
+    if isinstance(value, str):
+        return sys.intern(value)
+    if isinstance(value, dict):
+        out = type(value)((canonical_strings(k), canonical_strings(v)) for k, v in value.items())
+        if hasattr(value, "_metadata"):  # a module state dict's per-module versions, read by load_state_dict
+            out._metadata = canonical_strings(value._metadata)
+        return out
+    if isinstance(value, list):
+        return [canonical_strings(v) for v in value]
+    if isinstance(value, tuple) and not hasattr(value, "_fields"):
+        return tuple(canonical_strings(v) for v in value)
+    return value
+
+
 def save_model_file(path: str | Path, state: dict[str, Any]) -> None:
     """Write ``state`` atomically: a reader sees the old file or the whole new one. Equal states
     give equal bytes: torch names the zip's inner folder after the file it is given a path to (the
-    temporary file's random name here), but "archive" when given a file object."""
+    temporary file's random name here), but "archive" when given a file object, and the strings
+    are made canonical first (:func:`canonical_strings`)."""
     import torch
 
+    state = canonical_strings(state)
     with atomic_path(path) as tmp:
         with open(tmp, "wb") as fh:
             torch.save(state, fh)
