@@ -31,7 +31,7 @@ from hdlane.generator import build_generator
 from hdlane.generator.inputs import one_hot
 from hdlane.generator.train import PairedTerms, gan_step, training_batch
 from hdlane.labels import SLOTS
-from hdlane.registry import cpu_has_native_bf16
+from hdlane.registry import adam, cpu_has_native_bf16
 
 # the default config's terms (the step's cost does not depend on their weights)
 TERMS = {"lambda_reconstruction": 10.0, "lambda_diversity": 8.0}
@@ -61,8 +61,9 @@ def train_rate(model: str, kw: dict, precision: str, steps: int, batch: int, nhw
     layout = torch.channels_last if nhwc else torch.contiguous_format
     g, d = g.to(memory_format=layout), d.to(memory_format=layout)
     ema = copy.deepcopy(g).eval()
-    opt_g = torch.optim.Adam(g.parameters(), lr=1e-4, betas=(0.0, 0.999))
-    opt_d = torch.optim.Adam(d.parameters(), lr=4e-4, betas=(0.0, 0.999))
+    # The trainer's optimizer (hdlane.registry.adam: fused where the device has it).
+    opt_g = adam(g.parameters(), torch.device("cpu"), lr=1e-4, betas=(0.0, 0.999))
+    opt_d = adam(d.parameters(), torch.device("cpu"), lr=4e-4, betas=(0.0, 0.999))
     h, w = kw["height"], kw["width"]
     rng = np.random.default_rng(0)
     pairs = 2 * batch  # a small pool the batches are drawn from, as in training

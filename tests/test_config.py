@@ -1,7 +1,8 @@
 import pytest
 import yaml
 
-from hdlane.config import SCHEMA_DIR, SCHEMA_PATH, SCHEMA_SECTIONS, check_section, load_config, load_schema, validate_config
+from hdlane.config import (SCHEMA_DIR, SCHEMA_PATH, SCHEMA_SECTIONS, check_section, load_config, load_schema,
+                           validate_config)
 from hdlane.config_docs import reference_markdown, resolve_ref
 from hdlane.errors import InputError
 
@@ -123,7 +124,8 @@ def test_each_section_is_its_own_schema_file_and_every_file_is_used():
     config = {"detector": {"steps": 7}}
     validate(config, schema=str(ROOT / "workflow" / "schemas" / "config.schema.yaml"))
     assert config == validate_config({"detector": {"steps": 7}})
-    assert config["detector"]["batch_size"] == load_schema()["properties"]["detector"]["properties"]["batch_size"]["default"]
+    detector_keys = load_schema()["properties"]["detector"]["properties"]
+    assert config["detector"]["batch_size"] == detector_keys["batch_size"]["default"]
 
 
 @pytest.mark.parametrize("domains, key", [

@@ -14,8 +14,9 @@ from .config import load_schema
 
 HEADER = """# Configuration reference
 
-Generated from the config schema (`src/hdlane/schema/`: `config.schema.yaml` and one file per section
-it refers to; the workflow validates every config against it) by `hdlane config-docs --out docs/configuration.md`; do not edit by hand.
+Generated from the config schema (`src/hdlane/schema/`: `config.schema.yaml` and one file per
+section it refers to; the workflow validates every config against it) by `hdlane config-docs
+--out docs/configuration.md`; do not edit by hand.
 A test fails when this file differs from what the schema says.
 
 `config/config.yaml` is the default run: where it sets a key listed here it sets the default

@@ -93,7 +93,8 @@ $defs:
         maximum: 1
       batch_size:
         type: integer
-        description: Images per step. Steps matter more than images per step for separating the slots (600 steps of 4 did not, 1,000 of 2 did); 2 is the CPU default's budget, 4 the sharper instrument of config/paper.yaml.
+        description: Images per step. Steps matter more than images per step for separating the slots (600 steps
+          of 4 did not, 1,000 of 2 did); 2 is the CPU default's budget, 4 the sharper instrument of config/paper.yaml.
         default: 2
         minimum: 1
       optimizer:
