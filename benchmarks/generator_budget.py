@@ -12,7 +12,8 @@ Snakemake reruns the painter, its candidates, their selection and the ``ours`` d
 nothing else (the attribute painter, the photos, the other detectors are reused). A point is
 ``generator.iterations`` alone (``--iterations``), with ``generator.diffaugment: [color,
 translation, cutout]`` (``--diffaugment``), or any ``generator`` keys (``--lever NAME KEY=VALUE ...``,
-values read as YAML, repeatable: ``--lever style8 style_dim=8 diversity_scale=8``). A point whose
+values read as YAML, repeatable: ``--lever style8 style_dim=8 diversity_scale=8``; with ``--lever``
+the budget-curve points run only where ``--iterations`` / ``--diffaugment`` name them). A point whose
 settings equal RUN_DIR's is read from RUN_DIR itself. ``--reuse-upstream`` is for a library that
 changed since RUN_DIR was made in ways that do not touch what comes before the painter (a new
 painter option): the copy's painter outputs are removed and Snakemake reruns by file times only
@@ -114,8 +115,11 @@ def row(folder: Path, source_only_val: float, settings: str) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("run_dir", type=Path)
-    parser.add_argument("--iterations", type=int, nargs="+", default=[600, 1800, 5400])
-    parser.add_argument("--diffaugment", type=int, nargs="*", default=[1800], metavar="ITERATIONS")
+    # Without --lever the defaults are the budget curve; with it only the points asked for run (each
+    # point is a painter and a detector retrained, ~25 min on 2 cores).
+    parser.add_argument("--iterations", type=int, nargs="+", default=None)
+    parser.add_argument("--diffaugment", type=int, nargs="*", default=None, metavar="ITERATIONS",
+                        help="points with DiffAugment (default 1800 without --lever; no value: none)")
     parser.add_argument("--lever", nargs="+", action="append", default=[], metavar="NAME KEY=VALUE",
                         help="a point with these generator keys changed (repeatable)")
     parser.add_argument("--work", type=Path, default=ROOT / "benchmarks/out/generator_budget")
@@ -126,6 +130,10 @@ def main() -> None:
     parser.add_argument("--configfile", nargs="*", default=[str(ROOT / "config/config.yaml")],
                         help="the config files RUN_DIR was run with (the override goes on top)")
     args = parser.parse_args()
+    if args.iterations is None:
+        args.iterations = [] if args.lever else [600, 1800, 5400]
+    if args.diffaugment is None:
+        args.diffaugment = [] if args.lever else [1800]
     run_dir = args.run_dir.resolve()
     base = point_settings(run_dir)
     source_only = _read(run_dir / "results/detector/source_only-source-s0/train.json")["selected_val"]["f1"]
