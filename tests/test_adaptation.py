@@ -14,7 +14,8 @@ from hdlane.datasets import culane as culane_ds
 from hdlane.detector import build_detector
 from hdlane.detector.adapt import entropy_loss, max_squares_loss
 from hdlane.detector.augment import photometric, randconv
-from hdlane.detector.data import load_cached, manifest_of_target_images, to_input
+from hdlane.detector.data import load_cached, manifest_of_target_images
+from hdlane.detector.inputs import to_input
 from hdlane.detector.sets import build_adaptation_set
 from hdlane.detector.train import train_detector
 from hdlane.io import read_table

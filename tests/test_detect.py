@@ -106,7 +106,7 @@ def test_onnx_export_equals_pytorch_and_detects_the_same_lanes(model, images, tm
     import onnxruntime as ort
 
     from hdlane.detector.checkpoint import load_detector
-    from hdlane.detector.data import to_input
+    from hdlane.detector.inputs import to_input
 
     proc = subprocess.run([sys.executable, "-m", "hdlane.cli", "export", "--model", str(model), "--onnx",
                            str(tmp_path / "m.onnx")], capture_output=True, text=True)

@@ -16,7 +16,7 @@ from hdlane.detector.sets import build_training_sets
 from hdlane.error_analysis import analyse_errors, geometric_slots
 from hdlane.errors import InputError
 from hdlane.experiments import (camera_cut, check_experiments, cut_fraction, evaluations, experiment_runs,
-                                painting_parts, paintings, variant_generator_config)
+                                feature_detector_run, painting_parts, paintings, variant_generator_config)
 from hdlane.io import read_table
 from hdlane.results import paired_bootstrap
 
@@ -113,6 +113,24 @@ def test_a_generator_variant_paints_the_same_scenes_with_its_own_generator():
                                           "random": {"train": "source"}, "scenes_only": {"train": "source"},
                                           "images_only": {"train": "source"},
                                           "ours_plus_photos": {"train": "source", "with_source_photos": False}})) == []
+
+
+def test_a_painter_judged_by_a_detector_names_that_detector_run_and_refuses_an_unfit_one():
+    assert feature_detector_run(_config(), "source") is None  # the term is off by default
+    config = _config(generator_variants={"attributes": {"lambda_detector_features": 1.0}})
+    assert feature_detector_run(config, "source") is None
+    assert feature_detector_run(config, "source+attributes") == "source_only-source-s0"
+    config = _config(generator={"lambda_detector_features": 1.0, "detector_features_from": "source_augmented"},
+                     experiments={"source_augmented": {"seeds": [3]}})
+    assert feature_detector_run(config, "source") == "source_augmented-source-s3"
+    with pytest.raises(InputError, match=r"generator.detector_features_from.*'nope' is not an experiment"):
+        _config(generator={"lambda_detector_features": 1.0, "detector_features_from": "nope"})
+    for judge in ("target_only", "ours", "max_squares"):  # not the source's own photos alone
+        with pytest.raises(InputError, match=rf"generator.detector_features_from.*'{judge}' is not"):
+            _config(generator={"lambda_detector_features": 1.0, "detector_features_from": judge})
+    with pytest.raises(InputError, match=r"generator_variants.attributes.detector_features_from.*'random'"):
+        _config(generator_variants={"attributes": {"lambda_detector_features": 1.0,
+                                                   "detector_features_from": "random"}})
 
 
 def test_a_generator_variant_is_checked_before_any_job_naming_its_key():

@@ -866,3 +866,15 @@ def test_two_pipelines_at_once_in_two_folders_give_what_one_gives(tmp_path, snak
     for folder in (first, second):
         differ = compare_digests(want, output_digests(folder / "results"))
         assert not any(differ.values()), (folder.name, differ)
+
+
+def test_a_painter_judged_by_a_detector_waits_for_that_detector_alone(tmp_path, snakemake):
+    cfg = tmp_path / "judged.yaml"
+    cfg.write_text(yaml.safe_dump({"generator_variants": {"attributes": {"lambda_detector_features": 2.0}}}))
+    out = snakemake(tmp_path, "-n", "results/generator/source/model.pt", "results/generator/source+attributes/model.pt",
+                    *_smoke_args(), "--configfile", str(ROOT / "config" / "smoke.yaml"), str(cfg)).stdout
+    painters = {j.wildcards["painting"]: j for j in jobs_of(out, "train_generator")}
+    judge = "results/detector/source_only-source-s0/model.pt"
+    assert judge in painters["source+attributes"].files("input")
+    assert judge not in painters["source"].files("input")  # the term is off for the lanes-only painter
+    assert [j.wildcards["run"] for j in jobs_of(out, "train_detector")] == ["source_only-source-s0"]

@@ -102,7 +102,7 @@ class OnnxPredictor:
         self.size = (self.cfg["input_width"], self.cfg["input_height"])
 
     def probabilities(self, inputs_uint8: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        from .detector.data import to_input
+        from .detector.inputs import to_input
 
         seg, exist = self.session.run(None, {"image": to_input(inputs_uint8)})
         seg = seg - seg.max(axis=1, keepdims=True)  # softmax over classes, as LanePredictor does

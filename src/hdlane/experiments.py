@@ -92,6 +92,38 @@ def variant_generator_config(config: dict[str, Any], variant: str | None) -> dic
     return gen
 
 
+def feature_detector_run(config: dict[str, Any], painting: str) -> str | None:
+    """The detector run whose encoder judges a painting's generator (its
+    ``lambda_detector_features`` > 0): experiment ``detector_features_from``'s primary detector,
+    first seed, trained on the painting's source domain. None when the term is off."""
+    domain, variant = painting_parts(painting)
+    gen = variant_generator_config(config, variant)
+    if not gen.get("lambda_detector_features"):
+        return None
+    name = gen["detector_features_from"]
+    exp = config["experiments"][name]  # check_experiments refused an unknown or unfit one
+    return f"{name}-{domain}-s{exp['seeds'][0]}"
+
+
+def _check_feature_detector(config: dict[str, Any], variant: str | None) -> None:
+    gen = variant_generator_config(config, variant)
+    if not gen.get("lambda_detector_features"):
+        return
+    name = gen["detector_features_from"]
+    where = (f"generator_variants.{variant}.detector_features_from"
+             if variant and config["generator_variants"][variant].get("detector_features_from") is not None
+             else "generator.detector_features_from")
+    exp = config["experiments"].get(name)
+    if exp is None:
+        raise InputError(where, f"'{name}' is not an experiment (known: {', '.join(sorted(config['experiments']))})")
+    if exp["train"] != "source" or exp.get("adapt") or exp.get("source") is not None:
+        raise InputError(where, f"the painter's judge must be a detector trained on its own source's photos alone "
+                                f"(train: source, no adapt, no other source); '{name}' is not")
+    if config["detector"]["name"] != "erfnet" or "erfnet" not in experiment_detectors(config, exp):
+        raise InputError(where, f"the painter's judge is an ERFNet encoder; '{name}' trains no erfnet as the "
+                                f"primary detector (detector.name {config['detector']['name']})")
+
+
 def paintings(config: dict[str, Any]) -> list[str]:
     """Every painting a synthetic experiment trains on, in a fixed order (the domain's own first)."""
     pairs = {(d, exp.get("generator") or "") for exp in config["experiments"].values()
@@ -224,6 +256,8 @@ def check_experiments(config: dict[str, Any]) -> None:
             where = f"experiments.{name}.generator" if variant else "generator.condition"
             raise InputError(where, f"lanes_attributes needs the HD map's marking attributes, which the benchmark "
                                     f"source {benchmark_fed[0]} has not (its labels are lane slots only)")
+        if exp["train"] == "synthetic":
+            _check_feature_detector(config, variant)
         if exp["train"] == "synthetic" and image_k(config, exp) > n_cand:
             key = f"experiments.{name}.K_image" if exp["K_image"] else \
                 f"surroundings.K_image (used by experiments.{name})"

@@ -6,9 +6,9 @@ from snakemake.utils import validate
 import hdlane
 from hdlane.config import check_consistency, config_hash
 from hdlane.detector import postprocess_config as detector_postprocess_config
-from hdlane.experiments import (benchmark_source_domains, evaluations, experiment_runs, image_k, learned_from,
-                                map_source_domains, paintings, painting_parts, run_training_config, source_domains,
-                                target_domains, variant_generator_config)
+from hdlane.experiments import (benchmark_source_domains, evaluations, experiment_runs, feature_detector_run, image_k,
+                                learned_from, map_source_domains, paintings, painting_parts, run_training_config,
+                                source_domains, target_domains, variant_generator_config)
 
 # Validate before anything reads the config; fills every default from the schema.
 validate(config, schema="../schemas/config.schema.yaml")
@@ -204,6 +204,13 @@ def generator_config(wildcards):
     """A painting's generator training config (threads and seed are passed on their own)."""
     gen = variant_generator_config(config, painting_parts(wildcards.painting)[1])
     return {k: v for k, v in gen.items() if k not in ("threads", "seed")}
+
+
+def feature_detector(wildcards):
+    """The detector checkpoint whose encoder judges a painting's generator, when its
+    lambda_detector_features is on (hdlane.experiments.feature_detector_run); else nothing."""
+    run = feature_detector_run(config, wildcards.painting)
+    return {} if run is None else {"feature_detector": f"results/detector/{run}/model.pt"}
 
 
 def painting_generator(wildcards):

@@ -4,6 +4,7 @@
 
 rule train_generator:
     input:
+        unpack(feature_detector),
         photos=domain_file("results/photos/{domain}/photos.parquet"),
     output:
         model="results/generator/{painting}/model.pt",

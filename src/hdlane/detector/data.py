@@ -37,9 +37,8 @@ from ..errors import InputError
 from ..io import atomic_path, file_digest, files_digest, read_image, read_table, write_table
 from ..labels import SLOTS
 from ..splits import source_val_frames
+from .inputs import crop_rows
 
-# Caffe-style BGR means of the reference ERFNet setup; inputs are (BGR - mean) / 255.
-BGR_MEAN = np.array([103.939, 116.779, 123.68], np.float32)
 CACHE_VERSION = 1
 
 
@@ -192,11 +191,6 @@ def read_val_lanes(text: str) -> list[np.ndarray]:
 
 # --- crop, resize, cache -------------------------------------------------------------------------
 
-def crop_rows(height: int, cut_top: float) -> int:
-    """First image row the network sees."""
-    return int(round(float(cut_top) * height))
-
-
 def prepare_image(image: np.ndarray, size: tuple[int, int], cut_top: float) -> np.ndarray:
     """Cut the rows above the horizon, resize to the network input (area filter)."""
     return cv2.resize(image[crop_rows(image.shape[0], cut_top):], size, interpolation=cv2.INTER_AREA)
@@ -297,12 +291,6 @@ def load_cached(manifest: str | Path, size: tuple[int, int], with_labels: bool,
         with open(tmp, "wb") as fh:
             np.savez_compressed(fh, **out)  # about half the disk (40 MB for the 540 source photos)
     return {**out, **flags}
-
-
-def to_input(image_bgr: np.ndarray) -> np.ndarray:
-    """(H, W, 3) or (N, H, W, 3) uint8 BGR -> float32 CHW / NCHW network input."""
-    x = (image_bgr.astype(np.float32) - BGR_MEAN) / 255.0
-    return x.transpose(2, 0, 1) if x.ndim == 3 else x.transpose(0, 3, 1, 2)
 
 
 MIRROR = SLOTS.mirror_lookup()  # label lookup of a mirrored image (ignore stays ignore)

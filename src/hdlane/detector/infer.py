@@ -32,7 +32,8 @@ from ..io import atomic_dir, read_image
 from ..labels import CULANE_OUTPUT_ROW_STEP, CULANE_OUTPUT_ROWS, culane_output_rows
 from . import KEYPOINT_DETECTORS, KEYPOINT_POSTPROCESS_KEYS, SLOT_POSTPROCESS_KEYS
 from .continuity import smooth_chain
-from .data import crop_rows, prepare_image, to_input
+from .data import crop_rows, prepare_image
+from .inputs import to_input
 
 CULANE_ROWS = CULANE_OUTPUT_ROWS
 

@@ -39,7 +39,8 @@ from . import KEYPOINT_DETECTORS, build_detector, detector_kwargs
 from .adapt import LOSSES as ADAPT_LOSSES
 from .adapt import adaptation_weight
 from .augment import photometric, randconv
-from .data import augment, load_cached, to_input, training_data_digest, training_set_counts
+from .data import augment, load_cached, training_data_digest, training_set_counts
+from .inputs import to_input
 from .infer import LanePredictor
 from .validate import ValidationSet
 

@@ -33,6 +33,7 @@ from ..registry import adam
 from ..resumable import ResumableRun, history_of, load_states, start_training
 from ..splits import held_out
 from . import build_generator, generator_kwargs
+from .detector_features import DetectorFeatureTerm
 from .diffaugment import DiffAugment
 from .inputs import (condition_planes, label_tile, load_attributes, load_label, noise_for_seed, slot_labels,
                      to_tensor_images, to_uint8)
@@ -187,13 +188,16 @@ def training_batch(images: np.ndarray, labels: np.ndarray, iteration: int, seed:
 
 def gan_step(g, d, ema, opt_g, opt_d, real, labels, z, gen, iteration: int, lambda_labelmix: float,
              ema_decay: float, lambda_feat: float = 10.0, precision: str = "fp32",
-             paired: "PairedTerms | None" = None, diffaug: DiffAugment | None = None) -> dict[str, float]:
+             paired: "PairedTerms | None" = None, diffaug: DiffAugment | None = None,
+             detector_features: DetectorFeatureTerm | None = None) -> dict[str, float]:
     """One iteration of the model's own recipe (OASIS: a G step, a D step with real pixels -> their
     class, fake -> class 0, plus LabelMix; pix2pixHD: :func:`pix2pixhd_losses`), and the EMA update.
     The one update step the trainer, the benchmark and the tests run. ``precision`` 'bf16' runs the
     networks under bf16 autocast (weights, batch-norm statistics and losses stay fp32). ``paired``
     adds the photo reconstruction and diversity terms of :class:`PairedTerms` to the G step (two
-    noise draws per label). ``diffaug`` (pix2pixHD) passes what D sees through DiffAugment. Returns the losses."""
+    noise draws per label). ``diffaug`` (pix2pixHD) passes what D sees through DiffAugment.
+    ``detector_features`` adds :class:`~hdlane.generator.detector_features.DetectorFeatureTerm` to
+    the G step (on every painting of the step). Returns the losses."""
     from ..registry import autocast
 
     cast = autocast(real.device, precision)
@@ -203,12 +207,13 @@ def gan_step(g, d, ema, opt_g, opt_d, real, labels, z, gen, iteration: int, lamb
         diffaug = None
     if getattr(g, "family", "oasis") == "pix2pixhd":
         losses = pix2pixhd_update(g, d, opt_g, opt_d, real, condition_planes(labels), z, lambda_feat, cast,
-                                  paired, gen, diffaug)
+                                  paired, gen, diffaug, detector_features)
     else:
         if diffaug is not None:
             raise InputError("generator.diffaugment", "is implemented for pix2pixhd (OASIS's D labels every pixel, "
                                                       "so a translation would have to move its targets too)")
-        losses = oasis_update(g, d, opt_g, opt_d, real, labels, z, gen, lambda_labelmix, cast, paired)
+        losses = oasis_update(g, d, opt_g, opt_d, real, labels, z, gen, lambda_labelmix, cast, paired,
+                              detector_features)
     update_ema(ema, g, iteration, ema_decay)
     return losses
 
@@ -289,6 +294,15 @@ class PairedTerms:
         return total, {"loss_g_reconstruction": float(rec.detach()), "noise_sensitivity": float(spread.detach())}
 
 
+def _with_detector_features(extra, parts: dict[str, float], term: DetectorFeatureTerm | None, fakes, real,
+                            copies: int):
+    """The G step's extra loss and its parts, plus the detector-feature term's when there is one."""
+    if term is None:
+        return extra, parts
+    loss, more = term.loss(fakes, real, copies)
+    return extra + loss, {**parts, **more}
+
+
 def paint_for_g_step(g, onehot, z, gen, paired: PairedTerms | None):
     """G's paintings for its step: one per label, or with ``paired`` two (z, then a second draw
     from ``gen``), stacked. Returns (paintings, copies per label, the second noise or None)."""
@@ -340,8 +354,8 @@ def feature_matching(fake_maps, real_maps):
 
 
 def pix2pixhd_update(g, d, opt_g, opt_d, real, onehot, z, lambda_feat: float, cast,
-                     paired: PairedTerms | None = None, gen=None, diffaug: DiffAugment | None = None
-                     ) -> dict[str, float]:
+                     paired: PairedTerms | None = None, gen=None, diffaug: DiffAugment | None = None,
+                     detector_features: DetectorFeatureTerm | None = None) -> dict[str, float]:
     """A G step (LSGAN towards "real" + lambda_feat x feature matching; no VGG term; + ``paired``'s
     terms, both paintings scored by D) then a D step (LSGAN: real pairs -> 1, fake pairs -> 0, halved
     as in the reference; on the first painting). The networks run inside ``cast``
@@ -360,6 +374,7 @@ def pix2pixhd_update(g, d, opt_g, opt_d, real, onehot, z, lambda_feat: float, ca
         with torch.no_grad():
             real_maps = d(*seen(cond, stack_copies(real, copies), params))
     extra, parts = paired.loss(fakes, real, z, z2, onehot) if paired is not None else (0.0, {})
+    extra, parts = _with_detector_features(extra, parts, detector_features, fakes, real, copies)
     fake = fakes.float()[: len(real)]
     loss_gan = _lsgan(fake_maps, 1.0)
     loss_feat = feature_matching(fake_maps, real_maps)
@@ -383,7 +398,8 @@ def pix2pixhd_update(g, d, opt_g, opt_d, real, onehot, z, lambda_feat: float, ca
 
 
 def oasis_update(g, d, opt_g, opt_d, real, labels, z, gen, lambda_labelmix: float, cast,
-                 paired: PairedTerms | None = None) -> dict[str, float]:
+                 paired: PairedTerms | None = None, detector_features: DetectorFeatureTerm | None = None
+                 ) -> dict[str, float]:
     """OASIS's G step then D step (see :func:`gan_step`), the networks inside ``cast`` as in
     :func:`pix2pixhd_update`; ``paired``'s terms join the G step (both paintings segmented)."""
     import torch
@@ -399,6 +415,7 @@ def oasis_update(g, d, opt_g, opt_d, real, labels, z, gen, lambda_labelmix: floa
         fakes, copies, z2 = paint_for_g_step(g, onehot, z, gen, paired)
         logits = d(fakes)
     extra, parts = paired.loss(fakes, real, z, z2, onehot) if paired is not None else (0.0, {})
+    extra, parts = _with_detector_features(extra, parts, detector_features, fakes, real, copies)
     loss_g = class_balanced_ce(logits.float(), stack_copies(labels, copies)) + extra
     loss_g.backward()
     opt_g.step()
@@ -428,10 +445,12 @@ def oasis_update(g, d, opt_g, opt_d, real, labels, z, gen, lambda_labelmix: floa
 def train_generator(photos_index: str | Path, cfg: dict[str, Any], seed: int, out_model: str | Path,
                     checkpoint_dir: str | Path, out_log: str | Path | None = None,
                     out_samples: str | Path | None = None, threads: int = 1,
-                    stop_after_iterations: int | None = None, holdout: dict[str, Any] | None = None) -> dict:
+                    stop_after_iterations: int | None = None, holdout: dict[str, Any] | None = None,
+                    feature_detector: str | Path | None = None) -> dict:
     """Train (or resume) the generator on the source photos but the ``holdout`` frames (see
     :func:`training_rows`). ``stop_after_iterations`` ends this call after that many iterations with
-    a checkpoint and no final model, as a preempted job would."""
+    a checkpoint and no final model, as a preempted job would. ``feature_detector`` is the detector
+    checkpoint whose encoder judges the paintings (needed when ``lambda_detector_features`` > 0)."""
     import torch
 
     from ..config import with_section_defaults
@@ -449,8 +468,17 @@ def train_generator(photos_index: str | Path, cfg: dict[str, Any], seed: int, ou
     opt_g = adam(g.parameters(), device, lr=cfg["lr_g"], betas=betas)
     opt_d = adam(d.parameters(), device, lr=cfg["lr_d_factor"] * cfg["lr_g"], betas=betas)
     config_text = json.dumps({**cfg, "seed": seed}, sort_keys=True)
+    detector_features, data_digest = None, training_pairs_digest(photos_index, attributes, holdout)
+    if cfg["lambda_detector_features"] > 0:
+        if feature_detector is None:
+            raise InputError("generator.lambda_detector_features", "is > 0 but no detector checkpoint was given "
+                                                                   "to judge the paintings")
+        detector_features = DetectorFeatureTerm.from_file(feature_detector, cfg["lambda_detector_features"], device)
+        # A retrained judge is new data: the run restarts instead of resuming on the old one's terms.
+        data_digest = hashlib.sha256(f"{data_digest} {file_digest(feature_detector, 'detector checkpoint')}"
+                                     .encode()).hexdigest()
     run = ResumableRun(checkpoint_dir, config_text, "generator", RESUME_KEYS, unit="iteration",
-                       data_digest=training_pairs_digest(photos_index, attributes, holdout),
+                       data_digest=data_digest,
                        code_digest=source_hash("hdlane.generator.train"))
     nets = {"g": g, "d": d, "ema": ema, "opt_g": opt_g, "opt_d": opt_d}
     start, history = 0, []
@@ -488,7 +516,7 @@ def train_generator(photos_index: str | Path, cfg: dict[str, Any], seed: int, ou
     def iteration_step(it: int) -> None:
         real, lab_t, z, gen = training_batch(images, labels, it, seed, cfg["batch_size"], g.noise_shape(), device)
         losses = gan_step(g, d, ema, opt_g, opt_d, real, lab_t, z, gen, it, cfg["lambda_labelmix"], cfg["ema_decay"],
-                          cfg["lambda_feat"], precision, paired, diffaug)
+                          cfg["lambda_feat"], precision, paired, diffaug, detector_features)
         done = it + 1
         if done % cfg["log_every"] == 0 or done == total:
             rate = (done - start) / (time.perf_counter() - t0)

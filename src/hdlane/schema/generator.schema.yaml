@@ -189,6 +189,21 @@ $defs:
           lane's rows. null = every pixel (Yang et al.'s term).
         default: null
         minimum: 0
+      lambda_detector_features:
+        type: number
+        description: Weight of a lane-aware perceptual term (beyond the paper) - the L1 between the mean of two
+          paintings' features and the label's photo's features in the encoder of a detector trained on the source
+          photos (experiment detector_features_from; ERFNet's 1/4 and 1/8 stages, each divided by the photo
+          features' mean size), so the paintings show a lane as a detector sees one in the photos. 0 turns it off;
+          > 0 makes the painter wait for that detector. Needs photos drawn where the labels were, as
+          lambda_reconstruction does.
+        default: 0.0
+        minimum: 0
+      detector_features_from:
+        type: string
+        description: The experiment whose detector judges the paintings for lambda_detector_features (train - source,
+          the primary detector erfnet, its first seed, on the painting's source domain).
+        default: source_only
       style_dim:
         type: integer
         description: pix2pixhd only - a per-image style vector of this many noise values that sets a scale and shift

@@ -113,6 +113,19 @@ $defs:
           minimum: 1
           description: The diversity term's comparison pool (null = generator.diversity_scale).
           default: null
+        lambda_detector_features:
+          type:
+          - number
+          - 'null'
+          minimum: 0
+          description: Weight of the detector-feature term (null = generator.lambda_detector_features; 0 = none).
+          default: null
+        detector_features_from:
+          type:
+          - string
+          - 'null'
+          description: The experiment whose detector judges the paintings (null = generator.detector_features_from).
+          default: null
         style_dim:
           type:
           - integer
