@@ -5,6 +5,7 @@ from hdlane.config import (SCHEMA_DIR, SCHEMA_PATH, SCHEMA_SECTIONS, check_secti
                            validate_config)
 from hdlane.config_docs import reference_markdown, resolve_ref
 from hdlane.errors import InputError
+from hdlane.experiments import variant_generator_config
 
 from conftest import ROOT
 
@@ -30,6 +31,9 @@ def test_every_schema_key_has_description_and_default_and_objects_are_closed():
             extra = node.get("additionalProperties")
             extra = resolve_ref(extra, schema) if isinstance(extra, dict) else extra
             closed = extra is False or (isinstance(extra, dict) and extra.get("additionalProperties") is False)
+            # A generator variant takes the generator section's keys, checked by the library
+            # (test_a_generator_variant_is_checked_as_the_generator_block_with_its_keys_changed).
+            closed = closed or node.get("x-keys-of") == "generator"
             assert closed, f"{path} accepts unknown keys"
 
 
@@ -190,3 +194,19 @@ def test_config_docs_command_prints_the_reference(capsys):
 
     assert main(["config-docs"]) == 0
     assert capsys.readouterr().out == reference_markdown()
+
+
+def test_a_generator_variant_is_checked_as_the_generator_block_with_its_keys_changed():
+    base = load_config(ROOT / "config" / "config.yaml")
+    # A variant's keys are the generator's, and their ranges are the generator schema's.
+    with pytest.raises(InputError, match=r"generator_variants.attributes.iteration: is not a key of the generator"):
+        load_config(ROOT / "config" / "config.yaml", {"generator_variants": {"attributes": {"iteration": 10}}})
+    with pytest.raises(InputError, match=r"generator_variants.attributes.iterations: 0 is less than the minimum"):
+        load_config(ROOT / "config" / "config.yaml", {"generator_variants": {"attributes": {"iterations": 0}}})
+    with pytest.raises(InputError, match=r"generator_variants.big.name: 'stylegan' is not one of"):
+        load_config(ROOT / "config" / "config.yaml", {"generator_variants": {"big": {"name": "stylegan"}}})
+    # A key the variant leaves out is the user's generator value, not the schema's default.
+    config = load_config(ROOT / "config" / "config.yaml", {"generator": {"iterations": 77},
+                                                          "generator_variants": {"late": {"lr_g": 0.001}}})
+    assert config["generator_variants"]["late"] == {"lr_g": 0.001}
+    assert variant_generator_config(config, "late")["iterations"] == 77 != base["generator"]["iterations"]

@@ -88,6 +88,7 @@ def check_consistency(config: dict[str, Any]) -> None:
     from .experiments import benchmark_source_domains, check_experiments, map_source_domains, variant_generator_config
     from .labels import slots_from_config
 
+    check_generator_variants(config)  # before anything reads a variant's keys
     check_experiments(config)
     domains = config["domains"]
     masks = config["masks"]
@@ -150,6 +151,24 @@ def check_consistency(config: dict[str, Any]) -> None:
     available = min(x for x in (pre, n_frames, float("inf")) if x is not None)
     _check_source_frames(config, None if available == float("inf") else available,
                          "source_preselection.n_frames" if pre is not None else "poses.n_frames", sources[0])
+
+
+def check_generator_variants(config: dict[str, Any]) -> None:
+    """Each generator variant as what it is, the generator block with the variant's keys changed:
+    its keys must be generator keys and the changed block must pass the generator schema; a
+    refusal names the variant's key (``generator_variants.<name>.<key>``)."""
+    known = set(_section_schema("generator")["properties"])
+    for name, own in config.get("generator_variants", {}).items():
+        unknown = sorted(set(own) - known)
+        if unknown:
+            raise InputError(f"generator_variants.{name}.{unknown[0]}", "is not a key of the generator section "
+                                                                       "(a variant changes generator keys)")
+        changed = {k: v for k, v in own.items() if v is not None}
+        try:
+            check_section({**config["generator"], **changed}, "generator")
+        except InputError as exc:
+            where = str(exc.where)
+            raise InputError(where.replace("generator", f"generator_variants.{name}", 1), exc.problem) from None
 
 
 def _check_source_frames(config: dict[str, Any], available: float | None, count_key: str, domain: str) -> None:
@@ -255,16 +274,21 @@ SCHEMA_SECTIONS = {
 }
 
 
+def _section_schema(where: str) -> dict[str, Any]:
+    """The schema of section ``where`` (a key of SCHEMA_SECTIONS), read only."""
+    schema = _schema()
+    for step in SCHEMA_SECTIONS[where][1]:
+        schema = schema[step]
+    return schema
+
+
 def check_section(data: dict[str, Any], where: str) -> None:
     """Check the keys present in ``data`` against the schema section ``where`` (a key of
     SCHEMA_SECTIONS): types and ranges, naming ``where.key``. Missing keys take their defaults."""
     from jsonschema import Draft202012Validator
 
-    prefix, steps = SCHEMA_SECTIONS[where]
-    schema = _schema()  # read only here
-    for step in steps:
-        schema = schema[step]
-    schema = {k: v for k, v in schema.items() if k not in ("default", "required")}
+    prefix = SCHEMA_SECTIONS[where][0]
+    schema = {k: v for k, v in _section_schema(where).items() if k not in ("default", "required")}
     errors = sorted(Draft202012Validator(schema).iter_errors(data), key=lambda e: list(map(str, e.absolute_path)))
     if errors:
         err = errors[0]
@@ -275,10 +299,7 @@ def check_section(data: dict[str, Any], where: str) -> None:
 def with_section_defaults(data: dict[str, Any], where: str) -> dict[str, Any]:
     """``data`` with the schema defaults of section ``where`` for its missing top-level keys (a
     hand-made config written before a key existed keeps working)."""
-    _, steps = SCHEMA_SECTIONS[where]
-    schema = _schema()
-    for step in steps:
-        schema = schema[step]
+    schema = _section_schema(where)
     defaults = {k: copy.deepcopy(v["default"]) for k, v in schema.get("properties", {}).items() if "default" in v}
     return {**defaults, **data}
 
@@ -286,10 +307,7 @@ def with_section_defaults(data: dict[str, Any], where: str) -> dict[str, Any]:
 def block_with_defaults(data: dict[str, Any] | None, where: str, key: str) -> dict[str, Any]:
     """The object-valued key ``key`` of section ``where`` (e.g. detector.photometric) with the
     schema's defaults for whatever ``data`` leaves out, nested keys included."""
-    _, steps = SCHEMA_SECTIONS[where]
-    schema = _schema()
-    for step in steps:
-        schema = schema[step]
+    schema = _section_schema(where)
     block = copy.deepcopy(dict(data or {}))
     for _ in _validator_with_defaults()(schema["properties"][key]).iter_errors(block):
         pass  # filling is a side effect of validating; ranges are check_section's
