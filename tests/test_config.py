@@ -33,7 +33,8 @@ def test_every_schema_key_has_description_and_default_and_objects_are_closed():
             closed = extra is False or (isinstance(extra, dict) and extra.get("additionalProperties") is False)
             # A generator variant takes the generator section's keys, checked by the library
             # (test_a_generator_variant_is_checked_as_the_generator_block_with_its_keys_changed).
-            closed = closed or node.get("x-keys-of") == "generator"
+            keys_of_generator = [n.get("x-keys-of") == "generator" for n in (node, extra) if isinstance(n, dict)]
+            closed = closed or any(keys_of_generator)
             assert closed, f"{path} accepts unknown keys"
 
 
