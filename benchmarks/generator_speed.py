@@ -27,6 +27,7 @@ import time
 import numpy as np
 import torch
 
+from hdlane.config import with_section_defaults
 from hdlane.generator import build_generator
 from hdlane.generator.inputs import one_hot
 from hdlane.generator.train import PairedTerms, gan_step, training_batch
@@ -56,7 +57,8 @@ CONFIGS = (
 def train_rate(model: str, kw: dict, precision: str, steps: int, batch: int, nhwc: bool = False) -> float:
     """Training iterations/s of fresh networks (the first iteration, warm-up, is not timed); ``nhwc``
     keeps both networks' weights and the photos channels-last."""
-    paired = PairedTerms.from_config(kw)
+    # The trainer's paired terms (the schema's settings) where the row names them, else none.
+    paired = PairedTerms.from_config(with_section_defaults(kw, "generator")) if "lambda_reconstruction" in kw else None
     g, d = build_generator(model, n_classes=SLOTS.n_classes, **network_kwargs(kw))
     layout = torch.channels_last if nhwc else torch.contiguous_format
     g, d = g.to(memory_format=layout), d.to(memory_format=layout)

@@ -10,6 +10,7 @@ import pytest
 import torch
 from torch import nn
 
+from hdlane.config import with_section_defaults
 from hdlane.errors import InputError
 from hdlane.generator import build_generator, known_generators, load_generator
 from hdlane.generator.inputs import load_label, one_hot
@@ -624,7 +625,8 @@ def test_the_photo_term_with_a_lane_margin_leaves_out_the_lane_strokes_and_only_
     assert keep.shape == (1, 1, 8, 12) and keep[0, 0, :, 4:7].sum() == 0 and keep.sum() == 8 * 9
     with pytest.raises(ValueError, match="lane margin"):
         PairedTerms(lane_margin=-1)
-    assert PairedTerms.from_config({"lambda_reconstruction": 1.0, "reconstruction_lane_margin": 2}).lane_margin == 2
+    filled = with_section_defaults({"lambda_reconstruction": 1.0, "reconstruction_lane_margin": 2}, "generator")
+    assert PairedTerms.from_config(filled).lane_margin == 2
 
 
 @pytest.mark.parametrize("name", ["oasis", "pix2pixhd"])

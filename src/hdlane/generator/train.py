@@ -254,8 +254,10 @@ class PairedTerms:
 
     @classmethod
     def from_config(cls, cfg: dict[str, Any]) -> "PairedTerms":
-        return cls(cfg.get("lambda_reconstruction", 0.0), cfg.get("lambda_diversity", 0.0),
-                   cfg.get("diversity_cap", 1.0), cfg.get("diversity_scale", 1), cfg.get("reconstruction_lane_margin"))
+        """The terms of a filled generator config (the schema owns the defaults:
+        :func:`hdlane.config.with_section_defaults` for a hand-made one)."""
+        return cls(cfg["lambda_reconstruction"], cfg["lambda_diversity"], cfg["diversity_cap"], cfg["diversity_scale"],
+                   cfg["reconstruction_lane_margin"])
 
     @staticmethod
     def second_noise(z, gen):
