@@ -1,5 +1,5 @@
 """What the paintings lack: a painted training set against the photos of the same masks, on a
-finished run's own files (``hdlane.painting_gap``).
+finished run's own files (``hdlane.report.painting_gap``).
 
     python benchmarks/painting_gap.py RUN_DIR [--painted ours-source-s0] [--photos photos_of_scenes-source-s0]
         [--per-frame 5] [--out benchmarks/out/painting_gap]
@@ -23,7 +23,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
-from hdlane.painting_gap import painting_gap  # noqa: E402
+from hdlane.report.painting_gap import painting_gap  # noqa: E402
 
 
 def _eval(results: Path, run: str) -> dict | None:

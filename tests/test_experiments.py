@@ -13,12 +13,12 @@ from conftest import ROOT, write_culane_frame, write_culane_lists
 from hdlane.config import deep_update, load_config
 from hdlane.datasets import culane as culane_ds
 from hdlane.detector.sets import build_training_sets
-from hdlane.error_analysis import analyse_errors, geometric_slots
+from hdlane.report.error_analysis import analyse_errors, geometric_slots
 from hdlane.errors import InputError
 from hdlane.experiments import (camera_cut, check_experiments, cut_fraction, evaluations, experiment_runs,
                                 feature_detector_run, painting_parts, paintings, variant_generator_config)
 from hdlane.io import read_table
-from hdlane.results import paired_bootstrap
+from hdlane.report.comparisons import paired_bootstrap
 
 
 def _config(**overrides):
@@ -345,7 +345,7 @@ def _summary(kind, **values):
 
 
 def test_table3_is_its_own_table_and_a_tusimple_gain_with_more_false_lanes_says_so():
-    from hdlane.results import ablation_markdown, claims_paragraph
+    from hdlane.report.tables import ablation_markdown, claims_paragraph
 
     def entry(domain, kind, **values):
         return {"runs": {f"x-{domain}": {"trained_on": domain}}, "summary": _summary(kind, **values)}

@@ -55,7 +55,7 @@ def test_a_write_removes_what_a_killed_write_of_the_same_output_left(tmp_path):
 def test_a_saved_figure_is_a_whole_png_of_its_size_and_is_closed(tmp_path):
     import cv2
 
-    from hdlane.figures import pyplot, save_figure
+    from hdlane.report.figures import pyplot, save_figure
 
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(4, 2))
@@ -69,7 +69,7 @@ def test_a_saved_figure_is_a_whole_png_of_its_size_and_is_closed(tmp_path):
 
 
 def test_a_figure_that_fails_to_save_leaves_no_file(tmp_path):
-    from hdlane.figures import pyplot, save_figure
+    from hdlane.report.figures import pyplot, save_figure
 
     plt = pyplot()
     fig, ax = plt.subplots()

@@ -15,7 +15,7 @@ from hdlane.detector.data import crop_rows
 from hdlane.errors import InputError
 from hdlane.io import write_table
 from hdlane.label_consistency import consistency_scores
-from hdlane.results import surroundings_markdown
+from hdlane.report.tables import surroundings_markdown
 
 CANVAS = (640, 240)  # the source camera
 CUT = 100 / 240

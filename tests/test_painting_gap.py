@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 from hdlane.errors import InputError
-from hdlane.painting_gap import marking_width, paint_coverage, painting_gap, power_spectrum, spectral_shares
+from hdlane.report.painting_gap import marking_width, paint_coverage, painting_gap, power_spectrum, spectral_shares
 
 H, W = 64, 96
 

@@ -6,7 +6,7 @@ import json
 import pytest
 
 from hdlane.errors import InputError
-from hdlane.timing import critical_path, idle_core_seconds, latest_run, read_jobs, time_table
+from hdlane.report.timing import critical_path, idle_core_seconds, latest_run, read_jobs, time_table
 
 
 def _record(root, output, rule, start, end, inputs=(), log=None, cpu=None, rss=None, extra_outputs=()):
@@ -56,7 +56,7 @@ def test_outputs_stamped_a_moment_apart_are_one_job(tmp_path):
 
 
 def test_a_long_job_keeps_its_run_together_while_nothing_else_starts():
-    from hdlane.timing import Job
+    from hdlane.report.timing import Job
 
     # Seen in a default run: a 12-minute training job alone at the end; the jobs that started
     # after it had long finished when it ended, and the next jobs waited for it. All one run.
@@ -75,7 +75,7 @@ def test_critical_path_follows_the_longest_dependent_chain(run):
 
 
 def test_idle_core_time_counts_unreserved_cores():
-    from hdlane.timing import Job
+    from hdlane.report.timing import Job
 
     # 2 cores; a 1-thread job 0-10 s alone, then two 1-thread jobs 10-20 s, then one 2-thread job 20-30 s.
     jobs = [Job("x", 0, 10), Job("y", 10, 20), Job("z", 10, 20), Job("w", 20, 30, threads=2)]

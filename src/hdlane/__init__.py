@@ -69,8 +69,9 @@ def source_hash(*modules: str) -> str:
     Rules pass it as a param: Snakemake's code trigger only sees the script file, so this is
     what reruns a rule, and only that rule, when the library code it runs changes.
     """
-    todo = list(modules) or [f"hdlane.{p.stem}" for p in _ROOT.glob("*.py")] + \
-        [f"hdlane.{p.parent.name}" for p in _ROOT.glob("*/__init__.py")]
+    every = [".".join(("hdlane", *p.relative_to(_ROOT).with_suffix("").parts)).removesuffix(".__init__")
+             for p in sorted(_ROOT.rglob("*.py"))]
+    todo = list(modules) or every
     seen: dict[str, Path] = {}
     while todo:
         name = todo.pop()

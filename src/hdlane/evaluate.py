@@ -2,7 +2,7 @@
 (crossroad: FP only) and total, or TuSimple Accuracy / FP / FN. The result also keeps every test
 frame's own counts (``frames``), so the report can resample frames for paired bootstrap intervals
 and the error analysis can rank frames. The report tables built from these results are in
-``hdlane.results``.
+``hdlane.report.comparisons``.
 """
 
 from __future__ import annotations

@@ -25,7 +25,6 @@ from typing import Any, Sequence
 
 import cv2
 import numpy as np
-import pandas as pd
 
 from .datasets.culane import read_lines_file
 from .detector.data import crop_rows, prepare_image, read_val_lanes
@@ -175,16 +174,3 @@ def consistency_scores(predictor, val_manifest: str | Path, scenes: str | Path, 
             "note": "CULane F1 (IoU 0.5) of the source-only detector on painted candidates against the lanes of "
                     "the scene they were painted from, and on the held-out source photos against theirs; "
                     "f1_ratio = painted / source photos."}
-
-
-def consistency_table(stats: dict[str, dict[str, Any]]) -> pd.DataFrame:
-    """One row per (domain, generator) from the surroundings reports: label consistency and diversity."""
-    rows = []
-    for domain, s in stats.items():
-        lc = s.get("label_consistency") or {}
-        rows.append({"domain": domain, "generator": s.get("generator", ""),
-                     "painted_f1": (lc.get("painted") or {}).get("f1"),
-                     "source_f1": (lc.get("source_photos") or {}).get("f1"), "f1_ratio": lc.get("f1_ratio"),
-                     "ms_ssim_within_scene": s.get("ms_ssim_within_scene_mean"),
-                     "ms_ssim_between_source": s.get("ms_ssim_between_source_photos_mean")})
-    return pd.DataFrame(rows)

@@ -555,7 +555,7 @@ def structure_report(block_paths: Sequence[str | Path] | None, manifest_path: st
     """Objective of each method vs K, selected-vs-all lane statistics, and a grid of selected masks."""
     import cv2
 
-    from .figures import pyplot, save_figure
+    from .report.figures import pyplot, save_figure
     from .io import read_image, write_json, write_png
     from .selection import objective, select_diverse
 

@@ -36,7 +36,7 @@ rule error_analysis:
     params:
         made_by=made_by,
         kind=target_kind,
-        lib=lib_hash("hdlane.error_analysis"),
+        lib=lib_hash("hdlane.report.error_analysis"),
     log:
         "results/logs/error_analysis/{run}_{target}.log",
     benchmark:

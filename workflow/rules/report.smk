@@ -16,7 +16,7 @@ rule lane_statistics:
     params:
         made_by=made_by,
         bins=config["report"]["curvature_bins"],
-        lib=lib_hash("hdlane.report"),
+        lib=lib_hash("hdlane.report.lane_statistics"),
     log:
         "results/logs/lane_statistics/{domain}.log",
     benchmark:
@@ -45,7 +45,7 @@ rule source_sessions:
         summary="results/report/{domain}_sessions.json",
     params:
         made_by=made_by,
-        lib=lib_hash("hdlane.report"),
+        lib=lib_hash("hdlane.report.sheets"),
     log:
         "results/logs/source_sessions/{domain}.log",
     benchmark:
@@ -87,7 +87,7 @@ rule metrics:
         table3=config["report"]["table3"],
         fig4=config["report"]["fig4"],
         paintings=PAINTINGS,
-        lib=lib_hash("hdlane.report", "hdlane.results"),
+        lib=lib_hash("hdlane.report.metrics_file"),
     log:
         "results/logs/metrics/metrics.log",
     benchmark:
@@ -117,7 +117,7 @@ rule contact_sheets:
         made_by=made_by,
         domains=RENDERED_DOMAINS,
         kinds=[config["domains"][d]["kind"] for d in RENDERED_DOMAINS],
-        lib=lib_hash("hdlane.report"),
+        lib=lib_hash("hdlane.report.sheets"),
     log:
         "results/logs/contact_sheets/contact_sheets.log",
     benchmark:
@@ -150,7 +150,7 @@ rule domain_gap:
         made_by=made_by,
         domains=RENDERED_DOMAINS,
         kinds=[config["domains"][d]["kind"] for d in RENDERED_DOMAINS],
-        lib=lib_hash("hdlane.report"),
+        lib=lib_hash("hdlane.report.domain_gap"),
     log:
         "results/logs/domain_gap/domain_gap.log",
     benchmark:

@@ -23,7 +23,7 @@ rule time_table:
         threads=rule_settings("_cores", 1),
         mem_mb=rule_settings("mem_mb", 1000),
         cores=workflow.resource_settings.cores or 1,
-        lib=lib_hash("hdlane.timing"),
+        lib=lib_hash("hdlane.report.timing"),
     log:
         "results/logs/time_table/time_table.log",
     localrule: True

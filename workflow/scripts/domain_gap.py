@@ -6,7 +6,7 @@ from hdlane.errors import explain_failures
 
 explain_failures(snakemake.params.made_by)
 
-from hdlane.report import domain_gap
+from hdlane.report.domain_gap import domain_gap
 
 domain_gap(snakemake.params.domains, snakemake.params.kinds, list(snakemake.input.plans),
            list(snakemake.input.source_index), list(snakemake.input.targets), list(snakemake.input.cameras),

@@ -6,7 +6,7 @@ from hdlane.errors import explain_failures
 
 explain_failures(snakemake.params.made_by)
 
-from hdlane.error_analysis import analyse_errors
+from hdlane.report.error_analysis import analyse_errors
 
 analyse_errors(snakemake.params.kind, snakemake.input.target, snakemake.input.predictions, snakemake.output.summary,
                snakemake.output.plot, snakemake.output.sheet,

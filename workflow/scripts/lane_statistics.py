@@ -7,7 +7,7 @@ from hdlane.errors import explain_failures
 explain_failures(snakemake.params.made_by)
 
 from hdlane.io import write_json
-from hdlane.report import lane_statistics, plot_lane_statistics
+from hdlane.report.lane_statistics import lane_statistics, plot_lane_statistics
 
 plot_lane_statistics(snakemake.input.lanes, snakemake.input.frames, snakemake.output.plot,
                      title=f"{snakemake.wildcards.domain} masks", curvature_bins=snakemake.params.bins)

@@ -7,7 +7,7 @@ from hdlane.errors import explain_failures
 explain_failures(snakemake.params.made_by)
 
 from hdlane.io import write_json
-from hdlane.report import session_sheet
+from hdlane.report.sheets import session_sheet
 
 summary = session_sheet(snakemake.input.photos, snakemake.input.frames, snakemake.input.lanes, snakemake.output.plot,
                         title=f"{snakemake.wildcards.domain}: the drive by session")

@@ -6,7 +6,7 @@ from hdlane.errors import explain_failures
 
 explain_failures(snakemake.params.made_by)
 
-from hdlane.timing import time_table
+from hdlane.report.timing import time_table
 
 summary = time_table(".", snakemake.params.threads, snakemake.params.mem_mb, snakemake.params.cores,
                      snakemake.output.tsv, snakemake.output.md, snakemake.output.json, snakemake.output.timeline,

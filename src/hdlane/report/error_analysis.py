@@ -23,10 +23,11 @@ from typing import Any
 import cv2
 import numpy as np
 
-from .datasets import culane as culane_ds
-from .datasets.tusimple import lane_points, read_labels, read_predictions
-from .io import read_image, write_json, write_png
-from .metrics.culane import match_frame
+from ..datasets import culane as culane_ds
+from ..datasets.tusimple import lane_points, read_labels, read_predictions
+from ..io import read_image, write_json, write_png
+from ..metrics.culane import match_frame
+from .figures import pyplot, save_figure
 
 SLOT_NAMES = ("1", "2", "3", "4", "outer")
 IOU_BINS = np.linspace(0.0, 1.0, 21)
@@ -127,8 +128,6 @@ def analyse_errors(kind: str, target_root: str | Path, predictions: str | Path, 
 
 
 def _plot(summary: dict[str, Any], out: str | Path, title: str) -> None:
-    from .figures import pyplot, save_figure
-
     plt = pyplot()
 
     counts = np.array(summary["lane_counts"]["rows_gt_columns_pred"])

@@ -18,9 +18,12 @@ from typing import Any, Sequence
 import cv2
 import numpy as np
 
-from .errors import InputError
-from .io import read_image, read_json, read_table, write_json
-from .labels import SLOTS
+from ..errors import InputError
+from ..generator.inputs import load_label
+from ..io import read_image, read_json, read_table, write_json
+from ..labels import SLOTS
+from ..surroundings import lane_contrast
+from .figures import pyplot, save_figure
 
 # Spectral measures ignore the lowest frequencies (image-scale shading, the horizon, the window).
 MIN_FREQUENCY = 0.04  # cycles per pixel
@@ -110,8 +113,6 @@ def spectral_shares(power: np.ndarray) -> dict[str, float]:
 
 def image_measures(image_bgr: np.ndarray, label: np.ndarray, cut_top: float) -> dict[str, Any]:
     """The per-image measures of :func:`painting_gap` on the rows below the cut."""
-    from .surroundings import lane_contrast
-
     rows = road_rows(image_bgr.shape[0], cut_top)
     rgb = cv2.cvtColor(image_bgr, cv2.COLOR_BGR2RGB)[rows]
     lab = label[rows]
@@ -135,8 +136,6 @@ def _manifest(path: str | Path) -> tuple[list[dict], Path]:
 
 
 def _set_measures(rows: list[dict], base: Path, frames: set[str], per_frame: int) -> dict[str, Any]:
-    from .generator.inputs import load_label
-
     kept: dict[str, int] = {}
     images, power = [], None
     for r in rows:
@@ -216,8 +215,6 @@ def painting_gap(painted_manifest: str | Path, photo_manifest: str | Path, out_j
 
 def _figure(painted, painted_base, photos, photo_base, shared: Sequence[str], powers, out_png,
             n_masks: int = 4, n_paintings: int = 3) -> None:
-    from .figures import pyplot, save_figure
-
     plt = pyplot()
 
     picks = [shared[int(i)] for i in np.linspace(0, len(shared) - 1, min(n_masks, len(shared)))]

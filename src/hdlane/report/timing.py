@@ -32,8 +32,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .errors import InputError
-from .io import atomic_path, write_json, write_text
+from ..errors import InputError
+from ..io import atomic_path, write_json, write_text
+from .figures import pyplot, save_figure
 
 
 @dataclass
@@ -232,8 +233,6 @@ def time_table(root: str | Path, threads_by_rule: dict[str, int], mem_mb_by_rule
 
 
 def _timeline_plot(jobs: list[Job], chain: list[Job], cores: int, out_png: str | Path) -> None:
-    from .figures import pyplot, save_figure
-
     plt = pyplot()
 
     t0 = min(j.start for j in jobs)

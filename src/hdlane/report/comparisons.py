@@ -1,0 +1,209 @@
+"""The numbers behind the report: per experiment and target the per-seed results with their mean
+and standard deviation (CULane F1 per category and total, TuSimple accuracy / FP / FN), the stated
+comparisons with paired-bootstrap intervals over test frames and seeds, and painting → photo
+transfer (each run's F1 on the held-out source photos over ``source_only``'s)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from ..datasets.culane import CATEGORIES
+from ..io import read_json
+
+
+def _mean_sd(values: list[float]) -> dict[str, float]:
+    v = np.asarray(values, float)
+    return {"mean": float(v.mean()), "sd": float(v.std(ddof=1)) if len(v) > 1 else 0.0, "n": int(len(v))}
+
+
+def collect_metrics(runs: Sequence[dict[str, Any]], evaluation_paths: Sequence[str | Path],
+                    train_logs: dict[str, str | Path]) -> dict[str, Any]:
+    """experiment -> target -> {runs: {run: result + training record}, summary: mean/sd of the
+    headline numbers}. Per-frame records stay in the evaluation files (they feed the bootstrap)."""
+    out: dict[str, Any] = {}
+    for run, path in zip(runs, evaluation_paths):
+        result = {k: v for k, v in read_json(path).items() if k != "frames"}
+        log = read_json(train_logs[run["id"]])
+        entry = out.setdefault(run.get("label", run["experiment"]), {}).setdefault(run["target"], {"runs": {}})
+        entry["runs"][run["id"]] = {
+            "experiment": run["experiment"], "detector": run.get("detector"), "seed": run["seed"], "trained_on": run["train_domain"], "validated_on": run.get("val_domain"),
+            "result": result, "train_seconds": log["train_seconds"], "train_images": log["images"],
+            "steps": log["steps"], "batch_size": log["batch_size"], "images_seen": log["images_seen"],
+            "selected_step": log["selected_step"], "selected_val_f1": log["selected_val"]["f1"],
+            "distinct_masks": log.get("distinct_masks"), "distinct_sessions": log.get("distinct_sessions"),
+            "augment": log.get("augment", []), "adapt": log.get("adapt"),
+            "uses_target_images": bool(run.get("adapt")) or run.get("train") == "target",
+            "device": log["device"], "precision": log["precision"], "channels_last": log["channels_last"]}
+    for experiment in out.values():
+        for entry in experiment.values():
+            results = [r["result"] for r in entry["runs"].values()]
+            if results[0]["kind"] == "culane":
+                summary = {"total_f1": _mean_sd([r["total"]["f1"] for r in results])}
+                for c in CATEGORIES:
+                    key = "fp" if c == "cross" else "f1"
+                    summary[f"{c}_{key}"] = _mean_sd([r["categories"][c][key] for r in results if c in r["categories"]])
+            else:
+                summary = {k: _mean_sd([r[k] for r in results]) for k in ("accuracy", "fp", "fn")}
+            entry["summary"] = summary
+    return out
+
+
+def _frame_table(result: dict[str, Any]) -> tuple[list[str], np.ndarray]:
+    """Frame names and per-frame numbers: CULane (n_gt, n_pred, tp), TuSimple (accuracy, fp, fn)."""
+    frames = result["frames"]
+    if result["kind"] == "culane":
+        return [f[0] for f in frames], np.array([[f[2], f[3], f[4]] for f in frames], float).reshape(-1, 3)
+    return [f[0] for f in frames], np.array([[f[1], f[2], f[3]] for f in frames], float).reshape(-1, 3)
+
+
+def headline_of_samples(kind: str, table: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """The official headline number recomputed on resampled frames: ``idx`` (B, n) frame indices
+    -> (B,) CULane total F1 from the summed counts, or TuSimple accuracy (mean of frame accuracies)."""
+    if kind == "culane":
+        n_gt, n_pred, tp = (table[:, k][idx].sum(axis=1) for k in range(3))
+        precision = np.divide(tp, n_pred, out=np.zeros_like(tp), where=n_pred > 0)
+        recall = np.divide(tp, n_gt, out=np.zeros_like(tp), where=n_gt > 0)
+        denom = precision + recall
+        return np.divide(2 * precision * recall, denom, out=np.zeros_like(denom), where=denom > 0)
+    return table[:, 0][idx].mean(axis=1)
+
+
+def paired_bootstrap(results_a: Sequence[dict[str, Any]], results_b: Sequence[dict[str, Any]], n_boot: int = 2000,
+                     seed: int = 0, level: float = 0.95) -> dict[str, Any]:
+    """Difference a - b of the headline number (CULane total F1 or TuSimple accuracy), each side the
+    mean over its seeds, with a paired bootstrap interval: the same resampled test frames for every
+    run of both sides, the official totals recomputed on each resample."""
+    if not results_a or not results_b:
+        raise ValueError("paired_bootstrap needs at least one run on each side")
+    kind = results_a[0]["kind"]
+    names, _ = _frame_table(results_a[0])
+    order = {n: i for i, n in enumerate(names)}
+    tables = []
+    for r in list(results_a) + list(results_b):
+        if r["kind"] != kind:
+            raise ValueError("paired_bootstrap compares results of one benchmark kind")
+        n, t = _frame_table(r)
+        if sorted(n) != sorted(names):
+            raise ValueError("paired_bootstrap needs the same test frames on both sides")
+        perm = np.argsort([order[x] for x in n])
+        tables.append(t[perm])
+    rng = np.random.default_rng(seed)
+    idx = rng.integers(0, len(names), size=(n_boot, len(names)))
+    full = np.arange(len(names))[None, :]
+    ta, tb = tables[:len(results_a)], tables[len(results_a):]
+
+    def side(ts: list[np.ndarray]) -> np.ndarray:
+        """(B,) the side's headline on each resample: frames resampled, and where the side has
+        several seeds its runs resampled too, so the interval also covers training noise."""
+        per_run = np.stack([headline_of_samples(kind, t, idx) for t in ts])  # (runs, B)
+        if len(ts) == 1:
+            return per_run[0]
+        pick = rng.integers(0, len(ts), size=(len(ts), n_boot))
+        return np.take_along_axis(per_run, pick, axis=0).mean(axis=0)
+
+    boot = side(ta) - side(tb)
+    mean = lambda ts: float(np.mean([headline_of_samples(kind, t, full)[0] for t in ts]))  # noqa: E731
+    diff = mean(ta) - mean(tb)
+    low, high = np.quantile(boot, [(1 - level) / 2, 1 - (1 - level) / 2])
+    return {"diff": diff, "low": float(low), "high": float(high), "level": level, "n_boot": n_boot,
+            "frames": len(names), "runs": [len(results_a), len(results_b)],
+            "runs_resampled": len(ta) > 1 or len(tb) > 1, "excludes_zero": bool(low > 0 or high < 0)}
+
+
+# Comparisons the report states, (a, b, claim): a - b > 0 is the claim (the paper's, then the controls').
+COMPARISONS = (
+    ("ours", "source_only", "painted diverse scenes beat the source photos"),
+    ("ours_attributes", "source_only", "painted diverse scenes with the map's attributes beat the source photos"),
+    ("ours", "random", "diverse scenes + images beat random scenes + images"),
+    ("scenes_only", "random", "diverse scenes alone beat random"),
+    ("images_only", "random", "diverse images alone beat random"),
+    # beyond the paper: the same scenes and image rule, painted with the map's marking attributes
+    ("ours_attributes", "ours", "painting the map's marking attributes beats painting the lanes only (beyond the paper)"),
+    # controls that say where a gap to the source photos comes from
+    ("photos_of_scenes", "source_only", "control: the diverse masks' own photos beat all source photos (masks vs "
+                                        "how many)"),
+    ("ours", "photos_of_scenes", "control: painting the diverse masks teaches what photographing them does"),
+    ("ours_plus_photos", "source_only", "control: ours' paintings added to the source photos beat the photos alone"),
+    ("source_augmented", "source_only", "control: photometric + RandConv augmentation beats the plain source photos"),
+    ("ours", "source_augmented", "painted diverse scenes beat the augmented source photos"),
+    # reference rows that see the target's unlabelled images (domain adaptation, Table I)
+    ("max_squares", "source_only", "reference: Maximum Squares (target images) beats source only"),
+    ("entropy", "source_only", "reference: entropy minimisation (target images) beats source only"),
+    ("ours", "max_squares", "painted diverse scenes (no target image) beat Maximum Squares (target images)"),
+    # Table III: a benchmark's train split as the source (config/table3.yaml)
+    ("table3_oasis_selection", "table3_source_only", "Table III: OASIS + our selection beats the benchmark's own photos"),
+    ("table3_oasis_selection", "table3_oasis", "Table III: our selection beats OASIS without selection"),
+    ("table3_oasis", "table3_source_only", "Table III: OASIS beats the benchmark's own photos"),
+    ("table3_pix2pix", "table3_source_only", "Table III: pix2pixHD beats the benchmark's own photos"),
+)
+
+
+def comparisons(runs: Sequence[dict[str, Any]], evaluation_paths: Sequence[str | Path],
+                fig4: dict[str, str] | None = None, n_boot: int = 2000, seed: int = 0) -> list[dict[str, Any]]:
+    """Every stated difference with its paired-bootstrap interval, per target and detector (both
+    sides trained by the same detector; ``a`` / ``b`` are the rows' labels)."""
+    by: dict[tuple[str, str], list[dict]] = {}
+    labels: dict[tuple[str, str | None], str] = {}
+    for run, path in zip(runs, evaluation_paths):
+        detector = run.get("detector")
+        labels[(run["experiment"], detector)] = run.get("label", run["experiment"])
+        by.setdefault((labels[(run["experiment"], detector)], run["target"]), []).append(read_json(path))
+    detectors = list(dict.fromkeys(d for _, d in labels))
+    fig4 = fig4 or {}
+    pairs = list(COMPARISONS)
+    if fig4.get("random_10"):
+        pairs += [(fig4[k], fig4["random_10"], f"diverse {k.split('_')[1]} images per scene beat random 10")
+                  for k in ("diverse_2", "diverse_5", "diverse_10") if fig4.get(k)]
+    targets = sorted({t for _, t in by})
+    out = []
+    for detector in detectors:
+        for a_exp, b_exp, claim in pairs:
+            a, b = labels.get((a_exp, detector)), labels.get((b_exp, detector))
+            for t in targets:
+                if (a, t) in by and (b, t) in by:
+                    stat = paired_bootstrap(by[(a, t)], by[(b, t)], n_boot=n_boot, seed=seed)
+                    out.append({"a": a, "b": b, "target": t, "kind": by[(a, t)][0]["kind"], "claim": claim,
+                                "detector": detector, **stat})
+    return out
+
+
+def transfer(experiments: dict[str, Any], reference: str = "source_only") -> dict[str, Any]:
+    """Painting → photo transfer: what each run reads on the held-out source photos (F1 of its
+    selected step on the validation frames of its training domain, which no training set holds)
+    against ``reference``'s runs validated on the same frames. The in-domain question "do paintings
+    teach what photos teach?", free of any domain shift. Per experiment: the mean over its runs,
+    the ratio to the reference's mean, and what the training sets held."""
+    runs: dict[str, dict[str, dict]] = {}
+    for label, targets in experiments.items():
+        for entry in targets.values():
+            for rid, r in entry["runs"].items():
+                runs.setdefault(label, {})[rid] = r
+    if reference not in runs:
+        return {}
+    ref_domain = {r["validated_on"] for r in runs[reference].values()}
+    ref = float(np.mean([r["selected_val_f1"] for r in runs[reference].values()]))
+    out = {}
+    for label, by_id in runs.items():
+        same = [r for r in by_id.values() if r["validated_on"] in ref_domain]
+        if not same:
+            continue
+        f1 = [r["selected_val_f1"] for r in same]
+        out[label] = {"val_f1": _mean_sd(f1), "reference": reference, "reference_val_f1": ref,
+                      "ratio": float(np.mean(f1) / ref) if ref > 0 else None, "validated_on": sorted(ref_domain),
+                      "train_images": int(np.mean([r["train_images"] for r in same])),
+                      "distinct_masks": same[0].get("distinct_masks"), "distinct_sessions": same[0].get("distinct_sessions"),
+                      "uses_target_images": any(r.get("uses_target_images") for r in same)}
+    return out
+
+
+def headline(experiments: dict[str, Any], experiment: str, kind: str) -> dict[str, float] | None:
+    """The headline number of an experiment on the first target of a kind: CULane total F1 or
+    TuSimple accuracy (mean/sd/n), None when it was not run."""
+    key = "total_f1" if kind == "culane" else "accuracy"
+    for target, entry in experiments.get(experiment, {}).items():
+        if key in entry["summary"]:
+            return entry["summary"][key]
+    return None
