@@ -24,7 +24,7 @@ import torch
 from torch.nn import functional as F
 
 from hdlane.detector import build_detector
-from hdlane.registry import adam, autocast, resolve_precision
+from hdlane.core.registry import adam, autocast, resolve_precision
 
 
 def _time(fn, steps: int) -> float:

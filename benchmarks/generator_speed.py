@@ -32,7 +32,7 @@ from hdlane.generator import build_generator
 from hdlane.generator.inputs import one_hot
 from hdlane.generator.train import PairedTerms, gan_step, training_batch
 from hdlane.labels import SLOTS
-from hdlane.registry import adam, cpu_has_native_bf16
+from hdlane.core.registry import adam, cpu_has_native_bf16
 
 # the default config's terms (the step's cost does not depend on their weights)
 TERMS = {"lambda_reconstruction": 10.0, "lambda_diversity": 8.0}
@@ -63,7 +63,7 @@ def train_rate(model: str, kw: dict, precision: str, steps: int, batch: int, nhw
     layout = torch.channels_last if nhwc else torch.contiguous_format
     g, d = g.to(memory_format=layout), d.to(memory_format=layout)
     ema = copy.deepcopy(g).eval()
-    # The trainer's optimizer (hdlane.registry.adam: fused where the device has it).
+    # The trainer's optimizer (hdlane.core.registry.adam: fused where the device has it).
     opt_g = adam(g.parameters(), torch.device("cpu"), lr=1e-4, betas=(0.0, 0.999))
     opt_d = adam(d.parameters(), torch.device("cpu"), lr=4e-4, betas=(0.0, 0.999))
     h, w = kw["height"], kw["width"]

@@ -36,7 +36,7 @@ from hdlane.detector import postprocess_config
 from hdlane.detector.infer import load_predictor
 from hdlane.generator.synthesize import synthesize_chunk
 from hdlane.generator.train import train_generator
-from hdlane.io import write_png
+from hdlane.core.io import write_png
 from hdlane.label_consistency import consistency_scores, consistency_sheet
 from hdlane.surroundings import image_similarity_chunk
 

@@ -30,7 +30,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from hdlane.digest import compare_digests, output_digests
+from hdlane.core.digest import compare_digests, output_digests
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_TARGET = "results/evaluation/ours-source-s0/culane.json"

@@ -18,7 +18,7 @@ from hdlane.detector.data import load_cached, manifest_of_target_images
 from hdlane.detector.inputs import to_input
 from hdlane.detector.sets import build_adaptation_set
 from hdlane.detector.train import train_detector
-from hdlane.io import read_table
+from hdlane.core.io import read_table
 from test_detector import CFG, POST, _lane_set
 from test_experiments import _culane_root
 

@@ -4,8 +4,8 @@ import pandas as pd
 import pytest
 
 from hdlane.config import validate_config
-from hdlane.errors import InputError
-from hdlane.io import read_image, read_table
+from hdlane.core.errors import InputError
+from hdlane.core.io import read_image, read_table
 from hdlane.poses import load_poses
 from hdlane.world import build_world
 

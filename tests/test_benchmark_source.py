@@ -12,8 +12,8 @@ from conftest import label_entry, write_culane_frame, write_culane_lists
 from hdlane.benchmark_source import convert_train_split, frame_id_of, slot_centrelines
 from hdlane.datasets import culane as culane_ds
 from hdlane.detector.sets import build_training_sets
-from hdlane.errors import InputError
-from hdlane.io import read_table, table_metadata
+from hdlane.core.errors import InputError
+from hdlane.core.io import read_table, table_metadata
 from hdlane.masks import MaskSpec
 
 W, H = 400, 200

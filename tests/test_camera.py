@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from hdlane.camera import Camera, clip_polyline
-from hdlane.errors import InputError
+from hdlane.core.errors import InputError
 from hdlane.geometry import matrix_to_quat, quat_to_matrix, rpy_to_matrix
 
 

@@ -4,7 +4,7 @@ import yaml
 from hdlane.config import (SCHEMA_DIR, SCHEMA_PATH, SCHEMA_SECTIONS, check_section, load_config, load_schema,
                            validate_config)
 from hdlane.config_docs import reference_markdown, resolve_ref
-from hdlane.errors import InputError
+from hdlane.core.errors import InputError
 from hdlane.experiments import variant_generator_config
 
 from conftest import ROOT

@@ -11,7 +11,7 @@ from scipy.interpolate import CubicSpline
 from scipy.optimize import linear_sum_assignment
 
 from hdlane.datasets.culane import format_lines, parse_lines_text, read_lines_file
-from hdlane.errors import InputError
+from hdlane.core.errors import InputError
 from hdlane.metrics.culane import (_pixels_many, _spans_many, evaluate_culane, evaluate_culane_lists, frames_iou,
                                    match_frame, official_assignment, rasterize_lane, spline_points, spline_samples)
 

@@ -4,7 +4,7 @@ import pytest
 from hdlane.datasets.culane import (CATEGORY_FILES, TrainEntry, category_lists, join_root, lines_name,
                                     read_lines_file, read_list, read_train_list, write_lines_file, write_list,
                                     write_train_list)
-from hdlane.errors import InputError
+from hdlane.core.errors import InputError
 
 
 def test_official_path_mapping():

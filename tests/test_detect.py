@@ -10,7 +10,7 @@ import pytest
 import torch
 
 from hdlane.detect import detect_folder, export_onnx, find_images
-from hdlane.errors import InputError
+from hdlane.core.errors import InputError
 
 CFG = {"name": "erfnet", "input_height": 32, "input_width": 96, "width": 0.25, "channels_last": False,
        "precision": "fp32", "device": "cpu"}
@@ -48,7 +48,7 @@ def test_culane_format_mirrors_the_tree_and_equals_the_predictor(model, images, 
     from hdlane.datasets.culane import read_lines_file
     from hdlane.detect import culane_rows
     from hdlane.detector.infer import load_predictor
-    from hdlane.io import read_image
+    from hdlane.core.io import read_image
 
     out = tmp_path / "out"
     summary = detect_folder(images, out, model=model, post=ALL_LANES, overlay=True, batch=2)
@@ -134,7 +134,7 @@ def test_a_bf16_trained_model_detects_in_bf16_where_the_cpu_has_it_and_in_fp32_g
         model, images, tmp_path):
     """A run trained with precision auto predicts in bf16 on a CPU with native bf16 (as the
     workflow's predict does); --precision fp32 computes what the fp32 ONNX export computes."""
-    from hdlane.registry import cpu_has_native_bf16
+    from hdlane.core.registry import cpu_has_native_bf16
 
     state = torch.load(model, weights_only=True)
     auto = tmp_path / "auto.pt"

@@ -15,7 +15,7 @@ from hdlane.detector.data import augment, load_cached
 from hdlane.splits import source_val_frames
 from hdlane.detector.infer import CULANE_ROWS, LanePredictor, probabilities_to_lanes, sample_rows
 from hdlane.detector.train import batch_indices, learning_rate, train_detector
-from hdlane.errors import InputError
+from hdlane.core.errors import InputError
 from hdlane.metrics.culane import match_frame
 
 CFG = dict(name="erfnet", width=0.25, input_width=96, input_height=32, steps=4, batch_size=4, optimizer="adam",
@@ -412,7 +412,7 @@ def test_auto_precision_asks_the_cpu_for_bf16_instructions_not_onednn(monkeypatc
     auto must pick bf16 only where the CPU has AVX512-BF16 or AMX."""
     import torch
 
-    from hdlane.registry import resolve_precision
+    from hdlane.core.registry import resolve_precision
 
     cpu = torch.device("cpu")
     # The pinned torch has both probes: patching them must not silently add a name torch renamed.
@@ -428,7 +428,7 @@ def test_auto_precision_without_the_instruction_probes_asks_onednn(monkeypatch):
     """A torch without the probes (another build, another architecture) falls back to oneDNN."""
     import torch
 
-    from hdlane.registry import cpu_has_native_bf16
+    from hdlane.core.registry import cpu_has_native_bf16
 
     monkeypatch.delattr(torch.cpu, "_is_avx512_bf16_supported")
     monkeypatch.delattr(torch.cpu, "_is_amx_tile_supported")

@@ -12,11 +12,11 @@ import torch
 from hdlane.detector.data import prepare_image
 from hdlane.detector.erfnet import ERFNet
 from hdlane.detector.inputs import to_input
-from hdlane.errors import InputError
+from hdlane.core.errors import InputError
 from hdlane.generator.detector_features import DetectorFeatureTerm
 from hdlane.generator.inputs import to_tensor_images
 from hdlane.generator.train import train_generator
-from hdlane.model_files import save_model_file
+from hdlane.core.model_files import save_model_file
 
 from test_generator import TINY, source_pairs  # noqa: F401 (the fixture)
 

@@ -5,8 +5,8 @@ import json
 import pytest
 
 from hdlane.cli import main
-from hdlane.digest import compare_digests, output_digests, read_digests, write_digests
-from hdlane.errors import InputError
+from hdlane.core.digest import compare_digests, output_digests, read_digests, write_digests
+from hdlane.core.errors import InputError
 
 
 def _run(root, accuracy=0.5, seconds=12.0, run_time=31.0):
@@ -53,8 +53,8 @@ def test_a_bad_digest_file_is_named(tmp_path):
 def test_model_files_are_byte_identical_for_equal_states_and_digested_by_content(tmp_path):
     import torch
 
-    from hdlane.digest import file_digest
-    from hdlane.model_files import save_model_file
+    from hdlane.core.digest import file_digest
+    from hdlane.core.model_files import save_model_file
 
     state = {"model": {"w": torch.arange(6.0).view(2, 3)}, "config": "{}"}
     save_model_file(tmp_path / "a.pt", state)
@@ -75,7 +75,7 @@ def test_a_resumed_optimizer_state_is_written_as_the_uninterrupted_one(tmp_path)
 
     import torch
 
-    from hdlane.model_files import save_model_file
+    from hdlane.core.model_files import save_model_file
 
     def step(model, opt):
         opt.zero_grad()

@@ -14,10 +14,10 @@ from hdlane.config import deep_update, load_config
 from hdlane.datasets import culane as culane_ds
 from hdlane.detector.sets import build_training_sets
 from hdlane.report.error_analysis import analyse_errors, geometric_slots
-from hdlane.errors import InputError
+from hdlane.core.errors import InputError
 from hdlane.experiments import (camera_cut, check_experiments, cut_fraction, evaluations, experiment_runs,
                                 feature_detector_run, painting_parts, paintings, variant_generator_config)
-from hdlane.io import read_table
+from hdlane.core.io import read_table
 from hdlane.report.comparisons import paired_bootstrap
 
 

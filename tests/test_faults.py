@@ -19,7 +19,7 @@ import pyarrow as pa
 import pytest
 import torch
 
-from hdlane.errors import InputError, OutputError, redo_hint
+from hdlane.core.errors import InputError, OutputError, redo_hint
 from test_generator import source_pairs  # noqa: F401 - fixture
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -107,7 +107,7 @@ def test_hand_made_training_configs_get_the_schema_ranges(tmp_path):
 
 
 def test_a_folder_output_over_a_file_is_refused(tmp_path):
-    from hdlane import io
+    from hdlane.core import io
 
     (tmp_path / "out").write_text("a file")
     with pytest.raises(InputError, match="out: exists and is not a folder"):
@@ -200,7 +200,7 @@ def test_select_diverse_refuses_nan_asymmetric_and_empty_matrices():
 
 
 def test_candidates_of_mixed_sizes_name_the_image_and_scene(tmp_path):
-    from hdlane.io import write_png, write_table
+    from hdlane.core.io import write_png, write_table
     from hdlane.surroundings import load_candidates
 
     write_png(tmp_path / "s1" / "000.png", np.zeros((32, 64, 3), np.uint8))
@@ -240,7 +240,7 @@ def test_every_model_loader_refuses_bad_files_the_same_way(tmp_path):
     from hdlane.detector import build_detector
     from hdlane.detector.checkpoint import load_detector
     from hdlane.generator import load_generator
-    from hdlane.model_files import load_model_file
+    from hdlane.core.model_files import load_model_file
 
     cfg = {"name": "erfnet", "input_height": 32, "input_width": 96, "width": 0.25}
     good = tmp_path / "good.pt"
@@ -390,8 +390,8 @@ def _leftovers(folder: Path) -> list[str]:
 def test_a_full_disk_ends_the_write_saying_so_and_leaves_nothing(tmp_path, monkeypatch):
     import pyarrow.parquet as pq
 
-    from hdlane import io
-    from hdlane.model_files import save_model_file
+    from hdlane.core import io
+    from hdlane.core.model_files import save_model_file
 
     table = pa.table({"a": [1, 2]})
 
@@ -419,7 +419,7 @@ def test_a_full_disk_ends_the_write_saying_so_and_leaves_nothing(tmp_path, monke
 
 
 def test_an_unrelated_write_error_is_not_called_a_full_disk(tmp_path):
-    from hdlane import io
+    from hdlane.core import io
 
     with pytest.raises(PermissionError):
         with io.atomic_path(tmp_path / "x.txt"):
@@ -499,8 +499,8 @@ def test_sigterm_during_synthesis_keeps_painted_scenes_for_the_rerun(source_pair
 
     from hdlane.generator import synthesize
     from hdlane.generator.train import train_generator
-    from hdlane.io import write_table
-    from hdlane.preemption import Preempted
+    from hdlane.core.io import write_table
+    from hdlane.core.preemption import Preempted
 
     train_generator(source_pairs, TINY, 0, tmp_path / "g.pt", tmp_path / "ck")
     scenes = pd.DataFrame({"frame_id": [f"src{i:06d}" for i in range(4)], "mask": [f"m{i}.png" for i in range(4)],

@@ -33,8 +33,8 @@ from hdlane.camera import Camera
 from hdlane.config import load_config
 from hdlane.datasets import culane as culane_ds
 from hdlane.datasets.tusimple import read_labels, read_predictions
-from hdlane.errors import InputError
-from hdlane.io import read_image
+from hdlane.core.errors import InputError
+from hdlane.core.io import read_image
 from hdlane.lanelet2 import read_lanelet2
 from hdlane.opendrive import read_opendrive
 from hdlane.photos import _photo_table

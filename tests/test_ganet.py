@@ -287,7 +287,7 @@ def test_a_checkpoint_of_one_detector_is_refused_by_the_other(tmp_path):
 
     from hdlane.detector.checkpoint import load_detector
     from hdlane.detector.train import train_detector
-    from hdlane.errors import InputError
+    from hdlane.core.errors import InputError
 
     manifest, val = _road_set(tmp_path, n=8)
     erfnet_cfg = {k: v for k, v in GANET_CFG.items() if k != "ganet"} | {"name": "erfnet", "input_height": 64}
@@ -315,7 +315,7 @@ def test_hdlane_detect_runs_a_ganet_checkpoint_and_export_refuses_it(tmp_path):
     from hdlane.datasets.culane import read_lines_file
     from hdlane.detect import detect_folder, export_onnx
     from hdlane.detector.train import train_detector
-    from hdlane.errors import InputError
+    from hdlane.core.errors import InputError
 
     manifest, val = _road_set(tmp_path / "set", n=8)
     train_detector(manifest, {**GANET_CFG, "steps": 2}, 0, tmp_path / "g.pt", tmp_path / "ck", val, GANET_POST)

@@ -11,12 +11,12 @@ import torch
 from torch import nn
 
 from hdlane.config import with_section_defaults
-from hdlane.errors import InputError
+from hdlane.core.errors import InputError
 from hdlane.generator import build_generator, known_generators, load_generator
 from hdlane.generator.inputs import load_label, one_hot
 from hdlane.generator.synthesize import candidate_seed, synthesize_chunk, synthesize_images
 from hdlane.generator.train import class_balanced_ce, gan_step, labelmix_mask, train_generator, training_batch
-from hdlane.io import write_png, write_table
+from hdlane.core.io import write_png, write_table
 
 TINY = dict(name="oasis", width=64, height=32, channels=2, n_blocks=3, z_dim=8, spade_hidden=8, spatial_noise=False,
             d_channels=[8, 8, 16], device="cpu", lr_g=4e-4, lr_d_factor=4.0, batch_size=2, iterations=4,

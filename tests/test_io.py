@@ -3,7 +3,7 @@ import stat
 
 import pytest
 
-from hdlane.io import atomic_dir, atomic_path, write_json
+from hdlane.core.io import atomic_dir, atomic_path, write_json
 
 
 def test_atomic_outputs_get_normal_permissions(tmp_path):
@@ -37,7 +37,7 @@ def test_failed_write_leaves_neither_file_nor_temporary(tmp_path):
 def test_a_write_removes_what_a_killed_write_of_the_same_output_left(tmp_path):
     """SIGKILL runs no cleanup, so a killed write leaves its temporary sibling; the next write of
     that output removes it (and only it: another output's, or a user's file, stay)."""
-    from hdlane.io import write_text
+    from hdlane.core.io import write_text
 
     (tmp_path / ".a.txt.k3x9_q2z.tmp").write_text("half")
     (tmp_path / ".chunk0.ab12cd34.tmp").mkdir()

@@ -12,8 +12,8 @@ import pyarrow as pa
 import pytest
 
 from hdlane.detector.data import crop_rows
-from hdlane.errors import InputError
-from hdlane.io import write_table
+from hdlane.core.errors import InputError
+from hdlane.core.io import write_table
 from hdlane.label_consistency import consistency_scores
 from hdlane.report.tables import surroundings_markdown
 

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hdlane.errors import InputError
+from hdlane.core.errors import InputError
 from hdlane.labels import (CULANE_OUTPUT_ROWS, IGNORE, SLOTS, TUSIMPLE_H_SAMPLES, LaneSlots, culane_label_rows,
                            culane_output_rows, label_colours, slots_from_config, tusimple_label_rows,
                            tusimple_output_rows)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from pyproj import Transformer
 
-from hdlane.errors import InputError
+from hdlane.core.errors import InputError
 from hdlane.lanelet2 import drivable_centerlines, read_lanelet2
 
 

@@ -7,8 +7,8 @@ import pyarrow.parquet as pq
 import pytest
 
 from hdlane.camera import Camera
-from hdlane.errors import InputError, OutputError
-from hdlane.io import read_image
+from hdlane.core.errors import InputError, OutputError
+from hdlane.core.io import read_image
 from hdlane.masks import MaskProjector, MaskSpec, render_mask_chunk
 from hdlane.poses import Poses
 
@@ -115,7 +115,7 @@ def test_rendering_is_deterministic(tmp_path, synthetic_world):
 def test_failed_chunk_leaves_no_output(tmp_path, synthetic_world, monkeypatch):
     """The disk fills up at the fourth frame, after three masks were written: the chunk fails with
     the project's error naming the chunk folder, and neither it nor its temporary folder is left."""
-    from hdlane import io
+    from hdlane.core import io
 
     features, poses, cam = synthetic_world
     written = []

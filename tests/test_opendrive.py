@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from scipy.special import fresnel
 
-from hdlane.errors import InputError
+from hdlane.core.errors import InputError
 from hdlane.opendrive import DEFAULT_DASH_M, read_opendrive, read_roads
 from hdlane.world import build_world
 

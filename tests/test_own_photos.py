@@ -13,8 +13,8 @@ import pytest
 
 from hdlane.camera import Camera
 from hdlane.config import check_consistency, load_config
-from hdlane.errors import InputError
-from hdlane.io import read_table, write_table
+from hdlane.core.errors import InputError
+from hdlane.core.io import read_table, write_table
 from hdlane.photos import index_own_photos
 
 ROOT = Path(__file__).resolve().parents[1]

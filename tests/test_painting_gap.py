@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from hdlane.errors import InputError
+from hdlane.core.errors import InputError
 from hdlane.report.painting_gap import marking_width, paint_coverage, painting_gap, power_spectrum, spectral_shares
 
 H, W = 64, 96

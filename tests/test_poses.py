@@ -2,7 +2,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from hdlane.errors import InputError
+from hdlane.core.errors import InputError
 from hdlane.geometry import quat_to_matrix
 from hdlane.poses import load_poses, sample_poses_along
 

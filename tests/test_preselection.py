@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from hdlane.config import validate_config
-from hdlane.errors import InputError
+from hdlane.core.errors import InputError
 from hdlane.poses import load_poses
 from hdlane.preselection import farthest_first, frame_lane_vectors, preselect_poses, scene_lanes_of
 from hdlane.structure import SceneDistance, auto_kappa

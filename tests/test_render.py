@@ -106,7 +106,7 @@ def test_rendering_is_seeded_and_deterministic():
 
 
 def test_style_space_rejects_unknown_lighting():
-    from hdlane.errors import InputError
+    from hdlane.core.errors import InputError
 
     with pytest.raises(InputError, match="render.style.lighting: .*'foggy' was unexpected"):
         StyleSpace.from_dict({"lighting": {"foggy": 1.0}})

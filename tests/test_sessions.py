@@ -7,7 +7,7 @@ import pytest
 
 from conftest import ROOT
 from hdlane.config import load_config
-from hdlane.errors import InputError
+from hdlane.core.errors import InputError
 from hdlane.photos import plan_photos
 from hdlane.render import StyleSpace, sample_style, session_frame_style, session_lengths
 from hdlane.world import build_world

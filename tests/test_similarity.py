@@ -8,8 +8,8 @@ import torch
 from pytorch_msssim import ms_ssim
 
 import hdlane
-from hdlane.errors import InputError
-from hdlane.io import write_table
+from hdlane.core.errors import InputError
+from hdlane.core.io import write_table
 from hdlane.similarity import MS_SSIM_WEIGHTS, pairwise_ms_ssim, scale_weights, scales_for
 from hdlane.surroundings import select_images_chunk, similarity_matrices
 

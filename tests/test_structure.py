@@ -5,7 +5,7 @@ import itertools
 import numpy as np
 import pytest
 
-from hdlane.errors import InputError
+from hdlane.core.errors import InputError
 from hdlane.selection import METHODS, objective, select_diverse
 from hdlane.structure import (BlockedMatrix, SceneLanes, auto_kappa, fill_lane, fit_eigenlanes,
                               scene_distance_rows, write_distance_block)

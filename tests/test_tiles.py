@@ -4,7 +4,7 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from hdlane.errors import InputError
+from hdlane.core.errors import InputError
 from hdlane.tiles import MapFeatures, read_tiles, write_tiles
 
 from conftest import straight_road_features

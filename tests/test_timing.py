@@ -5,7 +5,7 @@ import json
 
 import pytest
 
-from hdlane.errors import InputError
+from hdlane.core.errors import InputError
 from hdlane.report.timing import critical_path, idle_core_seconds, latest_run, read_jobs, time_table
 
 

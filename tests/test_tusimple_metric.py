@@ -7,7 +7,7 @@ import sys
 import pytest
 
 from hdlane.datasets.tusimple import TuSimpleFrame, read_labels, read_predictions, write_labels, write_predictions
-from hdlane.errors import InputError
+from hdlane.core.errors import InputError
 from hdlane.metrics.tusimple import SubmissionError, bench, evaluate_tusimple, official_output
 
 H = list(range(160, 720, 10))  # 56 rows

@@ -538,7 +538,7 @@ def test_an_upstream_change_retrains_the_detector_and_equals_a_fresh_run(smoke_r
 
     import torch
 
-    from hdlane.digest import compare_digests, output_digests
+    from hdlane.core.digest import compare_digests, output_digests
 
     run = "results/detector/ours-source-s0"
     scores = ["results/evaluation/ours-source-s0/culane.json", "results/evaluation/ours-source-s0/tusimple.json"]
@@ -848,7 +848,7 @@ def test_two_pipelines_at_once_in_two_folders_give_what_one_gives(tmp_path, snak
     experiment; shared caches would show here) end with the files one run alone makes."""
     import subprocess
 
-    from hdlane.digest import compare_digests, output_digests
+    from hdlane.core.digest import compare_digests, output_digests
 
     # source photos to a trained and scored detector: world, masks, rendering, training, predict
     target = "results/evaluation/source_only-source-s0/culane.json"

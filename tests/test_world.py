@@ -6,7 +6,7 @@ import pytest
 from scipy.spatial import cKDTree
 
 from hdlane.config import validate_config
-from hdlane.errors import InputError
+from hdlane.core.errors import InputError
 from hdlane.synthetic import RoadConvention, build_synthetic_map
 from hdlane.world import build_world
 

@@ -30,8 +30,8 @@ import pyarrow as pa
 
 from .datasets import split_files
 from .datasets.culane import read_train_list
-from .errors import InputError
-from .io import atomic_dir, read_image, write_png, write_table
+from .core.errors import InputError
+from .core.io import atomic_dir, read_image, write_png, write_table
 from .labels import culane_label_rows
 from .masks import FRAMES_SCHEMA, LANES_SCHEMA, MaskSpec, format_culane_lines, lanes_metadata
 

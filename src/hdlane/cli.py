@@ -18,9 +18,9 @@ import json
 import sys
 from pathlib import Path
 
-from .checks import cli_type
-from .errors import InputError, OutputError
-from .io import atomic_dir
+from .core.checks import cli_type
+from .core.errors import InputError, OutputError
+from .core.io import atomic_dir
 
 
 def _world(args: argparse.Namespace) -> None:
@@ -98,7 +98,7 @@ def _export(args: argparse.Namespace) -> None:
 
 
 def _digest(args: argparse.Namespace) -> int:
-    from .digest import compare_digests, output_digests, read_digests, write_digests
+    from .core.digest import compare_digests, output_digests, read_digests, write_digests
 
     if args.against is None:
         n = write_digests(args.results, args.out) if args.out else None
@@ -120,7 +120,7 @@ def _config_docs(args: argparse.Namespace) -> int:
 
     text = reference_markdown()
     if args.out:
-        from .io import write_text  # atomic: a failed write leaves the old reference
+        from .core.io import write_text  # atomic: a failed write leaves the old reference
 
         write_text(args.out, text)
     else:

@@ -17,7 +17,7 @@ from typing import Any
 
 import yaml
 
-from .errors import InputError
+from .core.errors import InputError
 
 SCHEMA_DIR = Path(__file__).with_name("schema")
 SCHEMA_PATH = SCHEMA_DIR / "config.schema.yaml"
@@ -236,7 +236,7 @@ def load_config(path: str | Path, overrides: dict[str, Any] | None = None) -> di
     path = Path(path)
     if not path.is_file():
         raise InputError(path, "config file does not exist")
-    from .io import read_yaml  # lazily: hdlane.io loads pyarrow, which the workflow's start-up does not need
+    from .core.io import read_yaml  # lazily: hdlane.core.io loads pyarrow, which the workflow's start-up does not need
 
     data = read_yaml(path, "config file")
     if data is None:  # almost always a mistake (a truncated copy, the wrong file); Snakemake refuses it too

@@ -28,9 +28,9 @@ from typing import Any, Sequence
 import cv2
 import numpy as np
 
-from .checks import check_choice, check_number
-from .errors import InputError
-from .io import atomic_dir, atomic_path, read_image, write_jpeg, write_json
+from .core.checks import check_choice, check_number
+from .core.errors import InputError
+from .core.io import atomic_dir, atomic_path, read_image, write_jpeg, write_json
 
 IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".webp")
 FORMATS = ("culane", "tusimple")
@@ -151,7 +151,7 @@ def _load(model: str | Path | None, onnx: str | Path | None, threads: int | None
 def load_checkpoint(model: str | Path):
     """(network, training config, recorded cut or None) of a detector checkpoint, read once."""
     from .detector.checkpoint import detector_from_state
-    from .model_files import load_model_file
+    from .core.model_files import load_model_file
 
     state = load_model_file(model, "detector checkpoint", ("model", "config"))
     net, cfg = detector_from_state(state, model)

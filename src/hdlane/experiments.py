@@ -31,7 +31,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from .errors import InputError
+from .core.errors import InputError
 
 # Reference cut heights of the real benchmarks (rows removed from the top / image height), used
 # for a dataset root that comes without a camera: CULane 240 of 590 (SCNN / ERFNet), TuSimple 160

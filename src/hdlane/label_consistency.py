@@ -28,8 +28,8 @@ import numpy as np
 
 from .datasets.culane import read_lines_file
 from .detector.data import crop_rows, prepare_image, read_val_lanes
-from .errors import InputError
-from .io import read_image, read_table, write_json, write_png
+from .core.errors import InputError
+from .core.io import read_image, read_table, write_json, write_png
 from .metrics.culane import counts_at, match_frame
 
 

@@ -27,7 +27,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from .errors import InputError
+from .core.errors import InputError
 
 BACKGROUND = 0
 IGNORE = 255  # label value of pixels that carry no lane information (detector training only)

@@ -30,9 +30,9 @@ from scipy.spatial import cKDTree
 
 from .camera import Camera, clip_polyline
 from .config import from_mapping
-from .errors import InputError
+from .core.errors import InputError
 from .geometry import polyline_lengths, resample_polyline, vertex_runs
-from .io import atomic_dir, read_table, write_table
+from .core.io import atomic_dir, read_table, write_table
 from .labels import culane_label_rows
 from .markings import attribute_class, painted_stretches
 from .poses import Poses
@@ -339,7 +339,7 @@ def render_mask_chunk(features: MapFeatures, poses: Poses, camera: Camera, spec:
                       progress: bool = True) -> tuple[int, int]:
     """Write masks, ``.lines.txt`` files, ``lanes.parquet`` and ``frames.parquet`` for ``poses``
     into ``out_dir`` (atomically, as a whole folder). Returns (frames, lanes)."""
-    from .io import write_png
+    from .core.io import write_png
 
     projector = MaskProjector(features, camera, spec)
     lane_rows: dict[str, list] = {f.name: [] for f in LANES_SCHEMA}

@@ -31,8 +31,8 @@ import pyarrow as pa
 from .camera import Camera
 from .datasets import culane as culane_ds
 from .datasets.tusimple import TuSimpleFrame, write_labels
-from .errors import InputError
-from .io import atomic_dir, not_a_file, read_dataframe, read_image, read_table, write_jpeg, write_png, write_table
+from .core.errors import InputError
+from .core.io import atomic_dir, not_a_file, read_dataframe, read_image, read_table, write_jpeg, write_png, write_table
 from .labels import SLOTS, TUSIMPLE_GT_SLOTS, TUSIMPLE_H_SAMPLES, culane_label_rows, tusimple_label_rows
 from .masks import MaskProjector, MaskSpec, chunk_slice
 from .poses import load_poses

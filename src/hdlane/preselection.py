@@ -24,8 +24,8 @@ from typing import Any
 
 import numpy as np
 
-from .errors import InputError
-from .io import write_json
+from .core.errors import InputError
+from .core.io import write_json
 
 
 def frame_lane_vectors(tiles_dir: str | Path, poses_path: str | Path, camera_path: str | Path,

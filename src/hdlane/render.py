@@ -31,7 +31,7 @@ from scipy.spatial import cKDTree
 
 from .camera import Camera, clip_polygon
 from .config import from_mapping
-from .errors import InputError
+from .core.errors import InputError
 from .geometry import polyline_lengths, resample_polyline, vertex_runs
 from .markings import dash_intervals, dash_pattern, line_kinds
 from .tiles import MapFeatures

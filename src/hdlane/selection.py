@@ -22,8 +22,8 @@ from typing import Any, Protocol, Sequence
 
 import numpy as np
 
-from .checks import check_number
-from .errors import InputError
+from .core.checks import check_number
+from .core.errors import InputError
 
 METHODS = ("greedy", "greedy_swap", "literal", "kcenter", "random")
 

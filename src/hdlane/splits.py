@@ -10,7 +10,7 @@ from typing import Any, Iterable
 
 import numpy as np
 
-from .errors import InputError
+from .core.errors import InputError
 
 
 def source_val_frames(frame_ids: Iterable[str], fraction: float, block: int, seed: int) -> set[str]:

@@ -27,8 +27,8 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from .errors import InputError
-from .io import read_table, table_metadata, write_table
+from .core.errors import InputError
+from .core.io import read_table, table_metadata, write_table
 from .labels import SLOTS, label_colours
 
 MAX_LANES = SLOTS.count  # a scene has at most one lane per slot
@@ -420,7 +420,7 @@ def write_distance_block(eigenlanes_path: str | Path, frames_path: str | Path, k
             "hdlane:excluded_frames": empty, "hdlane:schema": DISTANCE_BLOCK_SCHEMA_DOC}
     meta = {k_: json.dumps(v) for k_, v in meta.items()}
     table = table.replace_schema_metadata({k_.encode(): v.encode() for k_, v in meta.items()})
-    from .io import atomic_path
+    from .core.io import atomic_path
 
     with atomic_path(out_path) as tmp:
         pq.write_table(table, tmp, compression="none", use_dictionary=False, write_statistics=False)
@@ -512,7 +512,7 @@ def select_scenes(block_paths: Sequence[str | Path] | None, k: int, method: str,
     the whole table."""
     import pandas as pd
 
-    from .io import write_text
+    from .core.io import write_text
     from .selection import SubsetRows, select_diverse
     from .splits import held_out
 
@@ -556,7 +556,7 @@ def structure_report(block_paths: Sequence[str | Path] | None, manifest_path: st
     import cv2
 
     from .report.figures import pyplot, save_figure
-    from .io import read_image, write_json, write_png
+    from .core.io import read_image, write_json, write_png
     from .selection import objective, select_diverse
 
     plt = pyplot()

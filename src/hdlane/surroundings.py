@@ -21,9 +21,9 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 
-from .checks import check_number
-from .errors import InputError
-from .io import read_image, read_json, read_table, write_json, write_png, write_table
+from .core.checks import check_number
+from .core.errors import InputError
+from .core.io import read_image, read_json, read_table, write_json, write_png, write_table
 
 
 def scene_table(diverse_manifest: str | Path, random_manifest: str | Path, photos_index: str | Path,

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from .config import from_mapping
-from .errors import InputError
+from .core.errors import InputError
 from .tiles import MapFeatures
 
 STEP_M = 1.0  # sampling of the reference line; markings inherit it

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from .camera import Camera
-from .errors import InputError
+from .core.errors import InputError
 from .lanelet2 import drivable_centerlines, read_lanelet2
 from .opendrive import read_opendrive
 from .poses import load_poses, sample_poses_along

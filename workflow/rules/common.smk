@@ -435,7 +435,7 @@ def rule_settings(key, default):
 
 def made_by(wildcards, input):
     """Which rule makes what, so a job that finds a workflow file unreadable names the rule and the
-    --forcerun that redoes it (hdlane.errors.redo_hint): this job's inputs by path, and every rule's
+    --forcerun that redoes it (hdlane.core.errors.redo_hint): this job's inputs by path, and every rule's
     output patterns for files reached through an index (a mask PNG inside a chunk folder)."""
     files = {}
     for path in input:

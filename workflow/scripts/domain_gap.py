@@ -2,7 +2,7 @@ import sys
 
 sys.stderr = open(snakemake.log[0], "w", buffering=1)
 
-from hdlane.errors import explain_failures
+from hdlane.core.errors import explain_failures
 
 explain_failures(snakemake.params.made_by)
 

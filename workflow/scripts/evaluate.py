@@ -2,12 +2,12 @@ import sys
 
 sys.stderr = open(snakemake.log[0], "w", buffering=1)
 
-from hdlane.errors import explain_failures
+from hdlane.core.errors import explain_failures
 
 explain_failures(snakemake.params.made_by)
 
 from hdlane.evaluate import evaluate_target
-from hdlane.io import write_json
+from hdlane.core.io import write_json
 
 write_json(snakemake.output.result, evaluate_target(snakemake.params.kind, snakemake.input.target,
                                                     snakemake.input.predictions))

@@ -2,11 +2,11 @@ import sys
 
 sys.stderr = open(snakemake.log[0], "w", buffering=1)
 
-from hdlane.errors import explain_failures
+from hdlane.core.errors import explain_failures
 
 explain_failures(snakemake.params.made_by)
 
-from hdlane.io import write_json
+from hdlane.core.io import write_json
 from hdlane.report.lane_statistics import lane_statistics, plot_lane_statistics
 
 plot_lane_statistics(snakemake.input.lanes, snakemake.input.frames, snakemake.output.plot,

@@ -22,8 +22,8 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from ..errors import InputError
-from ..io import atomic_path, read_text
+from ..core.errors import InputError
+from ..core.io import atomic_path, read_text
 
 # Category lists of the official test split, in file-name order.
 CATEGORIES = ("normal", "crowd", "hlight", "shadow", "noline", "arrow", "curve", "cross", "night")

@@ -12,8 +12,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Sequence
 
-from ..errors import InputError
-from ..io import atomic_path, read_text
+from ..core.errors import InputError
+from ..core.io import atomic_path, read_text
 
 
 @dataclass

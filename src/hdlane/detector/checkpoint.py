@@ -6,9 +6,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from ..errors import InputError
+from ..core.errors import InputError
 from ..labels import SLOTS
-from ..model_files import load_model_file
+from ..core.model_files import load_model_file
 from . import KEYPOINT_DETECTORS, build_detector, detector_kwargs
 
 

@@ -28,7 +28,7 @@ import numpy as np
 
 from ..datasets import culane as culane_ds
 from ..datasets.tusimple import TuSimpleFrame, read_labels, write_predictions
-from ..io import atomic_dir, read_image
+from ..core.io import atomic_dir, read_image
 from ..labels import CULANE_OUTPUT_ROW_STEP, CULANE_OUTPUT_ROWS, culane_output_rows
 from . import KEYPOINT_DETECTORS, KEYPOINT_POSTPROCESS_KEYS, SLOT_POSTPROCESS_KEYS
 from .continuity import smooth_chain
@@ -143,7 +143,7 @@ class LanePredictor:
                  channels_last: bool | None = None, threads: int | None = None):
         import torch
 
-        from ..registry import pick_device, resolve_precision
+        from ..core.registry import pick_device, resolve_precision
 
         if threads:
             torch.set_num_threads(max(1, threads))
@@ -159,7 +159,7 @@ class LanePredictor:
     def _forward(self, inputs_uint8: np.ndarray):
         import torch
 
-        from ..registry import autocast
+        from ..core.registry import autocast
 
         self.model.eval()  # the trainer validates with the model it trains: never batch statistics here
         x = torch.from_numpy(to_input(inputs_uint8)).to(self.device)
@@ -211,7 +211,7 @@ class LanePredictor:
 def load_predictor(model_path: str | Path, threads: int = 1, device: str | None = None) -> LanePredictor:
     """The detector of ``model_path`` on ``device`` ('auto' = CUDA when available; None = the
     device its training config names)."""
-    from ..registry import pick_device
+    from ..core.registry import pick_device
     from .checkpoint import load_detector
 
     model, cfg = load_detector(model_path)

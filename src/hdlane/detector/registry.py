@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ..registry import Registry
+from ..core.registry import Registry
 
 DETECTORS = Registry("detector.name")
 register = DETECTORS.register

@@ -14,7 +14,7 @@ from typing import Any
 from ..camera import Camera
 from ..datasets import split_files
 from ..experiments import camera_cut
-from ..io import read_table
+from ..core.io import read_table
 from .data import (manifest_from_culane_list, manifest_from_source, manifest_from_synthetic,
                    manifest_of_target_images, val_from_culane, val_from_source, val_from_tusimple)
 
@@ -53,7 +53,7 @@ def _camera_size(camera: str | Path | None, frames: str | Path) -> tuple[int, in
     if camera:
         cam = Camera.load(camera)
         return cam.width, cam.height
-    from ..io import read_table, table_metadata
+    from ..core.io import read_table, table_metadata
 
     table = read_table(frames)
     return int(table_metadata(table, "hdlane:camera_width")), int(table_metadata(table, "hdlane:camera_height"))

@@ -15,7 +15,7 @@ the training domain. Both kinds share everything else below.
 * **Resume.** ``checkpoint_dir/<run hash>/latest.pt`` (model, optimizer, step, best weights,
   history) is written at every validation; a run of the same config on the same data (both
   manifests and every file they list) with the same code resumes from it, any other starts afresh
-  (:class:`~hdlane.resumable.ResumableRun`, shared with the generator's trainer).
+  (:class:`~hdlane.core.resumable.ResumableRun`, shared with the generator's trainer).
 """
 
 from __future__ import annotations
@@ -29,12 +29,12 @@ from typing import Any
 import numpy as np
 
 from .. import source_hash
-from ..errors import InputError
-from ..io import read_table, write_json
+from ..core.errors import InputError
+from ..core.io import read_table, write_json
 from ..labels import SLOTS
-from ..model_files import save_model_file
-from ..registry import adam, autocast
-from ..resumable import ResumableRun, history_of, load_states, start_training
+from ..core.model_files import save_model_file
+from ..core.registry import adam, autocast
+from ..core.resumable import ResumableRun, history_of, load_states, start_training
 from . import KEYPOINT_DETECTORS, build_detector, detector_kwargs
 from .adapt import LOSSES as ADAPT_LOSSES
 from .adapt import adaptation_weight

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from ..io import read_table
+from ..core.io import read_table
 from ..metrics.culane import counts_at, match_frame
 from .data import load_cached, read_val_lanes
 from .infer import LanePredictor, sample_rows

@@ -13,9 +13,9 @@ import json
 from pathlib import Path
 from typing import Any
 
-from ..errors import InputError
+from ..core.errors import InputError
 from ..labels import SLOTS
-from ..model_files import load_model_file
+from ..core.model_files import load_model_file
 from .registry import GENERATORS
 
 

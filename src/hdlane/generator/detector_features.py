@@ -27,9 +27,9 @@ from torch.nn import functional as F
 # (hdlane.source_hash) follows these imports, and an edit of another detector must not retrain it.
 from ..detector.erfnet import ERFNet
 from ..detector.inputs import BGR_MEAN, crop_rows
-from ..errors import InputError
+from ..core.errors import InputError
 from ..labels import SLOTS
-from ..model_files import load_model_file
+from ..core.model_files import load_model_file
 
 # Encoder stages whose outputs are matched: ERFNet's 1/4-resolution features (after its five
 # 64-channel blocks, where markings are a few cells wide) and its last 1/8 features (what the

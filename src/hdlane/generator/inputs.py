@@ -9,7 +9,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from ..io import read_image
+from ..core.io import read_image
 from ..labels import SLOTS, label_colours
 
 # Background of a label drawn beside painted images (dark grey, so black paint stays visible).
@@ -36,7 +36,7 @@ def _resize_classes(classes: np.ndarray, n_classes: int, width: int, height: int
 def load_attributes(path: str | Path, width: int, height: int) -> np.ndarray:
     """A marking-attribute map (0 none, 1.. :data:`hdlane.markings.ATTRIBUTE_NAMES`) resized to
     ``width`` x ``height`` the way :func:`load_label` resizes a mask, so both keep the same lines."""
-    from ..errors import InputError
+    from ..core.errors import InputError
     from ..markings import N_ATTRIBUTES
 
     attributes = read_image(path, cv2.IMREAD_UNCHANGED)

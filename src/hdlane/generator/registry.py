@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ..registry import Registry
+from ..core.registry import Registry
 
 GENERATORS = Registry("generator.name")
 register = GENERATORS.register

@@ -17,12 +17,12 @@ import pandas as pd
 import pyarrow as pa
 
 from .. import source_hash
-from ..checks import check_number
-from ..errors import InputError
-from ..ids import check_frame_id
-from ..io import atomic_dir, file_digest, files_digest, read_table, write_png, write_table, write_text
-from ..preemption import stop_on_sigterm
-from ..registry import pick_device
+from ..core.checks import check_number
+from ..core.errors import InputError
+from ..core.ids import check_frame_id
+from ..core.io import atomic_dir, file_digest, files_digest, read_table, write_png, write_table, write_text
+from ..core.preemption import stop_on_sigterm
+from ..core.registry import pick_device
 from . import load_generator
 from .inputs import condition_planes, load_attributes, load_label, noise_for_seed, to_uint8
 

@@ -7,7 +7,7 @@ progress printed; ``latest.pt`` (G, D, EMA, both optimizers, iteration, config t
 ``checkpoint_every`` iterations plus a kept ``iter_<n>.pt`` snapshot; a sample grid of fixed
 labels and seeds every ``sample_every`` iterations. Training with the same config on the same
 photos and masks (:func:`training_pairs_digest`) with the same code resumes from the latest
-checkpoint, any other starts afresh (:class:`~hdlane.resumable.ResumableRun`); the final EMA
+checkpoint, any other starts afresh (:class:`~hdlane.core.resumable.ResumableRun`); the final EMA
 generator is written with its config, loadable with ``weights_only=True``.
 """
 
@@ -25,12 +25,12 @@ import cv2
 import numpy as np
 
 from .. import source_hash
-from ..errors import InputError
-from ..io import atomic_dir, file_digest, files_digest, read_image, read_table, write_json, write_png
+from ..core.errors import InputError
+from ..core.io import atomic_dir, file_digest, files_digest, read_image, read_table, write_json, write_png
 from ..labels import SLOTS
-from ..model_files import save_model_file
-from ..registry import adam
-from ..resumable import ResumableRun, history_of, load_states, start_training
+from ..core.model_files import save_model_file
+from ..core.registry import adam
+from ..core.resumable import ResumableRun, history_of, load_states, start_training
 from ..splits import held_out
 from . import build_generator, generator_kwargs
 from .detector_features import DetectorFeatureTerm
@@ -198,7 +198,7 @@ def gan_step(g, d, ema, opt_g, opt_d, real, labels, z, gen, iteration: int, lamb
     noise draws per label). ``diffaug`` (pix2pixHD) passes what D sees through DiffAugment.
     ``detector_features`` adds :class:`~hdlane.generator.detector_features.DetectorFeatureTerm` to
     the G step (on every painting of the step). Returns the losses."""
-    from ..registry import autocast
+    from ..core.registry import autocast
 
     cast = autocast(real.device, precision)
     if paired is not None and not paired.active:
@@ -361,7 +361,7 @@ def pix2pixhd_update(g, d, opt_g, opt_d, real, onehot, z, lambda_feat: float, ca
     """A G step (LSGAN towards "real" + lambda_feat x feature matching; no VGG term; + ``paired``'s
     terms, both paintings scored by D) then a D step (LSGAN: real pairs -> 1, fake pairs -> 0, halved
     as in the reference; on the first painting). The networks run inside ``cast``
-    (:func:`hdlane.registry.autocast`, a no-op for fp32); the losses are taken in fp32."""
+    (:func:`hdlane.core.registry.autocast`, a no-op for fp32); the losses are taken in fp32."""
     import torch
 
     g.train()

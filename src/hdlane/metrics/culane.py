@@ -34,8 +34,8 @@ import cv2
 import numpy as np
 
 from ..datasets.culane import ParseIssue, category_lists, join_root, lines_name, read_list, read_lines_file
-from ..checks import check_number, check_workers
-from ..errors import InputError
+from ..core.checks import check_number, check_workers
+from ..core.errors import InputError
 
 SAMPLES_PER_PIECE = 50
 SWEEP = tuple(round(0.5 + 0.05 * i, 2) for i in range(10))  # 0.50:0.05:0.95

@@ -19,8 +19,8 @@ from typing import Sequence
 
 import numpy as np
 
-from ..errors import InputError
-from ..io import read_text
+from ..core.errors import InputError
+from ..core.io import read_text
 
 PIXEL_THRESHOLD = 20.0
 POINT_THRESHOLD = 0.85

@@ -11,7 +11,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from ..datasets.culane import CATEGORIES
-from ..io import read_json
+from ..core.io import read_json
 
 
 def _mean_sd(values: list[float]) -> dict[str, float]:

@@ -11,7 +11,7 @@ import cv2
 import numpy as np
 
 from ..camera import Camera
-from ..io import read_image, read_table, write_json
+from ..core.io import read_image, read_table, write_json
 from .figures import pyplot, save_figure
 from .sheets import photo_entries
 

@@ -25,7 +25,7 @@ import numpy as np
 
 from ..datasets import culane as culane_ds
 from ..datasets.tusimple import lane_points, read_labels, read_predictions
-from ..io import read_image, write_json, write_png
+from ..core.io import read_image, write_json, write_png
 from ..metrics.culane import match_frame
 from .figures import pyplot, save_figure
 

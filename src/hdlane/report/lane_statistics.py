@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from ..io import read_table
+from ..core.io import read_table
 from .figures import pyplot, save_figure
 
 

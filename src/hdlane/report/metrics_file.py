@@ -11,7 +11,7 @@ import pyarrow
 
 from .. import __version__
 from ..experiments import painting_parts
-from ..io import read_json, write_json
+from ..core.io import read_json, write_json
 from ..structure import scene_set_share
 from .tables import write_report
 

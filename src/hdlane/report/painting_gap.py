@@ -18,9 +18,9 @@ from typing import Any, Sequence
 import cv2
 import numpy as np
 
-from ..errors import InputError
+from ..core.errors import InputError
 from ..generator.inputs import load_label
-from ..io import read_image, read_json, read_table, write_json
+from ..core.io import read_image, read_json, read_table, write_json
 from ..labels import SLOTS
 from ..surroundings import lane_contrast
 from .figures import pyplot, save_figure

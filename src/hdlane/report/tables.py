@@ -12,7 +12,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from ..datasets.culane import CATEGORIES, CATEGORY_TITLES
-from ..io import write_text
+from ..core.io import write_text
 from .comparisons import collect_metrics, comparisons, headline, transfer
 from .figures import pyplot, save_figure
 

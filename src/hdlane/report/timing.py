@@ -32,8 +32,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..errors import InputError
-from ..io import atomic_path, write_json, write_text
+from ..core.errors import InputError
+from ..core.io import atomic_path, write_json, write_text
 from .figures import pyplot, save_figure
 
 

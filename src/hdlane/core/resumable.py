@@ -12,7 +12,7 @@ changed "resume" the finished checkpoint of the old data and keep the old model.
 step, history) plus the three identities, and one whose identities differ from the run's is
 refused rather than silently mixed in. ``run.json`` beside it records them in plain text, so a
 later run can say why an old folder is not resumed; such folders are removed, not left to grow.
-:meth:`ResumableRun.loop` runs the steps inside :func:`~hdlane.preemption.stop_on_sigterm`: on
+:meth:`ResumableRun.loop` runs the steps inside :func:`~hdlane.core.preemption.stop_on_sigterm`: on
 SIGTERM (or after ``stop_after`` steps, as a preempted job would) it saves the state at the step
 boundary and stops.
 """
@@ -24,7 +24,7 @@ import shutil
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
-from .config import config_hash
+from ..config import config_hash
 from .errors import InputError
 from .io import atomic_path, write_json
 from .model_files import load_model_file, save_model_file
@@ -118,7 +118,7 @@ class ResumableRun:
              stop_after: int | None = None) -> int | None:
         """Run ``step(i)`` for i = start..total-1. Returns None when all ran, or the step at which
         ``stop_after`` steps of this call ended it (``save`` called there). On SIGTERM ``save(i)``
-        is called at the next step boundary and :class:`~hdlane.preemption.Preempted` raised."""
+        is called at the next step boundary and :class:`~hdlane.core.preemption.Preempted` raised."""
         with stop_on_sigterm() as stop:
             for i in range(start, total):
                 if stop_after is not None and i - start >= stop_after:
@@ -149,7 +149,7 @@ def start_training(cfg: dict[str, Any], section: str, seed: int, threads: int, s
     import torch
 
     from .checks import check_number
-    from .config import check_section
+    from ..config import check_section
     from .registry import pick_device, resolve_precision
 
     check_section(cfg, section)

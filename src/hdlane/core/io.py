@@ -221,7 +221,7 @@ def write_json(path: str | Path, obj: Any) -> None:
 def read_yaml(path: str | Path, what: str, kind: str = "YAML") -> Any:
     """A user's YAML (or JSON, a subset) file as Python data: not UTF-8, nested too deeply or not
     valid ``kind`` is an InputError naming it. Brackets nested deeper than
-    :data:`~hdlane.errors.MAX_NESTING` are refused before parsing (PyYAML's scanner is quadratic in
+    :data:`~hdlane.core.errors.MAX_NESTING` are refused before parsing (PyYAML's scanner is quadratic in
     depth); block nesting PyYAML cannot build ends in its RecursionError, refused too."""
     import yaml
 

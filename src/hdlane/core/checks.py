@@ -1,6 +1,6 @@
 """Argument checks shared by the library's public functions and the command line.
 
-Every check raises :class:`~hdlane.errors.InputError` naming the argument (or option) and the
+Every check raises :class:`~hdlane.core.errors.InputError` naming the argument (or option) and the
 allowed range, so a bad value stops at the door instead of producing numbers, NaNs or a
 traceback from deep inside numpy, torch or OpenCV.
 """
