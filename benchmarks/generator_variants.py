@@ -37,8 +37,8 @@ from hdlane.detector.infer import load_predictor
 from hdlane.generator.synthesize import synthesize_chunk
 from hdlane.generator.train import train_generator
 from hdlane.core.io import write_png
-from hdlane.label_consistency import consistency_scores, consistency_sheet
-from hdlane.surroundings import image_similarity_chunk
+from hdlane.surroundings.label_consistency import consistency_scores, consistency_sheet
+from hdlane.surroundings.diversity import image_similarity_chunk
 
 DEFAULT_VARIANTS = {"config": {}, "spectral norm G + D (OASIS)": {"spectral_norm": ["generator", "discriminator"]}}
 

@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 
 from hdlane.core.errors import InputError
-from hdlane.lanelet2 import read_lanelet2
+from hdlane.maps.lanelet2 import read_lanelet2
 
 MAP = Path(__file__).resolve().parents[1] / "data" / "maps" / "lanelet2" / "mapping_example.osm"
 

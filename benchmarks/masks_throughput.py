@@ -15,11 +15,11 @@ import time
 import cv2
 import numpy as np
 
-from hdlane.camera import Camera
-from hdlane.lanelet2 import drivable_centerlines
-from hdlane.masks import MaskProjector, MaskSpec
-from hdlane.poses import sample_poses_along
-from hdlane.synthetic import RoadConvention, build_synthetic_map
+from hdlane.world.camera import Camera
+from hdlane.maps.lanelet2 import drivable_centerlines
+from hdlane.masks.from_map import MaskProjector, MaskSpec
+from hdlane.world.poses import sample_poses_along
+from hdlane.maps.synthetic import RoadConvention, build_synthetic_map
 
 
 def main() -> None:

@@ -5,7 +5,7 @@
 
 For every lane of every lane section, pyxodr's ``boundary_line`` (the lane's outer border, sampled
 every ``--resolution`` m, its documented use) is compared with hdlane's outer border of the same lane
-(``hdlane.opendrive.lane_borders``): the distance from each pyxodr point to hdlane's polyline.
+(``hdlane.maps.opendrive.lane_borders``): the distance from each pyxodr point to hdlane's polyline.
 Times are the best of ``--repeat`` full reads: pyxodr ``RoadNetwork(...).get_roads()`` plus every
 lane's boundary line; hdlane ``read_opendrive`` (which also builds road marks, surfaces, centre lines
 and links). pyxodr reads no road marks, so only geometry is compared.
@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import shapely
 
-from hdlane.opendrive import lane_borders, read_opendrive, read_roads
+from hdlane.maps.opendrive import lane_borders, read_opendrive, read_roads
 
 MAPS = Path(__file__).resolve().parents[1] / "data" / "maps" / "opendrive"
 

@@ -14,11 +14,11 @@ import time
 
 import numpy as np
 
-from hdlane.camera import Camera
-from hdlane.lanelet2 import drivable_centerlines
-from hdlane.poses import sample_poses_along
-from hdlane.render import SceneRenderer, StyleSpace, sample_style
-from hdlane.synthetic import RoadConvention, build_synthetic_map
+from hdlane.world.camera import Camera
+from hdlane.maps.lanelet2 import drivable_centerlines
+from hdlane.world.poses import sample_poses_along
+from hdlane.photos.render import SceneRenderer, StyleSpace, sample_style
+from hdlane.maps.synthetic import RoadConvention, build_synthetic_map
 
 
 def main() -> None:

@@ -24,9 +24,9 @@ from pathlib import Path
 
 import numpy as np
 
-import hdlane.structure as structure
-from hdlane.selection import objective, select_diverse
-from hdlane.structure import BlockedMatrix, SceneLanes, auto_kappa, block_ranges, scene_distance_rows
+import hdlane.structure.distance as structure
+from hdlane.selection.core_set import objective, select_diverse
+from hdlane.structure.distance import BlockedMatrix, SceneLanes, auto_kappa, block_ranges, scene_distance_rows
 
 
 def synthetic_scenes(n: int, seed: int = 0) -> SceneLanes:
@@ -127,7 +127,7 @@ def main() -> None:
 
 def large(n: int, k: int, workers: int) -> None:
     """Greedy selection of k of n scenes with rows computed on demand (no table)."""
-    from hdlane.structure import SceneDistance
+    from hdlane.structure.distance import SceneDistance
 
     scenes = synthetic_scenes(n, seed=2)
     before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss

@@ -21,7 +21,7 @@ def lanelet2_map() -> Path:
 
 def straight_road_features(offsets=(5.4, 1.8, -1.8, -5.4, -9.0), length=200.0, kinds=None):
     """A flat straight road along +x with lane-line markings at the given lateral offsets."""
-    from hdlane.tiles import MapFeatures
+    from hdlane.maps.tiles import MapFeatures
 
     features = MapFeatures(frame={"type": "enu", "origin_lat": None, "origin_lon": None, "origin_h": None,
                                   "h_datum": "local"}, source={"format": "test"})
@@ -94,10 +94,10 @@ def workdir(tmp_path: Path) -> Path:
 @pytest.fixture(scope="session")
 def synthetic_world():
     """A small seeded synthetic world: (features, 40 poses, camera)."""
-    from hdlane.camera import Camera
-    from hdlane.lanelet2 import drivable_centerlines
-    from hdlane.poses import sample_poses_along
-    from hdlane.synthetic import RoadConvention, build_synthetic_map
+    from hdlane.world.camera import Camera
+    from hdlane.maps.lanelet2 import drivable_centerlines
+    from hdlane.world.poses import sample_poses_along
+    from hdlane.maps.synthetic import RoadConvention, build_synthetic_map
 
     features = build_synthetic_map(RoadConvention(n_roads=2, road_length_m=600.0), seed=3)
     lines, ids = drivable_centerlines(features)

@@ -6,8 +6,8 @@ import pytest
 from hdlane.config import validate_config
 from hdlane.core.errors import InputError
 from hdlane.core.io import read_image, read_table
-from hdlane.poses import load_poses
-from hdlane.world import build_world
+from hdlane.world.poses import load_poses
+from hdlane.world.build import build_world
 
 
 def test_corrupt_png_and_jpeg_name_the_file(tmp_path):
@@ -78,7 +78,7 @@ def test_culane_list_naming_a_missing_image_is_an_error_at_prediction(tmp_path):
 
 
 def test_a_benchmark_layout_of_an_unknown_kind_is_refused(tmp_path):
-    from hdlane.photos import assemble_target
+    from hdlane.photos.domain import assemble_target
 
     with pytest.raises(InputError, match="plan.parquet: no benchmark layout for domain kind 'kitti'"):
         assemble_target("kitti", tmp_path / "plan.parquet", [], None, None, None, {}, tmp_path / "out")

@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 
 from conftest import label_entry, write_culane_frame, write_culane_lists
-from hdlane.benchmark_source import convert_train_split, frame_id_of, slot_centrelines
+from hdlane.masks.from_benchmark import convert_train_split, frame_id_of, slot_centrelines
 from hdlane.datasets import culane as culane_ds
 from hdlane.detector.sets import build_training_sets
 from hdlane.core.errors import InputError
 from hdlane.core.io import read_table, table_metadata
-from hdlane.masks import MaskSpec
+from hdlane.masks.from_map import MaskSpec
 
 W, H = 400, 200
 # Straight lanes per benchmark slot: x at the bottom row and at the top of the label (row 80).

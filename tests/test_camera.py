@@ -2,9 +2,9 @@ import cv2
 import numpy as np
 import pytest
 
-from hdlane.camera import Camera, clip_polyline
+from hdlane.world.camera import Camera, clip_polyline
 from hdlane.core.errors import InputError
-from hdlane.geometry import matrix_to_quat, quat_to_matrix, rpy_to_matrix
+from hdlane.world.geometry import matrix_to_quat, quat_to_matrix, rpy_to_matrix
 
 
 def _camera(dist=()):

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import torch
 
-from hdlane.detect import detect_folder, export_onnx, find_images
+from hdlane.detector.apply import detect_folder, export_onnx, find_images
 from hdlane.core.errors import InputError
 
 CFG = {"name": "erfnet", "input_height": 32, "input_width": 96, "width": 0.25, "channels_last": False,
@@ -46,7 +46,7 @@ def images(tmp_path):
 
 def test_culane_format_mirrors_the_tree_and_equals_the_predictor(model, images, tmp_path):
     from hdlane.datasets.culane import read_lines_file
-    from hdlane.detect import culane_rows
+    from hdlane.detector.apply import culane_rows
     from hdlane.detector.infer import load_predictor
     from hdlane.core.io import read_image
 
@@ -72,7 +72,7 @@ def test_culane_format_mirrors_the_tree_and_equals_the_predictor(model, images, 
 
 def test_tusimple_format_is_readable_by_the_tusimple_tools(model, images, tmp_path):
     from hdlane.datasets.tusimple import read_predictions
-    from hdlane.detect import tusimple_rows
+    from hdlane.detector.apply import tusimple_rows
 
     detect_folder(images, tmp_path / "out", model=model, fmt="tusimple", cut_top=160 / 720, post=ALL_LANES)
     frames = read_predictions(tmp_path / "out" / "predictions.json")

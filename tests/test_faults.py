@@ -150,7 +150,7 @@ def test_pairwise_ms_ssim_refuses_bad_batches_naming_the_image():
 
 def test_select_diverse_refuses_nan_asymmetric_and_empty_matrices():
     from hdlane import select_diverse
-    from hdlane.selection import DenseMatrix
+    from hdlane.selection.core_set import DenseMatrix
 
     rng = np.random.default_rng(0)
     m = rng.random((6, 6))
@@ -194,14 +194,14 @@ def test_select_diverse_refuses_nan_asymmetric_and_empty_matrices():
         def row(self, i):
             return self.m[i] * (1.7e308 / self.m.max())  # entries finite, row sums overflow
 
-    from hdlane.selection import _CheckedRows
+    from hdlane.selection.core_set import _CheckedRows
 
     assert np.isfinite(_CheckedRows(Huge(m)).row(1)).all()
 
 
 def test_candidates_of_mixed_sizes_name_the_image_and_scene(tmp_path):
     from hdlane.core.io import write_png, write_table
-    from hdlane.surroundings import load_candidates
+    from hdlane.surroundings.diversity import load_candidates
 
     write_png(tmp_path / "s1" / "000.png", np.zeros((32, 64, 3), np.uint8))
     write_png(tmp_path / "s1" / "001.png", np.zeros((32, 60, 3), np.uint8))

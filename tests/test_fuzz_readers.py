@@ -29,16 +29,16 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from hdlane.camera import Camera
+from hdlane.world.camera import Camera
 from hdlane.config import load_config
 from hdlane.datasets import culane as culane_ds
 from hdlane.datasets.tusimple import read_labels, read_predictions
 from hdlane.core.errors import InputError
 from hdlane.core.io import read_image
-from hdlane.lanelet2 import read_lanelet2
-from hdlane.opendrive import read_opendrive
-from hdlane.photos import _photo_table
-from hdlane.poses import load_poses
+from hdlane.maps.lanelet2 import read_lanelet2
+from hdlane.maps.opendrive import read_opendrive
+from hdlane.photos.domain import _photo_table
+from hdlane.world.poses import load_poses
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = int(os.environ.get("HDLANE_FUZZ_EXAMPLES", "0")) or None  # None: the fixed sets below

@@ -313,7 +313,7 @@ def test_a_checkpoint_of_one_detector_is_refused_by_the_other(tmp_path):
 
 def test_hdlane_detect_runs_a_ganet_checkpoint_and_export_refuses_it(tmp_path):
     from hdlane.datasets.culane import read_lines_file
-    from hdlane.detect import detect_folder, export_onnx
+    from hdlane.detector.apply import detect_folder, export_onnx
     from hdlane.detector.train import train_detector
     from hdlane.core.errors import InputError
 

@@ -467,7 +467,7 @@ def test_a_model_of_one_generator_is_refused_by_the_other(source_pairs, tmp_path
 
 def _attributes_of(label, dashed_slot=2):
     """Attribute classes on a label's lanes: the dashed slot white_dashed with gaps, the rest white_solid."""
-    from hdlane.markings import ATTRIBUTE_NAMES
+    from hdlane.maps.markings import ATTRIBUTE_NAMES
 
     attrs = np.where(label > 0, ATTRIBUTE_NAMES.index("white_solid"), 0).astype(np.uint8)
     rows = np.arange(label.shape[0])[:, None]
@@ -494,7 +494,7 @@ def source_pairs_with_attributes(source_pairs):
 @pytest.mark.parametrize("name", ["oasis", "pix2pixhd"])
 def test_generators_conditioned_on_attributes_paint_differently_for_other_attributes(name):
     from hdlane.generator.inputs import condition_planes
-    from hdlane.markings import N_ATTRIBUTES
+    from hdlane.maps.markings import N_ATTRIBUTES
 
     torch.manual_seed(0)
     kw = dict(n_classes=5, width=64, height=32, channels=2, n_blocks=2, z_dim=4, spade_hidden=4, d_channels=[4, 8],
@@ -553,8 +553,8 @@ def test_an_attribute_conditioned_generator_trains_and_paints_scenes_with_their_
 
 
 def test_scene_tables_carry_the_attribute_maps_of_their_photos(source_pairs_with_attributes, tmp_path):
-    from hdlane.photos import _with_attributes
-    from hdlane.surroundings import scene_table
+    from hdlane.photos.domain import _with_attributes
+    from hdlane.surroundings.diversity import scene_table
 
     base = source_pairs_with_attributes.parent
     for name, ids in (("diverse", ["src000001", "src000003"]), ("random", ["src000002"])):

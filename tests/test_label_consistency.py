@@ -14,7 +14,7 @@ import pytest
 from hdlane.detector.data import crop_rows
 from hdlane.core.errors import InputError
 from hdlane.core.io import write_table
-from hdlane.label_consistency import consistency_scores
+from hdlane.surroundings.label_consistency import consistency_scores
 from hdlane.report.tables import surroundings_markdown
 
 CANVAS = (640, 240)  # the source camera
@@ -103,7 +103,7 @@ def test_painted_lanes_off_their_label_lower_consistency_and_slot_recall(world):
 
 
 def test_the_sheet_shows_one_candidate_per_scene_with_both_lane_sets(world):
-    from hdlane.label_consistency import consistency_sheet
+    from hdlane.surroundings.label_consistency import consistency_sheet
 
     frames: list = []
     consistency_scores(StrokeReader(), world / "val.parquet", world / "scenes.parquet", [world / "chunk0"],

@@ -136,7 +136,7 @@ def test_synthesis_and_inference_do_not_hash_their_trainers():
         return seen
 
     assert "hdlane.generator.train" not in closure("hdlane.generator.synthesize")
-    assert "hdlane.generator.train" not in closure("hdlane.surroundings")
+    assert "hdlane.generator.train" not in closure("hdlane.surroundings.diversity")
     assert "hdlane.detector.train" not in closure("hdlane.detector.infer")
     assert "hdlane.generator.synthesize" not in closure("hdlane.generator.train")
     assert "hdlane.labels" in closure("hdlane.detector.train") & closure("hdlane.generator.train")
@@ -157,5 +157,5 @@ def test_no_module_writes_the_slots_out_again():
 
 def test_kappa_names_only_the_eq5_lane_count_penalty():
     """Curvature is called curvature; kappa is eq. 5's penalty, used by the structure stage only."""
-    users = sorted(p.name for p in SRC.rglob("*.py") if "kappa" in p.read_text())
-    assert users == ["preselection.py", "structure.py"]
+    users = sorted(str(p.relative_to(SRC)) for p in SRC.rglob("*.py") if "kappa" in p.read_text())
+    assert users == ["structure/distance.py", "structure/scene_set.py", "world/preselection.py"]

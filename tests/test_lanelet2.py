@@ -5,7 +5,7 @@ import pytest
 from pyproj import Transformer
 
 from hdlane.core.errors import InputError
-from hdlane.lanelet2 import drivable_centerlines, read_lanelet2
+from hdlane.maps.lanelet2 import drivable_centerlines, read_lanelet2
 
 
 @pytest.fixture(scope="module")

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from hdlane.lanelet2 import read_lanelet2
+from hdlane.maps.lanelet2 import read_lanelet2
 
 lanelet2 = pytest.importorskip("lanelet2", reason="the official lanelet2 package has no wheel for this platform")
 

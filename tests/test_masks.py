@@ -6,11 +6,11 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from hdlane.camera import Camera
+from hdlane.world.camera import Camera
 from hdlane.core.errors import InputError, OutputError
 from hdlane.core.io import read_image
-from hdlane.masks import MaskProjector, MaskSpec, render_mask_chunk
-from hdlane.poses import Poses
+from hdlane.masks.from_map import MaskProjector, MaskSpec, render_mask_chunk
+from hdlane.world.poses import Poses
 
 from conftest import straight_road_features
 
@@ -146,7 +146,7 @@ def test_chunk_over_a_file_is_refused_naming_it(tmp_path, synthetic_world):
 
 def _marked_road():
     """A flat straight road along +x (features start at x = -50 m) with four kinds of marking."""
-    from hdlane.tiles import MapFeatures
+    from hdlane.maps.tiles import MapFeatures
 
     features = MapFeatures(frame={"type": "enu", "origin_lat": None, "origin_lon": None, "origin_h": None,
                                   "h_datum": "local"}, source={"format": "test"})
@@ -163,7 +163,7 @@ def _marked_road():
 
 
 def test_attribute_map_follows_the_tile_attributes_and_the_dash_pattern():
-    from hdlane.markings import ATTRIBUTE_NAMES
+    from hdlane.maps.markings import ATTRIBUTE_NAMES
 
     cam = Camera.from_convention(1000, 500, 90.0, H_M, 0.0, forward_m=0.0)
     spec = MaskSpec(width=500, height=250, attributes=True)
@@ -213,7 +213,7 @@ def test_attribute_maps_are_written_beside_the_masks_only_when_asked(tmp_path):
     assert np.array_equal(read_image(tmp_path / "attr" / "p0.png"), plain)  # the labels do not change
     assert read_image(tmp_path / "attr" / "p0.attributes.png").max() > 0
     # merged tables point at the chunk's maps, as they do at its masks
-    from hdlane.masks import merge_chunks
+    from hdlane.masks.from_map import merge_chunks
 
     merge_chunks([tmp_path / "attr"], tmp_path / "lanes.parquet", tmp_path / "frames.parquet")
     merged = pq.read_table(tmp_path / "frames.parquet").to_pandas()

@@ -13,8 +13,8 @@ import pytest
 from scipy.special import fresnel
 
 from hdlane.core.errors import InputError
-from hdlane.opendrive import DEFAULT_DASH_M, read_opendrive, read_roads
-from hdlane.world import build_world
+from hdlane.maps.opendrive import DEFAULT_DASH_M, read_opendrive, read_roads
+from hdlane.world.build import build_world
 
 MAPS = Path(__file__).resolve().parents[1] / "data" / "maps" / "opendrive"
 CM = 0.01

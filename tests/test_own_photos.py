@@ -11,11 +11,11 @@ import pandas as pd
 import pyarrow as pa
 import pytest
 
-from hdlane.camera import Camera
+from hdlane.world.camera import Camera
 from hdlane.config import check_consistency, load_config
 from hdlane.core.errors import InputError
 from hdlane.core.io import read_table, write_table
-from hdlane.photos import index_own_photos
+from hdlane.photos.domain import index_own_photos
 
 ROOT = Path(__file__).resolve().parents[1]
 FRAMES = ["drive_0001", "drive_0002", "drive_0003"]

@@ -3,8 +3,8 @@ import pandas as pd
 import pytest
 
 from hdlane.core.errors import InputError
-from hdlane.geometry import quat_to_matrix
-from hdlane.poses import load_poses, sample_poses_along
+from hdlane.world.geometry import quat_to_matrix
+from hdlane.world.poses import load_poses, sample_poses_along
 
 
 def _table(n=4):

@@ -5,10 +5,10 @@ import pytest
 
 from hdlane.config import validate_config
 from hdlane.core.errors import InputError
-from hdlane.poses import load_poses
-from hdlane.preselection import farthest_first, frame_lane_vectors, preselect_poses, scene_lanes_of
-from hdlane.structure import SceneDistance, auto_kappa
-from hdlane.world import build_world
+from hdlane.world.poses import load_poses
+from hdlane.world.preselection import farthest_first, frame_lane_vectors, preselect_poses, scene_lanes_of
+from hdlane.structure.distance import SceneDistance, auto_kappa
+from hdlane.world.build import build_world
 
 
 @pytest.fixture(scope="module")

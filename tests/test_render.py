@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from hdlane.camera import Camera
-from hdlane.masks import MaskProjector, MaskSpec
-from hdlane.render import SceneRenderer, Style, StyleSpace, sample_style
+from hdlane.world.camera import Camera
+from hdlane.masks.from_map import MaskProjector, MaskSpec
+from hdlane.photos.render import SceneRenderer, Style, StyleSpace, sample_style
 
 from conftest import straight_road_features
 

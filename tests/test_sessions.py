@@ -8,9 +8,9 @@ import pytest
 from conftest import ROOT
 from hdlane.config import load_config
 from hdlane.core.errors import InputError
-from hdlane.photos import plan_photos
-from hdlane.render import StyleSpace, sample_style, session_frame_style, session_lengths
-from hdlane.world import build_world
+from hdlane.photos.domain import plan_photos
+from hdlane.photos.render import StyleSpace, sample_style, session_frame_style, session_lengths
+from hdlane.world.build import build_world
 
 # What one session fixes (a drive's day, district and camera) and what varies frame by frame.
 SESSION_FIXED = ("style_lighting", "style_ground")

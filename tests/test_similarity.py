@@ -10,8 +10,8 @@ from pytorch_msssim import ms_ssim
 import hdlane
 from hdlane.core.errors import InputError
 from hdlane.core.io import write_table
-from hdlane.similarity import MS_SSIM_WEIGHTS, pairwise_ms_ssim, scale_weights, scales_for
-from hdlane.surroundings import select_images_chunk, similarity_matrices
+from hdlane.selection.ms_ssim import MS_SSIM_WEIGHTS, pairwise_ms_ssim, scale_weights, scales_for
+from hdlane.surroundings.diversity import select_images_chunk, similarity_matrices
 
 
 def _reference(x, weights=None):

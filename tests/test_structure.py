@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from hdlane.core.errors import InputError
-from hdlane.selection import METHODS, objective, select_diverse
-from hdlane.structure import (BlockedMatrix, SceneLanes, auto_kappa, fill_lane, fit_eigenlanes,
-                              scene_distance_rows, write_distance_block)
+from hdlane.selection.core_set import METHODS, objective, select_diverse
+from hdlane.structure.distance import BlockedMatrix, SceneLanes, auto_kappa, scene_distance_rows, write_distance_block
+from hdlane.structure.eigenlanes import fill_lane, fit_eigenlanes
 
 
 def test_fill_lane_extrapolates_straight_lanes_exactly_and_rejects_short_ones():
@@ -67,7 +67,7 @@ def test_blocks_add_up_to_the_full_table(tmp_path, monkeypatch):
     masks = [list(rng.normal(0, 1, rng.integers(1, 5))) for _ in range(37)]
     scenes = _scenes(*masks)
     full = scene_distance_rows(scenes, slice(0, 37), 1.5)
-    import hdlane.structure as structure
+    import hdlane.structure.distance as structure
 
     monkeypatch.setattr(structure, "load_scene_lanes", lambda a, b: (scenes, []))
     paths = [tmp_path / f"b{b}.parquet" for b in range(3)]
@@ -175,8 +175,8 @@ def test_k_larger_than_n_is_a_clear_error():
 
 
 def test_manifest_is_byte_identical_across_reruns(tmp_path, monkeypatch):
-    import hdlane.structure as structure
-    from hdlane.structure import select_scenes
+    import hdlane.structure.distance as structure
+    from hdlane.structure.scene_set import select_scenes
 
     rng = np.random.default_rng(8)
     scenes = _scenes(*[list(rng.normal(0, 1, rng.integers(1, 5))) for _ in range(40)])
@@ -231,7 +231,7 @@ def test_fast_table_equals_eq5_by_definition():
 
 def _stored_blocks(tmp_path, monkeypatch, scenes, n_blocks):
     """Write ``scenes``' distance table as ``n_blocks`` blocks the way the workflow's jobs do."""
-    import hdlane.structure as structure
+    import hdlane.structure.distance as structure
 
     monkeypatch.setattr(structure, "load_scene_lanes", lambda a, b: (scenes, []))
     paths = [tmp_path / f"b{b}.parquet" for b in range(n_blocks)]
@@ -241,7 +241,7 @@ def _stored_blocks(tmp_path, monkeypatch, scenes, n_blocks):
 
 
 def test_on_demand_rows_equal_the_stored_table(tmp_path, monkeypatch):
-    from hdlane.structure import SceneDistance
+    from hdlane.structure.distance import SceneDistance
 
     scenes = _random_scenes(500, seed=4)
     paths = _stored_blocks(tmp_path, monkeypatch, scenes, 3)
@@ -256,7 +256,7 @@ def test_on_demand_rows_equal_the_stored_table(tmp_path, monkeypatch):
 def test_rows_do_not_depend_on_batch_or_chunk_size(monkeypatch):
     """Rows are computed in batches of scenes against chunks of columns; a stored block, a single
     greedy row and a streamed pass use different batches, so the values must not depend on them."""
-    from hdlane.structure import SceneDistance
+    from hdlane.structure.distance import SceneDistance
 
     scenes = _random_scenes(700, seed=7)
     kappa = auto_kappa(scenes)
@@ -274,7 +274,7 @@ def test_rows_do_not_depend_on_batch_or_chunk_size(monkeypatch):
 
 def test_on_demand_selection_equals_the_stored_table_selection_at_3000(tmp_path, monkeypatch):
     """The path for 100,000 frames (no table) picks exactly what the stored-table path picks."""
-    from hdlane.structure import SceneDistance
+    from hdlane.structure.distance import SceneDistance
 
     scenes = _random_scenes(3000, seed=5)
     paths = _stored_blocks(tmp_path, monkeypatch, scenes, 2)
@@ -285,7 +285,7 @@ def test_on_demand_selection_equals_the_stored_table_selection_at_3000(tmp_path,
 
 
 def test_select_scenes_on_demand_writes_the_same_manifest(tmp_path, monkeypatch):
-    from hdlane.structure import select_scenes
+    from hdlane.structure.scene_set import select_scenes
 
     scenes = _random_scenes(400, seed=6)
     paths = _stored_blocks(tmp_path, monkeypatch, scenes, 2)

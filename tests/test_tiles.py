@@ -5,7 +5,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from hdlane.core.errors import InputError
-from hdlane.tiles import MapFeatures, read_tiles, write_tiles
+from hdlane.maps.tiles import MapFeatures, read_tiles, write_tiles
 
 from conftest import straight_road_features
 

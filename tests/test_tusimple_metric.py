@@ -176,7 +176,7 @@ def test_latency_rule_is_official_by_default_and_can_be_left_out(tmp_path):
 
 
 def test_workflow_evaluation_does_not_depend_on_the_measured_run_time(tmp_path):
-    from hdlane.evaluate import evaluate_target
+    from hdlane.metrics.evaluate import evaluate_target
 
     gts = [TuSimpleFrame(f"clips/{c}/20.jpg", [lane(300), lane(700)], H) for c in "ab"]
     (tmp_path / "target").mkdir()

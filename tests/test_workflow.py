@@ -705,7 +705,7 @@ def test_own_photos_give_the_rendered_routes_masks_index_and_generator(smoke_run
     import cv2
     import torch
 
-    from hdlane.camera import Camera
+    from hdlane.world.camera import Camera
 
     res = smoke_run / "results"
     drive = tmp_path / "drive"

@@ -7,8 +7,8 @@ from scipy.spatial import cKDTree
 
 from hdlane.config import validate_config
 from hdlane.core.errors import InputError
-from hdlane.synthetic import RoadConvention, build_synthetic_map
-from hdlane.world import build_world
+from hdlane.maps.synthetic import RoadConvention, build_synthetic_map
+from hdlane.world.build import build_world
 
 
 def _domain(**over):

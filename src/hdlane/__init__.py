@@ -17,11 +17,11 @@ __all__ = ["pairwise_ms_ssim", "select_diverse", "source_hash", "__version__"]
 def __getattr__(name: str):
     # ``hdlane.select_diverse`` without importing the selection code (and numpy) at package import.
     if name == "select_diverse":
-        from .selection import select_diverse
+        from .selection.core_set import select_diverse
 
         return select_diverse
     if name == "pairwise_ms_ssim":
-        from .similarity import pairwise_ms_ssim
+        from .selection.ms_ssim import pairwise_ms_ssim
 
         return pairwise_ms_ssim
     raise AttributeError(name)

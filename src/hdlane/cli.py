@@ -25,7 +25,7 @@ from .core.io import atomic_dir
 
 def _world(args: argparse.Namespace) -> None:
     from .config import load_config
-    from .world import build_world
+    from .world.build import build_world
 
     config = load_config(args.config)
     if args.domain not in config["domains"]:
@@ -39,7 +39,7 @@ def _world(args: argparse.Namespace) -> None:
 
 def _masks(args: argparse.Namespace) -> None:
     from .config import load_config
-    from .masks import masks_for_chunk, merge_chunks
+    from .masks.from_map import masks_for_chunk, merge_chunks
 
     config = load_config(args.config)
     spec = {k: v for k, v in config["masks"].items() if k != "n_chunks"}
@@ -80,7 +80,7 @@ def _eval_tusimple(args: argparse.Namespace) -> None:
 
 
 def _detect(args: argparse.Namespace) -> None:
-    from .detect import detect_folder
+    from .detector.apply import detect_folder
 
     post = {k: v for k, v in (("existence_threshold", args.existence_threshold),
                               ("point_threshold", args.point_threshold)) if v is not None}
@@ -92,7 +92,7 @@ def _detect(args: argparse.Namespace) -> None:
 
 
 def _export(args: argparse.Namespace) -> None:
-    from .detect import export_onnx
+    from .detector.apply import export_onnx
 
     print(json.dumps(export_onnx(args.model, args.onnx)))
 

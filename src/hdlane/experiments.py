@@ -284,7 +284,7 @@ def camera_cut(spec: float | str, kind: str, camera_path: str | None, margin: fl
     """:func:`cut_fraction` from a camera file (or none)."""
     if spec != "auto" or not camera_path:
         return cut_fraction(spec, kind, None, None, margin)
-    from .camera import Camera
+    from .world.camera import Camera
 
     camera = Camera.load(camera_path)
     return cut_fraction(spec, kind, horizon_row(camera), camera.height, margin)

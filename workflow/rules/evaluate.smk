@@ -10,7 +10,7 @@ rule evaluate:
     params:
         made_by=made_by,
         kind=target_kind,
-        lib=lib_hash("hdlane.evaluate"),
+        lib=lib_hash("hdlane.metrics.evaluate"),
     log:
         "results/logs/evaluate/{run}_{target}.log",
     benchmark:

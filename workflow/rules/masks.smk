@@ -12,7 +12,7 @@ rule masks_chunk:
         made_by=made_by,
         spec=mask_spec(),
         n_chunks=N_MASK_CHUNKS,
-        lib=lib_hash("hdlane.masks"),
+        lib=lib_hash("hdlane.masks.from_map"),
     log:
         "results/logs/masks_chunk/{domain}_{chunk}.log",
     benchmark:
@@ -37,7 +37,7 @@ rule masks_merge:
         domain=MAP_DOMAIN_PATTERN,
     params:
         made_by=made_by,
-        lib=lib_hash("hdlane.masks"),
+        lib=lib_hash("hdlane.masks.from_map"),
     log:
         "results/logs/masks_merge/{domain}.log",
     benchmark:
@@ -67,7 +67,7 @@ rule benchmark_source:
         made_by=made_by,
         kind=benchmark_source_kind,
         spec=mask_spec(),
-        lib=lib_hash("hdlane.benchmark_source", "hdlane.masks"),
+        lib=lib_hash("hdlane.masks.from_benchmark", "hdlane.masks.from_map"),
     log:
         "results/logs/benchmark_source/{domain}.log",
     benchmark:

@@ -12,7 +12,7 @@ rule photos_plan:
         made_by=made_by,
         domain=domain_config,
         mask_spec=lane_selection_spec(),
-        lib=lib_hash("hdlane.photos"),
+        lib=lib_hash("hdlane.photos.domain"),
     log:
         "results/logs/photos_plan/{domain}.log",
     benchmark:
@@ -40,7 +40,7 @@ rule photos_chunk:
         domain=domain_config,
         size=photo_size,
         n_chunks=render_chunk_count,
-        lib=lib_hash("hdlane.photos"),
+        lib=lib_hash("hdlane.photos.domain"),
     log:
         "results/logs/photos_chunk/{domain}_{chunk}.log",
     benchmark:
@@ -69,7 +69,7 @@ rule source_photos:
         made_by=made_by,
         photos=lambda wildcards: config["domains"][wildcards.domain]["photos"],
         calibration=calibration_name,
-        lib=lib_hash("hdlane.photos"),
+        lib=lib_hash("hdlane.photos.domain"),
     log:
         "results/logs/source_photos/{domain}.log",
     benchmark:
@@ -97,7 +97,7 @@ rule target_benchmark:
         made_by=made_by,
         kind=domain_kind,
         mask_spec=lane_selection_spec(),
-        lib=lib_hash("hdlane.photos"),
+        lib=lib_hash("hdlane.photos.domain"),
     log:
         "results/logs/target_benchmark/{domain}.log",
     benchmark:

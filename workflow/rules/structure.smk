@@ -11,7 +11,7 @@ rule eigenlanes:
         rank=config["structure"]["rank"],
         center=config["structure"]["center"],
         min_visible_fraction=config["structure"]["min_visible_fraction"],
-        lib=lib_hash("hdlane.structure"),
+        lib=lib_hash("hdlane.structure.eigenlanes"),
     log:
         "results/logs/eigenlanes/{domain}.log",
     benchmark:
@@ -37,7 +37,7 @@ rule scene_distance_block:
         kappa=config["structure"]["kappa"],
         n_blocks=config["structure"]["n_blocks"],
         seed=config["structure"]["seed"],
-        lib=lib_hash("hdlane.structure"),
+        lib=lib_hash("hdlane.structure.distance"),
     log:
         "results/logs/scene_distance_block/{domain}_{block}.log",
     benchmark:
@@ -67,7 +67,7 @@ rule select_scenes:
         kappa=config["structure"]["kappa"],
         parameters=structure_parameters(),
         holdout=source_holdout(),
-        lib=lib_hash("hdlane.structure"),
+        lib=lib_hash("hdlane.structure.scene_set"),
     log:
         "results/logs/select_scenes/{domain}.log",
     benchmark:
@@ -109,7 +109,7 @@ rule structure_report:
         made_by=made_by,
         kappa=config["structure"]["kappa"],
         seed=config["structure"]["seed"],
-        lib=lib_hash("hdlane.structure"),
+        lib=lib_hash("hdlane.structure.scene_set"),
     log:
         "results/logs/structure_report/{domain}.log",
     benchmark:

@@ -18,7 +18,7 @@ rule select_random_scenes:
         kappa=config["structure"]["kappa"],
         parameters=structure_parameters(),
         holdout=source_holdout(),
-        lib=lib_hash("hdlane.structure"),
+        lib=lib_hash("hdlane.structure.scene_set"),
     log:
         "results/logs/select_random_scenes/{domain}.log",
     benchmark:
@@ -43,7 +43,7 @@ rule surroundings_scenes:
     params:
         made_by=made_by,
         n_chunks=N_SCENE_CHUNKS,
-        lib=lib_hash("hdlane.surroundings"),
+        lib=lib_hash("hdlane.surroundings.diversity"),
     log:
         "results/logs/surroundings_scenes/{domain}.log",
     benchmark:
@@ -93,7 +93,7 @@ rule image_similarity:
     params:
         made_by=made_by,
         analysis_height=config["surroundings"]["analysis_height"],
-        lib=lib_hash("hdlane.surroundings"),
+        lib=lib_hash("hdlane.surroundings.diversity"),
     log:
         "results/logs/image_similarity/{painting}_{chunk}.log",
     benchmark:
@@ -117,7 +117,7 @@ rule select_images_chunk:
         made_by=made_by,
         method=config["surroundings"]["method"],
         seed=config["surroundings"]["seed"],
-        lib=lib_hash("hdlane.surroundings"),
+        lib=lib_hash("hdlane.surroundings.diversity"),
     log:
         "results/logs/select_images_chunk/{painting}_K{k}_{chunk}.log",
     benchmark:
@@ -139,7 +139,7 @@ rule select_images_merge:
         manifest="results/surroundings/{painting}/selected_images_K{k}.parquet",
     params:
         made_by=made_by,
-        lib=lib_hash("hdlane.surroundings"),
+        lib=lib_hash("hdlane.surroundings.diversity"),
     log:
         "results/logs/select_images_merge/{painting}_K{k}.log",
     benchmark:
@@ -178,7 +178,7 @@ rule label_consistency:
         post=consistency_post,
         candidates_per_scene=config["surroundings"]["consistency_candidates"],
         device=config["detector"]["device"],
-        lib=lib_hash("hdlane.label_consistency", "hdlane.detector.infer"),
+        lib=lib_hash("hdlane.surroundings.label_consistency", "hdlane.detector.infer"),
     log:
         "results/logs/label_consistency/{painting}.log",
     benchmark:
@@ -209,7 +209,7 @@ rule surroundings_report:
     params:
         made_by=made_by,
         generator=painting_generator,
-        lib=lib_hash("hdlane.surroundings"),
+        lib=lib_hash("hdlane.surroundings.diversity"),
     log:
         "results/logs/surroundings_report/{painting}.log",
     benchmark:

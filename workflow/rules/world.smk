@@ -12,7 +12,7 @@ rule world:
         made_by=made_by,
         domain=domain_config,
         tile_size_m=config["tile_size_m"],
-        lib=lib_hash("hdlane.world"),
+        lib=lib_hash("hdlane.world.build"),
     log:
         "results/logs/world/{domain}.log",
     benchmark:
@@ -40,7 +40,7 @@ rule preselect_poses:
         preselection=config["source_preselection"],
         drawing=mask_spec(),
         structure={k: config["structure"][k] for k in ("rank", "center", "min_visible_fraction", "kappa", "seed")},
-        lib=lib_hash("hdlane.preselection"),
+        lib=lib_hash("hdlane.world.preselection"),
     log:
         "results/logs/preselect_poses/{domain}.log",
     benchmark:

@@ -7,7 +7,7 @@ from hdlane.core.errors import explain_failures
 
 explain_failures(snakemake.params.made_by)
 
-from hdlane.benchmark_source import convert_train_split
+from hdlane.masks.from_benchmark import convert_train_split
 
 n_frames, n_lanes = convert_train_split(snakemake.params.kind, snakemake.input.root, snakemake.params.spec,
                                         os.path.dirname(snakemake.output.frames),

@@ -6,7 +6,7 @@ from hdlane.core.errors import explain_failures
 
 explain_failures(snakemake.params.made_by)
 
-from hdlane.label_consistency import label_consistency
+from hdlane.surroundings.label_consistency import label_consistency
 
 stats = label_consistency(snakemake.input.model, snakemake.input.val, snakemake.input.scenes,
                           list(snakemake.input.candidates), snakemake.input.frames, snakemake.output.stats,

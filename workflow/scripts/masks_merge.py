@@ -6,6 +6,6 @@ from hdlane.core.errors import explain_failures
 
 explain_failures(snakemake.params.made_by)
 
-from hdlane.masks import merge_chunks
+from hdlane.masks.from_map import merge_chunks
 
 merge_chunks(list(snakemake.input.chunks), snakemake.output.lanes, snakemake.output.frames)

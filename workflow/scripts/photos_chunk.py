@@ -6,7 +6,7 @@ from hdlane.core.errors import explain_failures
 
 explain_failures(snakemake.params.made_by)
 
-from hdlane.photos import render_chunk
+from hdlane.photos.domain import render_chunk
 
 width, height = snakemake.params.size
 n = render_chunk(snakemake.params.domain, snakemake.input.tiles, snakemake.input.poses, snakemake.input.camera,

@@ -6,7 +6,7 @@ from hdlane.core.errors import explain_failures
 
 explain_failures(snakemake.params.made_by)
 
-from hdlane.photos import plan_photos
+from hdlane.photos.domain import plan_photos
 
 counts = plan_photos(snakemake.params.domain, snakemake.input.tiles, snakemake.input.poses, snakemake.input.camera,
                      snakemake.output.plan, snakemake.params.mask_spec)

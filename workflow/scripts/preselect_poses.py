@@ -6,7 +6,7 @@ from hdlane.core.errors import explain_failures
 
 explain_failures(snakemake.params.made_by)
 
-from hdlane.preselection import preselect_poses
+from hdlane.world.preselection import preselect_poses
 
 p, s = snakemake.params.preselection, snakemake.params.structure
 print(preselect_poses(snakemake.input.tiles, snakemake.input.poses, snakemake.input.camera, snakemake.params.drawing,

@@ -6,7 +6,7 @@ from hdlane.core.errors import explain_failures
 
 explain_failures(snakemake.params.made_by)
 
-from hdlane.surroundings import select_images_chunk
+from hdlane.surroundings.diversity import select_images_chunk
 
 n = select_images_chunk(snakemake.input.similarity, [int(snakemake.wildcards.k)], snakemake.params.method,
                         snakemake.params.seed, snakemake.output.selected)

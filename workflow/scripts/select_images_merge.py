@@ -6,6 +6,6 @@ from hdlane.core.errors import explain_failures
 
 explain_failures(snakemake.params.made_by)
 
-from hdlane.surroundings import merge_selected
+from hdlane.surroundings.diversity import merge_selected
 
 print(f"{merge_selected(list(snakemake.input.parts), snakemake.output.manifest)} rows")

@@ -6,7 +6,7 @@ from hdlane.core.errors import explain_failures
 
 explain_failures(snakemake.params.made_by)
 
-from hdlane.structure import select_scenes
+from hdlane.structure.scene_set import select_scenes
 
 print(select_scenes(list(snakemake.input.get("blocks", [])), snakemake.params.k, snakemake.params.method,
                     snakemake.params.seed, snakemake.output.manifest, snakemake.output.csv, snakemake.params.parameters,

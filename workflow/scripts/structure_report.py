@@ -6,7 +6,7 @@ from hdlane.core.errors import explain_failures
 
 explain_failures(snakemake.params.made_by)
 
-from hdlane.structure import structure_report
+from hdlane.structure.scene_set import structure_report
 
 structure_report(list(snakemake.input.get("blocks", [])), snakemake.input.manifest, snakemake.input.lanes,
                  snakemake.input.frames, snakemake.output.objective, snakemake.output.histograms, snakemake.output.grid,

@@ -6,7 +6,7 @@ from hdlane.core.errors import explain_failures
 
 explain_failures(snakemake.params.made_by)
 
-from hdlane.surroundings import surroundings_report
+from hdlane.surroundings.diversity import surroundings_report
 
 print(surroundings_report(snakemake.input.scenes, list(snakemake.input.images), list(snakemake.input.similarity),
                           snakemake.input.photos, snakemake.output.grid, snakemake.output.stats,

@@ -6,7 +6,7 @@ from hdlane.core.errors import explain_failures
 
 explain_failures(snakemake.params.made_by)
 
-from hdlane.surroundings import scene_table
+from hdlane.surroundings.diversity import scene_table
 
 n = scene_table(snakemake.input.diverse, snakemake.input.random, snakemake.input.photos, snakemake.params.n_chunks,
                 snakemake.output.scenes)

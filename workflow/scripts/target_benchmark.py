@@ -6,7 +6,7 @@ from hdlane.core.errors import explain_failures
 
 explain_failures(snakemake.params.made_by)
 
-from hdlane.photos import assemble_target
+from hdlane.photos.domain import assemble_target
 
 counts = assemble_target(snakemake.params.kind, snakemake.input.plan, list(snakemake.input.chunks),
                          snakemake.input.camera, snakemake.input.tiles, snakemake.input.poses,

@@ -6,7 +6,7 @@ from hdlane.core.errors import explain_failures
 
 explain_failures(snakemake.params.made_by)
 
-from hdlane.world import build_world
+from hdlane.world.build import build_world
 
 counts = build_world(snakemake.params.domain, snakemake.params.tile_size_m, snakemake.output.tiles,
                      snakemake.output.poses, snakemake.output.camera,

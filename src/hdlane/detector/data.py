@@ -98,7 +98,7 @@ def manifest_from_synthetic(scenes: str | Path, candidate_dirs: list[str | Path]
     labelled with their scene's lane mask; painted with the source camera, so cut like it. With
     ``with_source`` (the held-out split's ``val_fraction``, ``val_block``, ``val_seed``) the source
     training photos are added (``photos_index`` names them; it also gives each scene's session)."""
-    from ..surroundings import synthetic_training_rows
+    from ..surroundings.diversity import synthetic_training_rows
 
     frames = read_table(frames_path, {"slots": "lane slots"}).to_pandas().set_index("frame_id")
     sessions = _sessions(read_table(photos_index, {"photo": "photo path"}).to_pandas()) if photos_index else {}

@@ -11,7 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from ..camera import Camera
+from ..world.camera import Camera
 from ..datasets import split_files
 from ..experiments import camera_cut
 from ..core.io import read_table

@@ -34,7 +34,7 @@ def known_generators() -> list[str]:
 
 def generator_kwargs(cfg: dict[str, Any]) -> dict[str, Any]:
     """The model arguments of a ``generator`` config block (recorded in the model file)."""
-    from ..markings import N_ATTRIBUTES
+    from ..maps.markings import N_ATTRIBUTES
 
     keys = ("channels", "n_blocks", "z_dim", "spade_hidden", "spatial_noise", "d_channels", "n_downsample",
             "n_discriminators", "spectral_norm", "upsample", "style_dim")

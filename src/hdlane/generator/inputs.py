@@ -34,10 +34,10 @@ def _resize_classes(classes: np.ndarray, n_classes: int, width: int, height: int
 
 
 def load_attributes(path: str | Path, width: int, height: int) -> np.ndarray:
-    """A marking-attribute map (0 none, 1.. :data:`hdlane.markings.ATTRIBUTE_NAMES`) resized to
+    """A marking-attribute map (0 none, 1.. :data:`hdlane.maps.markings.ATTRIBUTE_NAMES`) resized to
     ``width`` x ``height`` the way :func:`load_label` resizes a mask, so both keep the same lines."""
     from ..core.errors import InputError
-    from ..markings import N_ATTRIBUTES
+    from ..maps.markings import N_ATTRIBUTES
 
     attributes = read_image(path, cv2.IMREAD_UNCHANGED)
     if attributes.ndim != 2 or attributes.max(initial=0) >= N_ATTRIBUTES:
@@ -51,7 +51,7 @@ def condition_planes(labels):
     lanes_attributes``) -> the slot planes followed by the attribute planes."""
     import torch
 
-    from ..markings import N_ATTRIBUTES
+    from ..maps.markings import N_ATTRIBUTES
 
     if labels.dim() == 3:
         return one_hot(labels)

@@ -12,7 +12,7 @@ import pyarrow
 from .. import __version__
 from ..experiments import painting_parts
 from ..core.io import read_json, write_json
-from ..structure import scene_set_share
+from ..structure.scene_set import scene_set_share
 from .tables import write_report
 
 

@@ -22,7 +22,7 @@ from ..core.errors import InputError
 from ..generator.inputs import load_label
 from ..core.io import read_image, read_json, read_table, write_json
 from ..labels import SLOTS
-from ..surroundings import lane_contrast
+from ..surroundings.diversity import lane_contrast
 from .figures import pyplot, save_figure
 
 # Spectral measures ignore the lowest frequencies (image-scale shading, the horizon, the window).

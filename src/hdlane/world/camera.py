@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from .core.errors import InputError
+from ..core.errors import InputError
 from .geometry import OPTICAL_TO_VEHICLE, rpy_to_matrix
 
 # The largest image side a calibration may give (a 65,536-px-wide sensor is beyond any camera; a
@@ -114,7 +114,7 @@ class Camera:
         path = Path(path)
         if not path.is_file():
             raise InputError(path, "calibration file does not exist")
-        from .core.io import read_yaml
+        from ..core.io import read_yaml
 
         data = read_yaml(path, "calibration", kind="YAML/JSON")
         return cls.from_dict(data, path)
@@ -136,7 +136,7 @@ class Camera:
         }
 
     def save(self, path: str | Path) -> None:
-        from .core.io import write_text
+        from ..core.io import write_text
 
         write_text(path, yaml.safe_dump(self.to_dict(), sort_keys=False))
 

@@ -28,12 +28,12 @@ from typing import Any
 import numpy as np
 import pyarrow as pa
 
-from .datasets import split_files
-from .datasets.culane import read_train_list
-from .core.errors import InputError
-from .core.io import atomic_dir, read_image, write_png, write_table
-from .labels import culane_label_rows
-from .masks import FRAMES_SCHEMA, LANES_SCHEMA, MaskSpec, format_culane_lines, lanes_metadata
+from ..datasets import split_files
+from ..datasets.culane import read_train_list
+from ..core.errors import InputError
+from ..core.io import atomic_dir, read_image, write_png, write_table
+from ..labels import culane_label_rows
+from .from_map import FRAMES_SCHEMA, LANES_SCHEMA, MaskSpec, format_culane_lines, lanes_metadata
 
 # Slots of a benchmark seg label (CULane / TuSimple practice): 1 = second left, 2 = ego left,
 # 3 = ego right, 4 = second right: the masks' own slots (the schema holds masks.max_left and

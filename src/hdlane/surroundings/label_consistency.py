@@ -26,11 +26,11 @@ from typing import Any, Sequence
 import cv2
 import numpy as np
 
-from .datasets.culane import read_lines_file
-from .detector.data import crop_rows, prepare_image, read_val_lanes
-from .core.errors import InputError
-from .core.io import read_image, read_table, write_json, write_png
-from .metrics.culane import counts_at, match_frame
+from ..datasets.culane import read_lines_file
+from ..detector.data import crop_rows, prepare_image, read_val_lanes
+from ..core.errors import InputError
+from ..core.io import read_image, read_table, write_json, write_png
+from ..metrics.culane import counts_at, match_frame
 
 
 def _slot_recall(results, slots: Sequence[Sequence[int] | None]) -> dict[str, float | None]:
@@ -53,7 +53,7 @@ def score_lanes(predictor, images_bgr: Sequence[np.ndarray], gts: Sequence[list[
     """CULane counts and per-slot recall of ``predictor`` on full images (any resolution covering the
     camera's field of view), their lanes mapped onto the ``canvas`` (width, height) of ``gts``.
     ``keep`` (a list) receives every frame's predicted lanes, for drawing."""
-    from .detector.infer import sample_rows
+    from ..detector.infer import sample_rows
 
     w, h = canvas
     rows = sample_rows(h, cut_top)
@@ -79,7 +79,7 @@ def label_consistency(model: str | Path, val_manifest: str | Path, scenes: str |
     """Score the ``source_only`` detector ``model`` on the first ``candidates_per_scene`` painted
     candidates of every scene and on the held-out source photos of ``val_manifest``; write both
     and their F1 ratio to ``out_json``."""
-    from .detector.infer import load_predictor
+    from ..detector.infer import load_predictor
 
     sheet: list = []
     out = consistency_scores(load_predictor(model, threads=threads, device=device), val_manifest, scenes, chunk_dirs,
@@ -121,7 +121,7 @@ def consistency_scores(predictor, val_manifest: str | Path, scenes: str | Path, 
     """:func:`label_consistency` with a loaded predictor (anything with ``size`` and
     ``lanes_of_inputs`` like :class:`hdlane.detector.infer.LanePredictor`); returns the figures.
     ``sheet`` (a list) receives (image, map lanes, predicted lanes) of each scene's first candidate."""
-    from .surroundings import candidate_index
+    from .diversity import candidate_index
 
     if candidates_per_scene < 1:
         raise InputError("surroundings.consistency_candidates", f"must be at least 1, got {candidates_per_scene}")

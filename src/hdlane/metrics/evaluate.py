@@ -10,8 +10,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from .metrics.culane import evaluate_culane_lists
-from .metrics.tusimple import evaluate_tusimple
+from .culane import evaluate_culane_lists
+from .tusimple import evaluate_tusimple
 
 CULANE_IOU = 0.5
 

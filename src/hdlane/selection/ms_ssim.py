@@ -24,8 +24,8 @@ from __future__ import annotations
 
 from typing import Sequence
 
-from .core.checks import check_number, check_workers
-from .core.errors import InputError
+from ..core.checks import check_number, check_workers
+from ..core.errors import InputError
 
 MS_SSIM_WEIGHTS = (0.0448, 0.2856, 0.3001, 0.2363, 0.1333)
 

@@ -24,8 +24,8 @@ from typing import Any
 
 import numpy as np
 
-from .core.errors import InputError
-from .core.io import write_json
+from ..core.errors import InputError
+from ..core.io import write_json
 
 
 def frame_lane_vectors(tiles_dir: str | Path, poses_path: str | Path, camera_path: str | Path,
@@ -33,9 +33,9 @@ def frame_lane_vectors(tiles_dir: str | Path, poses_path: str | Path, camera_pat
                        ) -> tuple[list[list[tuple[int, np.ndarray]]], Any, Any]:
     """Per pose: (slot, x at the mask rows in mask pixels) of each lane the masks stage would draw."""
     from .camera import Camera
-    from .masks import MaskProjector, MaskSpec, _x_at_rows
+    from ..masks.from_map import MaskProjector, MaskSpec, _x_at_rows
     from .poses import load_poses
-    from .tiles import read_tiles
+    from ..maps.tiles import read_tiles
 
     spec = MaskSpec.from_dict(mask_spec)
     camera = Camera.load(camera_path)
@@ -63,7 +63,8 @@ def scene_lanes_of(frames: list[list[tuple[int, np.ndarray]]], frame_ids: list[s
                    rank: int, center: bool, min_visible_fraction: float):
     """Eigenlane coefficients of every frame's lanes (basis fitted on all of them) as SceneLanes;
     returns (scenes, indices of the frames kept in ``frame_ids``)."""
-    from .structure import MAX_LANES, SceneLanes, fill_lane, fit_eigenlanes
+    from ..structure.distance import MAX_LANES, SceneLanes
+    from ..structure.eigenlanes import fill_lane, fit_eigenlanes
 
     min_visible = int(np.ceil(min_visible_fraction * len(rows)))
     filled: list[list[tuple[int, np.ndarray]]] = []
@@ -116,8 +117,8 @@ def preselect_poses(tiles_dir: str | Path, poses_path: str | Path, camera_path: 
     """Write the pre-selected pose table and a summary (counts, kappa, the stopping distance)."""
     import pyarrow.parquet as pq
 
-    from .selection import select_diverse
-    from .structure import SceneDistance, auto_kappa
+    from ..selection.core_set import select_diverse
+    from ..structure.distance import SceneDistance, auto_kappa
 
     if n_frames < 1:
         raise InputError("source_preselection.n_frames", f"must be a positive integer, got {n_frames}")

@@ -1,11 +1,5 @@
-"""Lane-structure diversity: eigenlanes, the scene distance of eq. 5, and diverse core sets.
+"""The scene distance of eq. 5 between two masks' lane sets, and its table in blocks.
 
-* **Lane vector.** A lane is its x at the N fixed mask rows of ``lanes.parquet``; rows it does not
-  reach are filled as Eigenlanes does (gaps linearly, beyond the ends by a straight-line fit to the
-  5 nearest known rows), then divided by (W - 1) so the image width maps to 0..1.
-* **Eigenlanes.** The lane matrix A (N x L, one column per source lane) is decomposed by SVD;
-  U_M (first M columns) is the basis and c = U_M^T (x - mu) a lane's coefficients. Eigenlanes uses
-  the *uncentered* matrix (mu = 0); ``center=True`` subtracts the mean lane first (PCA).
 * **Scene distance (eq. 5).** For masks with m >= n lanes: the sum over the n lanes of the smaller
   mask of the distance (in coefficient space) to the nearest lane of the larger one, plus
   |m - n| * kappa. When m = n the two directions can differ, so the mean of both is used, which
@@ -19,6 +13,7 @@
 from __future__ import annotations
 
 import json
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Sequence
@@ -27,115 +22,12 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from .core.errors import InputError
-from .core.io import read_table, table_metadata, write_table
-from .labels import SLOTS, label_colours
+from ..core.errors import InputError
+from ..core.io import atomic_path, read_table, table_metadata
+from ..labels import SLOTS
+
 
 MAX_LANES = SLOTS.count  # a scene has at most one lane per slot
-EXTRAPOLATION_WINDOW = 5
-
-
-def fill_lane(x: np.ndarray, min_visible: int) -> tuple[np.ndarray | None, str]:
-    """Fill a lane's missing rows (gaps by interpolation, ends by a 5-row linear fit).
-
-    Returns (filled x, "") or (None, reason) for a lane that cannot be used.
-    """
-    x = np.asarray(x, dtype=np.float64)
-    known = np.isfinite(x)
-    if known.sum() < max(min_visible, 2):
-        return None, f"too short ({int(known.sum())} visible rows < {max(min_visible, 2)})"
-    idx = np.arange(len(x))
-    k = idx[known]
-    out = x.copy()
-    inner = (idx > k[0]) & (idx < k[-1]) & ~known
-    out[inner] = np.interp(idx[inner], k, x[known])
-    for side, rows in (("top", idx[idx < k[0]]), ("bottom", idx[idx > k[-1]])):
-        if len(rows) == 0:
-            continue
-        near = k[:EXTRAPOLATION_WINDOW] if side == "top" else k[-EXTRAPOLATION_WINDOW:]
-        slope, intercept = np.polyfit(near.astype(float), x[near], 1)
-        out[rows] = slope * rows + intercept
-    if not np.isfinite(out).all():
-        return None, "not finite after filling"
-    return out, ""
-
-
-@dataclass
-class EigenlaneBasis:
-    basis: np.ndarray  # (N, M)
-    singular_values: np.ndarray  # all of them
-    mean: np.ndarray  # (N,) zeros when uncentered
-    rows: np.ndarray  # the N mask rows
-    width: int  # mask width; vectors are x / (width - 1)
-    centered: bool
-
-    @property
-    def rank(self) -> int:
-        return self.basis.shape[1]
-
-    def coefficients(self, vectors: np.ndarray) -> np.ndarray:
-        return (np.asarray(vectors) - self.mean) @ self.basis
-
-    def reconstruct(self, coefficients: np.ndarray) -> np.ndarray:
-        return np.asarray(coefficients) @ self.basis.T + self.mean
-
-    def metadata(self) -> dict[str, Any]:
-        return {"hdlane:basis": self.basis.tolist(), "hdlane:singular_values": self.singular_values.tolist(),
-                "hdlane:mean": self.mean.tolist(), "hdlane:rows": self.rows.tolist(), "hdlane:width": self.width,
-                "hdlane:centered": self.centered, "hdlane:rank": self.rank,
-                "hdlane:normalisation": "x / (width - 1)"}
-
-    @classmethod
-    def from_table(cls, table: pa.Table) -> "EigenlaneBasis":
-        return cls(np.array(table_metadata(table, "hdlane:basis")), np.array(table_metadata(table, "hdlane:singular_values")),
-                   np.array(table_metadata(table, "hdlane:mean")), np.array(table_metadata(table, "hdlane:rows")),
-                   int(table_metadata(table, "hdlane:width")), bool(table_metadata(table, "hdlane:centered")))
-
-
-def fit_eigenlanes(vectors: np.ndarray, rank: int, center: bool, rows: np.ndarray, width: int) -> EigenlaneBasis:
-    vectors = np.asarray(vectors, dtype=np.float64)
-    if len(vectors) < rank:
-        raise InputError("structure.rank", f"rank {rank} needs at least {rank} usable lanes, have {len(vectors)}")
-    mean = vectors.mean(axis=0) if center else np.zeros(vectors.shape[1])
-    # A = [x_1 ... x_L] (N x L); its left singular vectors are the eigenlanes.
-    u, s, _ = np.linalg.svd((vectors - mean).T, full_matrices=False)
-    return EigenlaneBasis(u[:, :rank], s, mean, np.asarray(rows, float), int(width), center)
-
-
-def build_eigenlanes(lanes_path: str | Path, out_path: str | Path, rank: int = 4, center: bool = False,
-                     min_visible_fraction: float = 0.25) -> dict[str, int]:
-    """Fit the basis on the source lanes and write one row per lane (coefficients or a rejection)."""
-    table = read_table(lanes_path, {"frame_id": "frame", "slot": "lane slot", "lane_x": "x at rows"})
-    rows = np.array(table_metadata(table, "hdlane:rows"), float)
-    width = int(table_metadata(table, "hdlane:mask_width"))
-    df = table.to_pandas()
-    if len(df) == 0:
-        raise InputError(lanes_path, "has no lanes: every mask is empty")
-    min_visible = int(np.ceil(min_visible_fraction * len(rows)))
-    filled, status = [], []
-    for xs in df["lane_x"]:
-        vec, reason = fill_lane(np.asarray(xs, float), min_visible)
-        filled.append(None if vec is None else vec / (width - 1))
-        status.append(reason)
-    ok = np.array([v is not None for v in filled])
-    basis = fit_eigenlanes(np.stack([v for v in filled if v is not None]), rank, center, rows, width)
-    coeffs = np.full((len(df), rank), np.nan)
-    error = np.full(len(df), np.nan)
-    vectors = np.stack([v for v in filled if v is not None])
-    coeffs[ok] = basis.coefficients(vectors)
-    recon = basis.reconstruct(coeffs[ok])
-    error[ok] = np.sqrt(np.mean((recon - vectors) ** 2, axis=1)) * (width - 1)  # RMS in pixels
-    out = pa.table({
-        "frame_id": pa.array(df["frame_id"], pa.string()),
-        "slot": pa.array(df["slot"], pa.int8()),
-        "usable": pa.array(ok),
-        "rejected_reason": pa.array(status, pa.string()),
-        "coefficients": pa.array([c.astype(np.float32).tolist() if u else None for c, u in zip(coeffs, ok)],
-                                 pa.list_(pa.float32(), rank)),
-        "reconstruction_error_px": pa.array(error),
-    })
-    write_table(out_path, out, basis.metadata())
-    return {"lanes": len(df), "usable": int(ok.sum()), "rejected": int((~ok).sum())}
 
 
 @dataclass
@@ -204,7 +96,7 @@ def _gemm(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 class SceneDistance:
     """Eq. 5 computed on demand: single rows, row ranges, the farthest pair and row sums, without
-    ever holding the N x N table (a RowSource for :func:`hdlane.selection.select_diverse`).
+    ever holding the N x N table (a RowSource for :func:`hdlane.selection.core_set.select_diverse`).
 
     Scenes are grouped by lane count and a group's lanes are laid out lane by lane, so a batch of
     rows with m lanes against a group with g lanes is one matrix product (squared lane distances
@@ -380,7 +272,6 @@ def _map_chunks(fn, n: int, workers: int, size: int) -> list:
     chunks = [np.arange(k, min(n, k + size)) for k in range(0, n, size)]
     if workers <= 1:
         return [r for c in chunks for r in fn(c)]
-    from concurrent.futures import ThreadPoolExecutor
 
     with ThreadPoolExecutor(max_workers=workers) as pool:
         return [r for part in pool.map(fn, chunks) for r in part]
@@ -420,7 +311,6 @@ def write_distance_block(eigenlanes_path: str | Path, frames_path: str | Path, k
             "hdlane:excluded_frames": empty, "hdlane:schema": DISTANCE_BLOCK_SCHEMA_DOC}
     meta = {k_: json.dumps(v) for k_, v in meta.items()}
     table = table.replace_schema_metadata({k_.encode(): v.encode() for k_, v in meta.items()})
-    from .core.io import atomic_path
 
     with atomic_path(out_path) as tmp:
         pq.write_table(table, tmp, compression="none", use_dictionary=False, write_statistics=False)
@@ -481,9 +371,6 @@ class BlockedMatrix:
         return np.concatenate([b.astype(np.float64).sum(axis=1) for b in self.blocks])
 
 
-MANIFEST_COLUMNS = "rank, frame_id, frame_index, marginal_gain, objective, method, parameters (JSON)"
-
-
 def open_distances(block_paths: Sequence[str | Path] | None = None, eigenlanes_path: str | Path | None = None,
                    frames_path: str | Path | None = None, kappa: float | str = "auto", seed: int = 0):
     """The scene distances as a row source: the stored blocks when given, else computed on demand
@@ -495,150 +382,3 @@ def open_distances(block_paths: Sequence[str | Path] | None = None, eigenlanes_p
     scenes, _ = load_scene_lanes(eigenlanes_path, frames_path)
     k = auto_kappa(scenes, seed) if kappa == "auto" else float(kappa)
     return SceneDistance(scenes, k)
-
-
-def select_scenes(block_paths: Sequence[str | Path] | None, k: int, method: str, seed: int, out_parquet: str | Path,
-                  out_csv: str | Path, parameters: dict[str, Any], eigenlanes_path: str | Path | None = None,
-                  frames_path: str | Path | None = None, kappa: float | str = "auto", workers: int = 1,
-                  all_frames_path: str | Path | None = None, holdout: dict[str, Any] | None = None
-                  ) -> dict[str, Any]:
-    """The selected-scene manifest: ``rank, frame_id, frame_index, marginal_gain, objective, method,
-    parameters``; objective is the sum of pairwise distances of the first ``rank`` picks.
-    Distances come from the stored blocks, or (no blocks) on demand from the eigenlanes.
-
-    With ``holdout`` the held-out source frames (:func:`hdlane.splits.held_out` over every frame of
-    ``all_frames_path``, as the detector's validation split is drawn) are not in the pool: no
-    training set may hold a frame its runs are validated on. ``frame_index`` stays the position in
-    the whole table."""
-    import pandas as pd
-
-    from .core.io import write_text
-    from .selection import SubsetRows, select_diverse
-    from .splits import held_out
-
-    matrix = open_distances(block_paths, eigenlanes_path, frames_path, kappa, seed)
-    if isinstance(matrix, SceneDistance):
-        matrix.workers = workers
-    pool = np.arange(matrix.n)
-    if holdout is not None:
-        if all_frames_path is None:
-            raise ValueError("a holdout needs the table of every frame it is drawn over")
-        every = read_table(all_frames_path, {"frame_id": "frame id"}).column("frame_id").to_pylist()
-        held = held_out(every, holdout)
-        pool = np.array([i for i, f in enumerate(matrix.frame_ids) if f not in held], dtype=np.int64)
-    if k > len(pool):
-        raise InputError("structure.K_scene", f"{k} is larger than the number of masks with lanes outside the "
-                                              f"held-out frames ({len(pool)} of {matrix.n})")
-    picked, gains = select_diverse(SubsetRows(matrix, pool) if holdout is not None else matrix, k, method=method,
-                                   seed=seed, return_gains=True)
-    chosen = pool[np.asarray(picked, dtype=np.int64)]
-    params = json.dumps({**parameters, "K_scene": k, "method": method, "seed": seed, "kappa": matrix.kappa,
-                         "holdout": holdout, "pool": int(len(pool))}, sort_keys=True)
-    df = pd.DataFrame({"rank": np.arange(1, len(chosen) + 1, dtype=np.int32),
-                       "frame_id": [matrix.frame_ids[c] for c in chosen],
-                       "frame_index": np.asarray(chosen, np.int32),
-                       "marginal_gain": gains, "objective": np.cumsum(gains),
-                       "method": method, "parameters": params})
-    write_table(out_parquet, pa.Table.from_pandas(df, preserve_index=False))
-    write_text(out_csv, df.to_csv(index=False, float_format="%.6f"))
-    return {"selected": len(chosen), "pool": int(len(pool)), "objective": float(df["objective"].iloc[-1])}
-
-
-ON_DEMAND_REPORT_BUDGET = 2e8  # row entries the report may recompute per curve point without a table
-
-
-def structure_report(block_paths: Sequence[str | Path] | None, manifest_path: str | Path, lanes_path: str | Path,
-                     frames_path: str | Path, out_objective: str | Path, out_histograms: str | Path,
-                     out_grid: str | Path, out_json: str | Path, random_repeats: int = 10,
-                     eigenlanes_path: str | Path | None = None, kappa: float | str = "auto", seed: int = 0
-                     ) -> dict[str, Any]:
-    """Objective of each method vs K, selected-vs-all lane statistics, and a grid of selected masks."""
-    import cv2
-
-    from .report.figures import pyplot, save_figure
-    from .core.io import read_image, write_json, write_png
-    from .selection import objective, select_diverse
-
-    plt = pyplot()
-
-    matrix = open_distances(block_paths, eigenlanes_path, frames_path, kappa, seed)
-    manifest = read_table(manifest_path).to_pandas()
-    k_sel = len(manifest)
-    ks = sorted({int(v) for v in np.unique(np.geomspace(2, min(max(2 * k_sel, 4), matrix.n), 8).round())})
-    methods = ["greedy", "greedy_swap", "literal", "kcenter"]
-    skipped = {}
-    if isinstance(matrix, SceneDistance) and matrix.n * max(ks) > ON_DEMAND_REPORT_BUDGET:
-        # Without a table every row is recomputed: keep the curves whose cost stays near the selection's.
-        for method in ("greedy_swap", "literal", "kcenter"):
-            skipped[method] = "too costly without a stored table (structure.distances = on_demand)"
-        methods = ["greedy"]
-        random_repeats = min(random_repeats, 3)
-    curves: dict[str, Any] = {}
-    for method in methods:
-        curves[method] = [objective(matrix, select_diverse(matrix, k, method=method)) for k in ks]
-    rand = np.array([[objective(matrix, select_diverse(matrix, k, method="random", seed=s)) for k in ks]
-                     for s in range(random_repeats)])
-    curves["random_mean"], curves["random_sd"] = rand.mean(0).tolist(), rand.std(0).tolist()
-    fig, ax = plt.subplots(figsize=(6, 4))
-    for method in methods:
-        ax.plot(ks, curves[method], marker="o", label=method)
-    ax.errorbar(ks, curves["random_mean"], yerr=curves["random_sd"], marker="s", label="random (mean ± sd)")
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel("K (selected masks)")
-    ax.set_ylabel("sum of pairwise scene distances")
-    ax.set_title("Selection objective by method")
-    ax.legend(fontsize=8)
-    save_figure(fig, out_objective, dpi=100)
-
-    lanes = read_table(lanes_path).to_pandas()
-    frames = read_table(frames_path).to_pandas()
-    selected = set(manifest["frame_id"])
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(9, 3.2))
-    counts_all = frames["n_lanes"].to_numpy()
-    counts_sel = frames[frames["frame_id"].isin(selected)]["n_lanes"].to_numpy()
-    values = np.arange(0, 5)
-    a1.bar(values - 0.2, [(counts_all == v).mean() for v in values], 0.4, label="all masks")
-    a1.bar(values + 0.2, [(counts_sel == v).mean() for v in values], 0.4, label=f"selected (K={k_sel})")
-    a1.set_xlabel("lanes per frame")
-    a1.set_ylabel("share of frames")
-    a1.legend(fontsize=8)
-    k_all = lanes["curvature_per_m"].to_numpy(float) * 1000
-    k_sel_v = lanes[lanes["frame_id"].isin(selected)]["curvature_per_m"].to_numpy(float) * 1000
-    bins = np.linspace(np.nanmin(k_all), np.nanmax(k_all), 25) if np.isfinite(k_all).any() else 10
-    a2.hist(k_all[np.isfinite(k_all)], bins=bins, density=True, alpha=0.6, label="all masks")
-    a2.hist(k_sel_v[np.isfinite(k_sel_v)], bins=bins, density=True, alpha=0.6, label="selected")
-    a2.set_xlabel("lane curvature (1/km)")
-    if np.isfinite(k_all).any():
-        a2.legend(fontsize=8)
-    else:  # a benchmark source: image labels carry no metric geometry
-        a2.text(0.5, 0.5, "no lane curvature: these masks come from\nimage labels, not a map", ha="center",
-                va="center", transform=a2.transAxes)
-    save_figure(fig, out_histograms, dpi=100)
-
-    base = Path(frames_path).parent
-    paths = frames.set_index("frame_id")["mask"]
-    colours = label_colours()
-    tiles = []
-    for fid in manifest["frame_id"][:24]:
-        m = read_image(base / paths[fid])
-        tile = cv2.resize(colours[m], (192, 64), interpolation=cv2.INTER_NEAREST)
-        tiles.append(cv2.copyMakeBorder(tile, 1, 1, 1, 1, cv2.BORDER_CONSTANT, value=(90, 90, 90)))
-    while len(tiles) % 6:
-        tiles.append(np.zeros_like(tiles[0]))
-    write_png(out_grid, np.vstack([np.hstack(tiles[i:i + 6]) for i in range(0, len(tiles), 6)]))
-    summary = {"K": ks, "objective": curves, "skipped_methods": skipped, "lane_count_share_all": [float((counts_all == v).mean()) for v in values],
-               "lane_count_share_selected": [float((counts_sel == v).mean()) for v in values],
-               "abs_curvature_per_km_median_all": float(np.nanmedian(np.abs(k_all))),
-               "abs_curvature_per_km_median_selected": float(np.nanmedian(np.abs(k_sel_v)))}
-    write_json(out_json, summary)
-    return summary
-
-
-def scene_set_share(manifest_path: str | Path) -> dict[str, Any]:
-    """How large the diverse scene set is against the pool it was drawn from (the masks with lanes
-    outside the held-out frames): ``K_scene``, ``pool`` and their ratio, read from the manifest."""
-    manifest = read_table(manifest_path, {"parameters": "selection parameters"}).to_pandas()
-    params = json.loads(manifest["parameters"].iloc[0])
-    pool = params.get("pool")
-    return {"K_scene": int(len(manifest)), "pool": pool, "share": len(manifest) / pool if pool else None}

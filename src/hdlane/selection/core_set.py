@@ -22,8 +22,8 @@ from typing import Any, Protocol, Sequence
 
 import numpy as np
 
-from .core.checks import check_number
-from .core.errors import InputError
+from ..core.checks import check_number
+from ..core.errors import InputError
 
 METHODS = ("greedy", "greedy_swap", "literal", "kcenter", "random")
 
@@ -233,7 +233,7 @@ def select_diverse(matrix: Any, k: int, kind: str = "distance", method: str = "g
                    max_swap_passes: int = 1000, return_gains: bool = False):
     """Pick ``k`` diverse items from a distance (or similarity) matrix; indices in selection order.
 
-    ``matrix`` is a square array or a row source (e.g. :class:`hdlane.structure.BlockedMatrix`).
+    ``matrix`` is a square array or a row source (e.g. :class:`hdlane.structure.distance.BlockedMatrix`).
     With ``return_gains`` the marginal gain of each pick (its summed distance to the earlier picks;
     for ``greedy_swap`` recomputed on the final order) is returned too.
     """

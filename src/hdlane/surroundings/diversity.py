@@ -21,9 +21,9 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 
-from .core.checks import check_number
-from .core.errors import InputError
-from .core.io import read_image, read_json, read_table, write_json, write_png, write_table
+from ..core.checks import check_number
+from ..core.errors import InputError
+from ..core.io import read_image, read_json, read_table, write_json, write_png, write_table
 
 
 def scene_table(diverse_manifest: str | Path, random_manifest: str | Path, photos_index: str | Path,
@@ -82,7 +82,7 @@ def image_similarity_chunk(chunk_dir: str | Path, out: str | Path, analysis_heig
                            threads: int = 1) -> int:
     import torch
 
-    from .similarity import pairwise_ms_ssim, scale_weights
+    from ..selection.ms_ssim import pairwise_ms_ssim, scale_weights
 
     if analysis_height is not None:
         check_number("analysis_height", analysis_height, 11, integer=True)  # the 11-tap window
@@ -120,7 +120,7 @@ def similarity_matrices(path: str | Path) -> dict[str, tuple[np.ndarray, np.ndar
 
 def select_images_chunk(similarity: str | Path, ks: Sequence[int], method: str, seed: int, out: str | Path) -> int:
     """Per scene and per K, ``select_diverse`` on 1 - MS-SSIM."""
-    from .selection import select_diverse
+    from ..selection.core_set import select_diverse
 
     for i, k in enumerate(ks):
         check_number(f"ks[{i}]", k, 1, integer=True)
@@ -212,8 +212,8 @@ def surroundings_report(scenes: str | Path, chunk_dirs: Sequence[str | Path], si
     (:func:`hdlane.label_consistency.label_consistency`), the label consistency."""
     import torch
 
-    from .generator.inputs import label_tile, load_label
-    from .similarity import pairwise_ms_ssim
+    from ..generator.inputs import label_tile, load_label
+    from ..selection.ms_ssim import pairwise_ms_ssim
 
     table = read_table(scenes).to_pandas()
     base = Path(scenes).parent

@@ -12,7 +12,7 @@ clipped to the camera frustum, projected (with distortion), and written as
   lane is not visible) plus the frame's pose, and
 * a CULane ``.lines.txt`` in the camera's own resolution (points every 10 rows from the bottom), and
 * optionally (``attributes``), an attribute map beside the mask: the same lane lines, each pixel the
-  class of its marking (:data:`hdlane.markings.ATTRIBUTE_NAMES`: white / yellow x solid / dashed /
+  class of its marking (:data:`hdlane.maps.markings.ATTRIBUTE_NAMES`: white / yellow x solid / dashed /
   double), drawn only where the line is painted — a dashed line has its gaps where the map's dash
   length, gap and phase put them along the feature, as the renderer paints it. The slot mask does
   not change (the detector's labels stay continuous lanes).
@@ -28,15 +28,15 @@ import numpy as np
 import pyarrow as pa
 from scipy.spatial import cKDTree
 
-from .camera import Camera, clip_polyline
-from .config import from_mapping
-from .core.errors import InputError
-from .geometry import polyline_lengths, resample_polyline, vertex_runs
-from .core.io import atomic_dir, read_table, write_table
-from .labels import culane_label_rows
-from .markings import attribute_class, painted_stretches
-from .poses import Poses
-from .tiles import MapFeatures
+from ..world.camera import Camera, clip_polyline
+from ..config import from_mapping
+from ..core.errors import InputError
+from ..world.geometry import polyline_lengths, resample_polyline, vertex_runs
+from ..core.io import atomic_dir, read_table, write_table
+from ..labels import culane_label_rows
+from ..maps.markings import attribute_class, painted_stretches
+from ..world.poses import Poses
+from ..maps.tiles import MapFeatures
 
 VERTEX_SPACING_M = 1.0  # dense enough that a radius query finds every nearby segment
 
@@ -339,7 +339,7 @@ def render_mask_chunk(features: MapFeatures, poses: Poses, camera: Camera, spec:
                       progress: bool = True) -> tuple[int, int]:
     """Write masks, ``.lines.txt`` files, ``lanes.parquet`` and ``frames.parquet`` for ``poses``
     into ``out_dir`` (atomically, as a whole folder). Returns (frames, lanes)."""
-    from .core.io import write_png
+    from ..core.io import write_png
 
     projector = MaskProjector(features, camera, spec)
     lane_rows: dict[str, list] = {f.name: [] for f in LANES_SCHEMA}
@@ -408,8 +408,8 @@ def merge_chunks(chunk_dirs: list[str | Path], lanes_out: str | Path, frames_out
 def masks_for_chunk(tiles_dir: str | Path, poses_path: str | Path, camera_path: str | Path, spec: dict[str, Any],
                     n_chunks: int, chunk: int, out_dir: str | Path) -> tuple[int, int]:
     """The masks stage for one chunk of frames: load only the tiles the chunk can see."""
-    from .poses import load_poses
-    from .tiles import read_tiles
+    from ..world.poses import load_poses
+    from ..maps.tiles import read_tiles
 
     mask_spec = MaskSpec.from_dict(spec)
     camera = Camera.load(camera_path)

@@ -28,8 +28,8 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import shapely
 
-from .core.errors import InputError
-from .core.io import atomic_dir, dumps_json, read_json
+from ..core.errors import InputError
+from ..core.io import atomic_dir, dumps_json, read_json
 
 SCHEMA_VERSION = "1.0"
 LAYERS = ("marking", "lane_centerline", "road_edge", "road_surface")

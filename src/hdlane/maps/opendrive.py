@@ -42,8 +42,8 @@ from typing import Any
 
 import numpy as np
 
-from .core.errors import InputError
-from .core.io import parse_xml
+from ..core.errors import InputError
+from ..core.io import parse_xml
 from .tiles import MapFeatures
 
 SAMPLE_STEP_M = 0.5

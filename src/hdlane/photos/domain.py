@@ -28,16 +28,16 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 
-from .camera import Camera
-from .datasets import culane as culane_ds
-from .datasets.tusimple import TuSimpleFrame, write_labels
-from .core.errors import InputError
-from .core.io import atomic_dir, not_a_file, read_dataframe, read_image, read_table, write_jpeg, write_png, write_table
-from .labels import SLOTS, TUSIMPLE_GT_SLOTS, TUSIMPLE_H_SAMPLES, culane_label_rows, tusimple_label_rows
-from .masks import MaskProjector, MaskSpec, chunk_slice
-from .poses import load_poses
+from ..world.camera import Camera
+from ..datasets import culane as culane_ds
+from ..datasets.tusimple import TuSimpleFrame, write_labels
+from ..core.errors import InputError
+from ..core.io import atomic_dir, not_a_file, read_dataframe, read_image, read_table, write_jpeg, write_png, write_table
+from ..labels import SLOTS, TUSIMPLE_GT_SLOTS, TUSIMPLE_H_SAMPLES, culane_label_rows, tusimple_label_rows
+from ..masks.from_map import MaskProjector, MaskSpec, chunk_slice
+from ..world.poses import load_poses
 from .render import SceneRenderer, Style, StyleSpace, sample_style, session_frame_style, session_lengths
-from .tiles import read_tiles
+from ..maps.tiles import read_tiles
 
 CATEGORY_STYLE = {
     "normal": {"lighting": {"day": 0.7, "overcast": 0.3}, "vehicles": (0, 2), "glare_probability": 0.0,

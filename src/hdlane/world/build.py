@@ -5,7 +5,7 @@ Each input is either made here (``synthetic``) or read from the user's files:
 * map:    ``synthetic`` (seeded procedural roads), ``lanelet2`` (an OSM file), ``opendrive`` (an
           .xodr file) or ``tiles`` (a tile folder in the canonical format, re-validated and re-tiled);
 * poses:  ``synthetic`` (sampled along the map's drivable lane centre lines) or ``table``
-          (Parquet/CSV, see :mod:`hdlane.poses`);
+          (Parquet/CSV, see :mod:`hdlane.world.poses`);
 * camera: ``synthetic`` (from the domain's camera convention) or ``file`` (YAML/JSON calibration).
 """
 
@@ -17,12 +17,12 @@ from typing import Any
 import numpy as np
 
 from .camera import Camera
-from .core.errors import InputError
-from .lanelet2 import drivable_centerlines, read_lanelet2
-from .opendrive import read_opendrive
+from ..core.errors import InputError
+from ..maps.lanelet2 import drivable_centerlines, read_lanelet2
+from ..maps.opendrive import read_opendrive
 from .poses import load_poses, sample_poses_along
-from .synthetic import RoadConvention, build_synthetic_map
-from .tiles import MapFeatures, read_tiles, write_tiles
+from ..maps.synthetic import RoadConvention, build_synthetic_map
+from ..maps.tiles import MapFeatures, read_tiles, write_tiles
 
 
 def load_map(map_cfg: dict[str, Any], road: dict[str, Any], seed: int) -> MapFeatures:

@@ -29,12 +29,12 @@ import cv2
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .camera import Camera, clip_polygon
-from .config import from_mapping
-from .core.errors import InputError
-from .geometry import polyline_lengths, resample_polyline, vertex_runs
-from .markings import dash_intervals, dash_pattern, line_kinds
-from .tiles import MapFeatures
+from ..world.camera import Camera, clip_polygon
+from ..config import from_mapping
+from ..core.errors import InputError
+from ..world.geometry import polyline_lengths, resample_polyline, vertex_runs
+from ..maps.markings import dash_intervals, dash_pattern, line_kinds
+from ..maps.tiles import MapFeatures
 
 LIGHTINGS = ("day", "overcast", "dusk", "night")
 WHITE = np.array([232.0, 234.0, 236.0])  # BGR
@@ -203,7 +203,7 @@ def painted_pieces(coords: np.ndarray, record: dict[str, Any], s0: np.ndarray) -
 
     ``s0`` is the arc length of each vertex from the feature's start, so dash positions follow
     ``dash_phase_m`` along the whole feature and do not move between frames (the rules are
-    :mod:`hdlane.markings`', shared with the masks stage's attribute map).
+    :mod:`hdlane.maps.markings`', shared with the masks stage's attribute map).
     """
     kinds = line_kinds(record["pattern"])
     if not kinds or len(coords) < 2:

@@ -28,9 +28,9 @@ from typing import Any, Sequence
 import cv2
 import numpy as np
 
-from .core.checks import check_choice, check_number
-from .core.errors import InputError
-from .core.io import atomic_dir, atomic_path, read_image, write_jpeg, write_json
+from ..core.checks import check_choice, check_number
+from ..core.errors import InputError
+from ..core.io import atomic_dir, atomic_path, read_image, write_jpeg, write_json
 
 IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".webp")
 FORMATS = ("culane", "tusimple")
@@ -53,9 +53,9 @@ def find_images(folder: str | Path) -> list[Path]:
 
 def default_post() -> dict[str, Any]:
     """The post-processing the workflow uses by default (the schema's detector defaults)."""
-    from .config import validate_config
+    from ..config import validate_config
 
-    from .detector import KEYPOINT_POSTPROCESS_KEYS, SLOT_POSTPROCESS_KEYS
+    from . import KEYPOINT_POSTPROCESS_KEYS, SLOT_POSTPROCESS_KEYS
 
     detector = validate_config({})["detector"]
     # Both kinds' options: a slot model takes its own, a keypoint model (ganet_small) its own.
@@ -64,14 +64,14 @@ def default_post() -> dict[str, Any]:
 
 
 def culane_rows(height: int, cut_top: float) -> list[int]:
-    from .detector.infer import sample_rows
+    from .infer import sample_rows
 
     return sample_rows(height, cut_top)
 
 
 def tusimple_rows(height: int, cut_top: float) -> list[int]:
-    from .detector.data import crop_rows
-    from .labels import tusimple_output_rows
+    from .data import crop_rows
+    from ..labels import tusimple_output_rows
 
     return tusimple_output_rows(height, crop_rows(height, cut_top))
 
@@ -102,7 +102,7 @@ class OnnxPredictor:
         self.size = (self.cfg["input_width"], self.cfg["input_height"])
 
     def probabilities(self, inputs_uint8: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        from .detector.inputs import to_input
+        from .inputs import to_input
 
         seg, exist = self.session.run(None, {"image": to_input(inputs_uint8)})
         seg = seg - seg.max(axis=1, keepdims=True)  # softmax over classes, as LanePredictor does
@@ -117,12 +117,12 @@ class OnnxPredictor:
         return {"prob": prob, "exist": exist}
 
     def lanes_of_inputs(self, inputs_uint8, rows, native_sizes, cuts, post):
-        from .detector.infer import LanePredictor
+        from .infer import LanePredictor
 
         return LanePredictor.lanes_of_inputs(self, inputs_uint8, rows, native_sizes, cuts, post)
 
     def lanes(self, images, rows, cut_top, post, native_sizes=None):
-        from .detector.infer import LanePredictor
+        from .infer import LanePredictor
 
         return LanePredictor.lanes(self, images, rows, cut_top, post, native_sizes)
 
@@ -141,7 +141,7 @@ def _load(model: str | Path | None, onnx: str | Path | None, threads: int | None
                                           "model")
         predictor = OnnxPredictor(onnx, threads)
         return predictor, predictor.cut_top, {"onnx": str(onnx)}, "fp32"
-    from .detector.infer import LanePredictor
+    from .infer import LanePredictor
 
     net, cfg, cut = load_checkpoint(model)
     predictor = LanePredictor(net, cfg, threads=threads, precision=None if precision == "model" else precision)
@@ -150,8 +150,8 @@ def _load(model: str | Path | None, onnx: str | Path | None, threads: int | None
 
 def load_checkpoint(model: str | Path):
     """(network, training config, recorded cut or None) of a detector checkpoint, read once."""
-    from .detector.checkpoint import detector_from_state
-    from .core.model_files import load_model_file
+    from .checkpoint import detector_from_state
+    from ..core.model_files import load_model_file
 
     state = load_model_file(model, "detector checkpoint", ("model", "config"))
     net, cfg = detector_from_state(state, model)
@@ -207,7 +207,7 @@ def detect_folder(images_dir: str | Path, out_dir: str | Path, model: str | Path
             for rel, picture, r, lanes in zip(rels, pictures, rows, found):
                 n_lanes += len(lanes)
                 if fmt == "culane":
-                    from .datasets.culane import write_lines_file
+                    from ..datasets.culane import write_lines_file
 
                     write_lines_file(tmp / rel.with_suffix(".lines.txt"), [np.array(pts) for _, pts in lanes])
                 else:
@@ -243,7 +243,7 @@ def export_onnx(model: str | Path, out: str | Path, opset: int = ONNX_OPSET) -> 
         import onnxscript  # noqa: F401
     except ImportError:
         raise InputError(out, "ONNX export needs onnx and onnxscript: pip install 'hdlane[export]'") from None
-    from .detector import KEYPOINT_DETECTORS
+    from . import KEYPOINT_DETECTORS
 
     net, cfg, cut = load_checkpoint(model)
     if cfg["name"] in KEYPOINT_DETECTORS:

@@ -1,0 +1,8 @@
+"""The world stage: one domain's map tiles, vehicle poses and camera.
+
+- :mod:`.build` — the stage itself (``hdlane world``)
+- :mod:`.poses` — vehicle poses: the table, and sampling them along lanes
+- :mod:`.camera` — the pinhole camera with OpenCV's lens distortion, polyline clipping
+- :mod:`.geometry` — rotations and frames shared by the three
+- :mod:`.preselection` — thinning a large pose set to the least similar frames first
+"""
