@@ -31,8 +31,8 @@ def main() -> None:
     poses = sample_poses_along(lines, ids, args.poses, 2.0, np.random.default_rng(0))
     rotations = poses.rotation
     cases = [
-        ("768x256 (camera 1920x640)", Camera.from_convention(1920, 640, 80.0, 1.6, 3.0, k1=-0.05), MaskSpec(width=768, height=256, line_width_px=5)),
-        ("1640x590 (camera 1640x590)", Camera.from_convention(1640, 590, 80.0, 1.6, 3.0, k1=-0.05), MaskSpec(width=1640, height=590, line_width_px=10)),
+        ("768x256 (camera 1920x640)", Camera.from_convention(1920, 640, 80.0, 1.6, 3.0, k1=-0.05), MaskSpec(width=768, height=256, line_width_px=5, attributes=False)),
+        ("1640x590 (camera 1640x590)", Camera.from_convention(1640, 590, 80.0, 1.6, 3.0, k1=-0.05), MaskSpec(width=1640, height=590, line_width_px=10, attributes=False)),
     ]
     print(f"{len(poses)} poses, {len(features)} map features, 1 core\n")
     print("| mask resolution | frames/s (project + rasterize) | frames/s (+ PNG encode) | lanes/frame |")

@@ -211,3 +211,24 @@ def test_a_generator_variant_is_checked_as_the_generator_block_with_its_keys_cha
                                                           "generator_variants": {"late": {"lr_g": 0.001}}})
     assert config["generator_variants"]["late"] == {"lr_g": 0.001}
     assert variant_generator_config(config, "late")["iterations"] == 77 != base["generator"]["iterations"]
+
+
+def test_parameter_dataclasses_default_to_the_schema():
+    """A block read from a config is filled from the schema; a dataclass built by hand (tests,
+    benchmarks) gets the same values, so the two cannot drift apart."""
+    import dataclasses
+
+    from hdlane.config import with_section_defaults
+    from hdlane.maps.synthetic import RoadConvention
+    from hdlane.masks.from_map import MaskSpec
+    from hdlane.photos.render import StyleSpace
+
+    for cls, section in ((MaskSpec, "masks"), (RoadConvention, "world road convention"), (StyleSpace, "render style")):
+        schema = with_section_defaults({}, section)
+        for f in dataclasses.fields(cls):
+            assert f.name in schema, f"{cls.__name__}.{f.name} is not a key of the schema's {section}"
+            default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+            expected = schema[f.name]
+            expected = tuple(expected) if isinstance(expected, list) else expected
+            assert default == expected, f"{cls.__name__}.{f.name} = {default!r}, the schema's {section} says {expected!r}"
+        assert cls.from_dict({}) == cls()

@@ -202,7 +202,8 @@ def test_attribute_map_follows_the_tile_attributes_and_the_dash_pattern():
 def test_attribute_maps_are_written_beside_the_masks_only_when_asked(tmp_path):
     cam = Camera.from_convention(1000, 500, 90.0, H_M, 0.0, forward_m=0.0)
     features = _marked_road()
-    render_mask_chunk(features, _identity_poses(2), cam, MaskSpec(width=500, height=250), tmp_path / "plain")
+    render_mask_chunk(features, _identity_poses(2), cam, MaskSpec(width=500, height=250, attributes=False),
+                      tmp_path / "plain")
     frames = pq.read_table(tmp_path / "plain" / "frames.parquet").to_pandas()
     assert "attributes" not in frames.columns and not list((tmp_path / "plain").glob("*.attributes.png"))
     render_mask_chunk(features, _identity_poses(2), cam, MaskSpec(width=500, height=250, attributes=True),

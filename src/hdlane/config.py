@@ -321,11 +321,14 @@ def from_mapping(cls, data: dict[str, Any] | None, where: str):
     from dataclasses import fields
 
     data = dict(data or {})
-    unknown = sorted(set(data) - {f.name for f in fields(cls)})
+    names = {f.name for f in fields(cls)}
+    unknown = sorted(set(data) - names)
     if unknown:
         raise InputError(where, f"unknown key(s): {', '.join(unknown)}")
     if where in SCHEMA_SECTIONS:
         check_section({k: list(v) if isinstance(v, tuple) else v for k, v in data.items()}, where)
+        # The schema owns the defaults; the dataclass's own equal them (tests/test_config.py).
+        data = {k: v for k, v in with_section_defaults(data, where).items() if k in names}
     return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in data.items()})
 
 

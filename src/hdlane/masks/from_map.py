@@ -59,7 +59,7 @@ class MaskSpec:
     n_rows: int = 50
     row_top: float = 0.3
     culane_row_step: int = 10
-    attributes: bool = False
+    attributes: bool = True
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> "MaskSpec":

@@ -22,7 +22,7 @@ Every style parameter is drawn per frame by :func:`sample_style` from a configur
 from __future__ import annotations
 
 import zlib
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import cv2
@@ -75,7 +75,7 @@ class Style:
 class StyleSpace:
     """The distribution styles are drawn from (one per domain; categories override parts)."""
 
-    lighting: dict[str, float] = None  # type: ignore[assignment]
+    lighting: dict[str, float] = field(default_factory=lambda: {"day": 0.6, "overcast": 0.4})
     asphalt: tuple[float, float] = (70.0, 120.0)
     asphalt_tint: tuple[float, float] = (-6.0, 6.0)
     grounds: tuple[str, ...] = ("grass", "dirt", "concrete")
@@ -94,8 +94,6 @@ class StyleSpace:
     @classmethod
     def from_dict(cls, data: dict[str, Any] | None) -> "StyleSpace":
         space = from_mapping(cls, data, "render style")
-        if space.lighting is None:
-            object.__setattr__(space, "lighting", {"day": 1.0})
         bad = sorted(set(space.lighting) - set(LIGHTINGS))
         if bad or not space.lighting or sum(space.lighting.values()) <= 0:
             raise InputError("render.lighting", f"weights over {', '.join(LIGHTINGS)} with a positive sum, got {space.lighting}")
