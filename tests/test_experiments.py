@@ -13,12 +13,13 @@ from conftest import ROOT, write_culane_frame, write_culane_lists
 from hdlane.config import deep_update, load_config
 from hdlane.datasets import culane as culane_ds
 from hdlane.detector.sets import build_training_sets
-from hdlane.report.error_analysis import analyse_errors, geometric_slots
 from hdlane.core.errors import InputError
-from hdlane.experiments import (camera_cut, check_experiments, cut_fraction, evaluations, experiment_runs,
-                                feature_detector_run, painting_parts, paintings, variant_generator_config)
 from hdlane.core.io import read_table
+from hdlane.experiments import (check_experiments, evaluations, experiment_runs, feature_detector_run, painting_parts,
+                                paintings, variant_generator_config)
 from hdlane.report.comparisons import paired_bootstrap
+from hdlane.report.error_analysis import analyse_errors, geometric_slots
+from hdlane.world.horizon import camera_cut, cut_fraction
 
 
 def _config(**overrides):

@@ -31,11 +31,10 @@ import numpy as np
 from ..core.checks import check_choice, check_number
 from ..core.errors import InputError
 from ..core.io import atomic_dir, atomic_path, read_image, write_jpeg, write_json
+from ..world.horizon import REFERENCE_CUT
 
 IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".webp")
 FORMATS = ("culane", "tusimple")
-# CULane's reference cut (240 of 590 rows), for checkpoints that do not record their own.
-REFERENCE_CUT = 240 / 590
 ONNX_OPSET = 18
 
 
@@ -191,7 +190,7 @@ def detect_folder(images_dir: str | Path, out_dir: str | Path, model: str | Path
         check_number(key, post[key], 0.0, 1.0)
     images = find_images(images_dir)
     predictor, recorded, source, computed_in = _load(model, onnx, threads, precision)
-    cut = cut_top if cut_top is not None else recorded if recorded is not None else REFERENCE_CUT
+    cut = cut_top if cut_top is not None else recorded if recorded is not None else REFERENCE_CUT["culane"]
     cut_from = "given" if cut_top is not None else "checkpoint" if recorded is not None else "CULane reference"
     root = Path(images_dir)
     frames, n_lanes = [], 0

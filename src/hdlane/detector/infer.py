@@ -26,10 +26,11 @@ from typing import Any, Sequence
 import cv2
 import numpy as np
 
+from ..core.io import atomic_dir, read_image
 from ..datasets import culane as culane_ds
 from ..datasets.tusimple import TuSimpleFrame, read_labels, write_predictions
-from ..core.io import atomic_dir, read_image
 from ..labels import CULANE_OUTPUT_ROW_STEP, CULANE_OUTPUT_ROWS, culane_output_rows
+from ..world.horizon import camera_cut
 from . import KEYPOINT_DETECTORS, KEYPOINT_POSTPROCESS_KEYS, SLOT_POSTPROCESS_KEYS
 from .continuity import smooth_chain
 from .data import crop_rows, prepare_image
@@ -263,8 +264,6 @@ def predict_target(kind: str, model_path: str | Path, root: str | Path, out_dir:
     """Predictions on a target's test split in its own format (a CULane ``.lines.txt`` tree, or
     ``predictions.json`` for TuSimple) under ``out_dir``, cut as the target's camera says, run on
     ``device`` (the config's ``detector.device``: 'auto' = CUDA when available)."""
-    from ..experiments import camera_cut
-
     cut = camera_cut(cut_spec["cut_top"], kind, str(camera) if camera else None, cut_spec["horizon_margin"])
     root = Path(root)
     if kind == "culane":

@@ -13,7 +13,7 @@ from typing import Any
 
 from ..world.camera import Camera
 from ..datasets import split_files
-from ..experiments import camera_cut
+from ..world.horizon import camera_cut
 from ..core.io import read_table
 from .data import (manifest_from_culane_list, manifest_from_source, manifest_from_synthetic,
                    manifest_of_target_images, val_from_culane, val_from_source, val_from_tusimple)
