@@ -5,7 +5,7 @@ import json
 import pytest
 
 from hdlane.cli import main
-from hdlane.core.digest import compare_digests, output_digests, read_digests, write_digests
+from hdlane.core.digest import compare_digests, file_digest, output_digests, read_digests, write_digests
 from hdlane.core.errors import InputError
 
 
@@ -53,7 +53,6 @@ def test_a_bad_digest_file_is_named(tmp_path):
 def test_model_files_are_byte_identical_for_equal_states_and_digested_by_content(tmp_path):
     import torch
 
-    from hdlane.core.digest import file_digest
     from hdlane.core.model_files import save_model_file
 
     state = {"model": {"w": torch.arange(6.0).view(2, 3)}, "config": "{}"}
@@ -100,3 +99,18 @@ def test_a_resumed_optimizer_state_is_written_as_the_uninterrupted_one(tmp_path)
         return out.read_bytes()
 
     assert two_steps(False, tmp_path / "a.pt") == two_steps(True, tmp_path / "b.pt")
+
+
+def test_a_markdown_table_compares_without_its_timing_columns(tmp_path):
+    def tables(train_s, f1):
+        return ("# Results\n\n| run | images | train s | F1 |\n|---|---|---|---|\n"
+                f"| ours-source-s0 | 24 | {train_s} | {f1} |\n\nA paragraph: 12 s of text stays.\n")
+    paths = []
+    for name, train_s, f1 in (("a", "1.50", "0.412"), ("b", "0.65", "0.412"), ("c", "1.50", "0.413")):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "tables.md").write_text(tables(train_s, f1))
+        paths.append(tmp_path / name / "tables.md")
+    a, b, c = (file_digest(p) for p in paths)
+    assert a == b and a != c  # the time does not count, the score does
+    (tmp_path / "b" / "tables.md").write_text(tables("0.65", "0.412").replace("12 s of", "13 s of"))
+    assert file_digest(tmp_path / "b" / "tables.md") != a  # only table columns headed as times are blanked

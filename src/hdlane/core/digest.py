@@ -6,8 +6,10 @@ results: logs, Snakemake benchmark files, the time table and its timeline, and t
 decoded-image caches (named by their images' modification times; their content is the images'). JSON and JSON-lines files are
 hashed after dropping the keys that hold measured times (``*_s``, ``*_seconds``, ``*_per_s``,
 ``*_ms``, TuSimple's ``run_time`` and the frames over its limit), so a training summary or a
-TuSimple prediction file compares by what it says about lanes, not by how long it took; a torch
-model file (a zip) is hashed by its members, whatever its inner folder is called.
+TuSimple prediction file compares by what it says about lanes, not by how long it took; Markdown
+tables are hashed with the cells of their timing columns (a header ending in `` s``,
+``seconds`` or ``/s``, such as ``tables.md``'s "train s") blanked; a torch model file (a zip) is
+hashed by its members, whatever its inner folder is called.
 """
 
 from __future__ import annotations
@@ -26,6 +28,25 @@ from .io import write_text
 SKIPPED_PARTS = ("logs", "benchmarks", "cache")
 SKIPPED_NAMES = ("time_table.md", "time_table.tsv", "time_table.json", "timeline.png")
 TIMING_KEY = re.compile(r"(_s|_seconds|_per_s|_ms)$|^(run_time|over_run_time)$")
+TIMING_HEADER = re.compile(r"(^|\s)(s|seconds|it/s|images/s)$")
+
+
+def _cells(line: str) -> list[str]:
+    return [c.strip() for c in line.strip().strip("|").split("|")]
+
+
+def _markdown_without_timing(text: str) -> str:
+    """``text`` with the cells of every Markdown table column whose header reads as a time blanked."""
+    lines, out, timing = text.splitlines(), [], set()
+    for i, line in enumerate(lines):
+        if not line.lstrip().startswith("|"):
+            timing = set()
+        elif i + 1 < len(lines) and re.fullmatch(r"\s*\|[\s:|-]+\|\s*", lines[i + 1]) and "-" in lines[i + 1]:
+            timing = {j for j, c in enumerate(_cells(line)) if TIMING_HEADER.search(c)}
+        elif timing and not re.fullmatch(r"\s*\|[\s:|-]+\|\s*", line):
+            line = "| " + " | ".join("" if j in timing else c for j, c in enumerate(_cells(line))) + " |"
+        out.append(line)
+    return "\n".join(out)
 
 
 def _without_timing(value: Any) -> Any:
@@ -66,6 +87,8 @@ def file_digest(path: Path) -> str:
                 records = None
         if records is not None:
             data = "\n".join(json.dumps(_without_timing(r), sort_keys=True) for r in records).encode()
+    elif path.suffix == ".md":
+        data = _markdown_without_timing(data.decode("utf-8", errors="replace")).encode()
     return hashlib.sha256(data).hexdigest()
 
 
