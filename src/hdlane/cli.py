@@ -9,6 +9,9 @@
 
 Bad input ends with one line naming the file, option or key and the problem, and exit status 2
 (a file that cannot be written or read for another reason: status 1).
+
+Each command imports its stage's code when it runs, not at start-up: ``hdlane --help`` and a
+short command need not load torch, OpenCV and pandas for stages they do not touch.
 """
 
 from __future__ import annotations
