@@ -23,13 +23,14 @@ from pathlib import Path
 import torch
 from torch.nn import functional as F
 
-# The ERFNet module and the input rules alone, not the detector package: the painter's code hash
-# (hdlane.source_hash) follows these imports, and an edit of another detector must not retrain it.
+from ..core.errors import InputError
+from ..core.model_files import load_model_file
+# The ERFNet module and the input rules alone, not hdlane.detector.checkpoint's loader (it builds
+# any detector through the package's registry): the painter's code hash (hdlane.source_hash)
+# follows these imports, and an edit of another detector must not retrain the painter.
 from ..detector.erfnet import ERFNet
 from ..detector.inputs import BGR_MEAN, crop_rows
-from ..core.errors import InputError
 from ..labels import SLOTS
-from ..core.model_files import load_model_file
 
 # Encoder stages whose outputs are matched: ERFNet's 1/4-resolution features (after its five
 # 64-channel blocks, where markings are a few cells wide) and its last 1/8 features (what the
@@ -46,11 +47,13 @@ class DetectorFeatureTerm:
             raise ValueError(f"the detector's horizon cut must be in [0, 1), got {cut_top}")
         if max(taps) >= len(encoder):
             raise ValueError(f"the encoder has {len(encoder)} stages, a tap asks for stage {max(taps)}")
-        self.encoder = encoder.eval()
-        for p in self.encoder.parameters():
+        encoder.eval()
+        for p in encoder.parameters():
             p.requires_grad_(False)
+        self.encoder = encoder[: max(taps) + 1]  # the stages after the last tap need not run
         self.cut_top, self.input_size, self.weight, self.taps = float(cut_top), tuple(input_size), float(weight), taps
-        self.mean = torch.tensor(BGR_MEAN / 255.0, dtype=torch.float32).view(1, 3, 1, 1)
+        device = next(self.encoder.parameters()).device
+        self.mean = torch.tensor(BGR_MEAN / 255.0, dtype=torch.float32, device=device).view(1, 3, 1, 1)
 
     @classmethod
     def from_file(cls, path: str | Path, weight: float, device) -> "DetectorFeatureTerm":
@@ -79,8 +82,7 @@ class DetectorFeatureTerm:
             # Inference shrinks with an area filter (cv2.INTER_AREA), which "area" is for a shrink.
             shrink = x.shape[2] >= self.input_size[0] and x.shape[3] >= self.input_size[1]
             x = F.interpolate(x, size=self.input_size, mode="area" if shrink else "bilinear")
-        bgr = (x.flip(1) + 1.0) * 0.5
-        return bgr - self.mean.to(bgr.device)
+        return (x.flip(1) + 1.0) * 0.5 - self.mean
 
     def features(self, images: torch.Tensor) -> list[torch.Tensor]:
         out, x = [], self.inputs(images)
@@ -88,8 +90,6 @@ class DetectorFeatureTerm:
             x = stage(x)
             if i in self.taps:
                 out.append(x)
-            if i >= max(self.taps):
-                break
         return out
 
     def loss(self, fakes: torch.Tensor, real: torch.Tensor, copies: int = 2) -> tuple[torch.Tensor, dict[str, float]]:
