@@ -32,13 +32,14 @@ import numpy as np
 import pandas as pd
 
 from hdlane.config import deep_update, load_config
+from hdlane.core.io import write_png
 from hdlane.detector import postprocess_config
 from hdlane.detector.infer import load_predictor
 from hdlane.generator.synthesize import synthesize_chunk
 from hdlane.generator.train import train_generator
-from hdlane.core.io import write_png
-from hdlane.surroundings.label_consistency import consistency_scores, consistency_sheet
 from hdlane.surroundings.diversity import image_similarity_chunk
+from hdlane.surroundings.label_consistency import consistency_scores, consistency_sheet
+from hdlane.world.horizon import read_crop
 
 DEFAULT_VARIANTS = {"config": {}, "spectral norm G + D (OASIS)": {"spectral_norm": ["generator", "discriminator"]}}
 
@@ -118,6 +119,7 @@ def main() -> None:
     subset = args.work / "scenes.parquet"
     pick.to_parquet(subset)
     predictor = load_predictor(detector / "model.pt", threads=args.threads)
+    cut_top = read_crop(res / f"world/{args.domain}/crop.json")
 
     print(f"{len(pick)} scenes x {args.candidates} candidates of {res}; detector {detector.name}\n")
     print("| variant | iterations | train s | label consistency (F1 painted / photos) | slot recall 1/2/3/4 | "
@@ -133,7 +135,8 @@ def main() -> None:
         synthesize_chunk(out / "model.pt", subset, 0, args.candidates, 0, out / "candidates", threads=args.threads)
         sheet: list = []
         r = consistency_scores(predictor, detector / "val.parquet", subset, [out / "candidates"],
-                               res / f"masks/{args.domain}/frames.parquet", post, args.candidates, sheet=sheet)
+                               res / f"masks/{args.domain}/frames.parquet", post, args.candidates, cut_top,
+                               sheet=sheet)
         write_png(out / "label_consistency.png", consistency_sheet(sheet, tuple(r["canvas"])))
         # Diversity as the pipeline measures it: image_similarity's pairs, averaged per scene.
         image_similarity_chunk(out / "candidates", out / "similarity.parquet",

@@ -2,7 +2,7 @@
 finished run's own files (``hdlane.report.painting_gap``).
 
     python benchmarks/painting_gap.py RUN_DIR [--painted ours-source-s0] [--photos photos_of_scenes-source-s0]
-        [--per-frame 5] [--out benchmarks/out/painting_gap]
+        [--per-frame 5] [--domain source] [--out benchmarks/out/painting_gap]
 
 RUN_DIR holds a finished default run's ``results/``. The two runs' training manifests
 (``results/detector/<run>/train.parquet``) give the images and the mask each shows; their
@@ -24,6 +24,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
 from hdlane.report.painting_gap import painting_gap  # noqa: E402
+from hdlane.world.horizon import read_crop  # noqa: E402
 
 
 def _eval(results: Path, run: str) -> dict | None:
@@ -47,13 +48,14 @@ def main() -> None:
     parser.add_argument("--painted", default="ours-source-s0")
     parser.add_argument("--photos", default="photos_of_scenes-source-s0")
     parser.add_argument("--per-frame", type=int, default=5, help="images of each mask measured per set")
+    parser.add_argument("--domain", default="source", help="the domain both sets show (its crop.json gives the cut)")
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks/out/painting_gap")
     args = parser.parse_args()
     results = args.run_dir / "results"
     args.out.mkdir(parents=True, exist_ok=True)
     out = painting_gap(results / "detector" / args.painted / "train.parquet",
                        results / "detector" / args.photos / "train.parquet",
-                       args.out / "painting_gap.json", args.out / "painting_gap.png", per_frame=args.per_frame,
+                       read_crop(results / "world" / args.domain / "crop.json"), args.out / "painting_gap.json", args.out / "painting_gap.png", per_frame=args.per_frame,
                        painted_eval=_eval(results, args.painted), photo_eval=_eval(results, args.photos))
     sets = out["sets"]
     fmt = lambda v, spec=".3f": "-" if v is None else format(v, spec)  # noqa: E731

@@ -38,7 +38,7 @@ def test_max_squares_equals_its_formula_on_a_fixed_batch():
 
 def test_entropy_decreases_under_a_few_steps_on_target_images(tmp_path):
     manifest, _ = _lane_set(tmp_path, n=6, seed=3)
-    images = load_cached(manifest, (96, 32), with_labels=False)["images"]
+    images = load_cached(manifest, (96, 32), with_labels=False, cut_top=0.0)["images"]
     torch.manual_seed(0)
     model = build_detector("erfnet", input_height=32, input_width=96, width=0.25)
     model.train()
@@ -81,8 +81,8 @@ def test_randconv_is_a_random_convolution_of_the_batch_or_the_batch_itself():
 def test_an_augmented_run_trains_and_records_its_augmentation(tmp_path):
     manifest, val = _lane_set(tmp_path, n=8)
     cfg = {**CFG, "augment": ["photometric", "randconv"]}
-    out = train_detector(manifest, cfg, 0, tmp_path / "m.pt", tmp_path / "ck", val, POST)
-    plain = train_detector(manifest, CFG, 0, tmp_path / "p.pt", tmp_path / "ck_p", val, POST)
+    out = train_detector(manifest, cfg, 0, tmp_path / "m.pt", tmp_path / "ck", val, POST, 0.0)
+    plain = train_detector(manifest, CFG, 0, tmp_path / "p.pt", tmp_path / "ck_p", val, POST, 0.0)
     assert out["augment"] == ["photometric", "randconv"] and plain["augment"] == []
     assert out["history"][0]["loss"] != plain["history"][0]["loss"]  # the augmented images are other images
 
@@ -103,24 +103,23 @@ def _labels_deleted(root):
 def test_adaptation_reads_target_images_and_never_a_target_label(tmp_path):
     root = tmp_path / "CULane"
     splits = _labels_deleted(root)
-    spec = {"kind": "culane", "cut_top": "auto", "horizon_margin": 0.06}
-    n = build_adaptation_set(spec, {"root": str(root)}, tmp_path / "run" / "adapt.parquet")
+    n = build_adaptation_set("culane", str(root), tmp_path / "run" / "adapt.parquet")
     table = read_table(tmp_path / "run" / "adapt.parquet").to_pandas()
-    assert n == len(splits["train"]) == len(table) and set(table.columns) == {"frame_id", "image", "cut_top"}
+    assert n == len(splits["train"]) == len(table) and set(table.columns) == {"frame_id", "image"}
     assert all("driver_train" in p for p in table["image"])
     manifest, val = _lane_set(tmp_path / "source", n=8)
     out = {}
     for method in ("max_squares", "entropy"):
         out[method] = train_detector(manifest, {**CFG, "adapt": method}, 0, tmp_path / f"{method}.pt",
-                                     tmp_path / f"ck_{method}", val, POST,
-                                     adapt_manifest=tmp_path / "run" / "adapt.parquet")
+                                     tmp_path / f"ck_{method}", val, POST, 0.0,
+                                     adapt_manifest=tmp_path / "run" / "adapt.parquet", adapt_cut_top=240 / 590)
         assert out[method]["adapt"]["method"] == method and out[method]["adapt"]["target_images"] == n
-    plain = train_detector(manifest, CFG, 0, tmp_path / "plain.pt", tmp_path / "ck_plain", val, POST)
+    train_detector(manifest, CFG, 0, tmp_path / "plain.pt", tmp_path / "ck_plain", val, POST, 0.0)
     a = torch.load(tmp_path / "max_squares.pt", weights_only=True)["model"]
     b = torch.load(tmp_path / "plain.pt", weights_only=True)["model"]
     assert not all(torch.equal(a[k], b[k]) for k in a)  # the target images changed the weights
     with pytest.raises(Exception, match="needs the target images"):
-        train_detector(manifest, {**CFG, "adapt": "entropy"}, 0, tmp_path / "x.pt", tmp_path / "ck_x", val, POST)
+        train_detector(manifest, {**CFG, "adapt": "entropy"}, 0, tmp_path / "x.pt", tmp_path / "ck_x", val, POST, 0.0)
 
 
 def test_a_tusimple_adaptation_set_reads_the_image_column_only(tmp_path):
@@ -129,6 +128,6 @@ def test_a_tusimple_adaptation_set_reads_the_image_column_only(tmp_path):
     cv2.imwrite(str(root / "clips" / "train" / "a" / "20.jpg"), np.zeros((72, 128, 3), np.uint8))
     # The labelled list names a seg label that is not on disk: only its image column is read.
     (root / "train_gt.txt").write_text("/clips/train/a/20.jpg /seg_label/train/a.png 1 1 0 0\n")
-    n = manifest_of_target_images("tusimple", root, tmp_path / "adapt.parquet", 0.2)
+    n = manifest_of_target_images("tusimple", root, tmp_path / "adapt.parquet")
     table = pd.read_parquet(tmp_path / "adapt.parquet")
     assert n == 1 and table["image"].iloc[0].endswith("clips/train/a/20.jpg")

@@ -106,13 +106,11 @@ def test_a_benchmark_train_split_becomes_the_masks_lanes_and_photos_of_a_source(
 
     # the detector's sets: held-out frames of the split validate, scored in the image's pixels
     # (a real dataset root has no camera: the size comes from the frames table)
-    spec_run = {"train": "source", "kind": "culane", "cut_top": "auto", "horizon_margin": 0.06, "val_fraction": 0.25,
-                "val_block": 3, "val_seed": 0}
+    spec_run = {"train": "source", "kind": "culane", "val_fraction": 0.25, "val_block": 3, "val_seed": 0}
     counts = build_training_sets(spec_run, {"photos": str(photos_dir / "photos.parquet"),
                                             "frames": str(masks_dir / "frames.parquet")},
                                  tmp_path / "run" / "train.parquet", tmp_path / "run" / "val.parquet")
     assert counts["train"] + counts["val"] == 12 and counts["val"] >= 3
-    assert counts["cut_top"] == pytest.approx(240 / 590)  # no camera: the benchmark's reference cut
     val = read_table(tmp_path / "run" / "val.parquet").to_pandas()
     assert set(val["gt_width"]) == {W} and len(json.loads(val["lanes"].iloc[0])) == 4
 

@@ -70,14 +70,14 @@ def _lane_set(folder, n=16, seed=0, name="train", n_slots=4):
         cv2.imwrite(str(folder / f"{name}{i}.png"), img)
         cv2.imwrite(str(folder / f"{name}{i}_m.png"), mask)
         rows.append({"frame_id": f"{name}{i}", "image": f"{name}{i}.png", "label": f"{name}{i}_m.png",
-                     "exists": exists, "cut_top": 0.0})
+                     "exists": exists})
         lanes = []
         for slot in range(1, 5):
             ys, xs = np.nonzero(mask == slot)
             if len(ys):
                 lanes.append([[float(xs[ys == y].mean()), float(y)] for y in sorted(set(ys.tolist()))[::3]])
         val.append({"frame_id": f"{name}{i}", "image": f"{name}{i}.png", "lanes": json.dumps(lanes),
-                    "gt_width": 96, "gt_height": 32, "cut_top": 0.0})
+                    "gt_width": 96, "gt_height": 32})
     pd.DataFrame(rows).to_parquet(folder / f"{name}.parquet")
     pd.DataFrame(val).to_parquet(folder / f"{name}_val.parquet")
     return folder / f"{name}.parquet", folder / f"{name}_val.parquet"
@@ -88,7 +88,7 @@ def test_slot_identity_is_learned_left_to_right(tmp_path):
     manifest, val = _lane_set(tmp_path, n=24)
     cfg = {**CFG, "width": 0.5, "steps": 400, "batch_size": 4, "warmup_steps": 30, "val_every": 100, "precision": "auto",
            "channels_last": True, "rotation_deg": 0.0}
-    summary = train_detector(manifest, cfg, 0, tmp_path / "m.pt", tmp_path / "ck", val, POST)
+    summary = train_detector(manifest, cfg, 0, tmp_path / "m.pt", tmp_path / "ck", val, POST, 0.0)
     model, saved = load_detector(tmp_path / "m.pt")
     predictor = LanePredictor(model, saved, device=torch.device("cpu"))
     rng = np.random.default_rng(99)
@@ -104,8 +104,8 @@ def test_slot_identity_is_learned_left_to_right(tmp_path):
 def test_budget_is_steps_whatever_the_training_set_size(tmp_path):
     small, val = _lane_set(tmp_path / "a", n=6)
     large, _ = _lane_set(tmp_path / "b", n=20)
-    a = train_detector(small, CFG, 0, tmp_path / "a.pt", tmp_path / "cka", val, POST)
-    b = train_detector(large, CFG, 0, tmp_path / "b.pt", tmp_path / "ckb", val, POST)
+    a = train_detector(small, CFG, 0, tmp_path / "a.pt", tmp_path / "cka", val, POST, 0.0)
+    b = train_detector(large, CFG, 0, tmp_path / "b.pt", tmp_path / "ckb", val, POST, 0.0)
     assert a["steps"] == b["steps"] == CFG["steps"]
     assert a["images_seen"] == b["images_seen"] == CFG["steps"] * CFG["batch_size"]
     assert a["images"] == 6 and b["images"] == 20
@@ -124,7 +124,7 @@ def test_learning_rate_warms_up_then_decays_to_zero():
 
 def test_checkpoint_selection_uses_validation_and_is_recorded(tmp_path):
     manifest, val = _lane_set(tmp_path, n=8)
-    summary = train_detector(manifest, {**CFG, "steps": 6}, 0, tmp_path / "m.pt", tmp_path / "ck", val, POST)
+    summary = train_detector(manifest, {**CFG, "steps": 6}, 0, tmp_path / "m.pt", tmp_path / "ck", val, POST, 0.0)
     scores = {h["step"]: h["val"]["f1"] for h in summary["history"]}
     assert sorted(scores) == [2, 4, 6]
     best = max(scores.values())
@@ -135,13 +135,13 @@ def test_checkpoint_selection_uses_validation_and_is_recorded(tmp_path):
 
 def test_resume_gives_the_same_model_as_an_uninterrupted_run(tmp_path):
     manifest, val = _lane_set(tmp_path, n=8)
-    whole = train_detector(manifest, CFG, 0, tmp_path / "whole.pt", tmp_path / "ck1", val, POST)
-    first = train_detector(manifest, CFG, 0, tmp_path / "m.pt", tmp_path / "ck2", val, POST, stop_after_steps=2)
+    whole = train_detector(manifest, CFG, 0, tmp_path / "whole.pt", tmp_path / "ck1", val, POST, 0.0)
+    first = train_detector(manifest, CFG, 0, tmp_path / "m.pt", tmp_path / "ck2", val, POST, 0.0, stop_after_steps=2)
     assert first["interrupted_after_step"] == 2 and not (tmp_path / "m.pt").exists()
     (latest,) = (tmp_path / "ck2").glob("*/latest.pt")
     state = torch.load(latest, weights_only=True)
     assert state["step"] == 2 and "optimizer" in state and json.loads(state["config"])["seed"] == 0
-    second = train_detector(manifest, CFG, 0, tmp_path / "m.pt", tmp_path / "ck2", val, POST)
+    second = train_detector(manifest, CFG, 0, tmp_path / "m.pt", tmp_path / "ck2", val, POST, 0.0)
     assert [h["step"] for h in second["history"]] == [2, 4]
     a = torch.load(tmp_path / "whole.pt", weights_only=True)["model"]
     b = torch.load(tmp_path / "m.pt", weights_only=True)["model"]
@@ -149,7 +149,7 @@ def test_resume_gives_the_same_model_as_an_uninterrupted_run(tmp_path):
     assert whole["history"][-1]["val"] == second["history"][-1]["val"]
     # Another config gets its own checkpoint folder and starts afresh instead of resuming; the
     # folder of the finished run it replaces is removed, not left to grow.
-    other = train_detector(manifest, {**CFG, "lr": 0.01}, 0, tmp_path / "m2.pt", tmp_path / "ck2", val, POST,
+    other = train_detector(manifest, {**CFG, "lr": 0.01}, 0, tmp_path / "m2.pt", tmp_path / "ck2", val, POST, 0.0,
                            stop_after_steps=2)
     assert other["interrupted_after_step"] == 2 and list((tmp_path / "ck2").glob("*/latest.pt")) != [latest]
     assert len(list((tmp_path / "ck2").glob("*/latest.pt"))) == 1
@@ -161,24 +161,24 @@ def test_a_rerun_on_other_data_trains_afresh_and_equals_a_fresh_run(tmp_path, ca
     not take the finished checkpoint of the old data as an interrupted run of the new."""
     folder, ck = tmp_path / "set", tmp_path / "ck"
     manifest, val = _lane_set(folder, n=8, seed=0)
-    train_detector(manifest, CFG, 0, tmp_path / "a.pt", ck, val, POST)
+    train_detector(manifest, CFG, 0, tmp_path / "a.pt", ck, val, POST, 0.0)
     old_manifest = manifest.read_bytes()
     (old_folder,) = [p for p in ck.iterdir() if p.is_dir()]
     capsys.readouterr()
     manifest, val = _lane_set(folder, n=8, seed=1)  # data B written over data A
     assert manifest.read_bytes() == old_manifest  # only the images and the validation lanes differ
-    second = train_detector(manifest, CFG, 0, tmp_path / "b.pt", ck, val, POST)
+    second = train_detector(manifest, CFG, 0, tmp_path / "b.pt", ck, val, POST, 0.0)
     log = capsys.readouterr().out
     assert "resuming from" not in log and f"not resuming {old_folder}: made with other training data" in log
     assert [h["step"] for h in second["history"]] == [2, 4] and not old_folder.exists()
-    fresh = train_detector(manifest, CFG, 0, tmp_path / "fresh.pt", tmp_path / "ck_fresh", val, POST)
+    fresh = train_detector(manifest, CFG, 0, tmp_path / "fresh.pt", tmp_path / "ck_fresh", val, POST, 0.0)
     a, b, f = (torch.load(tmp_path / n, weights_only=True)["model"] for n in ("a.pt", "b.pt", "fresh.pt"))
     assert all(torch.equal(b[k], f[k]) for k in f)  # B's weights, bit for bit
     assert not all(torch.equal(a[k], b[k]) for k in a)
     assert second["history"] == fresh["history"]
     # An interrupted run on B resumes on B (same data, same folder) and still ends at the same weights.
-    train_detector(manifest, CFG, 0, tmp_path / "c.pt", tmp_path / "ck_c", val, POST, stop_after_steps=2)
-    resumed = train_detector(manifest, CFG, 0, tmp_path / "c.pt", tmp_path / "ck_c", val, POST)
+    train_detector(manifest, CFG, 0, tmp_path / "c.pt", tmp_path / "ck_c", val, POST, 0.0, stop_after_steps=2)
+    resumed = train_detector(manifest, CFG, 0, tmp_path / "c.pt", tmp_path / "ck_c", val, POST, 0.0)
     assert "resuming from" in capsys.readouterr().out and [h["step"] for h in resumed["history"]] == [2, 4]
     c = torch.load(tmp_path / "c.pt", weights_only=True)["model"]
     assert all(torch.equal(c[k], f[k]) for k in f)
@@ -190,11 +190,11 @@ def test_a_rerun_after_the_trainer_code_changed_trains_afresh(tmp_path, capsys, 
     import hdlane.detector.train as trainer
 
     manifest, val = _lane_set(tmp_path, n=8)
-    train_detector(manifest, {**CFG, "steps": 2}, 0, tmp_path / "m.pt", tmp_path / "ck", val, POST)
+    train_detector(manifest, {**CFG, "steps": 2}, 0, tmp_path / "m.pt", tmp_path / "ck", val, POST, 0.0)
     (old,) = (tmp_path / "ck").glob("*/latest.pt")
     monkeypatch.setattr(trainer, "source_hash", lambda *m: "an edited trainer")
     capsys.readouterr()
-    again = train_detector(manifest, {**CFG, "steps": 2}, 0, tmp_path / "m.pt", tmp_path / "ck", val, POST)
+    again = train_detector(manifest, {**CFG, "steps": 2}, 0, tmp_path / "m.pt", tmp_path / "ck", val, POST, 0.0)
     log = capsys.readouterr().out
     assert "made with other detector training code" in log and "resuming from" not in log
     assert f"not resuming {old.parent}" in log and list((tmp_path / "ck").glob("*/latest.pt")) != [old]
@@ -205,20 +205,22 @@ def test_training_data_digest_follows_every_file_the_trainer_reads(tmp_path):
     from hdlane.detector.data import training_data_digest
 
     manifest, val = _lane_set(tmp_path / "set", n=3)
-    before = training_data_digest(manifest, val)
-    assert training_data_digest(manifest, val) == before
+    before = training_data_digest(manifest, val, 0.0)
+    assert training_data_digest(manifest, val, 0.0) == before
+    # another cut is other images: a changed crop.json must not resume the old run's weights
+    assert training_data_digest(manifest, val, 0.25) != before
     for name in ("train1_m.png", "train2.png"):  # one label, one image: each changes the digest
         path = tmp_path / "set" / name
         data = path.read_bytes()
         image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
         image[0, 0] = image[0, 0] + 1
         cv2.imwrite(str(path), image)
-        assert training_data_digest(manifest, val) != before
+        assert training_data_digest(manifest, val, 0.0) != before
         path.write_bytes(data)
-        assert training_data_digest(manifest, val) == before  # content, not modification time
+        assert training_data_digest(manifest, val, 0.0) == before  # content, not modification time
     (tmp_path / "set" / "train0.png").unlink()
     with pytest.raises(InputError, match="train0.png.*image file does not exist"):
-        training_data_digest(manifest, val)
+        training_data_digest(manifest, val, 0.0)
 
 
 def test_bf16_path_gives_a_finite_loss_and_the_same_prediction_format(tmp_path):
@@ -226,7 +228,7 @@ def test_bf16_path_gives_a_finite_loss_and_the_same_prediction_format(tmp_path):
     out = {}
     for precision, layout in (("fp32", False), ("bf16", True)):
         cfg = {**CFG, "precision": precision, "channels_last": layout}
-        s = train_detector(manifest, cfg, 0, tmp_path / f"{precision}.pt", tmp_path / f"ck{precision}", val, POST)
+        s = train_detector(manifest, cfg, 0, tmp_path / f"{precision}.pt", tmp_path / f"ck{precision}", val, POST, 0.0)
         assert s["precision"] == precision and all(np.isfinite(h["loss"]) for h in s["history"])
         model, saved = load_detector(tmp_path / f"{precision}.pt")
         predictor = LanePredictor(model, saved, device=torch.device("cpu"))
@@ -244,19 +246,19 @@ def test_bf16_path_gives_a_finite_loss_and_the_same_prediction_format(tmp_path):
 
 def test_cache_is_reused_and_rebuilt_when_the_manifest_or_an_image_changes(tmp_path):
     manifest, _ = _lane_set(tmp_path, n=5)
-    first = load_cached(manifest, (96, 32), with_labels=True)
+    first = load_cached(manifest, (96, 32), with_labels=True, cut_top=0.0)
     (cached,) = (tmp_path / "cache").glob("*.npz")
     assert first["images"].shape == (5, 32, 96, 3) and first["labels"].shape == (5, 32, 96)
-    again = load_cached(manifest, (96, 32), with_labels=True)
+    again = load_cached(manifest, (96, 32), with_labels=True, cut_top=0.0)
     assert list((tmp_path / "cache").glob("*.npz")) == [cached] and (again["labels"] == first["labels"]).all()
     table = pd.read_parquet(manifest).iloc[:3]
     table.to_parquet(manifest)
-    smaller = load_cached(manifest, (96, 32), with_labels=True)
+    smaller = load_cached(manifest, (96, 32), with_labels=True, cut_top=0.0)
     assert smaller["images"].shape[0] == 3
     (rebuilt,) = (tmp_path / "cache").glob("*.npz")  # the stale cache is gone
     assert rebuilt != cached
     cv2.imwrite(str(tmp_path / "train0.png"), np.zeros((32, 96, 3), np.uint8))
-    changed = load_cached(manifest, (96, 32), with_labels=True)
+    changed = load_cached(manifest, (96, 32), with_labels=True, cut_top=0.0)
     assert changed["images"][0].max() == 0 and list((tmp_path / "cache").glob("*.npz")) != [rebuilt]
 
 
@@ -264,34 +266,35 @@ def test_cache_is_rebuilt_when_the_code_that_prepares_images_changes(tmp_path, m
     import hdlane
 
     manifest, _ = _lane_set(tmp_path, n=2)
-    load_cached(manifest, (96, 32), with_labels=True)
+    load_cached(manifest, (96, 32), with_labels=True, cut_top=0.0)
     (cached,) = (tmp_path / "cache").glob("*.npz")
     real = hdlane.source_hash
     monkeypatch.setattr(hdlane, "source_hash", lambda *m: real(*m) + "-edited")  # as after an edit of the cut/resize
-    load_cached(manifest, (96, 32), with_labels=True)
+    load_cached(manifest, (96, 32), with_labels=True, cut_top=0.0)
     (rebuilt,) = (tmp_path / "cache").glob("*.npz")
     assert rebuilt != cached
 
 
 def test_a_damaged_cache_is_rebuilt(tmp_path):
     manifest, _ = _lane_set(tmp_path, n=3)
-    first = load_cached(manifest, (96, 32), with_labels=True)
+    first = load_cached(manifest, (96, 32), with_labels=True, cut_top=0.0)
     (cached,) = (tmp_path / "cache").glob("*.npz")
     cached.write_bytes(cached.read_bytes()[:100])  # as after a disk fault
-    again = load_cached(manifest, (96, 32), with_labels=True)
+    again = load_cached(manifest, (96, 32), with_labels=True, cut_top=0.0)
     assert (again["images"] == first["images"]).all() and (again["labels"] == first["labels"]).all()
     with np.load(cached) as data:
         assert set(data.files) == {"images", "labels"}
 
 
-def test_cut_and_resize_follow_the_manifest(tmp_path):
+def test_cut_and_resize_follow_the_given_cut_and_a_new_cut_rebuilds_the_cache(tmp_path):
     manifest, _ = _lane_set(tmp_path, n=2)
-    table = pd.read_parquet(manifest)
-    table["cut_top"] = 0.5
-    table.to_parquet(manifest)
-    data = load_cached(manifest, (96, 16), with_labels=True)
+    data = load_cached(manifest, (96, 16), with_labels=True, cut_top=0.5)
     label = cv2.imread(str(tmp_path / "train0_m.png"), cv2.IMREAD_UNCHANGED)
     assert (data["labels"][0] == cv2.resize(label[16:], (96, 16), interpolation=cv2.INTER_NEAREST)).all()
+    (cached,) = (tmp_path / "cache").glob("*.npz")
+    uncut = load_cached(manifest, (96, 16), with_labels=True, cut_top=0.0)  # another camera's cut: not the old arrays
+    assert (uncut["labels"][0] == cv2.resize(label, (96, 16), interpolation=cv2.INTER_NEAREST)).all()
+    assert list((tmp_path / "cache").glob("*.npz")) != [cached]
 
 
 def test_label_values_above_the_slots_are_an_error_naming_the_file(tmp_path):
@@ -300,7 +303,7 @@ def test_label_values_above_the_slots_are_an_error_naming_the_file(tmp_path):
     mask[5, 5] = 7
     cv2.imwrite(str(tmp_path / "train1_m.png"), mask)
     with pytest.raises(InputError, match=r"train1_m.png: lane label has value 7; values are 0..4"):
-        load_cached(manifest, (96, 32), with_labels=True)
+        load_cached(manifest, (96, 32), with_labels=True, cut_top=0.0)
 
 
 def test_flip_mirrors_the_slots_so_their_order_stays_left_to_right():

@@ -19,7 +19,7 @@ from hdlane.experiments import (check_experiments, evaluations, experiment_runs,
                                 paintings, variant_generator_config)
 from hdlane.report.comparisons import paired_bootstrap
 from hdlane.report.error_analysis import analyse_errors, geometric_slots
-from hdlane.world.horizon import camera_cut, cut_fraction
+from hdlane.world.horizon import cut_fraction, domain_crop, read_crop, write_crop
 
 
 def _config(**overrides):
@@ -175,9 +175,21 @@ def test_cut_comes_from_the_camera_or_the_benchmark_reference(tmp_path):
     camera.write_text("image_width: 1640\nimage_height: 590\nfx: 1171.08\nfy: 1171.08\ncx: 820\ncy: 295\n"
                       "camera_to_vehicle:\n  translation_m: [1.5, 0, 1.45]\n  rotation_deg: {roll: 0, pitch: 2.0, yaw: 0}\n")
     # pitch 2 deg down: the horizon is f * tan(2 deg) = 40.9 px above the principal row
-    assert camera_cut("auto", "culane", str(camera), 0.0) == pytest.approx((295 - 1171.08 * np.tan(np.radians(2))) / 590,
-                                                                          abs=1e-3)
-    assert camera_cut("auto", "culane", str(camera), 0.06) == pytest.approx(camera_cut("auto", "culane", str(camera), 0) - 0.06)
+    flat = domain_crop("auto", "culane", camera, 0.0)
+    assert flat["cut_top"] == pytest.approx((295 - 1171.08 * np.tan(np.radians(2))) / 590, abs=1e-3)
+    assert flat["from"] == "camera horizon" and flat["image_height"] == 590
+    assert domain_crop("auto", "culane", camera, 0.06)["cut_top"] == pytest.approx(flat["cut_top"] - 0.06)
+    assert domain_crop("auto", "tusimple", None, 0.06) == {"cut_top": pytest.approx(160 / 720), "from": "tusimple reference"}
+    assert domain_crop(0.3, "culane", camera, 0.06) == {"cut_top": 0.3, "from": "given"}
+
+
+def test_a_domain_crop_file_round_trips_and_a_bad_one_names_the_file(tmp_path):
+    written = write_crop(tmp_path / "crop.json", "auto", "culane", None, 0.06)
+    assert read_crop(tmp_path / "crop.json") == pytest.approx(written["cut_top"]) == pytest.approx(240 / 590)
+    for bad in ('{"cut_top": 1.5}', '{"cut": 0.3}', '[0.3]', '{"cut_top": true}'):
+        (tmp_path / "bad.json").write_text(bad)
+        with pytest.raises(InputError, match=r"bad.json: crop file needs 'cut_top'"):
+            read_crop(tmp_path / "bad.json")
 
 
 def _culane_root(root, n=(6, 3, 4), size=(328, 118)):
@@ -207,15 +219,14 @@ def _culane_root(root, n=(6, 3, 4), size=(328, 118)):
 
 def test_a_target_run_reads_its_train_and_val_splits_and_never_the_test_split(tmp_path):
     root = tmp_path / "CULane"
-    splits = _culane_root(root)
+    _culane_root(root)
     # Take the test split away entirely: building the sets must not notice.
     shutil.rmtree(root / "driver_test")
     (root / "list" / "test.txt").unlink()
-    spec = {"train": "target", "kind": "culane", "cut_top": "auto", "horizon_margin": 0.06, "val_fraction": 0.1,
-            "val_block": 10, "val_seed": 0}
+    spec = {"train": "target", "kind": "culane", "val_fraction": 0.1, "val_block": 10, "val_seed": 0}
     counts = build_training_sets(spec, {"root": str(root)}, tmp_path / "run" / "train.parquet",
                                  tmp_path / "run" / "val.parquet")
-    assert counts == {"train": 6, "val": 3, "cut_top": pytest.approx(240 / 590)}
+    assert counts == {"train": 6, "val": 3}
     train = read_table(tmp_path / "run" / "train.parquet").to_pandas()
     val = read_table(tmp_path / "run" / "val.parquet").to_pandas()
     assert all("driver_train" in p for p in train["image"]) and all("driver_val" in p for p in val["image"])

@@ -98,9 +98,9 @@ def test_hand_made_training_configs_get_the_schema_ranges(tmp_path):
 
     manifest, val = _lane_set(tmp_path, n=8)
     with pytest.raises(InputError, match="^detector.lr: "):
-        train_detector(manifest, {**CFG, "lr": -1.0}, 0, tmp_path / "m.pt", tmp_path / "ck", val, POST)
+        train_detector(manifest, {**CFG, "lr": -1.0}, 0, tmp_path / "m.pt", tmp_path / "ck", val, POST, 0.0)
     with pytest.raises(InputError, match="^threads: must be >= 1, got 0"):
-        train_detector(manifest, CFG, 0, tmp_path / "m.pt", tmp_path / "ck", val, POST, threads=0)
+        train_detector(manifest, CFG, 0, tmp_path / "m.pt", tmp_path / "ck", val, POST, 0.0, threads=0)
     with pytest.raises(InputError, match="^generator.batch_size: "):
         train_generator(tmp_path / "photos.parquet", {**TINY, "batch_size": 0}, 0, tmp_path / "g.pt", tmp_path / "ck")
     assert not (tmp_path / "m.pt").exists() and not (tmp_path / "ck").exists()
@@ -267,11 +267,11 @@ def test_resume_from_a_damaged_latest_checkpoint_names_it(tmp_path):
     from hdlane.detector.train import train_detector
 
     manifest, val = _lane_set(tmp_path, n=8)
-    train_detector(manifest, CFG, 0, tmp_path / "m.pt", tmp_path / "ck", val, POST, stop_after_steps=2)
+    train_detector(manifest, CFG, 0, tmp_path / "m.pt", tmp_path / "ck", val, POST, 0.0, stop_after_steps=2)
     (latest,) = (tmp_path / "ck").glob("*/latest.pt")
     latest.write_bytes(latest.read_bytes()[:100])
     with pytest.raises(InputError, match="latest.pt: detector training checkpoint is truncated.*delete it"):
-        train_detector(manifest, CFG, 0, tmp_path / "m.pt", tmp_path / "ck", val, POST)
+        train_detector(manifest, CFG, 0, tmp_path / "m.pt", tmp_path / "ck", val, POST, 0.0)
     assert not (tmp_path / "m.pt").exists()
 
 
@@ -451,12 +451,12 @@ def test_sigterm_during_detector_training_saves_a_checkpoint_the_rerun_resumes(t
 
     manifest, val = _lane_set(tmp_path, n=8)
     cfg = {**CFG, "steps": 40, "val_every": 10}
-    train_detector(manifest, cfg, 0, tmp_path / "whole.pt", tmp_path / "ck1", val, POST)
+    train_detector(manifest, cfg, 0, tmp_path / "whole.pt", tmp_path / "ck1", val, POST, 0.0)
     proc = _run_until_sigterm(f"""
         import json
         from hdlane.detector.train import train_detector
         train_detector({str(manifest)!r}, json.loads({json.dumps(cfg)!r}), 0, {str(tmp_path / 'm.pt')!r},
-                       {str(tmp_path / 'ck2')!r}, {str(val)!r}, json.loads({json.dumps(POST)!r}))
+                       {str(tmp_path / 'ck2')!r}, {str(val)!r}, json.loads({json.dumps(POST)!r}), 0.0)
         """, ready="step 10/40")
     assert proc.returncode != 0, proc.stdout
     assert "Preempted: stopped on SIGTERM" in proc.stdout and "run the job again to resume" in proc.stdout
@@ -464,7 +464,7 @@ def test_sigterm_during_detector_training_saves_a_checkpoint_the_rerun_resumes(t
     (latest,) = (tmp_path / "ck2").glob("*/latest.pt")
     state = torch.load(latest, weights_only=True)
     assert 10 <= state["step"] < 40  # saved at a step boundary, not only at the last validation
-    summary = train_detector(manifest, cfg, 0, tmp_path / "m.pt", tmp_path / "ck2", val, POST)
+    summary = train_detector(manifest, cfg, 0, tmp_path / "m.pt", tmp_path / "ck2", val, POST, 0.0)
     assert [h["step"] for h in summary["history"]] == [10, 20, 30, 40]
     a = torch.load(tmp_path / "whole.pt", weights_only=True)["model"]
     b = torch.load(tmp_path / "m.pt", weights_only=True)["model"]

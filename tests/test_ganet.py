@@ -233,13 +233,13 @@ def _road_set(folder, n, seed=0, h=64, w=192):
         cv2.imwrite(str(folder / f"{i}.png"), img)
         cv2.imwrite(str(folder / f"{i}_m.png"), mask)
         rows.append({"frame_id": str(i), "image": f"{i}.png", "label": f"{i}_m.png",
-                     "exists": [int(s in slots) for s in range(1, 5)], "cut_top": 0.0})
+                     "exists": [int(s in slots) for s in range(1, 5)]})
         lanes = []
         for slot in slots:
             ys, xs = np.nonzero(mask == slot)
             lanes.append([[float(xs[ys == y].mean()), float(y)] for y in sorted(set(ys.tolist()))[::4]])
         val.append({"frame_id": str(i), "image": f"{i}.png", "lanes": json.dumps(lanes), "gt_width": w,
-                    "gt_height": h, "cut_top": 0.0})
+                    "gt_height": h})
     pd.DataFrame(rows).to_parquet(folder / "train.parquet")
     pd.DataFrame(val).to_parquet(folder / "val.parquet")
     return folder / "train.parquet", folder / "val.parquet"
@@ -252,7 +252,7 @@ def test_ganet_trains_through_the_detector_trainer_and_finds_the_lanes(tmp_path)
 
     manifest, val = _road_set(tmp_path, n=24)
     cfg = {**GANET_CFG, "steps": 240, "warmup_steps": 20, "val_every": 80}
-    summary = train_detector(manifest, cfg, 0, tmp_path / "m.pt", tmp_path / "ck", val, GANET_POST)
+    summary = train_detector(manifest, cfg, 0, tmp_path / "m.pt", tmp_path / "ck", val, GANET_POST, 0.0)
     assert summary["selected_val"]["f1"] > 0.6, summary["history"]
     model, saved = load_detector(tmp_path / "m.pt")
     assert saved["name"] == "ganet_small" and isinstance(model, GANetSmall)
@@ -270,11 +270,11 @@ def test_ganet_resume_gives_the_same_weights(tmp_path):
     from hdlane.detector.train import train_detector
 
     manifest, val = _road_set(tmp_path, n=8)
-    train_detector(manifest, GANET_CFG, 0, tmp_path / "whole.pt", tmp_path / "ck1", val, GANET_POST)
-    first = train_detector(manifest, GANET_CFG, 0, tmp_path / "m.pt", tmp_path / "ck2", val, GANET_POST,
+    train_detector(manifest, GANET_CFG, 0, tmp_path / "whole.pt", tmp_path / "ck1", val, GANET_POST, 0.0)
+    first = train_detector(manifest, GANET_CFG, 0, tmp_path / "m.pt", tmp_path / "ck2", val, GANET_POST, 0.0,
                            stop_after_steps=2)
     assert first["interrupted_after_step"] == 2
-    second = train_detector(manifest, GANET_CFG, 0, tmp_path / "m.pt", tmp_path / "ck2", val, GANET_POST)
+    second = train_detector(manifest, GANET_CFG, 0, tmp_path / "m.pt", tmp_path / "ck2", val, GANET_POST, 0.0)
     assert [h["step"] for h in second["history"]] == [2, 4]
     a = torch.load(tmp_path / "whole.pt", weights_only=True)["model"]
     b = torch.load(tmp_path / "m.pt", weights_only=True)["model"]
@@ -293,9 +293,9 @@ def test_a_checkpoint_of_one_detector_is_refused_by_the_other(tmp_path):
     erfnet_cfg = {k: v for k, v in GANET_CFG.items() if k != "ganet"} | {"name": "erfnet", "input_height": 64}
     post = {"existence_threshold": 0.5, "point_threshold": 0.3, "blur": 1, "lane_probability": "slot",
             "point_search": "row", "track_window": 0.06}
-    train_detector(manifest, erfnet_cfg, 0, tmp_path / "erfnet.pt", tmp_path / "ck_e", val, post, stop_after_steps=2)
-    train_detector(manifest, {**erfnet_cfg, "steps": 2}, 0, tmp_path / "erfnet.pt", tmp_path / "ck_e2", val, post)
-    train_detector(manifest, {**GANET_CFG, "steps": 2}, 0, tmp_path / "ganet.pt", tmp_path / "ck_g", val, GANET_POST)
+    train_detector(manifest, erfnet_cfg, 0, tmp_path / "erfnet.pt", tmp_path / "ck_e", val, post, 0.0, stop_after_steps=2)
+    train_detector(manifest, {**erfnet_cfg, "steps": 2}, 0, tmp_path / "erfnet.pt", tmp_path / "ck_e2", val, post, 0.0)
+    train_detector(manifest, {**GANET_CFG, "steps": 2}, 0, tmp_path / "ganet.pt", tmp_path / "ck_g", val, GANET_POST, 0.0)
     # A model file whose config names the other detector: one error naming the file.
     for weights, other in (("erfnet.pt", GANET_CFG), ("ganet.pt", erfnet_cfg)):
         state = torch.load(tmp_path / weights, weights_only=True)
@@ -308,7 +308,7 @@ def test_a_checkpoint_of_one_detector_is_refused_by_the_other(tmp_path):
     (ganet_folder,) = [p for p in (tmp_path / "ck_g").iterdir() if p.is_dir()]
     shutil.copy(erfnet_latest, ganet_folder / "latest.pt")
     with pytest.raises(InputError, match="checkpoint was made with another detector training config"):
-        train_detector(manifest, {**GANET_CFG, "steps": 2}, 0, tmp_path / "g2.pt", tmp_path / "ck_g", val, GANET_POST)
+        train_detector(manifest, {**GANET_CFG, "steps": 2}, 0, tmp_path / "g2.pt", tmp_path / "ck_g", val, GANET_POST, 0.0)
 
 
 def test_hdlane_detect_runs_a_ganet_checkpoint_and_export_refuses_it(tmp_path):
@@ -318,7 +318,7 @@ def test_hdlane_detect_runs_a_ganet_checkpoint_and_export_refuses_it(tmp_path):
     from hdlane.core.errors import InputError
 
     manifest, val = _road_set(tmp_path / "set", n=8)
-    train_detector(manifest, {**GANET_CFG, "steps": 2}, 0, tmp_path / "g.pt", tmp_path / "ck", val, GANET_POST)
+    train_detector(manifest, {**GANET_CFG, "steps": 2}, 0, tmp_path / "g.pt", tmp_path / "ck", val, GANET_POST, 0.0)
     images = tmp_path / "images"
     images.mkdir()
     for i in range(3):

@@ -67,7 +67,7 @@ def world(tmp_path):
         cv2.imwrite(str(tmp_path / f"{fid}.png"), _draw(lanes, CANVAS))
     write_table(tmp_path / "val.parquet", pa.Table.from_pandas(pd.DataFrame(
         [{"frame_id": f, "image": f"{f}.png", "lanes": json.dumps([l.tolist() for l in lanes]),
-          "gt_width": CANVAS[0], "gt_height": CANVAS[1], "cut_top": CUT} for f in ("v1", "v2")]), preserve_index=False))
+          "gt_width": CANVAS[0], "gt_height": CANVAS[1]} for f in ("v1", "v2")]), preserve_index=False))
     text = "".join("".join(f"{x:.3f} {int(y)} " for x, y in lane) + "\n" for lane in lanes)
     for fid in ("v1", "v2", "s1", "s2"):
         (tmp_path / f"{fid}.lines.txt").write_text(text)
@@ -92,7 +92,7 @@ def world(tmp_path):
 
 def test_painted_lanes_off_their_label_lower_consistency_and_slot_recall(world):
     out = consistency_scores(StrokeReader(), world / "val.parquet", world / "scenes.parquet", [world / "chunk0"],
-                             world / "frames.parquet", {}, candidates_per_scene=2)
+                             world / "frames.parquet", {}, candidates_per_scene=2, cut_top=CUT)
     assert out["source_photos"]["frames"] == 2 and out["source_photos"]["f1"] == pytest.approx(1.0)
     painted = out["painted"]
     # s1's two candidates are read on their label, s2's two are read 100 px beside it
@@ -107,7 +107,7 @@ def test_the_sheet_shows_one_candidate_per_scene_with_both_lane_sets(world):
 
     frames: list = []
     consistency_scores(StrokeReader(), world / "val.parquet", world / "scenes.parquet", [world / "chunk0"],
-                       world / "frames.parquet", {}, candidates_per_scene=2, sheet=frames)
+                       world / "frames.parquet", {}, candidates_per_scene=2, cut_top=CUT, sheet=frames)
     assert len(frames) == 2  # the first candidate of s1 and of s2
     (img1, gt1, found1), (img2, gt2, found2) = frames
     assert len(gt1) == len(found1) == 3
@@ -125,7 +125,7 @@ def test_the_sheet_shows_one_candidate_per_scene_with_both_lane_sets(world):
 def test_the_first_candidates_by_index_are_read(world):
     # s2's third candidate is painted on its label: taking three per scene reads it too
     out = consistency_scores(StrokeReader(), world / "val.parquet", world / "scenes.parquet", [world / "chunk0"],
-                             world / "frames.parquet", {}, candidates_per_scene=3)
+                             world / "frames.parquet", {}, candidates_per_scene=3, cut_top=CUT)
     assert out["painted"]["frames"] == 6 and out["painted"]["tp"] == 12
 
 
@@ -134,7 +134,7 @@ def test_a_scene_without_candidates_is_an_error_naming_the_manifest(world):
                                                                preserve_index=False))
     with pytest.raises(InputError, match="scene v1 has no candidate images") as err:
         consistency_scores(StrokeReader(), world / "val.parquet", world / "scenes.parquet", [world / "chunk0"],
-                           world / "frames.parquet", {}, candidates_per_scene=2)
+                           world / "frames.parquet", {}, candidates_per_scene=2, cut_top=CUT)
     assert "scenes.parquet" in str(err.value)
 
 
@@ -158,6 +158,6 @@ class BlindReader(StrokeReader):
 
 def test_a_detector_that_reads_nothing_on_photos_gives_no_ratio_not_an_error(world, tmp_path):
     out = consistency_scores(BlindReader(), world / "val.parquet", world / "scenes.parquet", [world / "chunk0"],
-                             world / "frames.parquet", {}, candidates_per_scene=2)
+                             world / "frames.parquet", {}, candidates_per_scene=2, cut_top=CUT)
     assert out["source_photos"]["tp"] == 0 and out["f1_ratio"] is None
     assert out["painted"]["fn"] == 12

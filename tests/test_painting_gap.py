@@ -71,7 +71,7 @@ def _write_set(folder, name, frames, asphalt, dashed, per_frame):
             image_path = folder / f"{name}_{f}_{i}.png"
             cv2.imwrite(str(image_path), _image(_label(), asphalt(f, i), dashed))
             rows.append({"frame_id": f"{f}_{i}", "image": image_path.name, "label": label_path.name,
-                         "cut_top": 0.25, "source_frame": f})
+                         "source_frame": f})
     path = folder / f"{name}.parquet"
     pd.DataFrame(rows).to_parquet(path)
     return path
@@ -82,7 +82,7 @@ def test_two_sets_are_compared_on_the_masks_both_hold(tmp_path):
     # photos: dashed markings under lighting that varies per frame; paintings: solid strokes, one look
     photos = _write_set(tmp_path / "photos", "photos", frames[:4], lambda f, i: 40 + 25 * int(f[-1]), True, 1)
     painted = _write_set(tmp_path / "painted", "painted", frames[1:], lambda f, i: 100, False, 3)
-    out = painting_gap(painted, photos, tmp_path / "gap.json", tmp_path / "gap.png", per_frame=2)
+    out = painting_gap(painted, photos, 0.25, tmp_path / "gap.json", tmp_path / "gap.png", per_frame=2)
     assert out["shared_masks"] == 3  # src001..src003
     assert out["sets"]["painted"]["images"] == 6 and out["sets"]["photos"]["images"] == 3
     assert out["sets"]["photos"]["paint_coverage_per_slot"]["2"] == pytest.approx(0.5)
@@ -98,5 +98,5 @@ def test_sets_without_a_shared_mask_are_refused_naming_the_file(tmp_path):
     photos = _write_set(tmp_path / "photos", "photos", ["src000"], lambda f, i: 90, True, 1)
     painted = _write_set(tmp_path / "painted", "painted", ["src001"], lambda f, i: 90, False, 1)
     with pytest.raises(InputError, match=r"painted.parquet.*shows none of the masks"):
-        painting_gap(painted, photos, tmp_path / "gap.json")
+        painting_gap(painted, photos, 0.25, tmp_path / "gap.json")
     assert not (tmp_path / "gap.json").exists()

@@ -14,6 +14,7 @@ import pytest
 import yaml
 
 from conftest import ROOT, snakemake_command
+from hdlane.world.horizon import read_crop
 from snakemake_output import jobs_of, parse_jobs, scheduled
 
 # Every test here runs Snakemake: it requests the `snakemake` fixture (conftest.run_snakemake),
@@ -225,8 +226,11 @@ def test_controls_contain_what_they_say_and_no_training_set_holds_a_held_out_fra
         assert list(metrics["experiments"]["max_squares"][target]["runs"]) == [run]
         assert logged[run]["adapt"]["method"] == "max_squares" and logged[run]["uses_target_images"]
         adapt = pd.read_parquet(res / "detector" / run / "adapt.parquet")
-        assert len(adapt) == {"culane": 6, "tusimple": 4}[target] and set(adapt.columns) == {"frame_id", "image",
-                                                                                             "cut_top"}
+        assert len(adapt) == {"culane": 6, "tusimple": 4}[target] and set(adapt.columns) == {"frame_id", "image"}
+        # the target images are read with the target camera's cut, the source photos with the source's
+        summary = json.loads((res / "detector" / run / "train.json").read_text())
+        assert summary["cut_top"] == read_crop(res / "world" / "source" / "crop.json")
+        assert json.loads((res / "world" / target / "crop.json").read_text())["from"] == "camera horizon"
     tables = (res / "report" / "tables.md").read_text()
     assert "| max_squares ‡ |" in tables and "## Painting → photo transfer" in tables
     assert set(metrics["transfer"]) >= {"ours", "random", "photos_of_scenes", "source_augmented", "source_only"}
@@ -331,6 +335,21 @@ def test_changing_a_mask_parameter_reruns_masks_but_not_the_world(smoke_run, tmp
     assert jobs["world"] == 0
     assert jobs["photos_chunk"] == 0  # target photos and labels do not depend on mask drawing
     assert jobs["target_benchmark"] == 0
+
+
+def test_changing_a_targets_cut_reruns_its_crop_and_only_what_reads_that_target(smoke_run, tmp_path, snakemake):
+    changed = tmp_path / "cut.yaml"
+    changed.write_text(yaml.safe_dump({"domains": {"culane": {"cut_top": 0.4}}}))
+    out = snakemake(smoke_run, "-n", "results/metrics.json", *_smoke_args(), str(changed)).stdout
+    jobs = scheduled(out)
+    assert [j.wildcards["domain"] for j in jobs_of(out, "crop")] == ["culane"]
+    assert {j.wildcards["target"] for j in jobs_of(out, "predict")} == {"culane"}
+    # retrained: the runs that read CULane-like images (its own train split, its unlabelled images)
+    assert {j.wildcards["run"] for j in jobs_of(out, "train_detector")} == {
+        "target_only-culane-s0", "target_only-ganet_small-culane-s0", "max_squares-source-culane-s0"}
+    for upstream in ("world", "photos_chunk", "target_benchmark", "training_set", "train_generator",
+                     "label_consistency"):
+        assert jobs[upstream] == 0, upstream
 
 
 def test_lanelet2_map_gives_plausible_masks(tmp_path, lanelet2_map, snakemake):

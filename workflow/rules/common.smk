@@ -269,6 +269,21 @@ def cut_kind(domain):
     return config["domains"][learned_from(config, domain) or domain]["kind"]
 
 
+def crop_file(domain):
+    """A domain's horizon cut, written by crop (world.smk) and read by every stage that crops its images."""
+    return f"results/world/{domain}/crop.json"
+
+
+def crop_inputs(wildcards):
+    camera = camera_of(wildcards.domain)
+    return {"camera": camera} if camera else {}
+
+
+def crop_params(wildcards):
+    return {"cut_top": config["domains"][wildcards.domain]["cut_top"], "kind": cut_kind(wildcards.domain),
+            "horizon_margin": config["detector"]["horizon_margin"]}
+
+
 def training_set_inputs(wildcards):
     """Training data of a run and the validation split of its own training domain (never a test
     split, never another domain's validation split)."""
@@ -305,8 +320,6 @@ def source_holdout():
 def training_set_params(wildcards):
     run = RUN_BY_ID[wildcards.run]
     spec = {"train": run["train"], "kind": cut_kind(run["train_domain"]),
-            "cut_top": config["domains"][run["train_domain"]]["cut_top"],
-            "horizon_margin": config["detector"]["horizon_margin"],
             "val_fraction": source_holdout()["fraction"], "val_block": source_holdout()["block"],
             "val_seed": source_holdout()["seed"]}
     if run["train"] == "synthetic":
@@ -318,24 +331,23 @@ def training_set_params(wildcards):
     return spec
 
 
-def adaptation_set_inputs(wildcards):
-    """The target root (and camera) an adaptation run takes its unlabelled images from."""
-    target = RUN_BY_ID[wildcards.run]["adapt_target"]
-    inputs = {"root": target_root_of(target)}
-    if camera_of(target):
-        inputs["camera"] = camera_of(target)
+def adaptation_target_root(wildcards):
+    """The target root an adaptation run takes its unlabelled images from."""
+    return target_root_of(RUN_BY_ID[wildcards.run]["adapt_target"])
+
+
+def adaptation_target_kind(wildcards):
+    return cut_kind(RUN_BY_ID[wildcards.run]["adapt_target"])
+
+
+def training_crop(wildcards):
+    """The cut of a run's training domain and, for a domain-adaptation run, its target's
+    unlabelled images (read with the target's own cut)."""
+    run = RUN_BY_ID[wildcards.run]
+    inputs = {"crop": crop_file(run["train_domain"])}
+    if run["adapt"]:
+        inputs.update(adapt=f"results/detector/{wildcards.run}/adapt.parquet", adapt_crop=crop_file(run["adapt_target"]))
     return inputs
-
-
-def adaptation_set_params(wildcards):
-    target = RUN_BY_ID[wildcards.run]["adapt_target"]
-    return {"kind": cut_kind(target), "cut_top": config["domains"][target]["cut_top"],
-            "horizon_margin": config["detector"]["horizon_margin"]}
-
-
-def adaptation_input(wildcards):
-    """A domain-adaptation run also reads its target's unlabelled images."""
-    return {"adapt": f"results/detector/{wildcards.run}/adapt.parquet"} if RUN_BY_ID[wildcards.run]["adapt"] else {}
 
 
 def run_seed(wildcards):
@@ -352,14 +364,8 @@ def postprocess_config(wildcards):
     return detector_postprocess_config(config["detector"], RUN_BY_ID[wildcards.run]["detector"])
 
 
-def target_cut_spec(wildcards):
-    return {"cut_top": config["domains"][wildcards.target]["cut_top"], "kind": target_kind(wildcards),
-            "horizon_margin": config["detector"]["horizon_margin"]}
-
-
-def target_camera(wildcards):
-    camera = camera_of(wildcards.target)
-    return {"camera": camera} if camera else {}
+def target_crop(wildcards):
+    return crop_file(wildcards.target)
 
 
 def evaluation_files():

@@ -26,12 +26,12 @@ rule training_set:
 
 rule adaptation_set:
     input:
-        unpack(adaptation_set_inputs),
+        root=adaptation_target_root,
     output:
         manifest="results/detector/{run}/adapt.parquet",
     params:
         made_by=made_by,
-        spec=adaptation_set_params,
+        kind=adaptation_target_kind,
         lib=lib_hash("hdlane.detector.sets"),
     log:
         "results/logs/adaptation_set/{run}.log",
@@ -48,7 +48,7 @@ rule adaptation_set:
 
 rule train_detector:
     input:
-        unpack(adaptation_input),
+        unpack(training_crop),
         manifest="results/detector/{run}/train.parquet",
         val="results/detector/{run}/val.parquet",
     output:
@@ -60,7 +60,7 @@ rule train_detector:
         seed=run_seed,
         post=postprocess_config,
         checkpoints="results/detector/{run}/checkpoints",
-        lib=lib_hash("hdlane.detector.train"),
+        lib=lib_hash("hdlane.detector.train", "hdlane.world.horizon"),
     log:
         "results/logs/train_detector/{run}.log",
     benchmark:
@@ -77,18 +77,17 @@ rule train_detector:
 
 rule predict:
     input:
-        unpack(target_camera),
         model="results/detector/{run}/model.pt",
         target=target_root,
+        crop=target_crop,
     output:
         predictions=directory("results/predictions/{run}/{target}"),
     params:
         made_by=made_by,
         kind=target_kind,
-        cut=target_cut_spec,
         post=postprocess_config,
         device=config["detector"]["device"],
-        lib=lib_hash("hdlane.detector.infer"),
+        lib=lib_hash("hdlane.detector.infer", "hdlane.world.horizon"),
     log:
         "results/logs/predict/{run}_{target}.log",
     benchmark:

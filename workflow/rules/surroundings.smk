@@ -165,6 +165,7 @@ rule label_consistency:
         scenes=domain_file("results/surroundings/{domain}/scenes.parquet"),
         candidates=scene_chunk_files("results/surroundings/{painting}/candidates/chunk{chunk}"),
         frames=domain_file("results/masks/{domain}/frames.parquet"),
+        crop=domain_file("results/world/{domain}/crop.json"),
     output:
         stats="results/surroundings/{painting}/label_consistency.json",
         sheet=report(
@@ -178,7 +179,7 @@ rule label_consistency:
         post=consistency_post,
         candidates_per_scene=config["surroundings"]["consistency_candidates"],
         device=config["detector"]["device"],
-        lib=lib_hash("hdlane.surroundings.label_consistency", "hdlane.detector.infer"),
+        lib=lib_hash("hdlane.surroundings.label_consistency", "hdlane.detector.infer", "hdlane.world.horizon"),
     log:
         "results/logs/label_consistency/{painting}.log",
     benchmark:

@@ -53,3 +53,23 @@ rule preselect_poses:
         "../../envs/hdlane.yaml"
     script:
         "../scripts/preselect_poses.py"
+
+
+rule crop:
+    input:
+        unpack(crop_inputs),
+    output:
+        crop="results/world/{domain}/crop.json",
+    params:
+        made_by=made_by,
+        spec=crop_params,
+        lib=lib_hash("hdlane.world.horizon"),
+    log:
+        "results/logs/crop/{domain}.log",
+    threads: 1
+    resources:
+        mem_mb=200,
+    conda:
+        "../../envs/hdlane.yaml"
+    script:
+        "../scripts/crop.py"

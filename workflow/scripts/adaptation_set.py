@@ -8,5 +8,5 @@ explain_failures(snakemake.params.made_by)
 
 from hdlane.detector.sets import build_adaptation_set
 
-n = build_adaptation_set(snakemake.params.spec, dict(snakemake.input.items()), snakemake.output.manifest)
+n = build_adaptation_set(snakemake.params.kind, snakemake.input.root, snakemake.output.manifest)
 print(f"{n} unlabelled target images")

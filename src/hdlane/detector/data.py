@@ -1,12 +1,14 @@
 """Training and validation sets of the detector, and the decoded-once image cache.
 
-A **training manifest** (Parquet) has ``frame_id, image, label, exists, cut_top`` with paths
-relative to the manifest's folder, so every experiment — source photos, selected synthetic images,
-a target's own training split for the upper bound — trains through the same code. ``cut_top`` is
-the fraction of the image height above the horizon that is cut away before resizing to the
-network input (CULane practice: the reference cuts 240 of 590 rows).
+A **training manifest** (Parquet) has ``frame_id, image, label, exists`` with paths relative to
+the manifest's folder, so every experiment — source photos, selected synthetic images, a target's
+own training split for the upper bound — trains through the same code. The cut above the horizon
+(``cut_top``, the share of the image height removed before resizing to the network input; CULane
+practice: the reference cuts 240 of 590 rows) is not in a manifest: it is a property of the
+domain's camera (:mod:`hdlane.world.horizon`, one ``crop.json`` per domain), handed to
+:func:`load_cached` by whoever trains or validates.
 
-A **validation manifest** has ``frame_id, image, lanes, gt_width, gt_height, cut_top``: the
+A **validation manifest** has ``frame_id, image, lanes, gt_width, gt_height``: the
 ground-truth lanes (JSON ``[[[x, y], ...], ...]`` in a ``gt_width`` x ``gt_height`` pixel frame)
 of the validation split *of the domain a run trains on* — held-out source frames for the source
 and every synthetic experiment, a target's ``val`` split for ``target_only``. The builders below
@@ -15,7 +17,7 @@ nothing here can open a test list.
 
 Images are decoded, cropped and resized **once per training set** (:func:`load_cached`): a uint8
 array cache beside the manifest, keyed by the manifest's bytes, every image's size and mtime, the
-input size and the cut, so a changed manifest or image rebuilds it.
+input size and the cut, so a changed manifest, image or cut rebuilds it.
 """
 
 from __future__ import annotations
@@ -52,8 +54,7 @@ def _exists(slots) -> list[int]:
     return SLOTS.exists(slots)
 
 
-def source_rows(photos_index: str | Path, frames_path: str | Path, base_out: Path, cut_top: float,
-                val_fraction: float, val_block: int, val_seed: int, only: set[str] | None = None) -> list[dict]:
+def source_rows(photos_index: str | Path, frames_path: str | Path, base_out: Path, val_fraction: float, val_block: int, val_seed: int, only: set[str] | None = None) -> list[dict]:
     """Manifest rows of the source photos minus the held-out validation frames (and, with ``only``,
     of those frames alone); each row names its source frame and drive session."""
     photos = read_table(photos_index, {"photo": "photo path", "mask": "mask path"}).to_pandas()
@@ -62,7 +63,7 @@ def source_rows(photos_index: str | Path, frames_path: str | Path, base_out: Pat
     sessions = _sessions(photos)
     base_in = Path(photos_index).parent
     return [{"frame_id": r.frame_id, "image": _rel(base_in / r.photo, base_out), "label": _rel(base_in / r.mask, base_out),
-             "exists": _exists(frames.loc[r.frame_id, "slots"]), "cut_top": cut_top, "source_frame": r.frame_id,
+             "exists": _exists(frames.loc[r.frame_id, "slots"]), "source_frame": r.frame_id,
              "session": sessions[r.frame_id]}
             for r in photos.itertuples() if r.frame_id not in held and (only is None or r.frame_id in only)]
 
@@ -73,29 +74,28 @@ def _sessions(photos: pd.DataFrame) -> dict[str, int]:
     return dict(zip(photos["frame_id"], column.astype(int)))
 
 
-def manifest_from_source(photos_index: str | Path, frames_path: str | Path, out: str | Path, cut_top: float,
-                         val_fraction: float, val_block: int, val_seed: int, only: set[str] | None = None) -> int:
+def manifest_from_source(photos_index: str | Path, frames_path: str | Path, out: str | Path, val_fraction: float, val_block: int, val_seed: int, only: set[str] | None = None) -> int:
     """The source photos minus the held-out validation frames (``only``: of those frames alone,
     the photos of a scene set)."""
-    return _write(source_rows(photos_index, frames_path, Path(out).parent, cut_top, val_fraction, val_block, val_seed,
-                              only), out)
+    return _write(source_rows(photos_index, frames_path, Path(out).parent, val_fraction, val_block, val_seed, only),
+                  out)
 
 
-def manifest_from_culane_list(root: str | Path, train_list: str | Path, out: str | Path, cut_top: float) -> int:
+def manifest_from_culane_list(root: str | Path, train_list: str | Path, out: str | Path) -> int:
     """From a CULane-layout ``train_gt.txt`` (``image label e1..e4``, paths relative to ``root``)."""
     root, base_out = Path(root), Path(out).parent
     rows = [{"frame_id": Path(e.image).stem, "image": _rel(root / e.image.lstrip("/"), base_out),
-             "label": _rel(root / e.label.lstrip("/"), base_out), "exists": list(e.exists), "cut_top": cut_top}
+             "label": _rel(root / e.label.lstrip("/"), base_out), "exists": list(e.exists)}
             for e in read_train_list(train_list)]
     return _write(rows, out)
 
 
 def manifest_from_synthetic(scenes: str | Path, candidate_dirs: list[str | Path], selected: str | Path | None,
                             frames_path: str | Path, scene_set: str, images: str, k: int, seed: int,
-                            out: str | Path, cut_top: float, photos_index: str | Path | None = None,
+                            out: str | Path, photos_index: str | Path | None = None,
                             with_source: dict | None = None) -> int:
     """Painted candidates of a scene set (diverse or random scenes; diverse or random K images each),
-    labelled with their scene's lane mask; painted with the source camera, so cut like it. With
+    labelled with their scene's lane mask (painted with the source camera, so cut like its photos). With
     ``with_source`` (the held-out split's ``val_fraction``, ``val_block``, ``val_seed``) the source
     training photos are added (``photos_index`` names them; it also gives each scene's session)."""
     from ..surroundings.diversity import synthetic_training_rows
@@ -105,25 +105,25 @@ def manifest_from_synthetic(scenes: str | Path, candidate_dirs: list[str | Path]
     base_out = Path(out).parent
     rows = [{"frame_id": r["frame_id"], "image": _rel(Path(r["image"]), base_out),
              "label": _rel(Path(r["label"]), base_out), "exists": _exists(frames.loc[r["scene_id"], "slots"]),
-             "cut_top": cut_top, "source_frame": r["scene_id"], "session": sessions.get(r["scene_id"], -1)}
+             "source_frame": r["scene_id"], "session": sessions.get(r["scene_id"], -1)}
             for r in synthetic_training_rows(scenes, candidate_dirs, selected, scene_set, images, k, seed)]
     if with_source is not None:
         if photos_index is None:
             raise ValueError("adding the source photos needs the photo index")
-        rows += source_rows(photos_index, frames_path, base_out, cut_top, with_source["val_fraction"],
+        rows += source_rows(photos_index, frames_path, base_out, with_source["val_fraction"],
                             with_source["val_block"], with_source["val_seed"])
     return _write(rows, out)
 
 
-def manifest_of_target_images(kind: str, root: str | Path, out: str | Path, cut_top: float) -> int:
-    """The unlabelled images of a target's train split (``frame_id, image, cut_top``) that a
+def manifest_of_target_images(kind: str, root: str | Path, out: str | Path) -> int:
+    """The unlabelled images of a target's train split (``frame_id, image``) that a
     domain-adaptation run learns from (:func:`hdlane.datasets.unlabelled_train_images`: an image
     list, never a label)."""
     from ..datasets import unlabelled_train_images
 
     root, base_out = Path(root), Path(out).parent
-    rows = [{"frame_id": Path(e).with_suffix("").as_posix().replace("/", "_"), "image": _rel(root / e, base_out),
-             "cut_top": cut_top} for e in unlabelled_train_images(kind, root)]
+    rows = [{"frame_id": Path(e).with_suffix("").as_posix().replace("/", "_"), "image": _rel(root / e, base_out)}
+            for e in unlabelled_train_images(kind, root)]
     return _write(rows, out, "adaptation set (target images)")
 
 
@@ -136,11 +136,10 @@ def _write(rows: list[dict], out: str | Path, what: str = "training set") -> int
 
 # --- validation manifests ------------------------------------------------------------------------
 
-def _val_row(frame_id: str, image: Path, lanes: list[np.ndarray], gt_size: tuple[int, int], cut_top: float,
-             base_out: Path) -> dict:
+def _val_row(frame_id: str, image: Path, lanes: list[np.ndarray], gt_size: tuple[int, int], base_out: Path) -> dict:
     return {"frame_id": frame_id, "image": _rel(image, base_out),
             "lanes": json.dumps([np.asarray(l, float).round(3).tolist() for l in lanes]),
-            "gt_width": int(gt_size[0]), "gt_height": int(gt_size[1]), "cut_top": cut_top}
+            "gt_width": int(gt_size[0]), "gt_height": int(gt_size[1])}
 
 
 def _image_size(path: Path) -> tuple[int, int]:
@@ -149,30 +148,30 @@ def _image_size(path: Path) -> tuple[int, int]:
 
 
 def val_from_source(photos_index: str | Path, frames_path: str | Path, camera_size: tuple[int, int], out: str | Path,
-                    cut_top: float, val_fraction: float, val_block: int, val_seed: int) -> int:
+                    val_fraction: float, val_block: int, val_seed: int) -> int:
     """The held-out source frames with their map-projected lanes (``.lines.txt``, camera pixels)."""
     photos = read_table(photos_index, {"photo": "photo path"}).to_pandas()
     frames = read_table(frames_path, {"lines": "lane file"}).to_pandas().set_index("frame_id")
     held = source_val_frames(list(photos["frame_id"]), val_fraction, val_block, val_seed)
     base_in, frames_dir, base_out = Path(photos_index).parent, Path(frames_path).parent, Path(out).parent
     rows = [_val_row(r.frame_id, base_in / r.photo, read_lines_file(frames_dir / frames.loc[r.frame_id, "lines"]),
-                     camera_size, cut_top, base_out)
+                     camera_size, base_out)
             for r in photos.itertuples() if r.frame_id in held]
     return _write(rows, out, "validation set")
 
 
-def val_from_culane(root: str | Path, val_list: str | Path, out: str | Path, cut_top: float) -> int:
+def val_from_culane(root: str | Path, val_list: str | Path, out: str | Path) -> int:
     """A CULane-layout validation list (``list/val_gt.txt``): images and their ``.lines.txt``."""
     root, base_out = Path(root), Path(out).parent
     rows = []
     for e in read_train_list(val_list):
         image = root / e.image.lstrip("/")
         rows.append(_val_row(Path(e.image).stem, image, read_lines_file(root / lines_name(e.image).lstrip("/")),
-                             _image_size(image), cut_top, base_out))
+                             _image_size(image), base_out))
     return _write(rows, out, "validation set")
 
 
-def val_from_tusimple(root: str | Path, label_file: str | Path, out: str | Path, cut_top: float) -> int:
+def val_from_tusimple(root: str | Path, label_file: str | Path, out: str | Path) -> int:
     """A TuSimple-layout validation label file (``label_data_val.json``)."""
     root, base_out = Path(root), Path(out).parent
     rows = []
@@ -180,7 +179,7 @@ def val_from_tusimple(root: str | Path, label_file: str | Path, out: str | Path,
         lanes = [lane_points(lane, f.h_samples) for lane in f.lanes]
         image = root / f.raw_file
         rows.append(_val_row(str(Path(f.raw_file).parent).replace("/", "_"), image, [l for l in lanes if len(l) >= 2],
-                             _image_size(image), cut_top, base_out))
+                             _image_size(image), base_out))
     return _write(rows, out, "validation set")
 
 
@@ -209,17 +208,19 @@ def listed_files(manifest: str | Path, with_labels: bool) -> list[Path]:
     return [base / p for p in rows["image"]] + ([base / p for p in rows["label"]] if with_labels else [])
 
 
-def training_data_digest(manifest: str | Path, val_manifest: str | Path, adapt_manifest: str | Path | None = None
-                         ) -> str:
-    """Digest of everything a detector training run reads: the manifests' bytes and the content of
-    every image and label they list (the validation set decides which step's weights are kept; an
-    adaptation run's target images are trained on)."""
+def training_data_digest(manifest: str | Path, val_manifest: str | Path, cut_top: float,
+                         adapt: tuple[str | Path, float] | None = None) -> str:
+    """Digest of everything a detector training run reads: the manifests' bytes, the content of
+    every image and label they list and the cut they are read with (the validation set decides
+    which step's weights are kept; an adaptation run's target images, ``adapt`` = (manifest, cut),
+    are trained on)."""
     parts = [file_digest(manifest, "training manifest"), file_digest(val_manifest, "validation manifest"),
              files_digest(listed_files(manifest, True), "image file"),
-             files_digest(listed_files(val_manifest, False), "image file")]
-    if adapt_manifest is not None:
+             files_digest(listed_files(val_manifest, False), "image file"), f"cut {float(cut_top)!r}"]
+    if adapt is not None:
+        adapt_manifest, adapt_cut = adapt
         parts += [file_digest(adapt_manifest, "adaptation manifest"),
-                  files_digest(listed_files(adapt_manifest, False), "image file")]
+                  files_digest(listed_files(adapt_manifest, False), "image file"), f"target cut {float(adapt_cut)!r}"]
     return hashlib.sha256(" ".join(parts).encode()).hexdigest()
 
 
@@ -249,15 +250,16 @@ def _cache_key(manifest: Path, paths: list[Path], size: tuple[int, int], extra: 
     return h.hexdigest()[:20]
 
 
-def load_cached(manifest: str | Path, size: tuple[int, int], with_labels: bool,
+def load_cached(manifest: str | Path, size: tuple[int, int], with_labels: bool, cut_top: float,
                 cache_dir: str | Path | None = None) -> dict[str, np.ndarray]:
-    """Every image of a (training or validation) manifest, cropped and resized once, as uint8 arrays:
+    """Every image of a (training or validation) manifest, its top ``cut_top`` share cut away and
+    resized once, as uint8 arrays:
     ``images`` (N, H, W, 3) BGR and, for training sets, ``labels`` (N, H, W) plus the lane flags
     ``exists`` (N, 4) float32 (read from the manifest, not cached). The cache file
     (``<cache_dir>/<manifest stem>-<key>.npz``, default beside the manifest) is reused while its key
-    matches and replaced (old files removed) when the manifest or an image changes."""
+    matches and replaced (old files removed) when the manifest, an image or the cut changes."""
     manifest = Path(manifest)
-    cols = {"image": "image path", "cut_top": "crop fraction"}
+    cols = {"image": "image path"}
     if with_labels:
         cols.update(label="label path", exists="lane flags")
     rows = read_table(manifest, cols).to_pandas()
@@ -270,7 +272,7 @@ def load_cached(manifest: str | Path, size: tuple[int, int], with_labels: bool,
     base = manifest.parent
     images = [base / p for p in rows["image"]]
     labels = [base / p for p in rows["label"]] if with_labels else []
-    key = _cache_key(manifest, images + labels, size, str(with_labels))
+    key = _cache_key(manifest, images + labels, size, f"{with_labels} {float(cut_top)!r}")
     cache_dir = Path(cache_dir) if cache_dir else base / "cache"
     path = cache_dir / f"{manifest.stem}-{key}.npz"
     if path.is_file():
@@ -279,11 +281,10 @@ def load_cached(manifest: str | Path, size: tuple[int, int], with_labels: bool,
                 return {**{k: data[k] for k in data.files}, **flags}
         except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:  # a damaged cache is rebuilt
             print(f"{path}: unreadable cache ({type(exc).__name__}), rebuilding it", flush=True)
-    out = {"images": np.stack([prepare_image(read_image(p, cv2.IMREAD_COLOR), size, c)
-                               for p, c in zip(images, rows["cut_top"])])}
+    out = {"images": np.stack([prepare_image(read_image(p, cv2.IMREAD_COLOR), size, cut_top) for p in images])}
     if with_labels:
-        out["labels"] = np.stack([prepare_label(read_image(p, cv2.IMREAD_UNCHANGED), size, c, p)
-                                  for p, c in zip(labels, rows["cut_top"])])
+        out["labels"] = np.stack([prepare_label(read_image(p, cv2.IMREAD_UNCHANGED), size, cut_top, p)
+                                  for p in labels])
     cache_dir.mkdir(parents=True, exist_ok=True)
     for old in cache_dir.glob(f"{manifest.stem}-*.npz"):
         old.unlink()

@@ -30,7 +30,6 @@ from ..core.io import atomic_dir, read_image
 from ..datasets import culane as culane_ds
 from ..datasets.tusimple import TuSimpleFrame, read_labels, write_predictions
 from ..labels import CULANE_OUTPUT_ROW_STEP, CULANE_OUTPUT_ROWS, culane_output_rows
-from ..world.horizon import camera_cut
 from . import KEYPOINT_DETECTORS, KEYPOINT_POSTPROCESS_KEYS, SLOT_POSTPROCESS_KEYS
 from .continuity import smooth_chain
 from .data import crop_rows, prepare_image
@@ -259,12 +258,12 @@ def predict_tusimple(model_path: str | Path, root: str | Path, label_file: str |
 
 
 def predict_target(kind: str, model_path: str | Path, root: str | Path, out_dir: str | Path, post: dict[str, Any],
-                   cut_spec: dict[str, Any], camera: str | Path | None = None, threads: int = 1,
-                   device: str = "auto") -> int:
+                   cut_top: float, threads: int = 1, device: str = "auto") -> int:
     """Predictions on a target's test split in its own format (a CULane ``.lines.txt`` tree, or
-    ``predictions.json`` for TuSimple) under ``out_dir``, cut as the target's camera says, run on
-    ``device`` (the config's ``detector.device``: 'auto' = CUDA when available)."""
-    cut = camera_cut(cut_spec["cut_top"], kind, str(camera) if camera else None, cut_spec["horizon_margin"])
+    ``predictions.json`` for TuSimple) under ``out_dir``, cut by the target's own ``cut_top``
+    (its ``crop.json``, :mod:`hdlane.world.horizon`), run on ``device`` (the config's
+    ``detector.device``: 'auto' = CUDA when available)."""
+    cut = float(cut_top)
     root = Path(root)
     if kind == "culane":
         return predict_culane(model_path, root, root / "list" / "test.txt", out_dir, post, cut, threads=threads,

@@ -30,7 +30,7 @@ import numpy as np
 
 from .. import source_hash
 from ..core.errors import InputError
-from ..core.io import read_table, write_json
+from ..core.io import write_json
 from ..labels import SLOTS
 from ..core.model_files import save_model_file
 from ..core.registry import adam, autocast
@@ -75,14 +75,15 @@ def class_weights(cfg: dict[str, Any]) -> list[float]:
 
 
 def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_model: str | Path,
-                   checkpoint_dir: str | Path, val_manifest: str | Path, post: dict[str, Any],
+                   checkpoint_dir: str | Path, val_manifest: str | Path, post: dict[str, Any], cut_top: float,
                    out_log: str | Path | None = None, threads: int = 1, stop_after_steps: int | None = None,
-                   adapt_manifest: str | Path | None = None) -> dict:
+                   adapt_manifest: str | Path | None = None, adapt_cut_top: float | None = None) -> dict:
     """Train (or resume) a detector for ``cfg['steps']`` steps; keep the weights that score best
-    on ``val_manifest``. ``stop_after_steps`` ends this call after that many steps of this call
-    (checkpoint written, no final model), as a preempted job would; the next call resumes.
+    on ``val_manifest``. Both manifests are of the training domain and cut by its ``cut_top``
+    (:mod:`hdlane.world.horizon`). ``stop_after_steps`` ends this call after that many steps of
+    this call (checkpoint written, no final model), as a preempted job would; the next call resumes.
     With ``cfg['adapt']`` each step also takes a batch of the unlabelled target images of
-    ``adapt_manifest`` (:mod:`.adapt`)."""
+    ``adapt_manifest``, cut by the target's ``adapt_cut_top`` (:mod:`.adapt`)."""
     import torch
     from torch.nn import functional as F
 
@@ -93,6 +94,8 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
     adapt = cfg.get("adapt")
     if adapt and adapt_manifest is None:
         raise InputError("detector.adapt", f"'{adapt}' needs the target images to adapt to (adapt_manifest)")
+    if adapt and adapt_cut_top is None:
+        raise InputError("detector.adapt", f"'{adapt}' needs the target's cut (adapt_cut_top)")
     if adapt and cfg["name"] in KEYPOINT_DETECTORS:
         raise InputError("detector.adapt", f"acts on slot probabilities; {cfg['name']} has none (erfnet only)")
     augment_with = set(cfg.get("augment") or ())
@@ -100,10 +103,11 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
     photometric_spec = block_with_defaults(cfg.get("photometric"), "detector", "photometric")
     randconv_spec = block_with_defaults(cfg.get("randconv"), "detector", "randconv")
     t0 = time.perf_counter()
-    data = load_cached(manifest, size, with_labels=True)
+    data = load_cached(manifest, size, with_labels=True, cut_top=cut_top)
     exists = data["exists"]
-    val = ValidationSet(val_manifest, size)
-    target_images = load_cached(adapt_manifest, size, with_labels=False)["images"] if adapt else None
+    val = ValidationSet(val_manifest, size, cut_top)
+    target_images = load_cached(adapt_manifest, size, with_labels=False, cut_top=adapt_cut_top)["images"] \
+        if adapt else None
     prep_seconds = time.perf_counter() - t0
     model = build_detector(cfg["name"], num_lanes=SLOTS.count, **detector_kwargs(cfg)).to(device)
     keypoints = cfg["name"] in KEYPOINT_DETECTORS
@@ -122,7 +126,8 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
     # Keyed by what decides the weights, so a rerun after the data or the trainer changed trains
     # afresh instead of "resuming" the finished checkpoint of the old data.
     run = ResumableRun(checkpoint_dir, config_text, "detector", RESUME_KEYS,
-                       data_digest=training_data_digest(manifest, val_manifest, adapt_manifest if adapt else None),
+                       data_digest=training_data_digest(manifest, val_manifest, cut_top,
+                                                        (adapt_manifest, adapt_cut_top) if adapt else None),
                        code_digest=source_hash("hdlane.detector.train"))
     start_step, history, best, losses = 0, [], {"step": -1, "f1": -1.0, "state": None}, []
     state = run.restore(device)
@@ -210,16 +215,15 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
     final = history[-1]
     chosen = best["state"] if best["state"] is not None else model.state_dict()
     # The crop the network was trained with, so running it elsewhere (hdlane detect) can use it.
-    cut_top = float(np.median(read_table(manifest, {"cut_top": "crop fraction"}).column("cut_top").to_numpy()))
     save_model_file(out_model, {"model": chosen, "config": config_text, "step": best["step"],
-                                "history": json.dumps(history), "cut_top": cut_top})
+                                "history": json.dumps(history), "cut_top": float(cut_top)})
     summary = {"images": n, "steps": steps, "batch_size": batch, "images_seen": steps * batch,
                "epochs_equivalent": steps * batch / n, "selected_step": best["step"], "selected_val": next(
                    h["val"] for h in history if h["step"] == best["step"]), "final_val": final["val"],
                "selection": "best validation F1 (IoU 0.5) on the training domain's validation split",
                "val_frames": len(val), "history": history, "device": str(device), "precision": precision,
                "channels_last": bool(cfg["channels_last"]), "threads": threads,
-               "train_seconds": train_seconds, "prepare_seconds": prep_seconds, "seed": seed,
+               "train_seconds": train_seconds, "prepare_seconds": prep_seconds, "seed": seed, "cut_top": float(cut_top),
                **training_set_counts(manifest), "augment": sorted(augment_with),
                "adapt": ({"method": adapt, "weight": adapt_weight, "target_images": len(target_images)}
                          if adapt else None)}

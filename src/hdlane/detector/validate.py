@@ -18,10 +18,12 @@ from .infer import LanePredictor, sample_rows
 
 
 class ValidationSet:
-    def __init__(self, manifest: str | Path, size: tuple[int, int], cache_dir: str | Path | None = None):
+    def __init__(self, manifest: str | Path, size: tuple[int, int], cut_top: float,
+                 cache_dir: str | Path | None = None):
         self.rows = read_table(manifest, {"lanes": "ground-truth lanes", "gt_width": "canvas width",
-                                          "gt_height": "canvas height", "cut_top": "crop fraction"}).to_pandas()
-        self.inputs = load_cached(manifest, size, with_labels=False, cache_dir=cache_dir)["images"]
+                                          "gt_height": "canvas height"}).to_pandas()
+        self.cut_top = float(cut_top)
+        self.inputs = load_cached(manifest, size, with_labels=False, cut_top=cut_top, cache_dir=cache_dir)["images"]
         self.gt = [read_val_lanes(t) for t in self.rows["lanes"]]
 
     def __len__(self) -> int:
@@ -32,9 +34,9 @@ class ValidationSet:
         for start in range(0, len(self), batch):
             rows = self.rows.iloc[start:start + batch]
             sizes = [(int(w), int(h)) for w, h in zip(rows["gt_width"], rows["gt_height"])]
-            cuts = [float(c) for c in rows["cut_top"]]
+            cuts = [self.cut_top] * len(rows)
             found = predictor.lanes_of_inputs(self.inputs[start:start + batch],
-                                              [sample_rows(h, cut) for (_, h), cut in zip(sizes, cuts)], sizes, cuts, post)
+                                              [sample_rows(h, self.cut_top) for _, h in sizes], sizes, cuts, post)
             for k, ((w, h), lanes) in enumerate(zip(sizes, found)):
                 results.append(match_frame(self.gt[start + k], [np.array(pts) for _, pts in lanes], w, h))
         counts = counts_at(results, 0.5)

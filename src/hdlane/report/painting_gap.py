@@ -128,14 +128,14 @@ def image_measures(image_bgr: np.ndarray, label: np.ndarray, cut_top: float) -> 
 
 
 def _manifest(path: str | Path) -> tuple[list[dict], Path]:
-    table = read_table(path, {"image": "image path", "label": "lane mask path", "cut_top": "cut share",
+    table = read_table(path, {"image": "image path", "label": "lane mask path",
                               "source_frame": "the source frame whose mask the image shows"}).to_pandas()
     if table.empty:
         raise InputError(path, "training manifest lists no image")
     return table.to_dict("records"), Path(path).parent
 
 
-def _set_measures(rows: list[dict], base: Path, frames: set[str], per_frame: int) -> dict[str, Any]:
+def _set_measures(rows: list[dict], base: Path, frames: set[str], per_frame: int, cut_top: float) -> dict[str, Any]:
     kept: dict[str, int] = {}
     images, power = [], None
     for r in rows:
@@ -144,7 +144,7 @@ def _set_measures(rows: list[dict], base: Path, frames: set[str], per_frame: int
         kept[r["source_frame"]] = kept.get(r["source_frame"], 0) + 1
         image = read_image(base / r["image"], cv2.IMREAD_COLOR)
         label = load_label(base / r["label"], image.shape[1], image.shape[0])
-        m = image_measures(image, label, float(r["cut_top"]))
+        m = image_measures(image, label, cut_top)
         power = m["power"] if power is None else power + m["power"]
         images.append(m)
 
@@ -180,12 +180,12 @@ def _detector_summary(evaluation: str | Path | None, errors: str | Path | None) 
     return out
 
 
-def painting_gap(painted_manifest: str | Path, photo_manifest: str | Path, out_json: str | Path,
+def painting_gap(painted_manifest: str | Path, photo_manifest: str | Path, cut_top: float, out_json: str | Path,
                  out_png: str | Path | None = None, per_frame: int = 5,
                  painted_eval: dict[str, str | Path | None] | None = None,
                  photo_eval: dict[str, str | Path | None] | None = None) -> dict[str, Any]:
     """Compare a painted and a photographed training set on the masks both hold (up to
-    ``per_frame`` images of each mask), and, given ``{"evaluation": PATH, "errors": PATH}`` of the
+    ``per_frame`` images of each mask, below the source camera's ``cut_top``), and, given ``{"evaluation": PATH, "errors": PATH}`` of the
     detector trained on each, where they read targets differently. Writes ``out_json`` (and a
     figure: photo / paintings of a few masks, both sets' mean log spectra) and returns the dict."""
     painted, painted_base = _manifest(painted_manifest)
@@ -193,12 +193,12 @@ def painting_gap(painted_manifest: str | Path, photo_manifest: str | Path, out_j
     shared = {r["source_frame"] for r in painted} & {r["source_frame"] for r in photos}
     if not shared:
         raise InputError(painted_manifest, f"shows none of the masks of {photo_manifest}")
-    sets = {"painted": _set_measures(painted, painted_base, shared, per_frame),
-            "photos": _set_measures(photos, photo_base, shared, per_frame)}
+    sets = {"painted": _set_measures(painted, painted_base, shared, per_frame, cut_top),
+            "photos": _set_measures(photos, photo_base, shared, per_frame, cut_top)}
     powers = {k: v.pop("_power") for k, v in sets.items()}
     result: dict[str, Any] = {"painted_manifest": str(painted_manifest), "photo_manifest": str(photo_manifest),
-                              "shared_masks": len(shared), "sets": sets,
-                              "note": "measured below each image's cut_top; coverage = share of a slot's label rows "
+                              "shared_masks": len(shared), "cut_top": float(cut_top), "sets": sets,
+                              "note": "measured below cut_top; coverage = share of a slot's label rows "
                                       f"whose marking is >= {MARKING_DELTA:g} grey levels brighter than the asphalt within "
                                       f"{MARKING_BAND} px; "
                                       f"spectral shares of the power above {MIN_FREQUENCY} cycles/px"}

@@ -74,16 +74,17 @@ def score_lanes(predictor, images_bgr: Sequence[np.ndarray], gts: Sequence[list[
 
 def label_consistency(model: str | Path, val_manifest: str | Path, scenes: str | Path,
                       chunk_dirs: Sequence[str | Path], frames: str | Path, out_json: str | Path,
-                      post: dict[str, Any], candidates_per_scene: int, detector_run: str = "",
+                      post: dict[str, Any], candidates_per_scene: int, cut_top: float, detector_run: str = "",
                       threads: int = 1, device: str = "cpu", out_png: str | Path | None = None) -> dict[str, Any]:
     """Score the ``source_only`` detector ``model`` on the first ``candidates_per_scene`` painted
-    candidates of every scene and on the held-out source photos of ``val_manifest``; write both
-    and their F1 ratio to ``out_json``."""
+    candidates of every scene and on the held-out source photos of ``val_manifest``, both cut by
+    the source camera's ``cut_top``; write both and their F1 ratio to ``out_json``."""
     from ..detector.infer import load_predictor
 
     sheet: list = []
     out = consistency_scores(load_predictor(model, threads=threads, device=device), val_manifest, scenes, chunk_dirs,
-                             frames, post, candidates_per_scene, sheet=sheet if out_png is not None else None)
+                             frames, post, candidates_per_scene, cut_top,
+                             sheet=sheet if out_png is not None else None)
     out = {"detector_run": detector_run, **out}
     if out_png is not None:
         write_png(out_png, consistency_sheet(sheet, tuple(out["canvas"])))
@@ -116,7 +117,7 @@ def consistency_sheet(frames: list, canvas: tuple[int, int], n: int = 12, cols: 
 
 
 def consistency_scores(predictor, val_manifest: str | Path, scenes: str | Path, chunk_dirs: Sequence[str | Path],
-                       frames: str | Path, post: dict[str, Any], candidates_per_scene: int,
+                       frames: str | Path, post: dict[str, Any], candidates_per_scene: int, cut_top: float,
                        sheet: list | None = None) -> dict[str, Any]:
     """:func:`label_consistency` with a loaded predictor (anything with ``size`` and
     ``lanes_of_inputs`` like :class:`hdlane.detector.infer.LanePredictor`); returns the figures.
@@ -126,16 +127,13 @@ def consistency_scores(predictor, val_manifest: str | Path, scenes: str | Path, 
     if candidates_per_scene < 1:
         raise InputError("surroundings.consistency_candidates", f"must be at least 1, got {candidates_per_scene}")
     val = read_table(val_manifest, {"frame_id": "frame id", "image": "image path", "lanes": "ground-truth lanes",
-                                    "gt_width": "canvas width", "gt_height": "canvas height",
-                                    "cut_top": "crop fraction"}).to_pandas()
+                                    "gt_width": "canvas width", "gt_height": "canvas height"}).to_pandas()
     if val.empty:
         raise InputError(val_manifest, "validation split is empty: nothing to compare the painted images with")
     sizes = set(zip(val["gt_width"].astype(int), val["gt_height"].astype(int)))
-    cuts = set(val["cut_top"].astype(float))
-    if len(sizes) != 1 or len(cuts) != 1:
-        raise InputError(val_manifest, f"source frames of one camera expected, found canvases {sorted(sizes)} "
-                                       f"and cuts {sorted(cuts)}")
-    canvas, cut_top = sizes.pop(), cuts.pop()
+    if len(sizes) != 1:
+        raise InputError(val_manifest, f"source frames of one camera expected, found canvases {sorted(sizes)}")
+    canvas, cut_top = sizes.pop(), float(cut_top)
     frame_table = read_table(frames, {"frame_id": "frame id", "slots": "lane slots", "lines": "lane file"}).to_pandas()
     frame_table = frame_table.set_index("frame_id")
 

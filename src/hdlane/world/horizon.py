@@ -1,12 +1,21 @@
-"""The horizon cut: the share of an image's height above the road that a detector never sees,
-owned here for every stage that crops (training sets, inference, label consistency, ``hdlane
-detect``): from a camera's flat-ground horizon, a number the config gives, or a real benchmark's
-reference cut when its images come without a camera."""
+"""The horizon cut: the share of an image's height above the road that a detector never sees.
+
+It is a property of a domain's camera, computed once per domain by :func:`write_crop` into
+``crop.json`` (the workflow's rule ``crop``) and read by every stage that crops — detector
+training and its validation, inference on a benchmark, label consistency; a checkpoint records
+the cut it was trained with for ``hdlane detect``. The cut comes from the camera's flat-ground
+horizon, a number the config gives, or a real benchmark's reference cut when its images come
+without a camera."""
 
 from __future__ import annotations
 
+from pathlib import Path
+from typing import Any
+
 import numpy as np
 
+from ..core.errors import InputError
+from ..core.io import read_json, write_json
 from .camera import Camera
 
 # Reference cut heights of the real benchmarks (rows removed from the top / image height), used
@@ -31,12 +40,39 @@ def cut_fraction(spec: float | str, kind: str, horizon_row: float | None, image_
     return float(min(max(value, 0.0), 0.9))
 
 
-def camera_cut(spec: float | str, kind: str, camera_path: str | None, margin: float) -> float:
+def camera_cut(spec: float | str, kind: str, camera_path: str | Path | None, margin: float) -> float:
     """:func:`cut_fraction` from a camera file (or none)."""
-    if spec != "auto" or not camera_path:
-        return cut_fraction(spec, kind, None, None, margin)
+    return domain_crop(spec, kind, camera_path, margin)["cut_top"]
+
+
+def domain_crop(spec: float | str, kind: str, camera_path: str | Path | None, margin: float) -> dict[str, Any]:
+    """A domain's cut and where it comes from (``given``, ``camera horizon`` or ``<kind> reference``),
+    with the horizon row and image height it was computed from when a camera decided it."""
+    if spec != "auto":
+        return {"cut_top": cut_fraction(spec, kind, None, None, margin), "from": "given"}
+    if not camera_path:
+        return {"cut_top": cut_fraction(spec, kind, None, None, margin), "from": f"{kind} reference"}
     camera = Camera.load(camera_path)
-    return cut_fraction(spec, kind, horizon_row(camera), camera.height, margin)
+    row = horizon_row(camera)
+    return {"cut_top": cut_fraction(spec, kind, row, camera.height, margin), "from": "camera horizon",
+            "horizon_row": round(row, 3), "image_height": int(camera.height), "horizon_margin": float(margin)}
+
+
+def write_crop(out: str | Path, spec: float | str, kind: str, camera_path: str | Path | None,
+               margin: float) -> dict[str, Any]:
+    """Write a domain's ``crop.json`` (:func:`domain_crop`); returns what it wrote."""
+    crop = domain_crop(spec, kind, camera_path, margin)
+    write_json(out, crop)
+    return crop
+
+
+def read_crop(path: str | Path) -> float:
+    """The cut of a ``crop.json``, checked: a number in [0, 0.9]."""
+    crop = read_json(path)
+    value = crop.get("cut_top") if isinstance(crop, dict) else None
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0.0 <= value <= 0.9:
+        raise InputError(path, f"crop file needs 'cut_top', a share of the image height in [0, 0.9]; got {value!r}")
+    return float(value)
 
 
 def horizon_row(camera, distance_m: float = 1.0e5) -> float:
