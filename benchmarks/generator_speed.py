@@ -28,11 +28,13 @@ import numpy as np
 import torch
 
 from hdlane.config import with_section_defaults
+from hdlane.core.registry import adam, cpu_has_native_bf16
 from hdlane.generator import build_generator
 from hdlane.generator.inputs import one_hot
-from hdlane.generator.train import PairedTerms, gan_step, training_batch
+from hdlane.generator.losses import PairedTerms
+from hdlane.generator.steps import gan_step
+from hdlane.generator.train import training_batch
 from hdlane.labels import SLOTS
-from hdlane.core.registry import adam, cpu_has_native_bf16
 
 # the default config's terms (the step's cost does not depend on their weights)
 TERMS = {"lambda_reconstruction": 10.0, "lambda_diversity": 8.0}

@@ -48,7 +48,8 @@ def probe_discriminator(photos: Path, cfg: dict, iterations: int) -> None:
     import torch
 
     from hdlane.generator import build_generator, generator_kwargs
-    from hdlane.generator.train import class_balanced_ce, load_training_pairs, training_batch
+    from hdlane.generator.losses import class_balanced_ce
+    from hdlane.generator.train import load_training_pairs, training_batch
 
     images, labels, _ = load_training_pairs(photos, cfg["width"], cfg["height"])
     print(f"discriminator alone as a segmenter of {len(images)} source photos, {iterations} iterations\n")

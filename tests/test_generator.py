@@ -15,7 +15,9 @@ from hdlane.core.errors import InputError
 from hdlane.generator import build_generator, known_generators, load_generator
 from hdlane.generator.inputs import load_label, one_hot
 from hdlane.generator.synthesize import candidate_seed, synthesize_chunk, synthesize_images
-from hdlane.generator.train import class_balanced_ce, gan_step, labelmix_mask, train_generator, training_batch
+from hdlane.generator.losses import class_balanced_ce, labelmix_mask
+from hdlane.generator.steps import gan_step
+from hdlane.generator.train import train_generator, training_batch
 from hdlane.core.io import write_png, write_table
 
 TINY = dict(name="oasis", width=64, height=32, channels=2, n_blocks=3, z_dim=8, spade_hidden=8, spatial_noise=False,
@@ -370,7 +372,7 @@ def test_pix2pixhd_noise_makes_candidates_differ_and_z_dim_0_is_deterministic():
 def test_pix2pixhd_update_steps_lower_its_discriminator_loss_on_a_fixed_batch():
     """On one fixed batch, pix2pixHD's step (LSGAN + feature matching) changes G, D and the EMA and
     its discriminator separates real pairs from fake ones better than at the start."""
-    from hdlane.generator.train import _lsgan
+    from hdlane.generator.losses import lsgan
 
     torch.manual_seed(0)
     kw = dict(n_classes=5, width=64, height=32, channels=4, n_blocks=2, z_dim=4, n_downsample=2,
@@ -387,7 +389,7 @@ def test_pix2pixhd_update_steps_lower_its_discriminator_loss_on_a_fixed_batch():
 
     def d_loss():
         with torch.no_grad():
-            return (_lsgan(d(onehot, g(onehot, z)), 0.0) + _lsgan(d(onehot, real), 1.0)).item()
+            return (lsgan(d(onehot, g(onehot, z)), 0.0) + lsgan(d(onehot, real), 1.0)).item()
 
     g0, e0 = [p.detach().clone() for p in g.parameters()], [p.detach().clone() for p in ema.parameters()]
     first = d_loss()
@@ -580,7 +582,7 @@ def test_scene_tables_carry_the_attribute_maps_of_their_photos(source_pairs_with
 # --- photo reconstruction and diversity terms (beyond both reference recipes) ----------------------
 
 def test_paired_terms_score_the_mean_painting_against_the_photo_and_the_spread_against_the_noise():
-    from hdlane.generator.train import PairedTerms
+    from hdlane.generator.losses import PairedTerms
 
     real = torch.zeros(2, 3, 4, 8)
     z1, z2 = torch.zeros(2, 4), torch.full((2, 4), 2.0)  # mean |z1 - z2| = 2
@@ -604,7 +606,7 @@ def test_paired_terms_score_the_mean_painting_against_the_photo_and_the_spread_a
 
 def test_the_photo_term_with_a_lane_margin_leaves_out_the_lane_strokes_and_only_them():
     from hdlane.generator.inputs import condition_planes
-    from hdlane.generator.train import PairedTerms
+    from hdlane.generator.losses import PairedTerms
 
     labels = torch.zeros(1, 8, 12, dtype=torch.long)
     labels[0, :, 5] = 2  # one vertical lane stroke, column 5
@@ -634,7 +636,7 @@ def test_the_diversity_term_makes_the_noise_change_the_painting_and_reconstructi
     """Same fixed batch, same seeds, 12 steps: with lambda_diversity the two paintings of one label
     differ more than without it; with lambda_reconstruction alone their mean lies nearer the photo
     than with neither."""
-    from hdlane.generator.train import PairedTerms
+    from hdlane.generator.losses import PairedTerms
 
     kw = dict(n_classes=5, width=64, height=32, channels=4, n_blocks=2, z_dim=4, spade_hidden=4, d_channels=[8, 8],
               n_downsample=2, n_discriminators=1)
@@ -670,7 +672,7 @@ def test_the_diversity_term_makes_the_noise_change_the_painting_and_reconstructi
 
 
 def test_the_coarse_diversity_term_rewards_a_change_of_look_and_not_of_texture():
-    from hdlane.generator.train import PairedTerms
+    from hdlane.generator.losses import PairedTerms
 
     real = torch.zeros(1, 3, 16, 32)
     z1, z2 = torch.zeros(1, 4), torch.ones(1, 4)  # mean |z1 - z2| = 1

@@ -6,7 +6,7 @@ Why a detector and not VGG: nothing may be downloaded, and a source-trained lane
 network whose features say what a lane looks like to a detector — where the paint of a marking
 breaks, how wide and bright it is — which is what paintings lose against photos
 (docs/experiments.md, "What do the paintings lack?"). As with the photo term of
-:class:`~hdlane.generator.train.PairedTerms` the *mean* of the two paintings' features is matched
+:class:`~hdlane.generator.losses.PairedTerms` the *mean* of the two paintings' features is matched
 (first-moment matching, Yang et al. ICLR 2019), so the noise keeps its freedom; each layer's L1 is
 divided by the photo features' mean magnitude so layers weigh alike.
 

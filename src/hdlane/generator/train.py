@@ -1,5 +1,6 @@
 """Training the surroundings generator on source photos + their lane masks (the model's own recipe:
-OASIS's segmenter losses with LabelMix, or pix2pixHD's LSGAN + feature matching).
+OASIS's segmenter losses with LabelMix, or pix2pixHD's LSGAN + feature matching; one iteration is
+:func:`.steps.gan_step`, its loss terms :mod:`.losses`).
 
 One G step then one D step per iteration; Adam(``adam_beta1``, 0.999) with lr_D = 4 lr_G (from config); an EMA
 copy of G whose batch-norm statistics are recomputed before it samples or is saved. Seeded;
@@ -27,16 +28,18 @@ import numpy as np
 from .. import source_hash
 from ..core.errors import InputError
 from ..core.io import atomic_dir, file_digest, files_digest, read_image, read_table, write_json, write_png
-from ..labels import SLOTS
 from ..core.model_files import save_model_file
 from ..core.registry import adam
 from ..core.resumable import ResumableRun, history_of, load_states, start_training
+from ..labels import SLOTS
 from ..splits import held_out
 from . import build_generator, generator_kwargs
 from .detector_features import DetectorFeatureTerm
 from .diffaugment import DiffAugment
 from .inputs import (condition_planes, label_tile, load_attributes, load_label, noise_for_seed, slot_labels,
                      to_tensor_images, to_uint8)
+from .losses import PairedTerms
+from .steps import gan_step
 
 # What a resumable checkpoint holds (besides its config text).
 RESUME_KEYS = ("g", "d", "ema", "opt_g", "opt_d", "iteration", "history")
@@ -86,40 +89,6 @@ def training_pairs_digest(photos_index: str | Path, attributes: bool = False,
     kept = hashlib.sha256(" ".join(table["frame_id"]).encode()).hexdigest()
     return hashlib.sha256(f"{file_digest(photos_index, 'photo index')} {kept} {files_digest(files, 'image file')}"
                           .encode()).hexdigest()
-
-
-def class_balanced_ce(logits, labels):
-    """OASIS's real/generator loss: cross-entropy to class label + 1, each pixel weighted by
-    numel / (#present classes x count of its class) over the batch (lanes are ~2 % of pixels)."""
-    import torch
-    from torch.nn import functional as F
-
-    counts = torch.bincount(labels.flatten(), minlength=SLOTS.n_classes).float()
-    present = (counts > 0).sum()
-    coeff = torch.where(counts > 0, labels.numel() / (present * counts.clamp(min=1)), torch.zeros_like(counts))
-    loss = F.cross_entropy(logits, labels + 1, reduction="none")
-    return (loss * coeff[labels]).mean()
-
-
-def fake_ce(logits):
-    import torch
-    from torch.nn import functional as F
-
-    target = torch.zeros(logits.shape[0], *logits.shape[2:], dtype=torch.long, device=logits.device)
-    return F.cross_entropy(logits, target)
-
-
-def labelmix_mask(labels, generator):
-    """Each present class is real or fake at random: 1 where the mixed image takes the real one."""
-    import torch
-
-    mask = torch.zeros_like(labels, dtype=torch.float32)
-    for b in range(labels.shape[0]):
-        classes = torch.unique(labels[b])
-        pick = torch.randint(0, 2, (len(classes),), generator=generator).float()
-        for c, p in zip(classes, pick):
-            mask[b][labels[b] == c] = p
-    return mask[:, None]
 
 
 def refresh_batch_norm(ema, labels_onehot_batches) -> None:
@@ -184,264 +153,6 @@ def training_batch(images: np.ndarray, labels: np.ndarray, iteration: int, seed:
     gen = torch.Generator().manual_seed(int(rng.integers(2**62)))
     z = torch.randn(len(idx), *noise_shape, generator=gen).to(device)
     return real, lab_t, z, gen
-
-
-def gan_step(g, d, ema, opt_g, opt_d, real, labels, z, gen, iteration: int, lambda_labelmix: float,
-             ema_decay: float, lambda_feat: float = 10.0, precision: str = "fp32",
-             paired: "PairedTerms | None" = None, diffaug: DiffAugment | None = None,
-             detector_features: DetectorFeatureTerm | None = None) -> dict[str, float]:
-    """One iteration of the model's own recipe (OASIS: a G step, a D step with real pixels -> their
-    class, fake -> class 0, plus LabelMix; pix2pixHD: :func:`pix2pixhd_losses`), and the EMA update.
-    The one update step the trainer, the benchmark and the tests run. ``precision`` 'bf16' runs the
-    networks under bf16 autocast (weights, batch-norm statistics and losses stay fp32). ``paired``
-    adds the photo reconstruction and diversity terms of :class:`PairedTerms` to the G step (two
-    noise draws per label). ``diffaug`` (pix2pixHD) passes what D sees through DiffAugment.
-    ``detector_features`` adds :class:`~hdlane.generator.detector_features.DetectorFeatureTerm` to
-    the G step (on every painting of the step). Returns the losses."""
-    from ..core.registry import autocast
-
-    cast = autocast(real.device, precision)
-    if paired is not None and not paired.active:
-        paired = None
-    if diffaug is not None and not diffaug.active:
-        diffaug = None
-    if getattr(g, "family", "oasis") == "pix2pixhd":
-        losses = pix2pixhd_update(g, d, opt_g, opt_d, real, condition_planes(labels), z, lambda_feat, cast,
-                                  paired, gen, diffaug, detector_features)
-    else:
-        if diffaug is not None:
-            raise InputError("generator.diffaugment", "is implemented for pix2pixhd (OASIS's D labels every pixel, "
-                                                      "so a translation would have to move its targets too)")
-        losses = oasis_update(g, d, opt_g, opt_d, real, labels, z, gen, lambda_labelmix, cast, paired,
-                              detector_features)
-    update_ema(ema, g, iteration, ema_decay)
-    return losses
-
-
-class PairedTerms:
-    """Two G-step terms for a source whose photos are taken where its labels were drawn (an HD-map
-    source renders both from one pose; a benchmark's image and seg label are one frame), beyond both
-    reference recipes. Each label is painted with two noise draws z1, z2:
-
-    - ``reconstruction``: L1 between the *mean* of the two paintings and the label's own photo — the
-      first-moment matching of Yang et al., "Diversity-sensitive conditional GANs" (ICLR 2019), which
-      replaces pix2pix's per-sample L1: the photo fixes where and how bright the markings are and what
-      the average surroundings look like, and no single sample is pulled to the conditional mean.
-      With ``lane_margin`` it leaves out the label's lane strokes (widened by that many pixels): a
-      lanes-only label cannot say where the photo's dashes are, and an L1 to the photo is smallest
-      for the per-pixel median, which paints a dashed lane as one stroke (beyond the paper);
-    - ``diversity``: their diversity-sensitive term, ``-min(mean|G(z1) - G(z2)| / mean|z1 - z2|, cap)``,
-      so the noise cannot be ignored (pix2pixHD's z is otherwise all but dropped: within-scene MS-SSIM
-      0.97 on the Table III source). With ``scale`` > 1 the two paintings are compared after a
-      ``scale`` x ``scale`` average pool (beyond the paper): a change of texture, streaks included,
-      averages out within a cell, so only changes of the look (light, tint, what stands where) are
-      rewarded as diversity.
-    """
-
-    def __init__(self, reconstruction: float = 0.0, diversity: float = 0.0, cap: float = 1.0, scale: int = 1,
-                 lane_margin: int | None = None):
-        self.reconstruction, self.diversity, self.cap = float(reconstruction), float(diversity), float(cap)
-        self.scale = int(scale)
-        self.lane_margin = None if lane_margin is None else int(lane_margin)
-        if self.scale < 1:
-            raise ValueError("the diversity scale must be at least 1")
-        if self.lane_margin is not None and self.lane_margin < 0:
-            raise ValueError("the lane margin of the photo term must be at least 0")
-
-    @property
-    def active(self) -> bool:
-        return self.reconstruction > 0 or self.diversity > 0
-
-    @classmethod
-    def from_config(cls, cfg: dict[str, Any]) -> "PairedTerms":
-        """The terms of a filled generator config (the schema owns the defaults:
-        :func:`hdlane.config.with_section_defaults` for a hand-made one)."""
-        return cls(cfg["lambda_reconstruction"], cfg["lambda_diversity"], cfg["diversity_cap"], cfg["diversity_scale"],
-                   cfg["reconstruction_lane_margin"])
-
-    @staticmethod
-    def second_noise(z, gen):
-        import torch
-
-        return torch.randn(z.shape, generator=gen).to(z.device)
-
-    def off_lanes(self, onehot):
-        """1 where the photo term applies, 0 on the label's lane strokes widened by ``lane_margin``
-        (``onehot``: the condition planes, background first, then the slots)."""
-        import torch
-
-        lanes = onehot[:, 1:1 + SLOTS.count].amax(dim=1, keepdim=True)
-        m = self.lane_margin
-        return 1.0 - (torch.nn.functional.max_pool2d(lanes, 2 * m + 1, stride=1, padding=m) if m else lanes)
-
-    def loss(self, fakes, real, z1, z2, onehot=None) -> tuple[Any, dict[str, float]]:
-        """``fakes`` is the 2B batch G painted from (z1; z2); returns the weighted sum and its parts.
-        ``onehot`` (the B labels' condition planes) is needed with a ``lane_margin``."""
-        import torch
-
-        f1, f2 = fakes.float().chunk(2)
-        if self.lane_margin is None:
-            rec = torch.nn.functional.l1_loss(0.5 * (f1 + f2), real)
-        else:
-            keep = self.off_lanes(onehot.float())
-            rec = (torch.abs(0.5 * (f1 + f2) - real) * keep).sum() / (keep.sum() * real.shape[1]).clamp_min(1.0)
-        if z1.numel() == 0:  # a deterministic generator (pix2pixhd z_dim 0) has no noise to be sensitive to
-            spread = torch.zeros((), device=f1.device)
-        else:
-            a, b = (f1, f2) if self.scale == 1 else (torch.nn.functional.avg_pool2d(f1, self.scale, ceil_mode=True),
-                                                     torch.nn.functional.avg_pool2d(f2, self.scale, ceil_mode=True))
-            spread = torch.mean(torch.abs(a - b)) / torch.mean(torch.abs(z1 - z2)).clamp_min(1e-8)
-        spread = torch.clamp(spread, max=self.cap)
-        total = self.reconstruction * rec - self.diversity * spread
-        return total, {"loss_g_reconstruction": float(rec.detach()), "noise_sensitivity": float(spread.detach())}
-
-
-def _with_detector_features(extra, parts: dict[str, float], term: DetectorFeatureTerm | None, fakes, real,
-                            copies: int):
-    """The G step's extra loss and its parts, plus the detector-feature term's when there is one."""
-    if term is None:
-        return extra, parts
-    loss, more = term.loss(fakes, real, copies)
-    return extra + loss, {**parts, **more}
-
-
-def paint_for_g_step(g, onehot, z, gen, paired: PairedTerms | None):
-    """G's paintings for its step: one per label, or with ``paired`` two (z, then a second draw
-    from ``gen``), stacked. Returns (paintings, copies per label, the second noise or None)."""
-    import torch
-
-    if paired is None:
-        return g(onehot, z), 1, None
-    z2 = paired.second_noise(z, gen)
-    return g(torch.cat([onehot, onehot]), torch.cat([z, z2])), 2, z2
-
-
-def stack_copies(x, copies: int):
-    """``x`` stacked ``copies`` times along the batch, to pair each painting with its label or
-    photo (no copy when there is one painting per label)."""
-    import torch
-
-    return x if copies == 1 else torch.cat([x] * copies)
-
-
-def update_ema(ema, g, iteration: int, ema_decay: float) -> None:
-    """EMA with a warm-up, so a short CPU run does not sample from near-initial weights."""
-    import torch
-
-    decay = min(ema_decay, (1 + iteration) / (10 + iteration))
-    with torch.no_grad():
-        for pe, p in zip(ema.parameters(), g.parameters()):
-            pe.lerp_(p, 1 - decay)
-        for be, b in zip(ema.buffers(), g.buffers()):
-            be.copy_(b)
-
-
-def _lsgan(maps, target: float):
-    """LSGAN loss of the last (patch) map of every discriminator scale, averaged over scales."""
-    import torch
-
-    return sum(torch.mean((feats[-1].float() - target) ** 2) for feats in maps) / len(maps)
-
-
-def feature_matching(fake_maps, real_maps):
-    """pix2pixHD's discriminator feature matching: L1 between the intermediate maps of fake and real
-    pairs, weighted 4 / (layers + 1) per layer and 1 / scales per scale."""
-    import torch
-
-    total = 0.0
-    for fake, real in zip(fake_maps, real_maps):
-        for f, r in zip(fake[:-1], real[:-1]):
-            total = total + torch.nn.functional.l1_loss(f.float(), r.detach().float()) * 4.0 / len(fake)
-    return total / len(fake_maps)
-
-
-def pix2pixhd_update(g, d, opt_g, opt_d, real, onehot, z, lambda_feat: float, cast,
-                     paired: PairedTerms | None = None, gen=None, diffaug: DiffAugment | None = None,
-                     detector_features: DetectorFeatureTerm | None = None) -> dict[str, float]:
-    """A G step (LSGAN towards "real" + lambda_feat x feature matching; no VGG term; + ``paired``'s
-    terms, both paintings scored by D) then a D step (LSGAN: real pairs -> 1, fake pairs -> 0, halved
-    as in the reference; on the first painting). The networks run inside ``cast``
-    (:func:`hdlane.core.registry.autocast`, a no-op for fp32); the losses are taken in fp32."""
-    import torch
-
-    g.train()
-    opt_g.zero_grad(set_to_none=True)
-    # What D sees: the pairs as they are, or through one DiffAugment draw shared by real and fake.
-    seen = (lambda c, x, params: (c, x)) if diffaug is None else diffaug  # noqa: E731
-    with cast:
-        fakes, copies, z2 = paint_for_g_step(g, onehot, z, gen, paired)
-        cond = stack_copies(onehot, copies)
-        params = diffaug.draw(fakes, gen) if diffaug is not None else {}
-        fake_maps = d(*seen(cond, fakes, params))
-        with torch.no_grad():
-            real_maps = d(*seen(cond, stack_copies(real, copies), params))
-    extra, parts = paired.loss(fakes, real, z, z2, onehot) if paired is not None else (0.0, {})
-    extra, parts = _with_detector_features(extra, parts, detector_features, fakes, real, copies)
-    fake = fakes.float()[: len(real)]
-    loss_gan = _lsgan(fake_maps, 1.0)
-    loss_feat = feature_matching(fake_maps, real_maps)
-    loss_g = loss_gan + lambda_feat * loss_feat + extra
-    loss_g.backward()
-    opt_g.step()
-
-    opt_d.zero_grad(set_to_none=True)
-    with cast:
-        if diffaug is None:
-            fake_maps, real_maps = d(onehot, fake.detach()), d(onehot, real)
-        else:  # a draw each for the fake and the real pairs
-            fake_maps = d(*diffaug(onehot, fake.detach(), diffaug.draw(fake, gen)))
-            real_maps = d(*diffaug(onehot, real, diffaug.draw(real, gen)))
-    loss_d_fake = _lsgan(fake_maps, 0.0)
-    loss_d_real = _lsgan(real_maps, 1.0)
-    (0.5 * (loss_d_fake + loss_d_real)).backward()
-    opt_d.step()
-    return {"loss_g": loss_g.item(), "loss_d_real": loss_d_real.item(), "loss_d_fake": loss_d_fake.item(),
-            "loss_g_feat": float(loss_feat.detach()) if torch.is_tensor(loss_feat) else float(loss_feat), **parts}
-
-
-def oasis_update(g, d, opt_g, opt_d, real, labels, z, gen, lambda_labelmix: float, cast,
-                 paired: PairedTerms | None = None, detector_features: DetectorFeatureTerm | None = None
-                 ) -> dict[str, float]:
-    """OASIS's G step then D step (see :func:`gan_step`), the networks inside ``cast`` as in
-    :func:`pix2pixhd_update`; ``paired``'s terms join the G step (both paintings segmented)."""
-    import torch
-
-    device = real.device
-    onehot = condition_planes(labels)
-    labels = slot_labels(labels)  # the segmenter's classes are the lane slots, whatever G is conditioned on
-
-    # Generator step: fool the segmenter into seeing the right lane classes.
-    g.train()
-    opt_g.zero_grad(set_to_none=True)
-    with cast:
-        fakes, copies, z2 = paint_for_g_step(g, onehot, z, gen, paired)
-        logits = d(fakes)
-    extra, parts = paired.loss(fakes, real, z, z2, onehot) if paired is not None else (0.0, {})
-    extra, parts = _with_detector_features(extra, parts, detector_features, fakes, real, copies)
-    loss_g = class_balanced_ce(logits.float(), stack_copies(labels, copies)) + extra
-    loss_g.backward()
-    opt_g.step()
-
-    # Discriminator step: real pixels -> their class, fake pixels -> class 0, LabelMix.
-    opt_d.zero_grad(set_to_none=True)
-    with torch.no_grad(), cast:
-        fake = g(onehot, z)
-    fake = fake.float()
-    with cast:
-        out_fake, out_real = d(fake), d(real)
-    out_fake, out_real = out_fake.float(), out_real.float()
-    loss_d_fake, loss_d_real = fake_ce(out_fake), class_balanced_ce(out_real, labels)
-    loss_d = loss_d_fake + loss_d_real
-    if lambda_labelmix > 0:
-        mask = labelmix_mask(labels.cpu(), gen).to(device)
-        mixed = mask * real + (1 - mask) * fake
-        target = mask * out_real + (1 - mask) * out_fake
-        with cast:
-            out_mixed = d(mixed)
-        loss_d = loss_d + lambda_labelmix * torch.nn.functional.mse_loss(out_mixed.float(), target)
-    loss_d.backward()
-    opt_d.step()
-    return {"loss_g": loss_g.item(), "loss_d_real": loss_d_real.item(), "loss_d_fake": loss_d_fake.item(), **parts}
 
 
 def train_generator(photos_index: str | Path, cfg: dict[str, Any], seed: int, out_model: str | Path,
