@@ -17,7 +17,8 @@ import numpy as np
 from hdlane.world.camera import Camera
 from hdlane.maps.lanelet2 import drivable_centerlines
 from hdlane.world.poses import sample_poses_along
-from hdlane.photos.render import SceneRenderer, StyleSpace, sample_style
+from hdlane.photos.render import SceneRenderer
+from hdlane.photos.style import StyleSpace, sample_style
 from hdlane.maps.synthetic import RoadConvention, build_synthetic_map
 
 

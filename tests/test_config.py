@@ -221,7 +221,7 @@ def test_parameter_dataclasses_default_to_the_schema():
     from hdlane.config import with_section_defaults
     from hdlane.maps.synthetic import RoadConvention
     from hdlane.masks.from_map import MaskSpec
-    from hdlane.photos.render import StyleSpace
+    from hdlane.photos.style import StyleSpace
 
     for cls, section in ((MaskSpec, "masks"), (RoadConvention, "world road convention"), (StyleSpace, "render style")):
         schema = with_section_defaults({}, section)

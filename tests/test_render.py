@@ -5,7 +5,8 @@ import pytest
 
 from hdlane.world.camera import Camera
 from hdlane.masks.from_map import MaskProjector, MaskSpec
-from hdlane.photos.render import SceneRenderer, Style, StyleSpace, sample_style
+from hdlane.photos.render import SceneRenderer
+from hdlane.photos.style import Style, StyleSpace, sample_style
 
 from conftest import straight_road_features
 

@@ -9,7 +9,7 @@ from conftest import ROOT
 from hdlane.config import load_config
 from hdlane.core.errors import InputError
 from hdlane.photos.domain import plan_photos
-from hdlane.photos.render import StyleSpace, sample_style, session_frame_style, session_lengths
+from hdlane.photos.style import StyleSpace, sample_style, session_frame_style, session_lengths
 from hdlane.world.build import build_world
 
 # What one session fixes (a drive's day, district and camera) and what varies frame by frame.

@@ -24,20 +24,22 @@ from dataclasses import fields, replace
 from pathlib import Path
 from typing import Any
 
+import cv2
 import numpy as np
 import pandas as pd
 import pyarrow as pa
 
-from ..world.camera import Camera
-from ..datasets import culane as culane_ds
-from ..datasets.tusimple import TuSimpleFrame, write_labels
 from ..core.errors import InputError
 from ..core.io import atomic_dir, not_a_file, read_dataframe, read_image, read_table, write_jpeg, write_png, write_table
+from ..datasets import culane as culane_ds
+from ..datasets.tusimple import TuSimpleFrame, write_labels
 from ..labels import SLOTS, TUSIMPLE_GT_SLOTS, TUSIMPLE_H_SAMPLES, culane_label_rows, tusimple_label_rows
-from ..masks.from_map import MaskProjector, MaskSpec, chunk_slice
-from ..world.poses import load_poses
-from .render import SceneRenderer, Style, StyleSpace, sample_style, session_frame_style, session_lengths
 from ..maps.tiles import read_tiles
+from ..masks.from_map import MaskProjector, MaskSpec, chunk_slice
+from ..world.camera import Camera
+from ..world.poses import load_poses
+from .render import SceneRenderer
+from .style import Style, StyleSpace, sample_style, session_frame_style, session_lengths
 
 CATEGORY_STYLE = {
     "normal": {"lighting": {"day": 0.7, "overcast": 0.3}, "vehicles": (0, 2), "glare_probability": 0.0,
@@ -190,8 +192,6 @@ def render_chunk(domain: dict[str, Any], tiles_dir: str | Path, poses_path: str 
                  plan_path: str | Path, n_chunks: int, chunk: int, out_dir: str | Path, width: int | None = None,
                  height: int | None = None) -> int:
     """Render one shard of a plan: ``<frame_id>.png`` (source) or ``.jpg`` (targets) into ``out_dir``."""
-    import cv2
-
     plan = read_table(plan_path, {"frame_id": "frame", "pose_index": "pose"}).to_pandas()
     part = plan.iloc[chunk_slice(len(plan), n_chunks, chunk)]
     poses = load_poses(poses_path)
@@ -253,8 +253,6 @@ def assemble_culane(plan_path: str | Path, chunk_dirs: list[str | Path], camera_
                     tiles_dir: str | Path, poses_path: str | Path, mask_spec: dict[str, Any], out_root: str | Path) -> dict:
     """Write the CULane layout: images + ``.lines.txt``, lists, test_split categories, train/val
     lists with existence flags and ``laneseg_label_w16`` segmentation labels."""
-    import cv2
-
     plan = read_table(plan_path).to_pandas()
     chunks = [Path(c) for c in chunk_dirs]
     camera = Camera.load(camera_path)
@@ -305,8 +303,6 @@ def assemble_tusimple(plan_path: str | Path, chunk_dirs: list[str | Path], out_r
     ``test_tasks.json``, ``label_data_train.json`` / ``label_data_val.json``, and for the train and
     val frames segmentation labels ``seg_label/...png`` (slots 1..4, ``seg_width`` px) listed in
     ``train_gt.txt`` / ``val_gt.txt`` as ``image label e1 e2 e3 e4`` (the layout lanedet generates)."""
-    import cv2
-
     plan = read_table(plan_path).to_pandas()
     chunks = [Path(c) for c in chunk_dirs]
     frames: dict[str, list[TuSimpleFrame]] = {"test": [], "val": [], "train": []}
@@ -402,8 +398,6 @@ def index_own_photos(photos: dict[str, Any], plan_path: str | Path, frames_path:
     (pose), found by frame id in a folder (``photos.pattern``) or a table, each readable and of the
     calibration's size (the masks and ``.lines.txt`` are projected with that camera). No style
     columns: nothing was rendered."""
-    import cv2
-
     kind, where = photos["kind"], Path(photos["path"])
     plan = read_table(plan_path, {"frame_id": "frame"}).to_pandas()
     masks = read_table(frames_path, {"mask": "mask path"}).to_pandas().set_index("frame_id")
