@@ -12,8 +12,10 @@ from scipy.optimize import linear_sum_assignment
 
 from hdlane.datasets.culane import format_lines, parse_lines_text, read_lines_file
 from hdlane.core.errors import InputError
-from hdlane.metrics.culane import (_pixels_many, _spans_many, evaluate_culane, evaluate_culane_lists, frames_iou,
-                                   match_frame, official_assignment, rasterize_lane, spline_points, spline_samples)
+from hdlane.metrics.assignment import official_assignment
+from hdlane.metrics.culane import evaluate_culane, evaluate_culane_lists, match_frame
+from hdlane.metrics.culane_spline import spline_points, spline_samples
+from hdlane.metrics.lane_pixels import _pixels_many, _spans_many, frames_iou, rasterize_lane
 
 from culane_fixtures import write_random_frames
 
