@@ -50,8 +50,8 @@ def main() -> None:
     parser.add_argument("--resolution", type=float, default=0.5)
     parser.add_argument("--repeat", type=int, default=3)
     args = parser.parse_args()
-    print(f"| file | lanes compared | pyxodr points | median distance (mm) | max distance (mm) | "
-          f"pyxodr read (s) | hdlane read (s) |")
+    print("| file | lanes compared | pyxodr points | median distance (mm) | max distance (mm) | "
+          "pyxodr read (s) | hdlane read (s) |")
     print("|---|---|---|---|---|---|---|")
     for path in sorted(MAPS.glob("*.xodr")):
         peer = _pyxodr_borders(path, args.resolution)
