@@ -34,7 +34,6 @@ from typing import Any
 from .core.errors import InputError
 
 
-
 def source_domains(config: dict[str, Any]) -> list[str]:
     """Every domain a detector or generator learns from: HD-map sources and benchmark sources."""
     return sorted(d for d, c in config["domains"].items() if c["kind"] == "source")

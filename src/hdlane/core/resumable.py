@@ -148,8 +148,8 @@ def start_training(cfg: dict[str, Any], section: str, seed: int, threads: int, s
     device and precision the config names resolved. Returns ``(device, precision)``."""
     import torch
 
-    from .checks import check_number
     from ..config import check_section
+    from .checks import check_number
     from .registry import pick_device, resolve_precision
 
     check_section(cfg, section)

@@ -53,7 +53,6 @@ def find_images(folder: str | Path) -> list[Path]:
 def default_post() -> dict[str, Any]:
     """The post-processing the workflow uses by default (the schema's detector defaults)."""
     from ..config import validate_config
-
     from . import KEYPOINT_POSTPROCESS_KEYS, SLOT_POSTPROCESS_KEYS
 
     detector = validate_config({})["detector"]
@@ -69,8 +68,8 @@ def culane_rows(height: int, cut_top: float) -> list[int]:
 
 
 def tusimple_rows(height: int, cut_top: float) -> list[int]:
-    from .data import crop_rows
     from ..labels import tusimple_output_rows
+    from .data import crop_rows
 
     return tusimple_output_rows(height, crop_rows(height, cut_top))
 
@@ -149,8 +148,8 @@ def _load(model: str | Path | None, onnx: str | Path | None, threads: int | None
 
 def load_checkpoint(model: str | Path):
     """(network, training config, recorded cut or None) of a detector checkpoint, read once."""
-    from .checkpoint import detector_from_state
     from ..core.model_files import load_model_file
+    from .checkpoint import detector_from_state
 
     state = load_model_file(model, "detector checkpoint", ("model", "config"))
     net, cfg = detector_from_state(state, model)

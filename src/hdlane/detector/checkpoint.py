@@ -7,8 +7,8 @@ import json
 from pathlib import Path
 
 from ..core.errors import InputError
-from ..labels import SLOTS
 from ..core.model_files import load_model_file
+from ..labels import SLOTS
 from . import KEYPOINT_DETECTORS, build_detector, detector_kwargs
 
 

@@ -33,10 +33,10 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 
-from ..datasets.culane import lines_name, read_lines_file, read_train_list
-from ..datasets.tusimple import lane_points, read_labels
 from ..core.errors import InputError
 from ..core.io import atomic_path, file_digest, files_digest, read_image, read_table, write_table
+from ..datasets.culane import lines_name, read_lines_file, read_train_list
+from ..datasets.tusimple import lane_points, read_labels
 from ..labels import SLOTS
 from ..splits import source_val_frames
 from .inputs import crop_rows

@@ -14,8 +14,8 @@ from typing import Any
 from ..core.io import read_table, table_metadata
 from ..datasets import split_files
 from ..world.camera import Camera
-from .data import (manifest_from_culane_list, manifest_from_source, manifest_from_synthetic,
-                   manifest_of_target_images, val_from_culane, val_from_source, val_from_tusimple)
+from .data import (manifest_from_culane_list, manifest_from_source, manifest_from_synthetic, manifest_of_target_images,
+                   val_from_culane, val_from_source, val_from_tusimple)
 
 
 def build_training_sets(spec: dict[str, Any], inputs: dict[str, Any], out_train: str | Path,

@@ -31,17 +31,17 @@ import numpy as np
 from .. import source_hash
 from ..core.errors import InputError
 from ..core.io import write_json
-from ..labels import SLOTS
 from ..core.model_files import save_model_file
 from ..core.registry import adam, autocast
 from ..core.resumable import ResumableRun, history_of, load_states, start_training
+from ..labels import SLOTS
 from . import KEYPOINT_DETECTORS, build_detector, detector_kwargs
 from .adapt import LOSSES as ADAPT_LOSSES
 from .adapt import adaptation_weight
 from .augment import photometric, randconv
 from .data import augment, load_cached, training_data_digest, training_set_counts
-from .inputs import to_input
 from .infer import LanePredictor
+from .inputs import to_input
 from .validate import ValidationSet
 
 # What a resumable checkpoint (``latest.pt``) holds besides its config text.

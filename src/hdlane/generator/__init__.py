@@ -14,8 +14,8 @@ from pathlib import Path
 from typing import Any
 
 from ..core.errors import InputError
-from ..labels import SLOTS
 from ..core.model_files import load_model_file
+from ..labels import SLOTS
 from .registry import GENERATORS
 
 

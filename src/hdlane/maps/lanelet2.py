@@ -29,8 +29,8 @@ from typing import Any
 import numpy as np
 
 from ..core.errors import InputError
-from ..world.geometry import polyline_lengths
 from ..core.io import parse_xml
+from ..world.geometry import polyline_lengths
 from .tiles import MapFeatures
 
 LINE_PATTERNS = {"solid": "solid", "dashed": "dashed", "solid_solid": "solid_solid", "dashed_solid": "dashed_solid",

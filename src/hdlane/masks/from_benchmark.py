@@ -28,10 +28,10 @@ from typing import Any
 import numpy as np
 import pyarrow as pa
 
-from ..datasets import split_files
-from ..datasets.culane import read_train_list
 from ..core.errors import InputError
 from ..core.io import atomic_dir, read_image, write_png, write_table
+from ..datasets import split_files
+from ..datasets.culane import read_train_list
 from ..labels import culane_label_rows
 from .from_map import FRAMES_SCHEMA, LANES_SCHEMA, MaskSpec, format_culane_lines, lanes_metadata
 

@@ -28,15 +28,15 @@ import numpy as np
 import pyarrow as pa
 from scipy.spatial import cKDTree
 
-from ..world.camera import Camera, clip_polyline
 from ..config import from_mapping
 from ..core.errors import InputError
-from ..world.geometry import polyline_lengths, resample_polyline, vertex_runs
 from ..core.io import atomic_dir, read_table, write_table
 from ..labels import culane_label_rows
 from ..maps.markings import attribute_class, painted_stretches
-from ..world.poses import Poses
 from ..maps.tiles import MapFeatures
+from ..world.camera import Camera, clip_polyline
+from ..world.geometry import polyline_lengths, resample_polyline, vertex_runs
+from ..world.poses import Poses
 
 VERTEX_SPACING_M = 1.0  # dense enough that a radius query finds every nearby segment
 
@@ -408,8 +408,8 @@ def merge_chunks(chunk_dirs: list[str | Path], lanes_out: str | Path, frames_out
 def masks_for_chunk(tiles_dir: str | Path, poses_path: str | Path, camera_path: str | Path, spec: dict[str, Any],
                     n_chunks: int, chunk: int, out_dir: str | Path) -> tuple[int, int]:
     """The masks stage for one chunk of frames: load only the tiles the chunk can see."""
-    from ..world.poses import load_poses
     from ..maps.tiles import read_tiles
+    from ..world.poses import load_poses
 
     mask_spec = MaskSpec.from_dict(spec)
     camera = Camera.load(camera_path)

@@ -22,7 +22,7 @@ import numpy as np
 
 from ..core.checks import check_number, check_workers
 from ..core.errors import InputError
-from ..datasets.culane import ParseIssue, category_lists, join_root, lines_name, read_list, read_lines_file
+from ..datasets.culane import ParseIssue, category_lists, join_root, lines_name, read_lines_file, read_list
 from .assignment import official_assignment
 from .lane_pixels import frames_iou
 

@@ -10,8 +10,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ..datasets.culane import CATEGORIES
 from ..core.io import read_json
+from ..datasets.culane import CATEGORIES
 
 
 def _mean_sd(values: list[float]) -> dict[str, float]:

@@ -10,8 +10,8 @@ from typing import Any
 import cv2
 import numpy as np
 
-from ..world.camera import Camera
 from ..core.io import read_image, read_table, write_json
+from ..world.camera import Camera
 from .figures import pyplot, save_figure
 from .sheets import photo_entries
 

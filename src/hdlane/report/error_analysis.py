@@ -23,9 +23,9 @@ from typing import Any
 import cv2
 import numpy as np
 
+from ..core.io import read_image, write_json, write_png
 from ..datasets import culane as culane_ds
 from ..datasets.tusimple import lane_points, read_labels, read_predictions
-from ..core.io import read_image, write_json, write_png
 from ..metrics.culane import match_frame
 from .figures import pyplot, save_figure
 

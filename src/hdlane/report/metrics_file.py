@@ -10,8 +10,8 @@ import numpy
 import pyarrow
 
 from .. import __version__
-from ..experiments import painting_parts
 from ..core.io import read_json, write_json
+from ..experiments import painting_parts
 from ..structure.scene_set import scene_set_share
 from .tables import write_report
 

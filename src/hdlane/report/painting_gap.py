@@ -19,8 +19,8 @@ import cv2
 import numpy as np
 
 from ..core.errors import InputError
-from ..generator.inputs import load_label
 from ..core.io import read_image, read_json, read_table, write_json
+from ..generator.inputs import load_label
 from ..labels import SLOTS
 from ..surroundings.diversity import lane_contrast
 from .figures import pyplot, save_figure

@@ -10,9 +10,9 @@ from typing import Any
 import cv2
 import numpy as np
 
+from ..core.io import atomic_dir, read_image, read_table, write_png
 from ..datasets.culane import CATEGORIES
 from ..datasets.tusimple import lane_points
-from ..core.io import atomic_dir, read_image, read_table, write_png
 from ..labels import SLOT_COLOURS, TUSIMPLE_H_SAMPLES, slot_colour
 from ..photos.domain import culane_entry, tusimple_raw_file
 from .figures import pyplot, save_figure

@@ -11,8 +11,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ..datasets.culane import CATEGORIES, CATEGORY_TITLES
 from ..core.io import write_text
+from ..datasets.culane import CATEGORIES, CATEGORY_TITLES
 from .comparisons import collect_metrics, comparisons, headline, transfer
 from .figures import pyplot, save_figure
 

@@ -26,7 +26,6 @@ from ..core.errors import InputError
 from ..core.io import atomic_path, read_table, table_metadata
 from ..labels import SLOTS
 
-
 MAX_LANES = SLOTS.count  # a scene has at most one lane per slot
 
 

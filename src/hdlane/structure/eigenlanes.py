@@ -20,7 +20,6 @@ import pyarrow as pa
 from ..core.errors import InputError
 from ..core.io import read_table, table_metadata, write_table
 
-
 EXTRAPOLATION_WINDOW = 5
 
 

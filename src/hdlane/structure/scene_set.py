@@ -21,7 +21,6 @@ from ..selection.core_set import SubsetRows, objective, select_diverse
 from ..splits import held_out
 from .distance import SceneDistance, open_distances
 
-
 MANIFEST_COLUMNS = "rank, frame_id, frame_index, marginal_gain, objective, method, parameters (JSON)"
 
 

@@ -26,10 +26,10 @@ from typing import Any, Sequence
 import cv2
 import numpy as np
 
-from ..datasets.culane import read_lines_file
-from ..detector.data import crop_rows, prepare_image, read_val_lanes
 from ..core.errors import InputError
 from ..core.io import read_image, read_table, write_json, write_png
+from ..datasets.culane import read_lines_file
+from ..detector.data import crop_rows, prepare_image, read_val_lanes
 from ..metrics.culane import counts_at, match_frame
 
 

@@ -16,13 +16,13 @@ from typing import Any
 
 import numpy as np
 
-from .camera import Camera
 from ..core.errors import InputError
 from ..maps.lanelet2 import drivable_centerlines, read_lanelet2
 from ..maps.opendrive import read_opendrive
-from .poses import load_poses, sample_poses_along
 from ..maps.synthetic import RoadConvention, build_synthetic_map
 from ..maps.tiles import MapFeatures, read_tiles, write_tiles
+from .camera import Camera
+from .poses import load_poses, sample_poses_along
 
 
 def load_map(map_cfg: dict[str, Any], road: dict[str, Any], seed: int) -> MapFeatures:

@@ -15,9 +15,9 @@ import pandas as pd
 import pyarrow as pa
 
 from ..core.errors import InputError
-from .geometry import matrix_to_quat, quat_to_matrix, resample_polyline, rpy_to_matrix
 from ..core.ids import check_frame_id
 from ..core.io import not_a_file, read_dataframe, write_table
+from .geometry import matrix_to_quat, quat_to_matrix, resample_polyline, rpy_to_matrix
 
 POSE_COLUMNS = ["frame_id", "x", "y", "z", "qw", "qx", "qy", "qz"]
 QUATERNION_TOLERANCE = 1e-3

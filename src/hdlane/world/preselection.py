@@ -32,10 +32,10 @@ def frame_lane_vectors(tiles_dir: str | Path, poses_path: str | Path, camera_pat
                        mask_spec: dict[str, Any], progress_every: int = 5000
                        ) -> tuple[list[list[tuple[int, np.ndarray]]], Any, Any]:
     """Per pose: (slot, x at the mask rows in mask pixels) of each lane the masks stage would draw."""
-    from .camera import Camera
-    from ..masks.from_map import MaskProjector, MaskSpec, _x_at_rows
-    from .poses import load_poses
     from ..maps.tiles import read_tiles
+    from ..masks.from_map import MaskProjector, MaskSpec, _x_at_rows
+    from .camera import Camera
+    from .poses import load_poses
 
     spec = MaskSpec.from_dict(mask_spec)
     camera = Camera.load(camera_path)
