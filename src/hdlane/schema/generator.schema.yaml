@@ -74,9 +74,9 @@ $defs:
         type: string
         enum: [auto, bf16, fp32]
         description: 'Training arithmetic - bf16 runs G and D under bf16 autocast (weights, batch-norm statistics and
-          losses stay fp32); auto = bf16 where the device computes it natively, else fp32. Default fp32: what bf16 does
-          to GAN training was not measured on a machine with native bf16 (benchmarks/generator_speed.py times both).
-          Recorded in train.json.'
+          losses stay fp32); auto = bf16 where the device computes it natively, else fp32. Default fp32: on a CPU with
+          native bf16 the painter in bf16 at 1.4x the iterations (about equal time) painted brighter, smoother markings
+          and its detector read both targets worse (docs/experiments.md, one seed). Recorded in train.json.'
         default: fp32
       spectral_norm:
         type: array
