@@ -40,11 +40,6 @@ def cut_fraction(spec: float | str, kind: str, horizon_row: float | None, image_
     return float(min(max(value, 0.0), 0.9))
 
 
-def camera_cut(spec: float | str, kind: str, camera_path: str | Path | None, margin: float) -> float:
-    """:func:`cut_fraction` from a camera file (or none)."""
-    return domain_crop(spec, kind, camera_path, margin)["cut_top"]
-
-
 def domain_crop(spec: float | str, kind: str, camera_path: str | Path | None, margin: float) -> dict[str, Any]:
     """A domain's cut and where it comes from (``given``, ``camera horizon`` or ``<kind> reference``),
     with the horizon row and image height it was computed from when a camera decided it."""
