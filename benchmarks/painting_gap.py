@@ -55,7 +55,8 @@ def main() -> None:
     args.out.mkdir(parents=True, exist_ok=True)
     out = painting_gap(results / "detector" / args.painted / "train.parquet",
                        results / "detector" / args.photos / "train.parquet",
-                       read_crop(results / "world" / args.domain / "crop.json"), args.out / "painting_gap.json", args.out / "painting_gap.png", per_frame=args.per_frame,
+                       read_crop(results / "world" / args.domain / "crop.json"),
+                       args.out / "painting_gap.json", args.out / "painting_gap.png", per_frame=args.per_frame,
                        painted_eval=_eval(results, args.painted), photo_eval=_eval(results, args.photos))
     sets = out["sets"]
     fmt = lambda v, spec=".3f": "-" if v is None else format(v, spec)  # noqa: E731

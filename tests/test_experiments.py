@@ -179,7 +179,8 @@ def test_cut_comes_from_the_camera_or_the_benchmark_reference(tmp_path):
     assert flat["cut_top"] == pytest.approx((295 - 1171.08 * np.tan(np.radians(2))) / 590, abs=1e-3)
     assert flat["from"] == "camera horizon" and flat["image_height"] == 590
     assert domain_crop("auto", "culane", camera, 0.06)["cut_top"] == pytest.approx(flat["cut_top"] - 0.06)
-    assert domain_crop("auto", "tusimple", None, 0.06) == {"cut_top": pytest.approx(160 / 720), "from": "tusimple reference"}
+    assert domain_crop("auto", "tusimple", None, 0.06) == {"cut_top": pytest.approx(160 / 720),
+                                                            "from": "tusimple reference"}
     assert domain_crop(0.3, "culane", camera, 0.06) == {"cut_top": 0.3, "from": "given"}
 
 

@@ -293,9 +293,11 @@ def test_a_checkpoint_of_one_detector_is_refused_by_the_other(tmp_path):
     erfnet_cfg = {k: v for k, v in GANET_CFG.items() if k != "ganet"} | {"name": "erfnet", "input_height": 64}
     post = {"existence_threshold": 0.5, "point_threshold": 0.3, "blur": 1, "lane_probability": "slot",
             "point_search": "row", "track_window": 0.06}
-    train_detector(manifest, erfnet_cfg, 0, tmp_path / "erfnet.pt", tmp_path / "ck_e", val, post, 0.0, stop_after_steps=2)
+    train_detector(manifest, erfnet_cfg, 0, tmp_path / "erfnet.pt", tmp_path / "ck_e", val, post, 0.0,
+                   stop_after_steps=2)
     train_detector(manifest, {**erfnet_cfg, "steps": 2}, 0, tmp_path / "erfnet.pt", tmp_path / "ck_e2", val, post, 0.0)
-    train_detector(manifest, {**GANET_CFG, "steps": 2}, 0, tmp_path / "ganet.pt", tmp_path / "ck_g", val, GANET_POST, 0.0)
+    train_detector(manifest, {**GANET_CFG, "steps": 2}, 0, tmp_path / "ganet.pt", tmp_path / "ck_g", val, GANET_POST,
+                   0.0)
     # A model file whose config names the other detector: one error naming the file.
     for weights, other in (("erfnet.pt", GANET_CFG), ("ganet.pt", erfnet_cfg)):
         state = torch.load(tmp_path / weights, weights_only=True)
@@ -308,7 +310,8 @@ def test_a_checkpoint_of_one_detector_is_refused_by_the_other(tmp_path):
     (ganet_folder,) = [p for p in (tmp_path / "ck_g").iterdir() if p.is_dir()]
     shutil.copy(erfnet_latest, ganet_folder / "latest.pt")
     with pytest.raises(InputError, match="checkpoint was made with another detector training config"):
-        train_detector(manifest, {**GANET_CFG, "steps": 2}, 0, tmp_path / "g2.pt", tmp_path / "ck_g", val, GANET_POST, 0.0)
+        train_detector(manifest, {**GANET_CFG, "steps": 2}, 0, tmp_path / "g2.pt", tmp_path / "ck_g", val, GANET_POST,
+                       0.0)
 
 
 def test_hdlane_detect_runs_a_ganet_checkpoint_and_export_refuses_it(tmp_path):

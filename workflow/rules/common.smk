@@ -346,7 +346,8 @@ def training_crop(wildcards):
     run = RUN_BY_ID[wildcards.run]
     inputs = {"crop": crop_file(run["train_domain"])}
     if run["adapt"]:
-        inputs.update(adapt=f"results/detector/{wildcards.run}/adapt.parquet", adapt_crop=crop_file(run["adapt_target"]))
+        inputs.update(adapt=f"results/detector/{wildcards.run}/adapt.parquet",
+                      adapt_crop=crop_file(run["adapt_target"]))
     return inputs
 
 

@@ -11,6 +11,7 @@ from hdlane.world.horizon import read_crop
 
 adapt_crop = snakemake.input.get("adapt_crop")
 train_detector(snakemake.input.manifest, snakemake.params.cfg, snakemake.params.seed, snakemake.output.model,
-               snakemake.params.checkpoints, snakemake.input.val, snakemake.params.post, read_crop(snakemake.input.crop),
+               snakemake.params.checkpoints, snakemake.input.val, snakemake.params.post,
+               read_crop(snakemake.input.crop),
                out_log=snakemake.output.summary, threads=snakemake.threads,
                adapt_manifest=snakemake.input.get("adapt"), adapt_cut_top=read_crop(adapt_crop) if adapt_crop else None)

@@ -3,8 +3,9 @@ benchmark's format, optionally drawn over the images; and ONNX export of the det
 
 * **Cut.** The network sees the image below a cut (the rows above the horizon are removed). A
   checkpoint records the cut of the domain it was trained on (``cut_top``, a fraction of the
-  height: that domain's ``crop.json``); images from another camera need their own (``cut_top=``). Checkpoints written before
-  the cut was recorded fall back to CULane's reference 240 / 590.
+  height: that domain's ``crop.json``); images from another camera need their own
+  (``cut_top=``). Checkpoints written before the cut was recorded fall back to CULane's
+  reference 240 / 590.
 * **Rows.** ``culane``: CULane's rule for any height — every 20 rows from the bottom up to the cut
   (the 18 official rows for a 590-row image). ``tusimple``: every 10 rows from the cut row to the
   bottom (160, 170, ..., 710 for a 720-row image with TuSimple's cut of 160).

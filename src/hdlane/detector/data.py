@@ -54,7 +54,8 @@ def _exists(slots) -> list[int]:
     return SLOTS.exists(slots)
 
 
-def source_rows(photos_index: str | Path, frames_path: str | Path, base_out: Path, val_fraction: float, val_block: int, val_seed: int, only: set[str] | None = None) -> list[dict]:
+def source_rows(photos_index: str | Path, frames_path: str | Path, base_out: Path, val_fraction: float,
+                val_block: int, val_seed: int, only: set[str] | None = None) -> list[dict]:
     """Manifest rows of the source photos minus the held-out validation frames (and, with ``only``,
     of those frames alone); each row names its source frame and drive session."""
     photos = read_table(photos_index, {"photo": "photo path", "mask": "mask path"}).to_pandas()
@@ -74,7 +75,8 @@ def _sessions(photos: pd.DataFrame) -> dict[str, int]:
     return dict(zip(photos["frame_id"], column.astype(int)))
 
 
-def manifest_from_source(photos_index: str | Path, frames_path: str | Path, out: str | Path, val_fraction: float, val_block: int, val_seed: int, only: set[str] | None = None) -> int:
+def manifest_from_source(photos_index: str | Path, frames_path: str | Path, out: str | Path, val_fraction: float,
+                         val_block: int, val_seed: int, only: set[str] | None = None) -> int:
     """The source photos minus the held-out validation frames (``only``: of those frames alone,
     the photos of a scene set)."""
     return _write(source_rows(photos_index, frames_path, Path(out).parent, val_fraction, val_block, val_seed, only),

@@ -5,8 +5,9 @@ Rules (see docs/metrics-spec.md of the design): each lane is drawn as the offici
 8-connected OpenCV lines on a 590x1640 canvas, IoU counted in pixels). Per frame, the official
 Kuhn-Munkres (:mod:`.assignment`, with its 0.01 tightness tolerance) assigns GT to predictions
 maximising the summed IoU, and an assigned GT lane is a TP if its IoU is strictly greater than the
-threshold. Results record the OpenCV version that drew the lanes (:mod:`.lane_pixels` says why). Frames are scored in batches (their lanes rasterized together), the assignment is
-computed once for all thresholds, and batches of frames are spread over processes.
+threshold. Results record the OpenCV version that drew the lanes (:mod:`.lane_pixels` says why).
+Frames are scored in batches (their lanes rasterized together), the assignment is computed once
+for all thresholds, and batches of frames are spread over processes.
 """
 
 from __future__ import annotations

@@ -185,9 +185,10 @@ def painting_gap(painted_manifest: str | Path, photo_manifest: str | Path, cut_t
                  painted_eval: dict[str, str | Path | None] | None = None,
                  photo_eval: dict[str, str | Path | None] | None = None) -> dict[str, Any]:
     """Compare a painted and a photographed training set on the masks both hold (up to
-    ``per_frame`` images of each mask, below the source camera's ``cut_top``), and, given ``{"evaluation": PATH, "errors": PATH}`` of the
-    detector trained on each, where they read targets differently. Writes ``out_json`` (and a
-    figure: photo / paintings of a few masks, both sets' mean log spectra) and returns the dict."""
+    ``per_frame`` images of each mask, below the source camera's ``cut_top``), and, given
+    ``{"evaluation": PATH, "errors": PATH}`` of the detector trained on each, where they read
+    targets differently. Writes ``out_json`` (and a figure: photo / paintings of a few masks, both
+    sets' mean log spectra) and returns the dict."""
     painted, painted_base = _manifest(painted_manifest)
     photos, photo_base = _manifest(photo_manifest)
     shared = {r["source_frame"] for r in painted} & {r["source_frame"] for r in photos}

@@ -133,7 +133,7 @@ def consistency_scores(predictor, val_manifest: str | Path, scenes: str | Path, 
     sizes = set(zip(val["gt_width"].astype(int), val["gt_height"].astype(int)))
     if len(sizes) != 1:
         raise InputError(val_manifest, f"source frames of one camera expected, found canvases {sorted(sizes)}")
-    canvas, cut_top = sizes.pop(), float(cut_top)
+    canvas = sizes.pop()
     frame_table = read_table(frames, {"frame_id": "frame id", "slots": "lane slots", "lines": "lane file"}).to_pandas()
     frame_table = frame_table.set_index("frame_id")
 
