@@ -42,6 +42,8 @@ generator:
   threads: 4
 surroundings:
   n_candidates: 100       # the paper's
+  keep_candidates: selected   # paint, score and select in one pass; write the kept 5 of 100 (docs/benchmarks.md)
+  device: auto            # all-pairs MS-SSIM on the GPU
 generator_variants:       # Table III's models (config/table3.yaml, config/paper.yaml) at this size, not at their CPU 192 x 64
   oasis: {name: oasis, width: 768, height: 256, batch_size: 8, iterations: 30000, sample_every: 2000}
   pix2pixhd: {name: pix2pixhd, width: 768, height: 256, batch_size: 1, iterations: 30000, sample_every: 2000,

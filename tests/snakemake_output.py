@@ -26,7 +26,7 @@ from pathlib import Path
 _HEADER = re.compile(r"^(local)?(rule|checkpoint) (?P<rule>\w+):$")
 _FIELD = re.compile(r"^    (?P<key>\w+): (?P<value>.*)$")
 _STATS_ROW = re.compile(r"^(?P<rule>\w+)\s+(?P<count>\d+)$")
-_RULE_DEF = re.compile(r"^(rule|checkpoint) (?P<rule>\w+):", re.MULTILINE)
+_RULE_DEF = re.compile(r"^[ ]*(rule|checkpoint) (?P<rule>\w+):", re.MULTILINE)  # indented: under an if
 RULES_DIR = Path(__file__).resolve().parents[1] / "workflow" / "rules"
 
 

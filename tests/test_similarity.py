@@ -10,7 +10,8 @@ from pytorch_msssim import ms_ssim
 import hdlane
 from hdlane.core.errors import InputError
 from hdlane.core.io import write_table
-from hdlane.selection.ms_ssim import MS_SSIM_WEIGHTS, pairwise_ms_ssim, scale_weights, scales_for
+from hdlane.selection.ms_ssim import (MS_SSIM_WEIGHTS, all_pairs_ms_ssim, ms_ssim_device, pairwise_ms_ssim,
+                                     pairwise_ms_ssim_torch, scale_weights, scales_for)
 from hdlane.surroundings.diversity import select_images_chunk, similarity_matrices
 
 
@@ -102,6 +103,42 @@ def test_small_images_use_fewer_scales_with_renormalized_weights():
                                _reference(big, weights=[0.2, 0.3, 0.5]))).item() < 1e-5
     tiny = torch.rand(3, 3, 8, 9)
     assert pairwise_ms_ssim(tiny).shape == (3, 3)
+
+
+@pytest.mark.parametrize("kind, shape", [("random", (5, 3, 176, 200)), ("road", (6, 3, 192, 256)),
+                                         ("road", (5, 3, 171, 233)), ("random", (4, 3, 161, 165))])
+def test_torch_path_equals_the_opencv_path_and_pytorch_msssim(kind, shape):
+    """The path a GPU runs, checked on the CPU: same values as the OpenCV path and the reference,
+    at sizes with odd sides on every pyramid level, whatever the pair batch."""
+    n, _, h, w = shape
+    x = torch.rand(*shape, generator=torch.Generator().manual_seed(2)) if kind == "random" else _road_like(n, h, w)
+    ref = _reference(x)
+    small_batches = pairwise_ms_ssim_torch(x, memory_mb=1)  # one pair per batch
+    one_batch = pairwise_ms_ssim_torch(x)
+    assert torch.max(torch.abs(small_batches - ref)).item() < 5e-5
+    assert torch.max(torch.abs(small_batches - pairwise_ms_ssim(x))).item() < 5e-5
+    assert torch.max(torch.abs(small_batches - one_batch)).item() < 1e-6
+    assert torch.equal(one_batch, one_batch.T) and torch.all(torch.diag(one_batch) == 1)
+
+
+def test_torch_path_on_small_images_and_one_image():
+    x = _road_like(4, 64, 192, seed=5)  # 3 scales, renormalized weights
+    assert torch.max(torch.abs(pairwise_ms_ssim_torch(x) - pairwise_ms_ssim(x))).item() < 5e-5
+    tiny = torch.rand(3, 3, 8, 9)  # shorter than the window on both axes: unfiltered, as the reference
+    assert torch.max(torch.abs(pairwise_ms_ssim_torch(tiny) - pairwise_ms_ssim(tiny))).item() < 5e-5
+    assert torch.equal(pairwise_ms_ssim_torch(x[:1]), torch.ones(1, 1))
+    with torch.inference_mode():
+        inside = pairwise_ms_ssim_torch(x)
+    assert torch.max(torch.abs(inside - pairwise_ms_ssim(x))).item() < 5e-5
+
+
+def test_the_device_picks_the_path():
+    x = _road_like(3, 96, 128, seed=7)
+    assert torch.equal(all_pairs_ms_ssim(x, "cpu"), pairwise_ms_ssim(x))  # the CPU path, unchanged
+    assert torch.equal(all_pairs_ms_ssim(x, "torch-cpu"), pairwise_ms_ssim_torch(x))
+    assert ms_ssim_device("auto") == ("cuda" if torch.cuda.is_available() else "cpu")
+    with pytest.raises(ValueError, match="surroundings.device"):
+        ms_ssim_device("gpu0")
 
 
 def test_public_entry_point():

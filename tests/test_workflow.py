@@ -460,6 +460,74 @@ def test_changing_k_image_reruns_image_selection_and_downstream_only(smoke_run, 
     assert not {"fig4_diverse2-source-s0", "fig4_random10-source-s0", "fig4_diverse10-source-s0"} & trained
 
 
+def test_keeping_only_the_selected_candidates_selects_the_same_images_byte_for_byte(smoke_run, tmp_path, snakemake):
+    """keep_candidates: selected on the finished smoke run: one paint_and_select job per painting and
+    chunk replaces the three rules, writes the same similarity and selection tables and training
+    sets as the three-rule run, keeps exactly the images something reads, and label consistency
+    and the Fig. 5 grid still find their whole scenes."""
+    import hashlib
+
+    import pandas as pd
+
+    run = tmp_path / "run"
+    shutil.copytree(smoke_run, run, symlinks=True)
+    selected = tmp_path / "selected.yaml"
+    # K_image 4 of the smoke's 4 candidates would keep every image: the two runs that ask for it
+    # take fewer here (and leave the byte comparison, which needs the same runs on both sides).
+    selected.write_text(yaml.safe_dump({"surroundings": {"keep_candidates": "selected", "keep_all_scenes": 2},
+                                        "experiments": {"fig4_diverse10": {"K_image": 3},
+                                                        "fig4_random10": {"K_image": 2}}}))
+    synthetic = ["random-source-s0", "random-source-s1", "ours-source-s0", "ours_attributes-source-s0",
+                 "fig4_diverse2-source-s0"]
+    targets = [f"results/detector/{r}/train.parquet" for r in synthetic + ["fig4_diverse10-source-s0",
+                                                                            "fig4_random10-source-s0"]] + [
+        "results/report/source_surroundings.json", "results/surroundings/source/label_consistency.json"]
+    # The stage and what reads it, as a fresh selected-mode run makes them (an existing all-mode
+    # chunk holds the same images and tables, so Snakemake may rightly reuse it).
+    for painting in ("source", "source+attributes"):
+        for made in ("candidates", "similarity", "selected"):
+            shutil.rmtree(run / "results/surroundings" / painting / made)
+    for target in targets:
+        (run / target).unlink()
+    out = snakemake(run, "-n", *targets, *_smoke_args(), str(selected)).stdout
+    jobs = scheduled(out)
+    assert jobs["paint_and_select"] == 4  # two paintings x two chunks
+    assert jobs["synthesize"] == jobs["image_similarity"] == jobs["select_images_chunk"] == 0
+    assert jobs["train_generator"] == jobs["surroundings_scenes"] == 0
+    snakemake(run, "--cores", "2", *targets, *_smoke_args(), str(selected))
+
+    def digest(path):
+        return hashlib.sha256(path.read_bytes()).hexdigest()
+
+    before, after = smoke_run / "results", run / "results"
+    tables = [p.relative_to(before) for pattern in ("surroundings/*/similarity/*.parquet",
+                                                    "surroundings/*/selected/K*/*.parquet",
+                                                    "surroundings/*/selected_images_K*.parquet")
+              for p in before.glob(pattern) if (after / p.relative_to(before)).exists()]
+    tables += [Path(f"detector/{r}/train.parquet") for r in synthetic]
+    assert len(tables) >= 15  # similarity and selections of both paintings, merged selections, training sets
+    assert [t for t in tables if digest(before / t) != digest(after / t)] == []
+    kept = total = 0
+    whole = {}  # painting: scenes whose every candidate is on disk
+    for chunk in sorted(after.glob("surroundings/*/candidates/chunk*")):
+        index = pd.read_parquet(chunk / "index.parquet")
+        reference = pd.read_parquet(before / chunk.relative_to(after) / "index.parquet")
+        assert list(index["seed"]) == list(reference["seed"])
+        on_disk = {str(p.relative_to(chunk)) for p in chunk.rglob("*.png")}
+        assert on_disk == set(index.loc[index["kept"], "path"])
+        assert all(digest(chunk / p) == digest(before / chunk.relative_to(after) / p) for p in on_disk)
+        kept, total = kept + len(on_disk), total + len(index)
+        painting = chunk.parent.parent.name
+        whole[painting] = whole.get(painting, 0) + int(index.groupby("scene_id")["kept"].all().sum())
+    assert 0 < kept < total
+    # Label consistency and the Fig. 5 grid read the scenes kept whole (keep_all_scenes of them, and
+    # those whose every candidate some run reads), all of their candidates and nothing else.
+    consistency = json.loads((after / "surroundings/source/label_consistency.json").read_text())
+    assert consistency["painted"]["frames"] == 4 * whole["source"]
+    report = json.loads((after / "report/source_surroundings.json").read_text())
+    assert 2 <= report["n_scenes_drawn"] == whole["source"] < report["n_scenes"] == report["n_images"] / 4
+
+
 def test_a_lost_synthesis_chunk_is_redone_alone(smoke_run, snakemake):
     """As after a synthesis job killed before it finished (its atomic output never appeared, nor
     anything downstream of it): only that chunk and what reads it are redone."""

@@ -30,6 +30,11 @@ set-resources:
     mem_mb: 8000 * attempt
   image_similarity:       # pairwise MS-SSIM of each scene's candidates
     mem_mb: 8000 * attempt
+  paint_and_select:       # keep_candidates: selected - paint, score, select one chunk on the GPU
+    slurm_partition: "gpu"
+    gpu: 1
+    mem_mb: 16000 * attempt
+    runtime: 240
   train_detector:         # GPU training
     slurm_partition: "gpu"
     gpu: 1

@@ -45,6 +45,7 @@ def source_first(wildcards):
 
 N_MASK_CHUNKS = config["masks"]["n_chunks"]
 N_SCENE_CHUNKS = config["surroundings"]["n_chunks"]
+KEEP_CANDIDATES = config["surroundings"]["keep_candidates"]  # all: three rules over every PNG; selected: one pass
 
 
 def lib_hash(*modules):
@@ -239,6 +240,14 @@ def scene_chunk_files(pattern):
 def selection_chunk_files(wildcards):
     return expand("results/surroundings/{painting}/selected/K{k}/chunk{chunk}.parquet",
                   painting=wildcards.painting, k=wildcards.k, chunk=range(N_SCENE_CHUNKS))
+
+
+def kept_image_runs(wildcards):
+    """The synthetic runs that train on the wildcard's painting, as paint_and_select keeps their
+    images: each run's image choice (diverse / random), K_image, seed and scene set."""
+    runs = {(r["images"], r["K_image"], r["seed"], r["scenes"]) for r in RUNS
+            if r["train"] == "synthetic" and r["painting"] == wildcards.painting}
+    return [{"images": i, "K": k, "seed": s, "scenes": sc} for i, k, s, sc in sorted(runs)]
 
 
 def image_selection_sizes():

@@ -1,5 +1,7 @@
 # Stage "surroundings": candidate images per selected scene (sharded), pairwise MS-SSIM, the diverse
-# image core set per scene, and the generator's quality report. Scenes are the source domain's; all
+# image core set per scene, and the generator's quality report. keep_candidates: all runs the three
+# rules synthesize -> image_similarity -> select_images_chunk over PNGs of every candidate; selected
+# runs paint_and_select, one pass per chunk that writes the same tables and only the kept images. Scenes are the source domain's; all
 # that a generator paints is per painting ("source", "source+attributes": common.smk PAINTINGS).
 
 
@@ -58,78 +60,120 @@ rule surroundings_scenes:
         "../scripts/surroundings_scenes.py"
 
 
-rule synthesize:
-    input:
-        model="results/generator/{painting}/model.pt",
-        scenes=domain_file("results/surroundings/{domain}/scenes.parquet"),
-    output:
-        images=directory("results/surroundings/{painting}/candidates/chunk{chunk}"),
-    params:
-        made_by=made_by,
-        n_candidates=config["surroundings"]["n_candidates"],
-        seed=config["surroundings"]["seed"],
-        device=config["generator"]["device"],
-        lib=lib_hash("hdlane.generator.synthesize"),
-    log:
-        "results/logs/synthesize/{painting}_{chunk}.log",
-    benchmark:
-        "results/benchmarks/synthesize/{painting}_{chunk}.tsv"
-    priority: CRITICAL_PATH
-    threads: 1
-    resources:
-        mem_mb=1000,  # peak 650 MB in the default run (384 x 128 paintings), x 1.5
-        gpu=0,
-    conda:
-        "../../envs/hdlane.yaml"
-    script:
-        "../scripts/synthesize.py"
+if KEEP_CANDIDATES == "all":
+
+    rule synthesize:
+        input:
+            model="results/generator/{painting}/model.pt",
+            scenes=domain_file("results/surroundings/{domain}/scenes.parquet"),
+        output:
+            images=directory("results/surroundings/{painting}/candidates/chunk{chunk}"),
+        params:
+            made_by=made_by,
+            n_candidates=config["surroundings"]["n_candidates"],
+            seed=config["surroundings"]["seed"],
+            device=config["generator"]["device"],
+            lib=lib_hash("hdlane.generator.synthesize"),
+        log:
+            "results/logs/synthesize/{painting}_{chunk}.log",
+        benchmark:
+            "results/benchmarks/synthesize/{painting}_{chunk}.tsv"
+        priority: CRITICAL_PATH
+        threads: 1
+        resources:
+            mem_mb=1000,  # peak 650 MB in the default run (384 x 128 paintings), x 1.5
+            gpu=0,
+        conda:
+            "../../envs/hdlane.yaml"
+        script:
+            "../scripts/synthesize.py"
 
 
-rule image_similarity:
-    input:
-        images="results/surroundings/{painting}/candidates/chunk{chunk}",
-    output:
-        similarity="results/surroundings/{painting}/similarity/chunk{chunk}.parquet",
-    params:
-        made_by=made_by,
-        analysis_height=config["surroundings"]["analysis_height"],
-        lib=lib_hash("hdlane.surroundings.diversity"),
-    log:
-        "results/logs/image_similarity/{painting}_{chunk}.log",
-    benchmark:
-        "results/benchmarks/image_similarity/{painting}_{chunk}.tsv"
-    priority: CRITICAL_PATH
-    threads: 1
-    resources:
-        mem_mb=1650,  # peak 1079 MB in the default run (384 x 128 paintings), x 1.5
-    conda:
-        "../../envs/hdlane.yaml"
-    script:
-        "../scripts/image_similarity.py"
+    rule image_similarity:
+        input:
+            images="results/surroundings/{painting}/candidates/chunk{chunk}",
+        output:
+            similarity="results/surroundings/{painting}/similarity/chunk{chunk}.parquet",
+        params:
+            made_by=made_by,
+            analysis_height=config["surroundings"]["analysis_height"],
+            device=config["surroundings"]["device"],
+            lib=lib_hash("hdlane.surroundings.diversity"),
+        log:
+            "results/logs/image_similarity/{painting}_{chunk}.log",
+        benchmark:
+            "results/benchmarks/image_similarity/{painting}_{chunk}.tsv"
+        priority: CRITICAL_PATH
+        threads: 1
+        resources:
+            mem_mb=1650,  # peak 1079 MB in the default run (384 x 128 paintings), x 1.5
+        conda:
+            "../../envs/hdlane.yaml"
+        script:
+            "../scripts/image_similarity.py"
 
 
-rule select_images_chunk:
-    input:
-        similarity="results/surroundings/{painting}/similarity/chunk{chunk}.parquet",
-    output:
-        selected="results/surroundings/{painting}/selected/K{k}/chunk{chunk}.parquet",
-    params:
-        made_by=made_by,
-        method=config["surroundings"]["method"],
-        seed=config["surroundings"]["seed"],
-        lib=lib_hash("hdlane.surroundings.diversity"),
-    log:
-        "results/logs/select_images_chunk/{painting}_K{k}_{chunk}.log",
-    benchmark:
-        "results/benchmarks/select_images_chunk/{painting}_K{k}_{chunk}.tsv"
-    priority: CRITICAL_PATH
-    threads: 1
-    resources:
-        mem_mb=500,
-    conda:
-        "../../envs/hdlane.yaml"
-    script:
-        "../scripts/select_images_chunk.py"
+    rule select_images_chunk:
+        input:
+            similarity="results/surroundings/{painting}/similarity/chunk{chunk}.parquet",
+        output:
+            selected="results/surroundings/{painting}/selected/K{k}/chunk{chunk}.parquet",
+        params:
+            made_by=made_by,
+            method=config["surroundings"]["method"],
+            seed=config["surroundings"]["seed"],
+            lib=lib_hash("hdlane.surroundings.diversity"),
+        log:
+            "results/logs/select_images_chunk/{painting}_K{k}_{chunk}.log",
+        benchmark:
+            "results/benchmarks/select_images_chunk/{painting}_K{k}_{chunk}.tsv"
+        priority: CRITICAL_PATH
+        threads: 1
+        resources:
+            mem_mb=500,
+        conda:
+            "../../envs/hdlane.yaml"
+        script:
+            "../scripts/select_images_chunk.py"
+
+else:
+
+    rule paint_and_select:
+        input:
+            model="results/generator/{painting}/model.pt",
+            scenes=domain_file("results/surroundings/{domain}/scenes.parquet"),
+        output:
+            images=directory("results/surroundings/{painting}/candidates/chunk{chunk}"),
+            similarity="results/surroundings/{painting}/similarity/chunk{chunk}.parquet",
+            selected=expand(
+                "results/surroundings/{{painting}}/selected/K{k}/chunk{{chunk}}.parquet",
+                k=image_selection_sizes(),
+            ),
+        params:
+            made_by=made_by,
+            n_candidates=config["surroundings"]["n_candidates"],
+            seed=config["surroundings"]["seed"],
+            ks=image_selection_sizes(),
+            method=config["surroundings"]["method"],
+            runs=kept_image_runs,
+            keep_all_scenes=config["surroundings"]["keep_all_scenes"],
+            analysis_height=config["surroundings"]["analysis_height"],
+            device=config["generator"]["device"],
+            ms_ssim_device=config["surroundings"]["device"],
+            lib=lib_hash("hdlane.surroundings.selected_only"),
+        log:
+            "results/logs/paint_and_select/{painting}_{chunk}.log",
+        benchmark:
+            "results/benchmarks/paint_and_select/{painting}_{chunk}.tsv"
+        priority: CRITICAL_PATH
+        threads: 1
+        resources:
+            mem_mb=2000,
+            gpu=0,
+        conda:
+            "../../envs/hdlane.yaml"
+        script:
+            "../scripts/paint_and_select.py"
 
 
 rule select_images_merge:

@@ -9,5 +9,5 @@ explain_failures(snakemake.params.made_by)
 from hdlane.surroundings.diversity import image_similarity_chunk
 
 n = image_similarity_chunk(snakemake.input.images, snakemake.output.similarity, snakemake.params.analysis_height,
-                           threads=snakemake.threads)
+                           threads=snakemake.threads, device=snakemake.params.device)
 print(f"{n} pairs")

@@ -54,3 +54,27 @@ $defs:
           trains detector.name on the source photos, else the figure is left out.
         default: 5
         minimum: 1
+      keep_candidates:
+        type: string
+        enum:
+        - all
+        - selected
+        description: all = every candidate is written as a PNG (rules synthesize, image_similarity, select_images_chunk;
+          a changed K_image reruns only the selection). selected = one rule per chunk (paint_and_select) paints each
+          scene's candidates in memory, scores and selects them for every K the config asks for, and writes only the
+          selected images, the random-image runs' draws and keep_all_scenes whole scenes - the same selections byte
+          for byte, about a twentieth of the bytes at K_image 5 of 100; a changed K_image repaints. The paper's size
+          needs selected (docs/benchmarks.md).
+        default: all
+      keep_all_scenes:
+        type: integer
+        description: With keep_candidates selected, scenes (spread over the scene table) whose every candidate is kept,
+          for the label-consistency figure and the Fig. 5 grid; ignored with all (every scene is kept whole).
+        default: 12
+        minimum: 1
+      device:
+        type: string
+        description: Where all-pairs MS-SSIM runs. auto = the torch path on CUDA when available, else the OpenCV path
+          on the CPU (faster there); cpu = the OpenCV path; any other torch device string (cuda, cuda:1) = the torch
+          path there. The paths agree to about 1e-6.
+        default: auto

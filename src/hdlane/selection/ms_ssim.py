@@ -259,3 +259,112 @@ def pairwise_ms_ssim(images, win_size: int = 11, win_sigma: float = 1.5, k: tupl
         cv2.setNumThreads(previous_cv)
         torch.set_num_threads(previous_torch)
     return result  # made in the caller's mode: an ordinary tensor unless the caller is in inference mode
+
+
+def pairwise_ms_ssim_torch(images, device="cpu", win_size: int = 11, win_sigma: float = 1.5,
+                           k: tuple[float, float] = (0.01, 0.03), weights: Sequence[float] | None = None,
+                           memory_mb: int = 1024):
+    """:func:`pairwise_ms_ssim` in torch, on any device: the same definition, batched for a GPU.
+
+    The same split as the OpenCV path: the pyramid, the filtered means and the per-image parts of
+    the SSIM fractions once per image; per pair only the product, its filtered mean and the
+    fraction. Pairs go through in batches sized so one batch's maps stay within about ``memory_mb``
+    (each filter is two depthwise 1-D convolutions, valid, like pytorch_msssim's). Returns the
+    N x N matrix on the CPU, float32. On a CPU the OpenCV path is faster; this one is for CUDA.
+    """
+    import torch
+    from torch.nn import functional as F
+
+    x = _image_batch(images)
+    n, c, h, w = x.shape
+    check_number("win_size", win_size, 1, integer=True)
+    if win_size % 2 == 0:
+        raise InputError("win_size", f"must be odd (a centred window), got {win_size}")
+    check_number("win_sigma", win_sigma, 0.0, lo_open=True)
+    if len(k) != 2:
+        raise InputError("k", f"must be two constants (K1, K2), got {k!r}")
+    for name, value in zip(("k[0]", "k[1]"), k):
+        check_number(name, value, 0.0, lo_open=True)
+    check_number("memory_mb", memory_mb, 1, integer=True)
+    if weights is None:
+        weights = scale_weights(h, w, win_size)
+    else:
+        weights = [float(check_number(f"weights[{i}]", v, 0.0)) for i, v in enumerate(weights)]
+        if not weights or sum(weights) <= 0:
+            raise InputError("weights", f"needs at least one positive scale weight, got {weights!r}")
+    levels = len(weights)
+    c1, c2 = k[0] ** 2, k[1] ** 2
+    device = torch.device(device)
+    g = _gauss_1d(win_size, win_sigma).to(device)
+    taps_h = g.view(1, 1, -1, 1).expand(c, 1, -1, 1).contiguous()
+    taps_w = g.view(1, 1, 1, -1).expand(c, 1, 1, -1).contiguous()
+
+    def blur(t):
+        # Valid filtering along H, then W; an axis shorter than the window is left unfiltered.
+        if t.shape[2] >= win_size:
+            t = F.conv2d(t, taps_h, groups=c)
+        if t.shape[3] >= win_size:
+            t = F.conv2d(t, taps_w, groups=c)
+        return t
+
+    result = torch.ones(n, n, dtype=torch.float32)
+    if n == 1:
+        return result
+    with torch.inference_mode():
+        level = x.to(device)
+        pyramid, mus, cs_den = [], [], []
+        for i in range(levels):
+            if i:
+                level = F.avg_pool2d(level, kernel_size=2, padding=[s % 2 for s in level.shape[2:]])
+            mu = blur(level)
+            pyramid.append(level)
+            mus.append(mu)
+            cs_den.append(blur(level * level) - mu * mu + c2 / 2)  # sigma^2 + C2/2, per image
+        lum_den = mus[-1] * mus[-1] + c1 / 2
+        w_t = torch.tensor(weights, dtype=torch.float32, device=device).view(-1, 1, 1)
+        # A pair's maps at the first level: the product, its filtered copies and the fraction,
+        # about five full-size float32 maps; the coarser levels add a third.
+        per_pair = 5 * 4 * c * h * w * 4 / 3
+        batch = max(1, int(memory_mb * 2 ** 20 // per_pair))
+        ia, ib = torch.triu_indices(n, n, 1, device=device)
+        for start in range(0, len(ia), batch):
+            a, b = ia[start:start + batch], ib[start:start + batch]
+            terms = []
+            for i in range(levels):
+                cross = blur(pyramid[i][a] * pyramid[i][b])
+                mu_ab = mus[i][a] * mus[i][b]
+                cs_map = (2 * (cross - mu_ab) + c2) / (cs_den[i][a] + cs_den[i][b])
+                if i == levels - 1:
+                    cs_map = cs_map * (2 * mu_ab + c1) / (lum_den[a] + lum_den[b])
+                terms.append(cs_map.flatten(2).mean(-1))
+            values = torch.prod(torch.relu(torch.stack(terms)) ** w_t, dim=0).mean(1).float().cpu()
+            a, b = a.cpu(), b.cpu()
+            result[a, b] = values
+            result[b, a] = values
+    return result  # made outside inference mode: an ordinary tensor
+
+
+def ms_ssim_device(name: str) -> str:
+    """Which path computes all-pairs MS-SSIM: 'auto' = the torch path on CUDA when available, else
+    the OpenCV path ('cpu'); 'cpu' = the OpenCV path; any other torch device string = the torch
+    path there (so 'cuda:1', or a CPU-side check of the torch path with 'torch-cpu')."""
+    import torch
+
+    if name == "auto":
+        return "cuda" if torch.cuda.is_available() else "cpu"
+    if name in ("cpu", "torch-cpu"):
+        return name
+    try:
+        torch.device(name)
+    except (RuntimeError, TypeError) as e:
+        raise InputError("surroundings.device", f"is not a torch device string: {name!r} ({e})") from None
+    return name
+
+
+def all_pairs_ms_ssim(images, device: str = "cpu", **kwargs):
+    """All-pairs MS-SSIM on the path ``device`` names (:func:`ms_ssim_device`): the OpenCV path
+    for 'cpu', the torch path for any other device. The values agree to ~1e-6."""
+    where = ms_ssim_device(device)
+    if where == "cpu":
+        return pairwise_ms_ssim(images, **kwargs)
+    return pairwise_ms_ssim_torch(images, device="cpu" if where == "torch-cpu" else where, **kwargs)

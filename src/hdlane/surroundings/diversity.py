@@ -53,8 +53,6 @@ def scene_table(diverse_manifest: str | Path, random_manifest: str | Path, photo
 
 def load_candidates(chunk_dir: str | Path, analysis_height: int | None = None):
     """{scene id: (candidate indices, float tensor n x 3 x H x W in [0, 1])} of one synthesis chunk."""
-    import torch
-
     index = read_table(Path(chunk_dir) / "index.parquet", {"scene_id": "scene", "candidate": "index",
                                                            "path": "image path"}).to_pandas()
     out = {}
@@ -73,65 +71,99 @@ def load_candidates(chunk_dir: str | Path, analysis_height: int | None = None):
             images.append(img)
         if not images:
             raise InputError(Path(chunk_dir) / "index.parquet", f"scene {scene} lists no candidate images")
-        tensor = torch.from_numpy(np.stack(images)).permute(0, 3, 1, 2).float() / 255.0
-        out[scene] = (rows["candidate"].to_numpy(), tensor)
+        out[scene] = (rows["candidate"].to_numpy(), analysis_images(images, None))
     return out
 
 
-def image_similarity_chunk(chunk_dir: str | Path, out: str | Path, analysis_height: int | None = None,
-                           threads: int = 1) -> int:
+def scene_similarity(scene: str, candidates: np.ndarray, images, device: str = "cpu") -> pd.DataFrame:
+    """``scene_id, a, b, ms_ssim`` of every pair a < b of one scene's candidates (float tensor
+    n x 3 x H x W in [0, 1], in candidate order), on the MS-SSIM path ``device`` names."""
+    from ..selection.ms_ssim import all_pairs_ms_ssim
+
+    matrix = all_pairs_ms_ssim(images, device).numpy()
+    a, b = np.triu_indices(len(candidates), 1)
+    return pd.DataFrame({"scene_id": scene, "a": candidates[a].astype(np.int32), "b": candidates[b].astype(np.int32),
+                         "ms_ssim": matrix[a, b]})
+
+
+def write_similarity(out: str | Path, frames: Sequence[pd.DataFrame], image_shape: tuple[int, int],
+                     analysis_height: int | None, where: str | Path) -> int:
+    from ..selection.ms_ssim import scale_weights
+
+    if not frames:
+        raise InputError(where, "no candidate images")
+    write_table(out, pa.Table.from_pandas(pd.concat(frames, ignore_index=True), preserve_index=False),
+                metadata={"scale_weights": scale_weights(*image_shape), "analysis_height": analysis_height})
+    return sum(len(f) for f in frames)
+
+
+def analysis_images(images_rgb: Sequence[np.ndarray], analysis_height: int | None):
+    """uint8 RGB images (H x W x 3) as the float n x 3 x H' x W' tensor MS-SSIM reads: resized to
+    ``analysis_height`` (area interpolation) when given."""
     import torch
 
-    from ..selection.ms_ssim import pairwise_ms_ssim, scale_weights
+    resized = []
+    for img in images_rgb:
+        if analysis_height is not None and img.shape[0] != analysis_height:
+            w = round(img.shape[1] * analysis_height / img.shape[0])
+            img = cv2.resize(img, (w, analysis_height), interpolation=cv2.INTER_AREA)
+        resized.append(img)
+    return torch.from_numpy(np.stack(resized)).permute(0, 3, 1, 2).float() / 255.0
+
+
+def image_similarity_chunk(chunk_dir: str | Path, out: str | Path, analysis_height: int | None = None,
+                           threads: int = 1, device: str = "cpu") -> int:
+    import torch
 
     if analysis_height is not None:
         check_number("analysis_height", analysis_height, 11, integer=True)  # the 11-tap window
     check_number("threads", threads, 1, integer=True)
     torch.set_num_threads(max(1, threads))
-    rows = []
-    weights = None
+    frames, shape = [], None
     for n, (scene, (cands, images)) in enumerate(load_candidates(chunk_dir, analysis_height).items(), 1):
-        weights = scale_weights(*images.shape[2:])
-        matrix = pairwise_ms_ssim(images).numpy()
-        a, b = np.triu_indices(len(cands), 1)
-        rows.append(pd.DataFrame({"scene_id": scene, "a": cands[a].astype(np.int32), "b": cands[b].astype(np.int32),
-                                  "ms_ssim": matrix[a, b]}))
-        print(f"scene {n} {scene}: {len(a)} pairs, mean MS-SSIM {matrix[a, b].mean():.3f}", flush=True)
-    if not rows:
-        raise InputError(chunk_dir, "no candidate images")
-    write_table(out, pa.Table.from_pandas(pd.concat(rows, ignore_index=True), preserve_index=False),
-                metadata={"scale_weights": weights, "analysis_height": analysis_height})
-    return sum(len(r) for r in rows)
+        shape = images.shape[2:]
+        frames.append(scene_similarity(scene, cands, images, device))
+        print(f"scene {n} {scene}: {len(frames[-1])} pairs, mean MS-SSIM {frames[-1]['ms_ssim'].mean():.3f}",
+              flush=True)
+    return write_similarity(out, frames, shape, analysis_height, chunk_dir)
+
+
+def scene_matrix(rows: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
+    """(candidate indices, n x n MS-SSIM with ones on the diagonal) of one scene's pair rows."""
+    cands = np.union1d(rows["a"], rows["b"])
+    pos = {c: i for i, c in enumerate(cands)}
+    m = np.eye(len(cands))
+    ia, ib = rows["a"].map(pos).to_numpy(), rows["b"].map(pos).to_numpy()
+    m[ia, ib] = m[ib, ia] = rows["ms_ssim"].to_numpy()
+    return cands, m
 
 
 def similarity_matrices(path: str | Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """{scene id: (candidate indices, n x n MS-SSIM with ones on the diagonal)}."""
     table = read_table(path, {"scene_id": "scene", "a": "candidate", "b": "candidate", "ms_ssim": "similarity"})
-    out = {}
-    for scene, rows in table.to_pandas().groupby("scene_id", sort=True):
-        cands = np.union1d(rows["a"], rows["b"])
-        pos = {c: i for i, c in enumerate(cands)}
-        m = np.eye(len(cands))
-        ia, ib = rows["a"].map(pos).to_numpy(), rows["b"].map(pos).to_numpy()
-        m[ia, ib] = m[ib, ia] = rows["ms_ssim"].to_numpy()
-        out[scene] = (cands, m)
-    return out
+    return {scene: scene_matrix(rows) for scene, rows in table.to_pandas().groupby("scene_id", sort=True)}
+
+
+def select_scene(scene: str, cands: np.ndarray, m: np.ndarray, k: int, method: str, seed: int,
+                 where: str | Path) -> list[dict[str, Any]]:
+    """The K-image diverse core set of one scene (``select_diverse`` on 1 - MS-SSIM), as rows."""
+    from ..selection.core_set import select_diverse
+
+    if k > len(cands):
+        raise InputError(where, f"K_image {k} is larger than the {len(cands)} candidates of {scene}")
+    chosen, gains = select_diverse(m, k, kind="similarity", method=method, seed=seed, return_gains=True)
+    return [{"scene_id": scene, "K": k, "rank": r + 1, "candidate": int(cands[c]), "gain": float(g), "method": method}
+            for r, (c, g) in enumerate(zip(chosen, gains))]
 
 
 def select_images_chunk(similarity: str | Path, ks: Sequence[int], method: str, seed: int, out: str | Path) -> int:
     """Per scene and per K, ``select_diverse`` on 1 - MS-SSIM."""
-    from ..selection.core_set import select_diverse
-
     for i, k in enumerate(ks):
         check_number(f"ks[{i}]", k, 1, integer=True)
     rows = []
     for scene, (cands, m) in similarity_matrices(similarity).items():
         for k in sorted(set(ks)):
-            if k > len(cands):
-                raise InputError(similarity, f"K_image {k} is larger than the {len(cands)} candidates of {scene}")
-            chosen, gains = select_diverse(m, k, kind="similarity", method=method, seed=seed, return_gains=True)
-            rows.extend({"scene_id": scene, "K": k, "rank": r + 1, "candidate": int(cands[c]), "gain": float(g),
-                         "method": method} for r, (c, g) in enumerate(zip(chosen, gains)))
+            rows.extend(select_scene(scene, cands, m, k, method, seed, similarity))
     write_table(out, pa.Table.from_pandas(pd.DataFrame(rows), preserve_index=False))
     return len(rows)
 
@@ -145,10 +177,47 @@ def merge_selected(parts: Sequence[str | Path], out: str | Path) -> int:
 
 
 def candidate_index(chunk_dirs: Sequence[str | Path]) -> pd.DataFrame:
-    """The index tables of synthesis chunks in one frame, with each row's chunk folder as ``root``."""
-    return pd.concat([read_table(Path(d) / "index.parquet", {"scene_id": "scene", "candidate": "index",
-                                                             "path": "image path"}).to_pandas().assign(root=str(d))
-                      for d in chunk_dirs], ignore_index=True)
+    """The index tables of synthesis chunks in one frame, with each row's chunk folder as ``root``.
+
+    ``kept`` says whether a candidate's image is on disk: always, unless the chunk was painted with
+    ``keep_candidates: selected`` (:mod:`.selected_only`), which lists every candidate and its seed
+    but keeps only the selected images and those of its fully kept scenes."""
+    frames = []
+    for d in chunk_dirs:
+        frame = read_table(Path(d) / "index.parquet", {"scene_id": "scene", "candidate": "index",
+                                                       "path": "image path"}).to_pandas().assign(root=str(d))
+        if "kept" not in frame.columns:
+            frame["kept"] = True
+        frames.append(frame)
+    return pd.concat(frames, ignore_index=True)
+
+
+def fully_kept(index: pd.DataFrame) -> pd.DataFrame:
+    """The rows of the scenes whose every candidate image is on disk (every scene, unless the
+    chunks kept only the selected images): what label consistency and the Fig. 5 grid read."""
+    whole = index.groupby("scene_id")["kept"].transform("all")
+    return index[whole.astype(bool)]
+
+
+def fully_kept_scenes(scene_ids: Sequence[str], n: int) -> list[str]:
+    """The ``n`` scenes, spread evenly over the sorted ids, whose candidates ``keep_candidates:
+    selected`` keeps whole (for label consistency and the Fig. 5 grid)."""
+    ids = sorted(scene_ids)
+    if n <= 0 or not ids:
+        return []
+    return [ids[i] for i in sorted(set(np.linspace(0, len(ids) - 1, min(n, len(ids))).astype(int)))]
+
+
+def random_images(candidates: np.ndarray, scene_id: str, k: int, seed: int, where: str | Path) -> np.ndarray:
+    """The k candidates a random-images experiment takes of one scene (seeded by the run seed and
+    the scene id), sorted."""
+    import hashlib
+
+    digest = hashlib.sha256(f"{seed}/{scene_id}".encode()).digest()
+    rng = np.random.default_rng(int.from_bytes(digest[:8], "little"))
+    if k > len(candidates):
+        raise InputError(where, f"K_image {k} is larger than the {len(candidates)} candidates of {scene_id}")
+    return np.sort(rng.choice(candidates, size=k, replace=False))
 
 
 def synthetic_training_rows(scenes: str | Path, chunk_dirs: Sequence[str | Path], selected: str | Path | None,
@@ -157,8 +226,6 @@ def synthetic_training_rows(scenes: str | Path, chunk_dirs: Sequence[str | Path]
 
     ``scene_set`` picks the diverse or random scenes; ``images`` the diverse selection of size k or
     k candidates drawn at random (seeded by the run seed and the scene id)."""
-    import hashlib
-
     table = read_table(scenes, {"frame_id": "scene", "mask": "mask", scene_set: "scene set flag"}).to_pandas()
     table = table[table[scene_set]]
     base = Path(scenes).parent
@@ -179,13 +246,14 @@ def synthetic_training_rows(scenes: str | Path, chunk_dirs: Sequence[str | Path]
             if len(picks) != k:
                 raise InputError(selected, f"scene {r.frame_id} has {len(picks)} selected images for K={k}")
         else:
-            digest = hashlib.sha256(f"{seed}/{r.frame_id}".encode()).digest()
-            rng = np.random.default_rng(int.from_bytes(digest[:8], "little"))
-            if k > len(cands):
-                raise InputError(scenes, f"K_image {k} is larger than the {len(cands)} candidates of {r.frame_id}")
-            picks = np.sort(rng.choice(cands, size=k, replace=False))
+            picks = random_images(cands, r.frame_id, k, seed, scenes)
         for c in picks:
             entry = index.loc[(r.frame_id, int(c))]
+            if not entry["kept"]:
+                raise InputError(Path(entry["root"]) / "index.parquet",
+                                 f"candidate {int(c)} of scene {r.frame_id} was not kept (keep_candidates: selected "
+                                 "keeps only the images the config's experiments select; repaint with the "
+                                 "experiment in the config, or keep_candidates: all)")
             rows.append({"frame_id": f"{r.frame_id}_{int(c):03d}", "scene_id": r.frame_id, "candidate": int(c),
                          "image": str(Path(entry["root"]) / entry["path"]), "label": str(base / r.mask)})
     return rows
@@ -217,7 +285,13 @@ def surroundings_report(scenes: str | Path, chunk_dirs: Sequence[str | Path], si
 
     table = read_table(scenes).to_pandas()
     base = Path(scenes).parent
-    index = candidate_index(chunk_dirs)
+    listed = candidate_index(chunk_dirs)
+    n_scenes, n_images = len(table), len(listed)
+    # The grid and the contrasts read the scenes kept whole (every scene, unless keep_candidates: selected).
+    index = fully_kept(listed)
+    if index.empty:
+        raise InputError(chunk_dirs[0], "no scene keeps all its candidates: nothing to draw the grid from")
+    table = table[table["frame_id"].isin(set(index["scene_id"]))]
     within = pd.concat([read_table(p).to_pandas() for p in similarity])
     per_scene = within.groupby("scene_id")["ms_ssim"].mean()
 
@@ -259,7 +333,8 @@ def surroundings_report(scenes: str | Path, chunk_dirs: Sequence[str | Path], si
     write_png(out_grid, np.concatenate(rows, axis=0))
 
     stats = {
-        "generator": generator, "n_scenes": int(len(table)), "n_images": int(len(index)), "image_size": [w, h],
+        "generator": generator, "n_scenes": int(n_scenes), "n_images": int(n_images),
+        "n_scenes_drawn": int(len(table)), "image_size": [w, h],
         "ms_ssim_within_scene_mean": float(per_scene.mean()),
         "ms_ssim_within_scene_range": [float(per_scene.min()), float(per_scene.max())],
         "ms_ssim_between_source_photos_mean": float(src_matrix[iu].mean()),

@@ -122,7 +122,7 @@ def consistency_scores(predictor, val_manifest: str | Path, scenes: str | Path, 
     """:func:`label_consistency` with a loaded predictor (anything with ``size`` and
     ``lanes_of_inputs`` like :class:`hdlane.detector.infer.LanePredictor`); returns the figures.
     ``sheet`` (a list) receives (image, map lanes, predicted lanes) of each scene's first candidate."""
-    from .diversity import candidate_index
+    from .diversity import candidate_index, fully_kept
 
     if candidates_per_scene < 1:
         raise InputError("surroundings.consistency_candidates", f"must be at least 1, got {candidates_per_scene}")
@@ -144,10 +144,20 @@ def consistency_scores(predictor, val_manifest: str | Path, scenes: str | Path, 
                          cut_top, post)
 
     scene_table = read_table(scenes, {"frame_id": "scene"}).to_pandas()
-    index = candidate_index(chunk_dirs).sort_values(["scene_id", "candidate"], kind="stable")
+    # Every scene's candidates, or (keep_candidates: selected) those of the scenes kept whole: the
+    # selected images of the others would be a biased sample.
+    index = candidate_index(chunk_dirs)
+    scene_ids = list(scene_table["frame_id"])
+    if not index["kept"].all():
+        index = fully_kept(index)
+        scene_ids = [f for f in scene_ids if f in set(index["scene_id"])]
+        if not scene_ids:
+            raise InputError(scenes, "no scene of this table keeps all its candidate images "
+                                     "(surroundings.keep_all_scenes is 0?)")
+    index = index.sort_values(["scene_id", "candidate"], kind="stable")
     frames_dir = Path(frames).parent
     images, gts, slots, scene_of = [], [], [], []
-    for n_scene, fid in enumerate(scene_table["frame_id"]):
+    for n_scene, fid in enumerate(scene_ids):
         if fid not in frame_table.index:
             raise InputError(frames, f"scene {fid} is not a frame of this table")
         picks = index[index["scene_id"] == fid].head(candidates_per_scene)
