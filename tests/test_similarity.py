@@ -132,6 +132,16 @@ def test_torch_path_on_small_images_and_one_image():
     assert torch.max(torch.abs(inside - pairwise_ms_ssim(x))).item() < 5e-5
 
 
+def test_torch_path_gives_the_same_bits_for_the_same_images_in_any_memory_layout():
+    """Images read from PNGs and images painted in memory arrive with other strides (an NHWC view):
+    keep_candidates' byte-for-byte promise needs one result for one set of pixels."""
+    x = _road_like(6, 128, 160, seed=8)
+    nhwc_view = x.permute(0, 2, 3, 1).contiguous().permute(0, 3, 1, 2)
+    assert not nhwc_view.is_contiguous()
+    assert torch.equal(pairwise_ms_ssim_torch(nhwc_view), pairwise_ms_ssim_torch(x))
+    assert torch.equal(pairwise_ms_ssim_torch(x), pairwise_ms_ssim_torch(x.clone()))
+
+
 def test_the_device_picks_the_path():
     x = _road_like(3, 96, 128, seed=7)
     assert torch.equal(all_pairs_ms_ssim(x, "cpu"), pairwise_ms_ssim(x))  # the CPU path, unchanged

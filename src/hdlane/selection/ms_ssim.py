@@ -263,19 +263,22 @@ def pairwise_ms_ssim(images, win_size: int = 11, win_sigma: float = 1.5, k: tupl
 
 def pairwise_ms_ssim_torch(images, device="cpu", win_size: int = 11, win_sigma: float = 1.5,
                            k: tuple[float, float] = (0.01, 0.03), weights: Sequence[float] | None = None,
-                           memory_mb: int = 1024):
+                           memory_mb: int | None = None):
     """:func:`pairwise_ms_ssim` in torch, on any device: the same definition, batched for a GPU.
 
     The same split as the OpenCV path: the pyramid, the filtered means and the per-image parts of
     the SSIM fractions once per image; per pair only the product, its filtered mean and the
     fraction. Pairs go through in batches sized so one batch's maps stay within about ``memory_mb``
-    (each filter is two depthwise 1-D convolutions, valid, like pytorch_msssim's). Returns the
-    N x N matrix on the CPU, float32. On a CPU the OpenCV path is faster; this one is for CUDA.
+    (default 1024 on a GPU, 32 on a CPU, where maps that stay in cache are 3x faster; each filter
+    is two depthwise 1-D convolutions, valid, like pytorch_msssim's). Returns the N x N matrix on
+    the CPU, float32. On a CPU the OpenCV path is faster; this one is for CUDA.
     """
     import torch
     from torch.nn import functional as F
 
-    x = _image_batch(images)
+    # One memory layout whatever the caller's (an NHWC-strided view picks other convolution kernels
+    # and so other float roundings): the same images give the same bits.
+    x = _image_batch(images).contiguous()
     n, c, h, w = x.shape
     check_number("win_size", win_size, 1, integer=True)
     if win_size % 2 == 0:
@@ -285,6 +288,9 @@ def pairwise_ms_ssim_torch(images, device="cpu", win_size: int = 11, win_sigma: 
         raise InputError("k", f"must be two constants (K1, K2), got {k!r}")
     for name, value in zip(("k[0]", "k[1]"), k):
         check_number(name, value, 0.0, lo_open=True)
+    device = torch.device(device)
+    if memory_mb is None:
+        memory_mb = 1024 if device.type == "cuda" else 32
     check_number("memory_mb", memory_mb, 1, integer=True)
     if weights is None:
         weights = scale_weights(h, w, win_size)
@@ -294,7 +300,6 @@ def pairwise_ms_ssim_torch(images, device="cpu", win_size: int = 11, win_sigma: 
             raise InputError("weights", f"needs at least one positive scale weight, got {weights!r}")
     levels = len(weights)
     c1, c2 = k[0] ** 2, k[1] ** 2
-    device = torch.device(device)
     g = _gauss_1d(win_size, win_sigma).to(device)
     taps_h = g.view(1, 1, -1, 1).expand(c, 1, -1, 1).contiguous()
     taps_w = g.view(1, 1, 1, -1).expand(c, 1, 1, -1).contiguous()

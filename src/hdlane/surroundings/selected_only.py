@@ -38,8 +38,8 @@ from ..core.registry import pick_device
 from ..generator import load_generator
 from ..generator.inputs import load_attributes, load_label
 from ..generator.synthesize import candidate_seed, synthesize_images
-from .diversity import (analysis_images, fully_kept_scenes, random_images, scene_matrix, scene_similarity,
-                        select_scene, write_similarity)
+from .diversity import (analysis_images, fully_kept_scenes, random_images, scene_matrix, scene_similarity, select_scene,
+                        write_similarity)
 
 
 def paint_and_select_chunk(model: str | Path, scenes: str | Path, chunk: int, n_candidates: int, global_seed: int,
