@@ -314,11 +314,14 @@ def test_a_checkpoint_of_one_detector_is_refused_by_the_other(tmp_path):
                        0.0)
 
 
-def test_hdlane_detect_runs_a_ganet_checkpoint_and_export_refuses_it(tmp_path):
+def test_hdlane_detect_runs_a_ganet_checkpoint_and_its_onnx_export_gives_the_same_lanes(tmp_path):
+    import onnxruntime as ort
+
     from hdlane.datasets.culane import read_lines_file
     from hdlane.detector.apply import detect_folder, export_onnx
+    from hdlane.detector.checkpoint import load_detector
+    from hdlane.detector.inputs import to_input
     from hdlane.detector.train import train_detector
-    from hdlane.core.errors import InputError
 
     manifest, val = _road_set(tmp_path / "set", n=8)
     train_detector(manifest, {**GANET_CFG, "steps": 2}, 0, tmp_path / "g.pt", tmp_path / "ck", val, GANET_POST, 0.0)
@@ -327,12 +330,29 @@ def test_hdlane_detect_runs_a_ganet_checkpoint_and_export_refuses_it(tmp_path):
     for i in range(3):
         (images / f"{i}.jpg").write_bytes(cv2.imencode(".jpg", cv2.imread(str(tmp_path / "set" / f"{i}.png")))[1])
     # the keypoint decoder's options, all keypoints kept: every written lane is a CULane lines file entry
-    summary = detect_folder(images, tmp_path / "out", model=tmp_path / "g.pt", cut_top=0.0,
-                            post={"keypoint_threshold": 0.01, "min_points": 2}, overlay=True)
+    post = {"keypoint_threshold": 0.01, "min_points": 2}
+    summary = detect_folder(images, tmp_path / "out", model=tmp_path / "g.pt", cut_top=0.0, post=post, overlay=True)
     assert summary["images"] == 3 and summary["post"]["keypoint_threshold"] == 0.01
     written = sorted((tmp_path / "out").glob("*.lines.txt"))
-    assert len(written) == 3 and sum(len(read_lines_file(p)) for p in written) == summary["lanes"]
+    assert len(written) == 3 and sum(len(read_lines_file(p)) for p in written) == summary["lanes"] > 0
     assert len(list((tmp_path / "out" / "overlay").glob("*.jpg"))) == 3
-    with pytest.raises(InputError, match=r"g\.pt.*ONNX export writes slot models \(erfnet\) only"):
-        export_onnx(tmp_path / "g.pt", tmp_path / "g.onnx")
-    assert not (tmp_path / "g.onnx").exists()
+
+    # The network to ONNX (deformable sampling as GridSample); decoding stays the shared numpy code.
+    exported = export_onnx(tmp_path / "g.pt", tmp_path / "g.onnx")
+    assert exported["outputs"] == ["heatmap", "start_offset", "sub_offset"] and exported["max_abs_difference"] <= 1e-4
+    net, cfg = load_detector(tmp_path / "g.pt")
+    session = ort.InferenceSession(str(tmp_path / "g.onnx"), providers=["CPUExecutionProvider"])
+    for batch in (1, 4):  # the batch axis is dynamic
+        x = to_input(np.random.default_rng(batch).integers(0, 255, (batch, cfg["input_height"], cfg["input_width"], 3),
+                                                           dtype=np.uint8))
+        with torch.no_grad():
+            want = net(torch.from_numpy(x))
+        for name, got in zip(("heatmap", "start_offset", "sub_offset"), session.run(None, {"image": x})):
+            assert np.abs(got - want[name].numpy()).max() <= 1e-4, name
+    onnx = detect_folder(images, tmp_path / "onnx", onnx=tmp_path / "g.onnx", cut_top=0.0, post=post)
+    assert onnx["lanes"] == summary["lanes"]
+    for path in written:
+        a, b = read_lines_file(path), read_lines_file(tmp_path / "onnx" / path.name)
+        assert len(a) == len(b)
+        for lane_a, lane_b in zip(a, b):
+            np.testing.assert_allclose(lane_a, lane_b, atol=0.01)

@@ -200,7 +200,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "it, for a run trained so), fp32 = the ONNX export's (the same lanes as --onnx)")
     p.set_defaults(func=_detect)
 
-    p = sub.add_parser("export", help="write a detector checkpoint as ONNX (dynamic batch)")
+    p = sub.add_parser("export", help="write a detector checkpoint (erfnet or ganet_small) as ONNX (dynamic batch)")
     p.add_argument("--model", required=True, help="a detector checkpoint")
     p.add_argument("--onnx", required=True, help="the .onnx file to write")
     p.set_defaults(func=_export)

@@ -99,21 +99,31 @@ class OnnxPredictor:
         except Exception as exc:  # onnxruntime's own errors for unreadable or invalid files
             raise InputError(path, f"not a readable ONNX model ({type(exc).__name__})") from None
         self.size = (self.cfg["input_width"], self.cfg["input_height"])
+        from . import KEYPOINT_DETECTORS
+
+        self.keypoints = self.cfg.get("name") in KEYPOINT_DETECTORS
 
     def probabilities(self, inputs_uint8: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         from .inputs import to_input
 
+        if self.keypoints:
+            raise TypeError("a keypoint model has no slot probabilities; use outputs()")
         seg, exist = self.session.run(None, {"image": to_input(inputs_uint8)})
         seg = seg - seg.max(axis=1, keepdims=True)  # softmax over classes, as LanePredictor does
         prob = np.exp(seg)
         prob /= prob.sum(axis=1, keepdims=True)
         return prob.astype(np.float32), exist.astype(np.float32)
 
-    keypoints = False  # exported models are slot models (export_onnx refuses keypoint models)
-
     def outputs(self, inputs_uint8: np.ndarray) -> dict[str, np.ndarray]:
-        prob, exist = self.probabilities(inputs_uint8)
-        return {"prob": prob, "exist": exist}
+        """What the shared decoder reads, as ``LanePredictor.outputs`` gives it."""
+        from .inputs import to_input
+
+        if not self.keypoints:
+            prob, exist = self.probabilities(inputs_uint8)
+            return {"prob": prob, "exist": exist}
+        heatmap, start, sub = self.session.run(None, {"image": to_input(inputs_uint8)})
+        return {"heatmap": (1.0 / (1.0 + np.exp(-heatmap[:, 0]))).astype(np.float32),
+                "start_offset": start.astype(np.float32), "sub_offset": sub.astype(np.float32)}
 
     def lanes_of_inputs(self, inputs_uint8, rows, native_sizes, cuts, post):
         from .infer import LanePredictor
@@ -231,10 +241,29 @@ def detect_folder(images_dir: str | Path, out_dir: str | Path, model: str | Path
     return summary
 
 
+def _keypoint_heads(net):
+    """GANet-small's network returning, as a tuple, the outputs decoding reads (the LFA offsets
+    are a training target only): what ONNX gets of a keypoint model."""
+    import torch
+
+    class KeypointHeads(torch.nn.Module):
+        def __init__(self, inner):
+            super().__init__()
+            self.inner = inner
+
+        def forward(self, x):
+            out = self.inner(x)
+            return out["heatmap"], out["start_offset"], out["sub_offset"]
+
+    return KeypointHeads(net).eval()
+
+
 def export_onnx(model: str | Path, out: str | Path, opset: int = ONNX_OPSET) -> dict[str, Any]:
-    """The checkpoint's network as ONNX (input ``image``: N x 3 x H x W float in the detector's
-    normalisation; outputs ``seg`` logits N x 5 x H x W and ``exist`` N x 4), dynamic batch, with
-    the training config and recorded cut as metadata. Checked against PyTorch before it is kept."""
+    """The checkpoint's network as ONNX, dynamic batch, with the training config and recorded cut
+    as metadata; checked against PyTorch before it is kept. Input ``image``: N x 3 x H x W float in
+    the detector's normalisation. Outputs: a slot model (erfnet) ``seg`` logits N x 5 x H x W and
+    ``exist`` N x 4; a keypoint model (ganet_small) ``heatmap`` logits N x 1 x h x w,
+    ``start_offset`` and ``sub_offset`` N x 2 x h x w. Decoding stays in the shared numpy code."""
     import torch
 
     try:
@@ -246,13 +275,14 @@ def export_onnx(model: str | Path, out: str | Path, opset: int = ONNX_OPSET) -> 
 
     net, cfg, cut = load_checkpoint(model)
     if cfg["name"] in KEYPOINT_DETECTORS:
-        raise InputError(model, f"ONNX export writes slot models (erfnet) only; this is a {cfg['name']} checkpoint "
-                                "(its deformable sampling and keypoint heads are not exported): run it with --model")
+        net, names = _keypoint_heads(net), ["heatmap", "start_offset", "sub_offset"]
+    else:
+        names = ["seg", "exist"]
     h, w = cfg["input_height"], cfg["input_width"]
     example = torch.rand(2, 3, h, w)
     batch_dim = torch.export.Dim("batch", min=1, max=4096)
     with atomic_path(out) as tmp:
-        program = torch.onnx.export(net, (example,), None, input_names=["image"], output_names=["seg", "exist"],
+        program = torch.onnx.export(net, (example,), None, input_names=["image"], output_names=names,
                                     dynamic_shapes=({0: batch_dim},), dynamo=True, opset_version=opset,
                                     verbose=False)
         program.save(str(tmp))
@@ -270,5 +300,5 @@ def export_onnx(model: str | Path, out: str | Path, opset: int = ONNX_OPSET) -> 
         diff = max(float(np.abs(a - b).max()) for a, b in zip(want, got))
         if diff > 1e-4:
             raise InputError(out, f"exported model differs from the checkpoint by {diff:.2e} (> 1e-4); not written")
-    return {"onnx": str(out), "input": ["batch", 3, h, w], "opset": opset, "cut_top": cut,
+    return {"onnx": str(out), "input": ["batch", 3, h, w], "outputs": names, "opset": opset, "cut_top": cut,
             "max_abs_difference": diff}
