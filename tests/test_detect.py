@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 import torch
 
-from hdlane.detector.apply import detect_folder, export_onnx, find_images
+from hdlane.detector.apply import detect_folder, export_onnx
+from hdlane.detector.sources import find_images
 from hdlane.core.errors import InputError
 
 CFG = {"name": "erfnet", "input_height": 32, "input_width": 96, "width": 0.25, "channels_last": False,
@@ -91,7 +92,7 @@ def test_bad_folders_and_images_are_named_and_leave_nothing(model, images, tmp_p
     (tmp_path / "empty").mkdir()
     with pytest.raises(InputError, match="empty: has no images"):
         detect_folder(tmp_path / "empty", tmp_path / "out", model=model)
-    with pytest.raises(InputError, match="nope: image folder does not exist"):
+    with pytest.raises(InputError, match="nope: folder of images or video does not exist"):
         detect_folder(tmp_path / "nope", tmp_path / "out", model=model)
     with pytest.raises(InputError, match="give exactly one"):
         detect_folder(images, tmp_path / "out")
@@ -190,3 +191,57 @@ def test_several_processes_detecting_with_one_model_give_what_one_gives(model, i
     want = lanes(alone)
     assert len(want) == 3 and all(text.strip() for text in want.values())
     assert all(lanes(out) == want for out in outs)
+
+
+def _write_video(path, n, size=(320, 180), fps=12.0):
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), fps, size)
+    assert writer.isOpened()
+    rng = np.random.default_rng(1)
+    for i in range(n):
+        frame = rng.integers(0, 255, (size[1], size[0], 3), dtype=np.uint8)
+        cv2.line(frame, (size[0] // 4 + 3 * i, size[1] - 1), (size[0] // 2, size[1] // 2), (255, 255, 255), 5)
+        writer.write(frame)
+    writer.release()
+
+
+def test_videos_are_read_frame_by_frame_with_progress_and_an_overlay_video(model, images, tmp_path, capsys):
+    from hdlane.datasets.culane import read_lines_file
+
+    _write_video(images / "drive1" / "clip.avi", 7)
+    summary = detect_folder(images, tmp_path / "out", model=model, post=ALL_LANES, overlay=True, batch=3,
+                            progress_every=4)
+    assert summary["images"] == 3 + 7 and summary["videos"] == 1
+    frames = sorted((tmp_path / "out" / "drive1" / "clip").glob("*.lines.txt"))
+    assert [p.name for p in frames] == [f"{i:06d}.lines.txt" for i in range(7)]
+    assert all(len(read_lines_file(p)) > 0 for p in frames)
+    # The overlay of a video is a video of the same length and size; images still get JPEGs.
+    overlay = cv2.VideoCapture(str(tmp_path / "out" / "overlay" / "drive1" / "clip.mp4"))
+    assert overlay.isOpened() and (overlay.get(cv2.CAP_PROP_FRAME_WIDTH), overlay.get(cv2.CAP_PROP_FRAME_HEIGHT)) \
+        == (320, 180)
+    n = 0
+    while overlay.read()[0]:
+        n += 1
+    assert n == 7 and (tmp_path / "out" / "overlay" / "a.jpg").is_file()
+    printed = capsys.readouterr().out
+    assert "detect: 6/10 frames" in printed and "detect: 10/10 frames" in printed and "s left)" in printed
+
+    # One video file given alone; TuSimple's raw_file names the frame.
+    alone = detect_folder(images / "drive1" / "clip.avi", tmp_path / "alone", model=model, post=ALL_LANES,
+                          fmt="tusimple")
+    rows = [json.loads(line) for line in (tmp_path / "alone" / "predictions.json").read_text().splitlines()]
+    assert alone["images"] == 7 and [r["raw_file"] for r in rows] == [f"clip/{i:06d}.jpg" for i in range(7)]
+    # The same frames give the same lanes whichever way they were reached.
+    a = (tmp_path / "out" / "drive1" / "clip" / "000003.lines.txt").read_text()
+    lanes_again = detect_folder(images / "drive1" / "clip.avi", tmp_path / "again", model=model, post=ALL_LANES)
+    assert lanes_again["images"] == 7 and (tmp_path / "again" / "clip" / "000003.lines.txt").read_text() == a
+
+
+def test_an_unreadable_video_stops_the_run_naming_it_and_writes_nothing(model, images, tmp_path):
+    (images / "broken.mp4").write_bytes(b"not a video" * 100)
+    with pytest.raises(InputError, match=r"broken\.mp4.*not a readable video"):
+        detect_folder(images, tmp_path / "out", model=model, post=ALL_LANES)
+    assert not (tmp_path / "out").exists()
+    proc = subprocess.run([sys.executable, "-m", "hdlane.cli", "detect", "--model", str(model), "--images",
+                           str(images / "broken.mp4"), "--out", str(tmp_path / "cli")], capture_output=True, text=True)
+    assert proc.returncode != 0 and "broken.mp4" in proc.stderr and "not a readable video" in proc.stderr
+    assert "Traceback" not in proc.stderr and not (tmp_path / "cli").exists()

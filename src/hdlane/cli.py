@@ -4,7 +4,7 @@
     hdlane masks  --config config/config.yaml --world results/world/source --out results/masks/source
     hdlane eval culane   --anno-dir DIR --detect-dir DIR --list FILE [FILE|DIR ...]
     hdlane eval tusimple --pred FILE --gt FILE
-    hdlane detect --model MODEL.pt --images DIR --out DIR [--format culane|tusimple] [--overlay]
+    hdlane detect --model MODEL.pt --images DIR|VIDEO --out DIR [--format culane|tusimple] [--overlay]
     hdlane export --model MODEL.pt --onnx OUT.onnx
 
 Bad input ends with one line naming the file, option or key and the problem, and exit status 2
@@ -90,8 +90,8 @@ def _detect(args: argparse.Namespace) -> None:
     summary = detect_folder(args.images, args.out, model=args.model, onnx=args.onnx, fmt=args.format,
                             overlay=args.overlay, cut_top=args.cut_top, post=post, batch=args.batch,
                             threads=args.threads, precision=args.precision)
-    print(json.dumps({k: summary[k] for k in ("images", "lanes", "format", "cut_top", "cut_from", "precision",
-                                              "images_per_s")}))
+    print(json.dumps({k: summary[k] for k in ("images", "videos", "lanes", "format", "cut_top", "cut_from",
+                                              "precision", "images_per_s")}))
 
 
 def _export(args: argparse.Namespace) -> None:
@@ -177,15 +177,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--compact", action="store_true", help="one-line JSON")
     p.set_defaults(func=_eval_tusimple)
 
-    p = sub.add_parser("detect", help="run a trained detector on a folder of images")
+    p = sub.add_parser("detect", help="run a trained detector on a folder of images and videos, or on a video")
     which = p.add_mutually_exclusive_group(required=True)
     which.add_argument("--model", help="a detector checkpoint (results/detector/<run>/model.pt)")
     which.add_argument("--onnx", help="a model written by 'hdlane export' (needs onnxruntime)")
-    p.add_argument("--images", required=True, help="folder of images, searched recursively (any size)")
+    p.add_argument("--images", required=True, help="folder of images and videos, searched recursively (any size), "
+                                                   "or one video file (read with OpenCV)")
     p.add_argument("--out", required=True, help="output folder (replaced as a whole)")
     p.add_argument("--format", choices=("culane", "tusimple"), default="culane",
                    help="culane: a .lines.txt per image; tusimple: predictions.json")
-    p.add_argument("--overlay", action="store_true", help="also write the images with the lanes drawn (overlay/)")
+    p.add_argument("--overlay", action="store_true",
+                   help="also write the images (and each video, as .mp4) with the lanes drawn (overlay/)")
     p.add_argument("--cut-top", type=cli_type(float, 0.0, 1.0, hi_open=True), default=None,
                    help="share of the image height above the road, cut before the network, in [0, 1) "
                         "(default: the cut the model was trained with)")

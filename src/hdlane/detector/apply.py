@@ -1,5 +1,6 @@
-"""Running a trained detector outside the workflow: any folder of images (any size) -> lanes in a
-benchmark's format, optionally drawn over the images; and ONNX export of the detector.
+"""Running a trained detector outside the workflow: any folder of images and videos (any size), or
+one video file (:mod:`.sources`) -> lanes in a benchmark's format, optionally drawn over the
+frames; and ONNX export of the detector.
 
 * **Cut.** The network sees the image below a cut (the rows above the horizon are removed). A
   checkpoint records the cut of the domain it was trained on (``cut_top``, a fraction of the
@@ -11,16 +12,19 @@ benchmark's format, optionally drawn over the images; and ONNX export of the det
   bottom (160, 170, ..., 710 for a 720-row image with TuSimple's cut of 160).
 * **Output.** ``culane``: ``<out>/<image path without suffix>.lines.txt`` mirroring the image tree;
   ``tusimple``: ``<out>/predictions.json`` (one JSON line per image: raw_file, lanes, h_samples,
-  run_time in ms); ``overlay``: ``<out>/overlay/<image path>.jpg`` with the lanes drawn (magenta,
-  slot number at the lowest point, as the error-analysis sheets draw predictions);
+  run_time in ms); frame i of a video is named ``<video path without suffix>/<i:06d>.jpg`` in both;
+  ``overlay``: ``<out>/overlay/<image path>.jpg`` with the lanes drawn (magenta, slot number at the
+  lowest point, as the error-analysis sheets draw predictions), ``<out>/overlay/<video path>.mp4``
+  for a video;
   ``<out>/detect.json``: what was run, on what, how fast. The folder is written atomically.
-* **ONNX.** :func:`export_onnx` writes the network (image batch -> lane logits, existence) with a
+* **ONNX.** :func:`export_onnx` writes the network (image batch -> its heads' outputs) with a
   dynamic batch axis and the checkpoint's config and cut in the model's metadata, so
   ``detect_folder(onnx=...)`` needs nothing else. Post-processing stays in numpy, shared by both.
 """
 
 from __future__ import annotations
 
+import itertools
 import json
 import time
 from pathlib import Path
@@ -31,24 +35,12 @@ import numpy as np
 
 from ..core.checks import check_choice, check_number
 from ..core.errors import InputError
-from ..core.io import atomic_dir, atomic_path, read_image, write_jpeg, write_json
+from ..core.io import atomic_dir, atomic_path, write_jpeg, write_json
 from ..world.horizon import REFERENCE_CUT
+from .sources import OverlayVideos, Progress, find_inputs, frames
 
-IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".webp")
 FORMATS = ("culane", "tusimple")
 ONNX_OPSET = 18
-
-
-def find_images(folder: str | Path) -> list[Path]:
-    """Every image under ``folder`` (recursively, by suffix), as sorted paths relative to it."""
-    folder = Path(folder)
-    if not folder.is_dir():
-        raise InputError(folder, "image folder does not exist" if not folder.exists() else "is not a folder")
-    found = sorted(p.relative_to(folder) for p in folder.rglob("*")
-                   if p.suffix.lower() in IMAGE_SUFFIXES and p.is_file())
-    if not found:
-        raise InputError(folder, f"has no images ({', '.join(IMAGE_SUFFIXES)})")
-    return found
 
 
 def default_post() -> dict[str, Any]:
@@ -198,45 +190,51 @@ def detect_folder(images_dir: str | Path, out_dir: str | Path, model: str | Path
     post = {**default_post(), **(post or {})}
     for key in ("existence_threshold", "point_threshold"):
         check_number(key, post[key], 0.0, 1.0)
-    images = find_images(images_dir)
+    root, inputs = find_inputs(images_dir)
     predictor, recorded, source, computed_in = _load(model, onnx, threads, precision)
     cut = cut_top if cut_top is not None else recorded if recorded is not None else REFERENCE_CUT["culane"]
     cut_from = "given" if cut_top is not None else "checkpoint" if recorded is not None else "CULane reference"
-    root = Path(images_dir)
-    frames, n_lanes = [], 0
+    out_frames, n_lanes, n_frames = [], 0, 0
+    progress = Progress(sum(i.frames for i in inputs), progress_every)
     t0 = time.perf_counter()
     with atomic_dir(out_dir) as tmp:
-        for start in range(0, len(images), batch):
-            rels = images[start:start + batch]
-            pictures = [read_image(root / rel, cv2.IMREAD_COLOR) for rel in rels]
-            rows = [(culane_rows if fmt == "culane" else tusimple_rows)(im.shape[0], cut) for im in pictures]
-            t = time.perf_counter()
-            found = predictor.lanes(pictures, rows, cut, post)
-            per_image_ms = (time.perf_counter() - t) * 1000.0 / len(rels)
-            for rel, picture, r, lanes in zip(rels, pictures, rows, found):
-                n_lanes += len(lanes)
-                if fmt == "culane":
-                    from ..datasets.culane import write_lines_file
+        videos = OverlayVideos(tmp / "overlay")
+        stream = frames(root, inputs)
+        try:
+            while batch_items := list(itertools.islice(stream, batch)):
+                pictures = [picture for _, _, picture in batch_items]
+                rows = [(culane_rows if fmt == "culane" else tusimple_rows)(im.shape[0], cut) for im in pictures]
+                t = time.perf_counter()
+                found = predictor.lanes(pictures, rows, cut, post)
+                per_image_ms = (time.perf_counter() - t) * 1000.0 / len(batch_items)
+                for (item, rel, picture), r, lanes in zip(batch_items, rows, found):
+                    n_lanes += len(lanes)
+                    if fmt == "culane":
+                        from ..datasets.culane import write_lines_file
 
-                    write_lines_file(tmp / rel.with_suffix(".lines.txt"), [np.array(pts) for _, pts in lanes])
-                else:
-                    by_lane = [{int(y): x for x, y in pts} for _, pts in lanes]
-                    frames.append({"raw_file": rel.as_posix(), "h_samples": r, "run_time": round(per_image_ms, 2),
-                                   "lanes": [[float(b.get(int(h), -2)) for h in r] for b in by_lane]})
-                if overlay:
-                    write_jpeg(tmp / "overlay" / rel.with_suffix(".jpg"), draw_lanes(picture, lanes))
-            done = min(start + batch, len(images))
-            if progress_every and (done // progress_every > start // progress_every or done == len(images)):
-                rate = done / max(time.perf_counter() - t0, 1e-9)
-                print(f"detect: {done}/{len(images)} images ({rate:.1f} images/s)", flush=True)
+                        write_lines_file(tmp / rel.with_suffix(".lines.txt"), [np.array(pts) for _, pts in lanes])
+                    else:
+                        by_lane = [{int(y): x for x, y in pts} for _, pts in lanes]
+                        out_frames.append({"raw_file": rel.as_posix(), "h_samples": r,
+                                           "run_time": round(per_image_ms, 2),
+                                           "lanes": [[float(b.get(int(h), -2)) for h in r] for b in by_lane]})
+                    if overlay and item.video:
+                        videos.write(item, draw_lanes(picture, lanes))
+                    elif overlay:
+                        write_jpeg(tmp / "overlay" / rel.with_suffix(".jpg"), draw_lanes(picture, lanes))
+                n_frames += len(batch_items)
+                progress.step(len(batch_items))
+        finally:
+            videos.close()
         if fmt == "tusimple":
             with atomic_path(tmp / "predictions.json") as part:
-                part.write_text("".join(json.dumps(f, sort_keys=True) + "\n" for f in frames))
+                part.write_text("".join(json.dumps(f, sort_keys=True) + "\n" for f in out_frames))
         seconds = time.perf_counter() - t0
-        summary = {**source, "images": len(images), "lanes": n_lanes, "format": fmt, "overlay": overlay,
+        summary = {**source, "images": n_frames, "videos": sum(i.video for i in inputs), "lanes": n_lanes,
+                   "format": fmt, "overlay": overlay,
                    "cut_top": cut, "cut_from": cut_from, "post": post, "precision": computed_in,
                    "input_size": list(predictor.size),
-                   "seconds": seconds, "images_per_s": len(images) / max(seconds, 1e-9)}
+                   "seconds": seconds, "images_per_s": n_frames / max(seconds, 1e-9)}
         write_json(tmp / "detect.json", summary)
     return summary
 
