@@ -6,6 +6,7 @@ from snakemake.utils import validate
 import hdlane
 from hdlane.config import check_consistency, config_hash
 from hdlane.detector import postprocess_config as detector_postprocess_config
+from hdlane.detector import pretrained_file
 from hdlane.experiments import (benchmark_source_domains, evaluations, experiment_runs, feature_detector_run, image_k,
                                 learned_from, map_source_domains, paintings, painting_parts, run_training_config,
                                 source_domains, target_domains, variant_generator_config)
@@ -358,6 +359,12 @@ def training_crop(wildcards):
         inputs.update(adapt=f"results/detector/{wildcards.run}/adapt.parquet",
                       adapt_crop=crop_file(run["adapt_target"]))
     return inputs
+
+
+def pretrained_weights(wildcards):
+    """The ImageNet backbone file a run starts from (detector.pretrained), so replacing it retrains."""
+    path = pretrained_file(run_training_config(config, RUN_BY_ID[wildcards.run]))
+    return {"pretrained": path} if path else {}
 
 
 def run_seed(wildcards):

@@ -49,6 +49,7 @@ rule adaptation_set:
 rule train_detector:
     input:
         unpack(training_crop),
+        unpack(pretrained_weights),
         manifest="results/detector/{run}/train.parquet",
         val="results/detector/{run}/val.parquet",
     output:

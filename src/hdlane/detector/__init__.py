@@ -49,13 +49,23 @@ def training_config(detector: dict[str, Any], name: str | None = None) -> dict[s
     not change with ``detector.ganet``). ganet_small takes its own ``width`` / ``lr`` /
     ``input_width`` / ``input_height`` when set (as the paper trains each detector at its own size)."""
     name = name or detector["name"]
-    cfg = {k: v for k, v in detector.items() if k not in SLOT_POSTPROCESS_KEYS + NOT_TRAINING_KEYS + ("ganet",)}
+    cfg = {k: v for k, v in detector.items()
+           if k not in SLOT_POSTPROCESS_KEYS + NOT_TRAINING_KEYS + ("ganet", "pretrained")}
     cfg["name"] = name
+    # Only this detector's backbone file, and only when there is one: a run without one keeps the
+    # config (and so the checkpoint key) it had before the option existed.
+    if (detector.get("pretrained") or {}).get(name):
+        cfg["pretrained"] = {name: detector["pretrained"][name]}
     if name in KEYPOINT_DETECTORS:
         own = detector["ganet"]
         cfg["ganet"] = {k: v for k, v in own.items() if k not in KEYPOINT_POSTPROCESS_KEYS + OWN_OVERRIDES}
         cfg.update({k: own[k] for k in OWN_OVERRIDES if own.get(k) is not None})
     return cfg
+
+
+def pretrained_file(cfg: dict[str, Any]) -> str | None:
+    """The ImageNet backbone file a training config starts from (``detector.pretrained``), or None."""
+    return (cfg.get("pretrained") or {}).get(cfg["name"])
 
 
 # detector.ganet keys that replace the detector section's value for ganet_small runs when set.

@@ -3,8 +3,9 @@
 Written from the paper and the facts in ``docs/methods.md`` §4, in plain PyTorch so it trains and
 runs on CPU as on GPU (the public code needs mmdet and a CUDA-only deformable convolution).
 
-* **Backbone.** ResNet-18 (basic blocks 2-2-2-2), from scratch: no pretrained weights can be
-  downloaded here, so expect lower absolute scores than the paper's ImageNet-initialized network.
+* **Backbone.** ResNet-18 (basic blocks 2-2-2-2), from scratch unless ``detector.pretrained``
+  names torchvision's ImageNet state dict (:mod:`.pretrained`; nothing is downloaded), so from
+  scratch expect lower absolute scores than the paper's ImageNet-initialized network.
   ``width`` scales every channel count (1.0 = 64-128-256-512).
 * **Neck.** FPN on strides 8 / 16 / 32 to ``neck_channels``, with a self-attention layer (multi-head
   attention + feed-forward, 2-D sine positions) on the coarsest level before the top-down pass.

@@ -30,18 +30,19 @@ import numpy as np
 
 from .. import source_hash
 from ..core.errors import InputError
-from ..core.io import write_json
+from ..core.io import file_digest, write_json
 from ..core.model_files import save_model_file
 from ..core.registry import adam, autocast
 from ..core.resumable import ResumableRun, history_of, load_states, start_training
 from ..labels import SLOTS
-from . import KEYPOINT_DETECTORS, build_detector, detector_kwargs
+from . import KEYPOINT_DETECTORS, build_detector, detector_kwargs, pretrained_file
 from .adapt import LOSSES as ADAPT_LOSSES
 from .adapt import adaptation_weight
 from .augment import photometric, randconv
 from .data import augment, load_cached, training_data_digest, training_set_counts
 from .infer import LanePredictor
 from .inputs import to_input
+from .pretrained import load_pretrained
 from .validate import ValidationSet
 
 # What a resumable checkpoint (``latest.pt``) holds besides its config text.
@@ -109,7 +110,13 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
     target_images = load_cached(adapt_manifest, size, with_labels=False, cut_top=adapt_cut_top)["images"] \
         if adapt else None
     prep_seconds = time.perf_counter() - t0
-    model = build_detector(cfg["name"], num_lanes=SLOTS.count, **detector_kwargs(cfg)).to(device)
+    model = build_detector(cfg["name"], num_lanes=SLOTS.count, **detector_kwargs(cfg))
+    pretrained, weights_file = None, pretrained_file(cfg)
+    if weights_file:  # ImageNet backbone weights (a resumed run then restores its own)
+        pretrained = load_pretrained(model, cfg["name"], weights_file)
+        print(f"backbone from {pretrained['file']}: {pretrained['loaded']} tensors, {len(pretrained['missing'])} "
+              f"missing, {len(pretrained['unexpected'])} unexpected", flush=True)
+    model = model.to(device)
     keypoints = cfg["name"] in KEYPOINT_DETECTORS
     if keypoints:
         from .ganet import ganet_loss, keypoint_targets, stack_targets
@@ -127,7 +134,9 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
     # afresh instead of "resuming" the finished checkpoint of the old data.
     run = ResumableRun(checkpoint_dir, config_text, "detector", RESUME_KEYS,
                        data_digest=training_data_digest(manifest, val_manifest, cut_top,
-                                                        (adapt_manifest, adapt_cut_top) if adapt else None),
+                                                        (adapt_manifest, adapt_cut_top) if adapt else None)
+                       # the file's bytes, not its path: new weights under the same name start afresh
+                       + (f"/pretrained {file_digest(weights_file, 'pretrained weights')}" if weights_file else ""),
                        code_digest=source_hash("hdlane.detector.train"))
     start_step, history, best, losses = 0, [], {"step": -1, "f1": -1.0, "state": None}, []
     state = run.restore(device)
@@ -224,7 +233,7 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
                "val_frames": len(val), "history": history, "device": str(device), "precision": precision,
                "channels_last": bool(cfg["channels_last"]), "threads": threads,
                "train_seconds": train_seconds, "prepare_seconds": prep_seconds, "seed": seed, "cut_top": float(cut_top),
-               **training_set_counts(manifest), "augment": sorted(augment_with),
+               **training_set_counts(manifest), "augment": sorted(augment_with), "pretrained": pretrained,
                "adapt": ({"method": adapt, "weight": adapt_weight, "target_images": len(target_images)}
                          if adapt else None)}
     if out_log:

@@ -97,6 +97,30 @@ $defs:
           of 4 did not, 1,000 of 2 did); 2 is the CPU default's budget, 4 the sharper instrument of config/paper.yaml.
         default: 2
         minimum: 1
+      pretrained:
+        type: object
+        description: 'ImageNet weights for a detector''s backbone, from a local file (nothing is downloaded), per
+          detector; null = from scratch (the CPU default). ganet_small - torchvision''s ResNet-18 state dict
+          (resnet18-f37072fd.pth, the file torchvision.models.resnet18(weights=IMAGENET1K_V1) fetches), at width 1.0;
+          erfnet - the ERFNet authors'' ImageNet-pretrained encoder (erfnet_encoder_pretrained.pth.tar of
+          Eromera/erfnet_pytorch), at width 1.0. Key names are mapped, missing and unexpected keys reported in
+          train.json, a shape mismatch refused naming the key. The paper''s detectors start from such weights.'
+        additionalProperties: false
+        properties:
+          erfnet:
+            type:
+            - string
+            - 'null'
+            description: The ERFNet authors' ImageNet-pretrained encoder (a checkpoint with a state_dict, keys
+              module.features.encoder.*), or null.
+            default: null
+          ganet_small:
+            type:
+            - string
+            - 'null'
+            description: torchvision's ResNet-18 ImageNet state dict (keys conv1, bn1, layer1..4, fc), or null.
+            default: null
+        default: {}
       optimizer:
         type: string
         enum:
