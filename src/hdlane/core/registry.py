@@ -42,13 +42,14 @@ def pick_device(name: str):
 
 def resolve_precision(name: str, device) -> str:
     """'auto' = bf16 where the device computes it natively (CUDA with bf16, a CPU with AVX512-BF16 /
-    AMX, see :func:`cpu_has_native_bf16`), else fp32; 'bf16' / 'fp32' are taken as given."""
+    AMX, see :func:`cpu_has_native_bf16`); on a CUDA GPU without bf16 (before Ampere) fp16 with a
+    gradient scaler (:func:`grad_scaler`); else fp32. 'bf16' / 'fp16' / 'fp32' are taken as given."""
     import torch
 
     if name != "auto":
         return name
     if device.type == "cuda":
-        return "bf16" if torch.cuda.is_bf16_supported() else "fp32"
+        return "bf16" if torch.cuda.is_bf16_supported() else "fp16"
     return "bf16" if cpu_has_native_bf16() else "fp32"
 
 
@@ -70,11 +71,28 @@ def cpu_has_native_bf16() -> bool:
 
 
 def autocast(device, precision: str):
-    """The autocast context of a precision: bf16 autocast (weights, losses and batch-norm
+    """The autocast context of a precision: bf16 or fp16 autocast (weights, losses and batch-norm
     statistics stay fp32) or a no-op for fp32."""
     import torch
 
-    return torch.autocast(device_type=device.type, dtype=torch.bfloat16, enabled=precision == "bf16")
+    return torch.autocast(device_type=device.type, dtype=torch.float16 if precision == "fp16" else torch.bfloat16,
+                          enabled=precision in ("bf16", "fp16"))
+
+
+def grad_scaler(device, precision: str):
+    """fp16's dynamic loss scale: fp16 gradients underflow to zero without it (bf16 has fp32's
+    range and needs none). The scaler skips a step whose gradients overflowed and lowers the scale;
+    disabled (every call a pass-through) for any other precision."""
+    import torch
+
+    return torch.amp.GradScaler(device.type, enabled=precision == "fp16")
+
+
+def scaled_step(loss, optimizer, scaler) -> None:
+    """``loss.backward(); optimizer.step()`` through ``scaler`` (a pass-through when disabled);
+    the caller updates the scale once per iteration (``scaler.update()``)."""
+    scaler.scale(loss).backward()
+    scaler.step(optimizer)
 
 
 # Devices whose fused (single-kernel) Adam torch implements; elsewhere the per-tensor loop.

@@ -144,8 +144,9 @@ def history_of(state: dict[str, Any] | None, key: str = "history") -> list:
 def start_training(cfg: dict[str, Any], section: str, seed: int, threads: int, stop_after: int | None = None,
                    stop_name: str = "stop_after_steps"):
     """The setup every trainer starts with: the config section's ranges checked (a hand-made config
-    gets them too), the call's own numbers checked, torch seeded and given its threads, and the
-    device and precision the config names resolved. Returns ``(device, precision)``."""
+    gets them too), the call's own numbers checked, torch seeded and given its threads, the device
+    and precision the config names resolved, and cuDNN's autotuner on for a CUDA device. Returns
+    ``(device, precision)``."""
     import torch
 
     from ..config import check_section
@@ -160,4 +161,8 @@ def start_training(cfg: dict[str, Any], section: str, seed: int, threads: int, s
     torch.manual_seed(seed)
     torch.set_num_threads(max(1, threads))
     device = pick_device(cfg["device"])
+    if device.type == "cuda":
+        # Fixed input sizes throughout a run: let cuDNN time its convolution algorithms once and keep
+        # the fastest (the chosen algorithms may differ between runs in their last bits).
+        torch.backends.cudnn.benchmark = True
     return device, resolve_precision(cfg["precision"], device)

@@ -32,7 +32,7 @@ from .. import source_hash
 from ..core.errors import InputError
 from ..core.io import file_digest, write_json
 from ..core.model_files import save_model_file
-from ..core.registry import adam, autocast
+from ..core.registry import adam, autocast, grad_scaler, scaled_step
 from ..core.resumable import ResumableRun, history_of, load_states, start_training
 from ..labels import SLOTS
 from . import KEYPOINT_DETECTORS, build_detector, detector_kwargs, pretrained_file
@@ -127,6 +127,7 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
                                     weight_decay=cfg["weight_decay"])
     else:  # from scratch on a few hundred images, Adam converges within a CPU budget
         optimizer = adam(model.parameters(), device, lr=cfg["lr"], weight_decay=cfg["weight_decay"])
+    scaler = grad_scaler(device, precision)
     weights = torch.tensor(class_weights(cfg), device=device)
     steps, batch, n = cfg["steps"], cfg["batch_size"], len(exists)
     config_text = json.dumps({**cfg, "seed": seed}, sort_keys=True)
@@ -142,6 +143,8 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
     state = run.restore(device)
     if state is not None:
         load_states(state, {"model": model, "optimizer": optimizer})
+        if scaler.is_enabled() and "scaler" in state:  # fp16: the loss scale the run had reached
+            scaler.load_state_dict(state["scaler"])
         start_step, history = int(state["step"]), history_of(state)
         losses[:] = history_of(state, "losses")  # losses since the last validation
         best = {"step": int(state["best_step"]), "f1": float(state["best_f1"]), "state": state["best_model"]}
@@ -153,7 +156,8 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
     def save_checkpoint(step: int) -> None:
         run.save({"model": model.state_dict(), "optimizer": optimizer.state_dict(), "step": step,
                   "config": config_text, "history": json.dumps(history), "losses": json.dumps(losses), "best_step": best["step"],
-                  "best_f1": best["f1"], "best_model": best["state"], "torch_rng": torch.get_rng_state()})
+                  "best_f1": best["f1"], "best_model": best["state"], "torch_rng": torch.get_rng_state(),
+                  **({"scaler": scaler.state_dict()} if scaler.is_enabled() else {})})
 
     def validate(step: int) -> None:
         score = val.score(predictor, post)
@@ -208,8 +212,8 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
             raise InputError(manifest, f"training loss became {loss.item()} at step {step + 1}; lower detector.lr "
                                        "or use detector.precision: fp32")
         optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        optimizer.step()
+        scaled_step(loss, optimizer, scaler)
+        scaler.update()
         losses.append(loss.item())
         seen += len(items)
         if (step + 1) % cfg["val_every"] == 0 or step + 1 == steps:

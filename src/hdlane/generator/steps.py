@@ -6,6 +6,7 @@ tests run). The loss terms are :mod:`.losses`'."""
 from __future__ import annotations
 
 from ..core.errors import InputError
+from ..core.registry import grad_scaler, scaled_step
 from .detector_features import DetectorFeatureTerm
 from .diffaugment import DiffAugment
 from .inputs import condition_planes, slot_labels
@@ -16,7 +17,7 @@ from .losses import (PairedTerms, class_balanced_ce, fake_ce, feature_matching, 
 def gan_step(g, d, ema, opt_g, opt_d, real, labels, z, gen, iteration: int, lambda_labelmix: float,
              ema_decay: float, lambda_feat: float = 10.0, precision: str = "fp32",
              paired: "PairedTerms | None" = None, diffaug: DiffAugment | None = None,
-             detector_features: DetectorFeatureTerm | None = None) -> dict[str, float]:
+             detector_features: DetectorFeatureTerm | None = None, scaler=None) -> dict[str, float]:
     """One iteration of the model's own recipe (OASIS: a G step, a D step with real pixels -> their
     class, fake -> class 0, plus LabelMix; pix2pixHD: :func:`pix2pixhd_losses`), and the EMA update.
     The one update step the trainer, the benchmark and the tests run. ``precision`` 'bf16' runs the
@@ -24,23 +25,27 @@ def gan_step(g, d, ema, opt_g, opt_d, real, labels, z, gen, iteration: int, lamb
     adds the photo reconstruction and diversity terms of :class:`PairedTerms` to the G step (two
     noise draws per label). ``diffaug`` (pix2pixHD) passes what D sees through DiffAugment.
     ``detector_features`` adds :class:`~hdlane.generator.detector_features.DetectorFeatureTerm` to
-    the G step (on every painting of the step). Returns the losses."""
+    the G step (on every painting of the step). With 'fp16' both networks' steps go through one
+    gradient ``scaler`` (:func:`hdlane.core.registry.grad_scaler`; the trainer's, so its scale is
+    resumed with the run), updated once per iteration. Returns the losses."""
     from ..core.registry import autocast
 
     cast = autocast(real.device, precision)
+    scaler = scaler if scaler is not None else grad_scaler(real.device, precision)
     if paired is not None and not paired.active:
         paired = None
     if diffaug is not None and not diffaug.active:
         diffaug = None
     if getattr(g, "family", "oasis") == "pix2pixhd":
         losses = pix2pixhd_update(g, d, opt_g, opt_d, real, condition_planes(labels), z, lambda_feat, cast,
-                                  paired, gen, diffaug, detector_features)
+                                  paired, gen, diffaug, detector_features, scaler)
     else:
         if diffaug is not None:
             raise InputError("generator.diffaugment", "is implemented for pix2pixhd (OASIS's D labels every pixel, "
                                                       "so a translation would have to move its targets too)")
         losses = oasis_update(g, d, opt_g, opt_d, real, labels, z, gen, lambda_labelmix, cast, paired,
-                              detector_features)
+                              detector_features, scaler)
+    scaler.update()
     update_ema(ema, g, iteration, ema_decay)
     return losses
 
@@ -78,11 +83,13 @@ def update_ema(ema, g, iteration: int, ema_decay: float) -> None:
 
 def pix2pixhd_update(g, d, opt_g, opt_d, real, onehot, z, lambda_feat: float, cast,
                      paired: PairedTerms | None = None, gen=None, diffaug: DiffAugment | None = None,
-                     detector_features: DetectorFeatureTerm | None = None) -> dict[str, float]:
+                     detector_features: DetectorFeatureTerm | None = None, scaler=None) -> dict[str, float]:
     """A G step (LSGAN towards "real" + lambda_feat x feature matching; no VGG term; + ``paired``'s
     terms, both paintings scored by D) then a D step (LSGAN: real pairs -> 1, fake pairs -> 0, halved
     as in the reference; on the first painting). The networks run inside ``cast``
     (:func:`hdlane.core.registry.autocast`, a no-op for fp32); the losses are taken in fp32."""
+    if scaler is None:  # a caller of this step alone: no scaling (fp16 needs gan_step's scaler)
+        scaler = grad_scaler(real.device, "fp32")
     import torch
 
     g.train()
@@ -102,8 +109,7 @@ def pix2pixhd_update(g, d, opt_g, opt_d, real, onehot, z, lambda_feat: float, ca
     loss_gan = lsgan(fake_maps, 1.0)
     loss_feat = feature_matching(fake_maps, real_maps)
     loss_g = loss_gan + lambda_feat * loss_feat + extra
-    loss_g.backward()
-    opt_g.step()
+    scaled_step(loss_g, opt_g, scaler)
 
     opt_d.zero_grad(set_to_none=True)
     with cast:
@@ -114,17 +120,18 @@ def pix2pixhd_update(g, d, opt_g, opt_d, real, onehot, z, lambda_feat: float, ca
             real_maps = d(*diffaug(onehot, real, diffaug.draw(real, gen)))
     loss_d_fake = lsgan(fake_maps, 0.0)
     loss_d_real = lsgan(real_maps, 1.0)
-    (0.5 * (loss_d_fake + loss_d_real)).backward()
-    opt_d.step()
+    scaled_step(0.5 * (loss_d_fake + loss_d_real), opt_d, scaler)
     return {"loss_g": loss_g.item(), "loss_d_real": loss_d_real.item(), "loss_d_fake": loss_d_fake.item(),
             "loss_g_feat": float(loss_feat.detach()) if torch.is_tensor(loss_feat) else float(loss_feat), **parts}
 
 
 def oasis_update(g, d, opt_g, opt_d, real, labels, z, gen, lambda_labelmix: float, cast,
-                 paired: PairedTerms | None = None, detector_features: DetectorFeatureTerm | None = None
-                 ) -> dict[str, float]:
+                 paired: PairedTerms | None = None, detector_features: DetectorFeatureTerm | None = None,
+                 scaler=None) -> dict[str, float]:
     """OASIS's G step then D step (see :func:`gan_step`), the networks inside ``cast`` as in
     :func:`pix2pixhd_update`; ``paired``'s terms join the G step (both paintings segmented)."""
+    if scaler is None:  # a caller of this step alone: no scaling (fp16 needs gan_step's scaler)
+        scaler = grad_scaler(real.device, "fp32")
     import torch
 
     device = real.device
@@ -140,8 +147,7 @@ def oasis_update(g, d, opt_g, opt_d, real, labels, z, gen, lambda_labelmix: floa
     extra, parts = paired.loss(fakes, real, z, z2, onehot) if paired is not None else (0.0, {})
     extra, parts = with_detector_features(extra, parts, detector_features, fakes, real, copies)
     loss_g = class_balanced_ce(logits.float(), stack_copies(labels, copies)) + extra
-    loss_g.backward()
-    opt_g.step()
+    scaled_step(loss_g, opt_g, scaler)
 
     # Discriminator step: real pixels -> their class, fake pixels -> class 0, LabelMix.
     opt_d.zero_grad(set_to_none=True)
@@ -160,6 +166,5 @@ def oasis_update(g, d, opt_g, opt_d, real, labels, z, gen, lambda_labelmix: floa
         with cast:
             out_mixed = d(mixed)
         loss_d = loss_d + lambda_labelmix * torch.nn.functional.mse_loss(out_mixed.float(), target)
-    loss_d.backward()
-    opt_d.step()
+    scaled_step(loss_d, opt_d, scaler)
     return {"loss_g": loss_g.item(), "loss_d_real": loss_d_real.item(), "loss_d_fake": loss_d_fake.item(), **parts}

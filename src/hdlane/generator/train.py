@@ -29,7 +29,7 @@ from .. import source_hash
 from ..core.errors import InputError
 from ..core.io import atomic_dir, file_digest, files_digest, read_image, read_table, write_json, write_png
 from ..core.model_files import save_model_file
-from ..core.registry import adam
+from ..core.registry import adam, grad_scaler
 from ..core.resumable import ResumableRun, history_of, load_states, start_training
 from ..labels import SLOTS
 from ..splits import held_out
@@ -194,10 +194,13 @@ def train_generator(photos_index: str | Path, cfg: dict[str, Any], seed: int, ou
                        data_digest=data_digest,
                        code_digest=source_hash("hdlane.generator.train"))
     nets = {"g": g, "d": d, "ema": ema, "opt_g": opt_g, "opt_d": opt_d}
+    scaler = grad_scaler(device, precision)  # fp16 only; a pass-through otherwise
     start, history = 0, []
     state = run.restore(device)
     if state is not None:
         load_states(state, nets)
+        if scaler.is_enabled() and "scaler" in state:
+            scaler.load_state_dict(state["scaler"])
         start, history = int(state["iteration"]), history_of(state)
         print(f"resuming from {run.latest} after iteration {start}", flush=True)
     samples_dir = run.dir / "samples"
@@ -217,7 +220,8 @@ def train_generator(photos_index: str | Path, cfg: dict[str, Any], seed: int, ou
         # resumed run's checkpoint equals an uninterrupted run's (benchmarks/kill_resume.py).
         without_speed = [{k: v for k, v in h.items() if k != "iterations_per_s"} for h in history]
         run.save({**{k: v.state_dict() for k, v in nets.items()}, "iteration": iteration, "config": config_text,
-                  "history": json.dumps(without_speed)})
+                  "history": json.dumps(without_speed),
+                  **({"scaler": scaler.state_dict()} if scaler.is_enabled() else {})})
         if cfg["keep_every"] and iteration % cfg["keep_every"] == 0:
             run.keep(f"iter_{iteration:06d}.pt")
 
@@ -229,7 +233,7 @@ def train_generator(photos_index: str | Path, cfg: dict[str, Any], seed: int, ou
     def iteration_step(it: int) -> None:
         real, lab_t, z, gen = training_batch(images, labels, it, seed, cfg["batch_size"], g.noise_shape(), device)
         losses = gan_step(g, d, ema, opt_g, opt_d, real, lab_t, z, gen, it, cfg["lambda_labelmix"], cfg["ema_decay"],
-                          cfg["lambda_feat"], precision, paired, diffaug, detector_features)
+                          cfg["lambda_feat"], precision, paired, diffaug, detector_features, scaler)
         done = it + 1
         if done % cfg["log_every"] == 0 or done == total:
             rate = (done - start) / (time.perf_counter() - t0)

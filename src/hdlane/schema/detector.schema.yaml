@@ -76,9 +76,11 @@ $defs:
         enum:
         - auto
         - bf16
+        - fp16
         - fp32
         description: '''auto'' = bf16 autocast where the device computes bf16 natively (CPUs with AVX512-BF16/AMX, most
-          GPUs; weights, loss and batch-norm statistics stay fp32), else fp32. Recorded per run.'
+          GPUs; weights, loss and batch-norm statistics stay fp32), fp16 autocast with a gradient scaler on a CUDA GPU
+          without bf16, else fp32. Recorded per run.'
         default: auto
       channels_last:
         type: boolean

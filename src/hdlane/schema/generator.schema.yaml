@@ -72,9 +72,10 @@ $defs:
         exclusiveMaximum: 1
       precision:
         type: string
-        enum: [auto, bf16, fp32]
-        description: 'Training arithmetic - bf16 runs G and D under bf16 autocast (weights, batch-norm statistics and
-          losses stay fp32); auto = bf16 where the device computes it natively, else fp32. Default fp32: on a CPU with
+        enum: [auto, bf16, fp16, fp32]
+        description: 'Training arithmetic - bf16 (or fp16, through one gradient scaler for both networks) runs G and D
+          under autocast (weights, batch-norm statistics and losses stay fp32); auto = bf16 where the device computes
+          it natively, fp16 on a CUDA GPU without bf16, else fp32. Default fp32: on a CPU with
           native bf16 the painter in bf16 at 1.4x the iterations (about equal time) painted brighter, smoother markings
           and its detector read both targets worse (docs/experiments.md, one seed). Recorded in train.json.'
         default: fp32
