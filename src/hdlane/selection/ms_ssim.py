@@ -100,6 +100,25 @@ def _image_batch(images):
     return x
 
 
+def _checked_options(h: int, w: int, win_size: int, win_sigma: float, k: Sequence[float],
+                     weights: Sequence[float] | None) -> list[float]:
+    """Both paths' window and constants checked; the scale weights (default: :func:`scale_weights`)."""
+    check_number("win_size", win_size, 1, integer=True)
+    if win_size % 2 == 0:
+        raise InputError("win_size", f"must be odd (a centred window), got {win_size}")
+    check_number("win_sigma", win_sigma, 0.0, lo_open=True)
+    if len(k) != 2:
+        raise InputError("k", f"must be two constants (K1, K2), got {k!r}")
+    for name, value in zip(("k[0]", "k[1]"), k):
+        check_number(name, value, 0.0, lo_open=True)
+    if weights is None:
+        return scale_weights(h, w, win_size)
+    weights = [float(check_number(f"weights[{i}]", v, 0.0)) for i, v in enumerate(weights)]
+    if not weights or sum(weights) <= 0:
+        raise InputError("weights", f"needs at least one positive scale weight, got {weights!r}")
+    return weights
+
+
 def pairwise_ms_ssim(images, win_size: int = 11, win_sigma: float = 1.5, k: tuple[float, float] = (0.01, 0.03),
                      weights: Sequence[float] | None = None, batch_size: int = 4, workers: int | None = None):
     """N x N MS-SSIM of every pair of ``images`` (float tensor N x C x H x W in [0, 1], or a list of
@@ -117,22 +136,9 @@ def pairwise_ms_ssim(images, win_size: int = 11, win_sigma: float = 1.5, k: tupl
 
     x = _image_batch(images)
     n, c, h, w = x.shape
-    check_number("win_size", win_size, 1, integer=True)
-    if win_size % 2 == 0:
-        raise InputError("win_size", f"must be odd (a centred window), got {win_size}")
-    check_number("win_sigma", win_sigma, 0.0, lo_open=True)
-    if len(k) != 2:
-        raise InputError("k", f"must be two constants (K1, K2), got {k!r}")
-    for name, value in zip(("k[0]", "k[1]"), k):
-        check_number(name, value, 0.0, lo_open=True)
+    weights = _checked_options(h, w, win_size, win_sigma, k, weights)
     check_number("batch_size", batch_size, 1, integer=True)
     check_workers("workers", workers)
-    if weights is None:
-        weights = scale_weights(h, w, win_size)
-    else:
-        weights = [float(check_number(f"weights[{i}]", v, 0.0)) for i, v in enumerate(weights)]
-        if not weights or sum(weights) <= 0:
-            raise InputError("weights", f"needs at least one positive scale weight, got {weights!r}")
     levels = len(weights)
     c1, c2 = k[0] ** 2, k[1] ** 2
     g = _gauss_1d(win_size, win_sigma).numpy().astype(np.float32)
@@ -280,24 +286,11 @@ def pairwise_ms_ssim_torch(images, device="cpu", win_size: int = 11, win_sigma: 
     # and so other float roundings): the same images give the same bits.
     x = _image_batch(images).contiguous()
     n, c, h, w = x.shape
-    check_number("win_size", win_size, 1, integer=True)
-    if win_size % 2 == 0:
-        raise InputError("win_size", f"must be odd (a centred window), got {win_size}")
-    check_number("win_sigma", win_sigma, 0.0, lo_open=True)
-    if len(k) != 2:
-        raise InputError("k", f"must be two constants (K1, K2), got {k!r}")
-    for name, value in zip(("k[0]", "k[1]"), k):
-        check_number(name, value, 0.0, lo_open=True)
+    weights = _checked_options(h, w, win_size, win_sigma, k, weights)
     device = torch.device(device)
     if memory_mb is None:
         memory_mb = 1024 if device.type == "cuda" else 32
     check_number("memory_mb", memory_mb, 1, integer=True)
-    if weights is None:
-        weights = scale_weights(h, w, win_size)
-    else:
-        weights = [float(check_number(f"weights[{i}]", v, 0.0)) for i, v in enumerate(weights)]
-        if not weights or sum(weights) <= 0:
-            raise InputError("weights", f"needs at least one positive scale weight, got {weights!r}")
     levels = len(weights)
     c1, c2 = k[0] ** 2, k[1] ** 2
     g = _gauss_1d(win_size, win_sigma).to(device)
