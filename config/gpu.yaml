@@ -14,8 +14,9 @@ detector:
   width: 1.0              # the paper's ERFNet
   input_width: 768        # the image below the cut, as the paper's 768 x 192
   input_height: 192
-  precision: auto         # bf16 autocast where the GPU computes it natively
+  precision: auto         # bf16 autocast where the GPU computes it natively, else fp16 with a gradient scaler
   threads: 4
+  loader_workers: 4       # augmented batches built ahead of the GPU step, in pinned memory
   ganet:
     width: 1.0            # ResNet-18 (from scratch: no ImageNet weights are downloaded)
 generator:

@@ -1,6 +1,6 @@
-"""fp16 with a gradient scaler, the CUDA fallback where a GPU lacks bf16: the precision auto picks,
-the scaler's skip-and-back-off on overflow, and both trainers taking fp16 steps (on the CPU here:
-the code paths are the GPU's, the arithmetic runs where torch's CPU autocast has fp16)."""
+"""GPU training paths on the CPU: fp16 with a gradient scaler (the CUDA fallback where a GPU lacks
+bf16) — the precision auto picks, the scaler's skip-and-back-off on overflow, both trainers taking
+fp16 steps — and data-loader workers building the detector's batches."""
 
 import numpy as np
 import pytest
@@ -96,3 +96,27 @@ def test_a_gan_step_in_fp16_updates_both_networks_through_one_scaler(name):
     assert 0 < scaler.get_scale() <= start
     assert any(not torch.equal(a, b) for a, b in zip(before_g, g.parameters()))
     assert any(not torch.equal(a, b) for a, b in zip(before_d, d.parameters()))
+
+
+def test_loader_workers_build_the_batches_the_training_process_would(tmp_path):
+    """Two worker processes give the same weights as batches built in the training process, and
+    a run stopped and resumed with workers the same weights as one uninterrupted run."""
+    from test_ganet import _road_set
+
+    from hdlane.detector.train import train_detector
+
+    manifest, val = _road_set(tmp_path / "set", n=6, h=32, w=96)
+    cfg = dict(name="erfnet", width=0.25, input_width=96, input_height=32, steps=4, batch_size=2, optimizer="adam",
+               lr=0.002, momentum=0.9, weight_decay=1e-4, poly_power=0.9, warmup_steps=1, background_weight=0.4,
+               existence_weight=0.1, rotation_deg=3.0, flip_probability=0.5, device="cpu", precision="fp32",
+               channels_last=False, val_every=2, augment=["photometric"])
+    post = {"existence_threshold": 0.5, "point_threshold": 0.3}
+    train_detector(manifest, cfg, 0, tmp_path / "here.pt", tmp_path / "ck0", val, post, 0.0)
+    train_detector(manifest, cfg, 0, tmp_path / "workers.pt", tmp_path / "ck2", val, post, 0.0, loader_workers=2)
+    train_detector(manifest, cfg, 0, tmp_path / "r.pt", tmp_path / "ckr", val, post, 0.0, loader_workers=2,
+                   stop_after_steps=1)
+    train_detector(manifest, cfg, 0, tmp_path / "resumed.pt", tmp_path / "ckr", val, post, 0.0, loader_workers=2)
+    here = torch.load(tmp_path / "here.pt", weights_only=True)["model"]
+    for other in ("workers.pt", "resumed.pt"):
+        weights = torch.load(tmp_path / other, weights_only=True)["model"]
+        assert all(torch.equal(here[k], weights[k]) for k in here), other

@@ -61,6 +61,7 @@ rule train_detector:
         seed=run_seed,
         post=postprocess_config,
         checkpoints="results/detector/{run}/checkpoints",
+        loader_workers=config["detector"]["loader_workers"],
         lib=lib_hash("hdlane.detector.train", "hdlane.world.horizon"),
     log:
         "results/logs/train_detector/{run}.log",

@@ -8,7 +8,10 @@ the training domain. Both kinds share everything else below.
 * **Schedule.** Linear warm-up over ``warmup_steps``, then poly decay (``poly_power``) to zero.
 * **Speed.** Every image is decoded, cut and resized once (``data.load_cached``); ``precision``
   ``auto`` trains under bf16 autocast where the CPU / GPU computes bf16 natively (weights, loss and
-  batch-norm statistics stay fp32) and ``channels_last`` uses the NHWC layout oneDNN is fastest in.
+  batch-norm statistics stay fp32), fp16 with a gradient scaler on a GPU without bf16, and
+  ``channels_last`` uses the NHWC layout oneDNN is fastest in. ``loader_workers`` processes build the
+  augmented batches ahead of the step (:class:`StepBatches`: a batch is a function of its step, so
+  the workers change the speed, never the weights).
 * **Selection.** Every ``val_every`` steps (and at the end) the model is scored on the validation
   manifest (CULane F1 with the run's post-processing); ``model.pt`` holds the best-scoring weights,
   ``train.json`` the step chosen and every score. No test split is ever read.
@@ -29,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from .. import source_hash
+from ..core.checks import check_number
 from ..core.errors import InputError
 from ..core.io import file_digest, write_json
 from ..core.model_files import save_model_file
@@ -49,6 +53,47 @@ from .validate import ValidationSet
 # The target batches of an adaptation run come from their own stream of per-epoch permutations.
 ADAPT_STREAM = 7919
 RESUME_KEYS = ("model", "optimizer", "step", "history", "losses", "best_step", "best_f1", "best_model", "torch_rng")
+
+
+class StepBatches:
+    """The augmented batch of every training step — network input (float, normalized), slot labels,
+    lane existence — computed from the step number alone, so a data-loader worker builds the batch
+    the training process would (and a resumed run the batch an uninterrupted one did)."""
+
+    def __init__(self, data: dict[str, Any], batch: int, seed: int, cfg: dict[str, Any], photometric_spec=None):
+        self.data, self.batch, self.seed, self.cfg = data, batch, seed, cfg
+        self.photometric_spec = photometric_spec  # None = no photometric augmentation
+        self.n = len(data["exists"])
+
+    def __len__(self) -> int:
+        return int(self.cfg["steps"])
+
+    def __getitem__(self, step: int) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+        data, cfg = self.data, self.cfg
+        rng = np.random.default_rng([self.seed, 1, step])
+        items = [augment(data["images"][i], data["labels"][i], data["exists"][i], rng, cfg["rotation_deg"],
+                         cfg["flip_probability"]) for i in batch_indices(self.n, self.batch, step, self.seed)]
+        if self.photometric_spec is not None:
+            items = [(photometric(a, rng, self.photometric_spec), b, c) for a, b, c in items]
+        return (step, to_input(np.stack([a for a, _, _ in items])),
+                np.stack([b for _, b, _ in items]).astype(np.int64), np.stack([c for _, _, c in items]))
+
+
+def step_batches(source: StepBatches, start: int, stop: int, workers: int, pin_memory: bool):
+    """The batches of steps start..stop-1 in order: built here (``workers`` 0) or by a torch
+    DataLoader's worker processes, ahead of the step that takes them."""
+    import torch
+
+    if workers == 0:
+        for step in range(start, stop):
+            yield tuple(torch.from_numpy(v) if isinstance(v, np.ndarray) else v for v in source[step])
+        return
+    # Its own generator: the loader draws its workers' base seed from it, and drawing it from the
+    # global RNG would shift every later dropout mask (the batches use no torch RNG).
+    loader = torch.utils.data.DataLoader(source, batch_size=None, sampler=range(start, stop), num_workers=workers,
+                                         pin_memory=pin_memory, prefetch_factor=2,
+                                         generator=torch.Generator().manual_seed(source.seed))
+    yield from loader
 
 
 def learning_rate(step: int, cfg: dict[str, Any]) -> float:
@@ -78,7 +123,8 @@ def class_weights(cfg: dict[str, Any]) -> list[float]:
 def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_model: str | Path,
                    checkpoint_dir: str | Path, val_manifest: str | Path, post: dict[str, Any], cut_top: float,
                    out_log: str | Path | None = None, threads: int = 1, stop_after_steps: int | None = None,
-                   adapt_manifest: str | Path | None = None, adapt_cut_top: float | None = None) -> dict:
+                   adapt_manifest: str | Path | None = None, adapt_cut_top: float | None = None,
+                   loader_workers: int = 0) -> dict:
     """Train (or resume) a detector for ``cfg['steps']`` steps; keep the weights that score best
     on ``val_manifest``. Both manifests are of the training domain and cut by its ``cut_top``
     (:mod:`hdlane.world.horizon`). ``stop_after_steps`` ends this call after that many steps of
@@ -91,6 +137,7 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
     from ..config import block_with_defaults
 
     device, precision = start_training(cfg, "detector", seed, threads, stop_after_steps, "stop_after_steps")
+    check_number("loader_workers", loader_workers, 0, integer=True)
     size = (cfg["input_width"], cfg["input_height"])
     adapt = cfg.get("adapt")
     if adapt and adapt_manifest is None:
@@ -178,23 +225,19 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
         lr = learning_rate(step, cfg)
         for group in optimizer.param_groups:
             group["lr"] = lr
-        rng = np.random.default_rng([seed, 1, step])
-        items = [augment(data["images"][i], data["labels"][i], exists[i], rng, cfg["rotation_deg"],
-                         cfg["flip_probability"]) for i in batch_indices(n, batch, step, seed)]
-        if "photometric" in augment_with:
-            items = [(photometric(a, rng, photometric_spec), b, c) for a, b, c in items]
-        x = torch.from_numpy(to_input(np.stack([a for a, _, _ in items]))).to(device)
+        built_for, x, y, e = next(batches)
+        if built_for != step:  # the loader runs in step order; anything else is a bug, not bad input
+            raise RuntimeError(f"the batch of step {built_for} arrived for step {step}")
+        x, y, e = (t.to(device, non_blocking=pin) for t in (x, y, e))
         if "randconv" in augment_with:
             x = randconv(x, torch.Generator().manual_seed(int(seed) * 1_000_003 + step), randconv_spec)
         if cfg["channels_last"]:
             x = x.contiguous(memory_format=torch.channels_last)
-        y = torch.from_numpy(np.stack([b for _, b, _ in items]).astype(np.int64)).to(device)
-        e = torch.from_numpy(np.stack([c for _, _, c in items])).to(device)
         with autocast(device, precision):
             outputs = model(x)
         if keypoints:  # targets from the augmented labels; losses in fp32
             targets = stack_targets([keypoint_targets(b, cfg["ganet"]["lfa_points"], cfg["ganet"]["heatmap_radius"])
-                                     for _, b, _ in items], device)
+                                     for b in y.cpu().numpy()], device)
             loss, _ = ganet_loss(outputs, targets)
         else:
             seg, exist = outputs
@@ -215,11 +258,15 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
         scaled_step(loss, optimizer, scaler)
         scaler.update()
         losses.append(loss.item())
-        seen += len(items)
+        seen += len(y)
         if (step + 1) % cfg["val_every"] == 0 or step + 1 == steps:
             validate(step + 1)
 
     adapt_weight = adaptation_weight(cfg) if adapt else 0.0
+    pin = device.type == "cuda"
+    source = StepBatches(data, batch, seed, cfg, photometric_spec if "photometric" in augment_with else None)
+    last = steps if stop_after_steps is None else min(steps, start_step + stop_after_steps)
+    batches = step_batches(source, start_step, last, loader_workers, pin)
     model.train()
     stopped = run.loop(start_step, steps, train_step, save_checkpoint, stop_after_steps)
     if stopped is not None:

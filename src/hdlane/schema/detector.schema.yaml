@@ -283,6 +283,13 @@ $defs:
         description: CPU threads per training/inference job.
         default: 1
         minimum: 1
+      loader_workers:
+        type: integer
+        description: Worker processes that build each step's augmented batch ahead of the training step (pinned
+          memory on CUDA); 0 = in the training process, the 2-core default. The batches are the same either way (each
+          is computed from its step number), so this is a run option, not part of the training config.
+        default: 0
+        minimum: 0
       existence_threshold:
         type: number
         description: A lane slot is output when its existence probability exceeds this.
