@@ -34,7 +34,7 @@ class Input:
 
 def find_images(folder: str | Path) -> list[Path]:
     """Every image under ``folder`` (recursively, by suffix), as sorted paths relative to it."""
-    root, inputs = find_inputs(folder, videos=False)
+    _, inputs = find_inputs(folder, videos=False)
     return [i.rel for i in inputs]
 
 

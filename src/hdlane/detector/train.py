@@ -228,6 +228,7 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
         built_for, x, y, e = next(batches)
         if built_for != step:  # the loader runs in step order; anything else is a bug, not bad input
             raise RuntimeError(f"the batch of step {built_for} arrived for step {step}")
+        labels = y  # on the host: the keypoint targets are drawn there
         x, y, e = (t.to(device, non_blocking=pin) for t in (x, y, e))
         if "randconv" in augment_with:
             x = randconv(x, torch.Generator().manual_seed(int(seed) * 1_000_003 + step), randconv_spec)
@@ -237,7 +238,7 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
             outputs = model(x)
         if keypoints:  # targets from the augmented labels; losses in fp32
             targets = stack_targets([keypoint_targets(b, cfg["ganet"]["lfa_points"], cfg["ganet"]["heatmap_radius"])
-                                     for b in y.cpu().numpy()], device)
+                                     for b in labels.numpy()], device)
             loss, _ = ganet_loss(outputs, targets)
         else:
             seg, exist = outputs

@@ -278,8 +278,6 @@ def surroundings_report(scenes: str | Path, chunk_dirs: Sequence[str | Path], si
     mean pairwise MS-SSIM within a scene's candidates vs between random source photos, the
     lane contrast of painted images vs source photos and, given its JSON
     (:func:`hdlane.label_consistency.label_consistency`), the label consistency."""
-    import torch
-
     from ..generator.inputs import label_tile, load_label
     from ..selection.ms_ssim import pairwise_ms_ssim
 
@@ -315,7 +313,7 @@ def surroundings_report(scenes: str | Path, chunk_dirs: Sequence[str | Path], si
         img = cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
         src_images.append(img)
         source_contrasts.append(lane_contrast(img, load_label(Path(photos_index).parent / row["mask"], w, h)))
-    src = torch.from_numpy(np.stack(src_images)).permute(0, 3, 1, 2).float() / 255.0
+    src = analysis_images(src_images, None)
     src_matrix = pairwise_ms_ssim(src).numpy()
     iu = np.triu_indices(len(src_images), 1)
 
