@@ -121,6 +121,7 @@ def check_consistency(config: dict[str, Any]) -> None:
         if domain["kind"] != "source" and root:
             if not Path(root).is_dir():
                 raise InputError(root, f"dataset root is not a folder ({where}.benchmark.root)")
+            _check_dataset_root(domain["kind"], Path(root), domain["benchmark"], where)
             continue
         n_frames = domain["poses"]["n_frames"] if domain["poses"]["kind"] == "synthetic" else None
         if n_frames is not None:
@@ -151,6 +152,25 @@ def check_consistency(config: dict[str, Any]) -> None:
     available = min(x for x in (pre, n_frames, float("inf")) if x is not None)
     _check_source_frames(config, None if available == float("inf") else available,
                          "source_preselection.n_frames" if pre is not None else "poses.n_frames", sources[0])
+
+
+def _check_dataset_root(kind: str, root: Path, bench: dict[str, Any], where: str) -> None:
+    """The files a real dataset root must have for the workflow to read it, named before any job
+    runs (the readers check what is inside them)."""
+    if kind == "culane":
+        needed = ["list/test.txt", "list/test_split", "list/train_gt.txt", "list/val_gt.txt"]
+        hint = "CULane's list/ folder"
+    elif bench["layout"] == "official":
+        labels = bench["tusimple_labels"]
+        needed = ["clips", *labels["train"], *labels["val"], labels["test"]]
+        hint = f"{where}.benchmark.tusimple_labels names the label files; layout 'converted' reads train_gt.txt"
+    else:
+        needed = ["train_gt.txt", "val_gt.txt", "label_data_val.json", "test_label.json"]
+        hint = f"{where}.benchmark.layout 'converted'; 'official' reads TuSimple's download"
+    for name in needed:
+        if not (root / name).exists():
+            raise InputError(root / name, f"does not exist, and the {kind} root of {where}.benchmark.root needs it "
+                                          f"({hint})")
 
 
 def check_generator_variants(config: dict[str, Any]) -> None:

@@ -1,5 +1,6 @@
 # Helpers shared by the stage files (config validation, library hashes, input functions).
 import json
+from pathlib import Path
 
 from snakemake.utils import validate
 
@@ -23,6 +24,10 @@ LEARNED_DOMAINS = source_domains(config)
 TARGET_DOMAINS = target_domains(config)
 # Targets given as a real dataset root are read, not rendered.
 REAL_TARGETS = [d for d in TARGET_DOMAINS if config["domains"][d]["benchmark"]["root"]]
+# Real TuSimple roots as TuSimple distributes them: read through a conversion of their JSON labels
+# into seg labels and lists (the conversion rule of photos.smk), written apart from the user's root.
+OFFICIAL_TUSIMPLE = [d for d in REAL_TARGETS if config["domains"][d]["kind"] == "tusimple"
+                     and config["domains"][d]["benchmark"]["layout"] == "official"]
 RENDERED_DOMAINS = [d for d in DOMAINS if d not in REAL_TARGETS and d not in BENCHMARK_SOURCES]
 # Rule-level wildcard constraints: which rule writes a domain's masks and photo index.
 MAP_DOMAIN_PATTERN = "|".join(d for d in DOMAINS if d not in BENCHMARK_SOURCES) or "(?!x)x"
@@ -147,8 +152,17 @@ def benchmark_outputs():
 
 
 def target_root_of(domain):
-    """A target's benchmark root: the user's dataset, or the rendered one."""
+    """A target's benchmark root: the user's dataset (or its conversion), or the rendered one."""
+    if domain in OFFICIAL_TUSIMPLE:
+        return f"results/datasets/{domain}"
     return config["domains"][domain]["benchmark"]["root"] or f"results/targets/{domain}"
+
+
+def official_tusimple_labels(wildcards):
+    """The label files of an official-layout TuSimple root that its conversion reads."""
+    bench = config["domains"][wildcards.domain]["benchmark"]
+    names = [*bench["tusimple_labels"]["train"], *bench["tusimple_labels"]["val"], bench["tusimple_labels"]["test"]]
+    return [str(Path(bench["root"]) / name) for name in names]
 
 
 def target_root(wildcards):

@@ -111,6 +111,31 @@ rule target_benchmark:
         "../scripts/target_benchmark.py"
 
 
+rule tusimple_conversion:
+    input:
+        labels=official_tusimple_labels,
+    output:
+        root=directory("results/datasets/{domain}"),
+    wildcard_constraints:
+        domain="|".join(OFFICIAL_TUSIMPLE) or "(?!x)x",
+    params:
+        made_by=made_by,
+        root=lambda wildcards: config["domains"][wildcards.domain]["benchmark"]["root"],
+        labels=lambda wildcards: config["domains"][wildcards.domain]["benchmark"]["tusimple_labels"],
+        lib=lib_hash("hdlane.datasets.tusimple_official"),
+    log:
+        "results/logs/tusimple_conversion/{domain}.log",
+    benchmark:
+        "results/benchmarks/tusimple_conversion/{domain}.tsv"
+    threads: 1
+    resources:
+        mem_mb=1000,  # one 1280 x 720 frame at a time; the label lists of the splits
+    conda:
+        "../../envs/hdlane.yaml"
+    script:
+        "../scripts/tusimple_conversion.py"
+
+
 rule photos:
     input:
         expand("results/photos/{domain}/photos.parquet", domain=SOURCE_DOMAINS),

@@ -651,10 +651,43 @@ $defs:
             type:
             - string
             - 'null'
-            description: A real dataset root in this domain's layout (CULane with list/test.txt,
-              list/test_split/, list/train_gt.txt; TuSimple with test_label.json and train_gt.txt). Set, it replaces
-              the rendered benchmark and the world/photo rules of this domain do not run; null = render it.
+            description: A real dataset root in this domain's layout (CULane as downloaded, with list/test.txt,
+              list/test_split/, list/train_gt.txt, list/val_gt.txt, the images, .lines.txt and laneseg_label_w16/;
+              TuSimple as set by layout). Set, it replaces the rendered benchmark and the world/photo rules of this
+              domain do not run; null = render it.
             default: null
+          layout:
+            type: string
+            enum: [official, converted]
+            description: 'How a TuSimple root is laid out (CULane''s download is read as it is, either way): official
+              = as TuSimple distributes it (train_set.zip and test_set.zip unpacked into the root, their clips/ merged,
+              test_label.json beside; rule tusimple_conversion writes the seg labels and lists under
+              results/datasets/<domain>); converted = the root already has train_gt.txt, val_gt.txt, seg labels,
+              label_data_val.json and test_label.json (the layout hdlane renders).'
+            default: official
+          tusimple_labels:
+            type: object
+            description: 'An official-layout TuSimple root: which of its label files make which split. The default
+              is SCNN''s and lanedet''s split: 0313 + 0601 train (3,268 frames), 0531 validates (358).'
+            default: {}
+            additionalProperties: false
+            properties:
+              train:
+                type: array
+                items: {type: string}
+                minItems: 1
+                description: Label files (JSON lines, relative to the root) of the train split.
+                default: [label_data_0313.json, label_data_0601.json]
+              val:
+                type: array
+                items: {type: string}
+                minItems: 1
+                description: Label files of the validation split (checkpoint selection; never a training frame).
+                default: [label_data_0531.json]
+              test:
+                type: string
+                description: The test label file (2,782 frames in the download).
+                default: test_label.json
           n_test:
             type: integer
             description: Test frames.
