@@ -1,6 +1,6 @@
 """GPU training paths on the CPU: fp16 with a gradient scaler (the CUDA fallback where a GPU lacks
 bf16) — the precision auto picks, the scaler's skip-and-back-off on overflow, both trainers taking
-fp16 steps — and data-loader workers building the detector's batches."""
+fp16 steps — data-loader workers building the detector's batches, and a set too large to hold decoded per batch."""
 
 import numpy as np
 import pytest
@@ -120,3 +120,37 @@ def test_loader_workers_build_the_batches_the_training_process_would(tmp_path):
     for other in ("workers.pt", "resumed.pt"):
         weights = torch.load(tmp_path / other, weights_only=True)["model"]
         assert all(torch.equal(here[k], weights[k]) for k in here), other
+
+
+def test_a_set_over_the_cache_limit_is_decoded_per_batch_into_the_same_weights(tmp_path, capsys):
+    """A training set larger than image_cache_gb is not held in memory (nor cached on disk): its
+    images are decoded as each batch is built, here in two workers, into the batches, and so the
+    weights, of the in-memory run."""
+    from test_ganet import _road_set
+
+    from hdlane.detector.data import DecodedImages, load_cached
+    from hdlane.detector.train import train_detector
+
+    manifest, val = _road_set(tmp_path / "set", n=6, h=32, w=96)
+    held = load_cached(manifest, (96, 32), with_labels=True, cut_top=0.1)
+    lazy = load_cached(manifest, (96, 32), with_labels=True, cut_top=0.1, max_bytes=held["images"].nbytes)
+    assert isinstance(lazy["images"], DecodedImages) and lazy["images"].shape == held["images"].shape
+    for key in ("images", "labels"):
+        assert np.array_equal(lazy[key][np.array([4, 1])], held[key][[4, 1]])
+        assert np.array_equal(lazy[key][1:3], held[key][1:3]) and np.array_equal(lazy[key][5], held[key][5])
+    cfg = dict(name="erfnet", width=0.25, input_width=96, input_height=32, steps=3, batch_size=2, optimizer="adam",
+               lr=0.002, momentum=0.9, weight_decay=1e-4, poly_power=0.9, warmup_steps=1, background_weight=0.4,
+               existence_weight=0.1, rotation_deg=3.0, flip_probability=0.5, device="cpu", precision="fp32",
+               channels_last=False, val_every=2)
+    post = {"existence_threshold": 0.5, "point_threshold": 0.3}
+    train_detector(manifest, cfg, 0, tmp_path / "held.pt", tmp_path / "ck0", val, post, 0.0)
+    for cache in (manifest.parent / "cache").glob("*.npz"):
+        cache.unlink()
+    capsys.readouterr()
+    train_detector(manifest, cfg, 0, tmp_path / "decoded.pt", tmp_path / "ck1", val, post, 0.0, loader_workers=2,
+                   image_cache_gb=0)
+    assert "decoding each batch's images as it is built" in capsys.readouterr().out
+    assert not list((manifest.parent / "cache").glob(f"{manifest.stem}-*.npz"))
+    held_w = torch.load(tmp_path / "held.pt", weights_only=True)["model"]
+    decoded_w = torch.load(tmp_path / "decoded.pt", weights_only=True)["model"]
+    assert all(torch.equal(held_w[k], decoded_w[k]) for k in held_w)

@@ -62,6 +62,7 @@ rule train_detector:
         post=postprocess_config,
         checkpoints="results/detector/{run}/checkpoints",
         loader_workers=config["detector"]["loader_workers"],
+        image_cache_gb=config["detector"]["image_cache_gb"],
         lib=lib_hash("hdlane.detector.train", "hdlane.world.horizon"),
     log:
         "results/logs/train_detector/{run}.log",

@@ -14,5 +14,5 @@ train_detector(snakemake.input.manifest, snakemake.params.cfg, snakemake.params.
                snakemake.params.checkpoints, snakemake.input.val, snakemake.params.post,
                read_crop(snakemake.input.crop),
                out_log=snakemake.output.summary, threads=snakemake.threads,
-               loader_workers=snakemake.params.loader_workers,
+               loader_workers=snakemake.params.loader_workers, image_cache_gb=snakemake.params.image_cache_gb,
                adapt_manifest=snakemake.input.get("adapt"), adapt_cut_top=read_crop(adapt_crop) if adapt_crop else None)

@@ -252,14 +252,50 @@ def _cache_key(manifest: Path, paths: list[Path], size: tuple[int, int], extra: 
     return h.hexdigest()[:20]
 
 
+class DecodedImages:
+    """A manifest's images (or seg labels) decoded, cut and resized each time they are indexed,
+    standing in for the cached arrays of a set too large to hold in memory (CULane's train split is
+    52 GB decoded at 768 x 192). Indexed as those arrays are: by an int, a slice or an array of ints;
+    an item is the array the cache would hold, so a run trains on the same batches either way."""
+
+    def __init__(self, paths: list[Path], size: tuple[int, int], cut_top: float, labels: bool):
+        self.paths, self.size, self.cut_top, self.labels = list(paths), tuple(size), float(cut_top), labels
+
+    def __len__(self) -> int:
+        return len(self.paths)
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return (len(self), self.size[1], self.size[0]) + (() if self.labels else (3,))
+
+    def _one(self, i: int) -> np.ndarray:
+        path = self.paths[i]
+        if self.labels:
+            return prepare_label(read_image(path, cv2.IMREAD_UNCHANGED), self.size, self.cut_top, path)
+        return prepare_image(read_image(path, cv2.IMREAD_COLOR), self.size, self.cut_top)
+
+    def __getitem__(self, index):
+        if isinstance(index, (int, np.integer)):
+            return self._one(int(index))
+        picks = range(len(self))[index] if isinstance(index, slice) else np.asarray(index).ravel()
+        return np.stack([self._one(int(i)) for i in picks])
+
+
+def decoded_bytes(n: int, size: tuple[int, int], with_labels: bool) -> int:
+    """Memory of ``n`` decoded training (``with_labels``) or validation images at ``size``."""
+    return n * size[0] * size[1] * (4 if with_labels else 3)
+
+
 def load_cached(manifest: str | Path, size: tuple[int, int], with_labels: bool, cut_top: float,
-                cache_dir: str | Path | None = None) -> dict[str, np.ndarray]:
+                cache_dir: str | Path | None = None, max_bytes: float | None = None) -> dict[str, np.ndarray]:
     """Every image of a (training or validation) manifest, its top ``cut_top`` share cut away and
     resized once, as uint8 arrays:
     ``images`` (N, H, W, 3) BGR and, for training sets, ``labels`` (N, H, W) plus the lane flags
     ``exists`` (N, 4) float32 (read from the manifest, not cached). The cache file
     (``<cache_dir>/<manifest stem>-<key>.npz``, default beside the manifest) is reused while its key
-    matches and replaced (old files removed) when the manifest, an image or the cut changes."""
+    matches and replaced (old files removed) when the manifest, an image or the cut changes.
+    A set whose arrays would take more than ``max_bytes`` is not cached: ``images`` and ``labels``
+    are then :class:`DecodedImages`, which decode on indexing (in the loader's workers)."""
     manifest = Path(manifest)
     cols = {"image": "image path"}
     if with_labels:
@@ -274,7 +310,15 @@ def load_cached(manifest: str | Path, size: tuple[int, int], with_labels: bool, 
     base = manifest.parent
     images = [base / p for p in rows["image"]]
     labels = [base / p for p in rows["label"]] if with_labels else []
-    key = _cache_key(manifest, images + labels, size, f"{with_labels} {float(cut_top)!r}")
+    key = _cache_key(manifest, images + labels, size, f"{with_labels} {float(cut_top)!r}")  # every file exists
+    need = decoded_bytes(len(images), size, with_labels)
+    if max_bytes is not None and need > max_bytes:
+        print(f"{manifest}: {len(images)} images are {need / 1e9:.2f} GB decoded, over the "
+              f"{max_bytes / 1e9:g} GB cache limit: decoding each batch's images as it is built", flush=True)
+        lazy = {"images": DecodedImages(images, size, cut_top, labels=False)}
+        if with_labels:
+            lazy["labels"] = DecodedImages(labels, size, cut_top, labels=True)
+        return {**lazy, **flags}
     cache_dir = Path(cache_dir) if cache_dir else base / "cache"
     path = cache_dir / f"{manifest.stem}-{key}.npz"
     if path.is_file():

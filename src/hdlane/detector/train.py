@@ -6,7 +6,8 @@ the training domain. Both kinds share everything else below.
 * **Budget.** Training length is ``steps`` optimizer steps of ``batch_size`` images, whatever the
   size of the training set, so experiments that train on different data get the same budget.
 * **Schedule.** Linear warm-up over ``warmup_steps``, then poly decay (``poly_power``) to zero.
-* **Speed.** Every image is decoded, cut and resized once (``data.load_cached``); ``precision``
+* **Speed.** Every image is decoded, cut and resized once (``data.load_cached``; a set larger than
+  ``image_cache_gb`` decoded is decoded per batch, in the loader's workers); ``precision``
   ``auto`` trains under bf16 autocast where the CPU / GPU computes bf16 natively (weights, loss and
   batch-norm statistics stay fp32), fp16 with a gradient scaler on a GPU without bf16, and
   ``channels_last`` uses the NHWC layout oneDNN is fastest in. ``loader_workers`` processes build the
@@ -124,13 +125,15 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
                    checkpoint_dir: str | Path, val_manifest: str | Path, post: dict[str, Any], cut_top: float,
                    out_log: str | Path | None = None, threads: int = 1, stop_after_steps: int | None = None,
                    adapt_manifest: str | Path | None = None, adapt_cut_top: float | None = None,
-                   loader_workers: int = 0) -> dict:
+                   loader_workers: int = 0, image_cache_gb: float | None = None) -> dict:
     """Train (or resume) a detector for ``cfg['steps']`` steps; keep the weights that score best
     on ``val_manifest``. Both manifests are of the training domain and cut by its ``cut_top``
     (:mod:`hdlane.world.horizon`). ``stop_after_steps`` ends this call after that many steps of
     this call (checkpoint written, no final model), as a preempted job would; the next call resumes.
     With ``cfg['adapt']`` each step also takes a batch of the unlabelled target images of
-    ``adapt_manifest``, cut by the target's ``adapt_cut_top`` (:mod:`.adapt`)."""
+    ``adapt_manifest``, cut by the target's ``adapt_cut_top`` (:mod:`.adapt`). A set larger than
+    ``image_cache_gb`` decoded is read per batch instead of held in memory (None = no limit); the
+    batches, and so the weights, are the same either way."""
     import torch
     from torch.nn import functional as F
 
@@ -138,6 +141,10 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
 
     device, precision = start_training(cfg, "detector", seed, threads, stop_after_steps, "stop_after_steps")
     check_number("loader_workers", loader_workers, 0, integer=True)
+    max_bytes = None
+    if image_cache_gb is not None:
+        check_number("image_cache_gb", image_cache_gb, 0)
+        max_bytes = image_cache_gb * 1e9
     size = (cfg["input_width"], cfg["input_height"])
     adapt = cfg.get("adapt")
     if adapt and adapt_manifest is None:
@@ -151,10 +158,11 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
     photometric_spec = block_with_defaults(cfg.get("photometric"), "detector", "photometric")
     randconv_spec = block_with_defaults(cfg.get("randconv"), "detector", "randconv")
     t0 = time.perf_counter()
-    data = load_cached(manifest, size, with_labels=True, cut_top=cut_top)
+    data = load_cached(manifest, size, with_labels=True, cut_top=cut_top, max_bytes=max_bytes)
     exists = data["exists"]
-    val = ValidationSet(val_manifest, size, cut_top)
-    target_images = load_cached(adapt_manifest, size, with_labels=False, cut_top=adapt_cut_top)["images"] \
+    val = ValidationSet(val_manifest, size, cut_top, max_bytes=max_bytes)
+    target_images = load_cached(adapt_manifest, size, with_labels=False, cut_top=adapt_cut_top,
+                                max_bytes=max_bytes)["images"] \
         if adapt else None
     prep_seconds = time.perf_counter() - t0
     model = build_detector(cfg["name"], num_lanes=SLOTS.count, **detector_kwargs(cfg))

@@ -19,11 +19,12 @@ from .infer import LanePredictor, sample_rows
 
 class ValidationSet:
     def __init__(self, manifest: str | Path, size: tuple[int, int], cut_top: float,
-                 cache_dir: str | Path | None = None):
+                 cache_dir: str | Path | None = None, max_bytes: float | None = None):
         self.rows = read_table(manifest, {"lanes": "ground-truth lanes", "gt_width": "canvas width",
                                           "gt_height": "canvas height"}).to_pandas()
         self.cut_top = float(cut_top)
-        self.inputs = load_cached(manifest, size, with_labels=False, cut_top=cut_top, cache_dir=cache_dir)["images"]
+        self.inputs = load_cached(manifest, size, with_labels=False, cut_top=cut_top, cache_dir=cache_dir,
+                                  max_bytes=max_bytes)["images"]
         self.gt = [read_val_lanes(t) for t in self.rows["lanes"]]
 
     def __len__(self) -> int:

@@ -290,6 +290,14 @@ $defs:
           is computed from its step number), so this is a run option, not part of the training config.
         default: 0
         minimum: 0
+      image_cache_gb:
+        type: number
+        description: A training, validation or adaptation set is decoded, cut and resized once and held in memory
+          while it takes at most this many GB (8-bit images and labels at the input size); a larger one is decoded per
+          batch (in the loader_workers) instead, as CULane's 88,880 train frames (52 GB at 768 x 192) need. The
+          batches are the same either way, so this is a run option, not part of the training config.
+        default: 16
+        minimum: 0
       existence_threshold:
         type: number
         description: A lane slot is output when its existence probability exceeds this.
