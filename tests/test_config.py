@@ -42,11 +42,20 @@ def test_workflow_schema_is_the_package_schema():
     assert (ROOT / "workflow" / "schemas" / "config.schema.yaml").resolve() == SCHEMA_PATH.resolve()
 
 
-def test_shipped_configs_validate():
+def test_shipped_configs_validate(tmp_path):
+    from real_layouts import write_culane_root, write_tusimple_root
+
     shipped = sorted((ROOT / "config").glob("*.yaml"))
-    assert {"config.yaml", "smoke.yaml", "paper.yaml", "gpu.yaml"} <= {p.name for p in shipped}
+    assert {"config.yaml", "smoke.yaml", "paper.yaml", "gpu.yaml", "real.yaml"} <= {p.name for p in shipped}
     for path in shipped:
-        load_config(path)
+        if path.name != "real.yaml":
+            load_config(path)
+    # real.yaml names the two dataset roots a user sets: refused until they exist, valid once they do
+    with pytest.raises(InputError, match="/data/CULane: dataset root is not a folder .domains.culane.benchmark.root"):
+        load_config(ROOT / "config" / "real.yaml")
+    roots = {"culane": write_culane_root(tmp_path / "CULane", 2, 1, 9),
+             "tusimple": write_tusimple_root(tmp_path / "TuSimple", {"0313": 2, "0531": 1, "0601": 1}, 1)}
+    load_config(ROOT / "config" / "real.yaml", {"domains": {d: {"benchmark": {"root": str(r)}} for d, r in roots.items()}})
 
 
 def test_target_domains_are_validated_like_the_source():

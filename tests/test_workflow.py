@@ -579,6 +579,81 @@ def test_a_real_benchmark_root_replaces_the_rendered_target(smoke_run, tmp_path,
     assert proc.returncode != 0 and "nope" in proc.stdout + proc.stderr
 
 
+def test_the_real_data_config_runs_end_to_end_on_miniature_downloads(tmp_path, snakemake):
+    """config/real.yaml on a miniature CULane and TuSimple written in the layouts the datasets are
+    downloaded in (real image sizes, paths, list and label files; tests/real_layouts.py), at the
+    smoke sizes: TuSimple's JSON labels are converted, Table III learns from its train split alone,
+    nothing of either target is rendered, every run is scored on the given test lists, and the
+    sets over detector.image_cache_gb (here all) are decoded per batch."""
+    import pandas as pd
+
+    from hdlane.datasets.culane import read_list
+    from real_layouts import write_culane_root, write_tusimple_root
+
+    culane = write_culane_root(tmp_path / "data" / "CULane")
+    tusimple = write_tusimple_root(tmp_path / "data" / "TuSimple")
+    before = {p: p.stat().st_mtime_ns for p in (tmp_path / "data").rglob("*")}
+    overlay = tmp_path / "miniature.yaml"  # the roots, and real.yaml's sizes of the real data back to the smoke's
+    overlay.write_text(yaml.safe_dump({
+        "domains": {"culane": {"benchmark": {"root": str(culane)}}, "tusimple": {"benchmark": {"root": str(tusimple)}},
+                    "source": {"poses": {"n_frames": 40}}},
+        "structure": {"K_scene": 8},
+        "detector": {"steps": 4, "batch_size": 2, "warmup_steps": 1, "val_every": 2, "loader_workers": 0,
+                     "image_cache_gb": 0}}))
+    work = tmp_path / "work"
+    work.mkdir()
+    args = ["results/metrics.json", "--configfile", str(ROOT / "config" / "smoke.yaml"),
+            str(ROOT / "config" / "real.yaml"), str(overlay)]
+    jobs = scheduled(snakemake(work, "-n", *args).stdout)
+    assert jobs["tusimple_conversion"] == 1 and jobs["benchmark_source"] == 1
+    assert jobs["target_benchmark"] == 0 and jobs["world"] == 1  # the source's world alone
+    snakemake(work, "--cores", "2", *args)
+    res = work / "results"
+    assert {p: p.stat().st_mtime_ns for p in (tmp_path / "data").rglob("*")} == before  # the roots are only read
+    assert not (res / "targets").exists()
+    converted = res / "datasets" / "tusimple"
+    official_train = [json.loads(line)["raw_file"] for name in ("0313", "0601")
+                      for line in (tusimple / f"label_data_{name}.json").read_text().splitlines()]
+    assert [line.split()[0].lstrip("/") for line in (converted / "train_gt.txt").read_text().splitlines()] == \
+        official_train
+    # Table III's source is TuSimple's train split: no validation or test frame
+    photos = pd.read_parquet(res / "photos" / "tusimple_train" / "photos.parquet")
+    assert sorted(p.lstrip("/") for p in photos["benchmark_image"]) == sorted(official_train)
+    # target_only trains on the roots' train lists, the images read from the download itself
+    for run, root, n in (("target_only-culane-s0", culane, 8), ("target_only-tusimple-s0", tusimple, 12)):
+        manifest = pd.read_parquet(res / "detector" / run / "train.parquet")
+        images = [(res / "detector" / run / p).resolve() for p in manifest["image"]]
+        assert len(images) == n and all(i.is_relative_to(root.resolve()) for i in images), run
+        assert "decoding each batch's images" in (res / "logs" / "train_detector" / f"{run}.log").read_text()
+        assert not list((res / "detector" / run / "cache").glob("train-*.npz"))
+        # what the detector is given: the image below the horizon cut, each label on its painted marking
+        from hdlane.detector.data import load_cached
+        from hdlane.world.horizon import read_crop
+
+        cut = read_crop(res / "world" / run.split("-")[1] / "crop.json")
+        data = load_cached(res / "detector" / run / "train.parquet", (192, 64), True, cut, max_bytes=0)
+        images, labels = data["images"][:], data["labels"][:]
+        assert images[labels > 0].mean() > 1.25 * images[labels == 0].mean(), run  # 1.35-1.7 here; ~1 if off
+    # every run is scored on the whole test lists: each category's frames, every ground-truth lane
+    test_entries = read_list(culane / "list" / "test.txt")
+    gt_lanes = sum(len((culane / (e.lstrip("/")[:-4] + ".lines.txt")).read_text().splitlines()) for e in test_entries)
+    metrics = json.loads((res / "metrics.json").read_text())
+    for row in ("table3_source_only", "table3_pix2pix", "table3_oasis", "table3_oasis_selection"):
+        assert set(metrics["experiments"][row]) == {"culane"}, row  # never scored on the benchmark it learned from
+    for evaluation in (res / "evaluation").glob("*/culane.json"):
+        scores = json.loads(evaluation.read_text())
+        assert {c: v["frames"] for c, v in scores["categories"].items()} == {
+            c: len(read_list(culane / "list" / "test_split" / f"test{i}_{c}.txt"))
+            for i, c in enumerate(("normal", "crowd", "hlight", "shadow", "noline", "arrow", "curve", "cross", "night"))}
+        assert scores["total"]["tp"] + scores["total"]["fn"] == gt_lanes, evaluation
+    tusimple_scored = {p.parent.name for p in (res / "evaluation").glob("*/tusimple.json")}
+    assert {"source_only-source-s0", "source_only-ganet_small-source-s0", "target_only-tusimple-s0"} <= tusimple_scored
+    assert not {r for r in tusimple_scored if r.startswith("table3_")}
+    predicted = [json.loads(line)["raw_file"] for line in
+                 (res / "predictions" / "target_only-tusimple-s0" / "tusimple" / "predictions.json").read_text().splitlines()]
+    assert predicted == [json.loads(line)["raw_file"] for line in (tusimple / "test_label.json").read_text().splitlines()]
+
+
 def test_slurm_profile_gives_gpus_to_training_and_scales_memory_with_attempts(tmp_path, snakemake):
     proc = snakemake(tmp_path, "--profile", str(ROOT / "profiles" / "slurm"), "-n", "results/metrics.json",
                      *_smoke_args())
