@@ -573,6 +573,16 @@ def test_a_real_benchmark_root_replaces_the_rendered_target(smoke_run, tmp_path,
     ours = json.loads((work / target).read_text())
     original = json.loads((smoke_run / target).read_text())
     assert ours["total"] == original["total"] and ours["categories"] == original["categories"]
+    # a TuSimple root that already has the seg labels and lists (layout: converted) is read as it is
+    converted = tmp_path / "TuSimple"
+    shutil.copytree(smoke_run / "results" / "targets" / "tusimple", converted)
+    as_is = tmp_path / "converted.yaml"
+    as_is.write_text(yaml.safe_dump({"domains": {"tusimple": {"benchmark": {"root": str(converted),
+                                                                         "layout": "converted"}}}}))
+    proc = snakemake(work, "-n", "results/evaluation/target_only-tusimple-s0/tusimple.json", *_smoke_args(), str(as_is))
+    assert scheduled(proc.stdout)["tusimple_conversion"] == 0
+    predict = jobs_of(proc.stdout, "predict")
+    assert predict and all(str(converted) in j.files("input") for j in predict)
     missing = tmp_path / "missing.yaml"
     missing.write_text(yaml.safe_dump({"domains": {"culane": {"benchmark": {"root": str(tmp_path / "nope")}}}}))
     proc = snakemake(work, "-n", "results/metrics.json", *_smoke_args(), str(missing), check=False)
