@@ -1,0 +1,127 @@
+"""Are the missing dashes what a lanes-only painted set lacks? A lanes-only label draws a dashed
+marking as one continuous line, and the painter paints it so (issue 40; docs/experiments.md "What
+do the paintings lack?": paint on 64-73 % of the label rows against the photos' 50-57 %). This
+module breaks the painted strokes of a detector training set afterwards and writes it as a new set,
+so one detector trained on it answers the question without a new painter:
+
+* ``map_gaps`` erases a painting's paint where the HD map has none — the label pixels outside the
+  mask's attribute map (``masks.attributes``: the lines drawn only along their painted stretches),
+  which is where the photo of the same mask shows asphalt between dashes;
+* ``random_gaps`` erases the same share of each lane's label rows in random stretches instead: a
+  control for whether the breaks must fall where the photos' do.
+
+Erased pixels take the colour of the road beside the strokes in their row; the labels (the
+lanes the detector must find, continuous through the gaps as CULane annotates them) are not
+touched. The library knows nothing of which runs these are: ``benchmarks/dash_gap.py`` names them.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pyarrow as pa
+
+from ..core.errors import InputError
+from ..core.io import atomic_dir, read_image, read_table, write_png, write_table
+from ..labels import IGNORE, SLOTS
+
+VARIANTS = ("map_gaps", "random_gaps")
+# The painter's strokes are wider than the label's line and carry a dark rim beside the paint
+# (seen at 384 x 128): an erased stretch is widened this many px each side, and the road colour
+# is taken this many px further out, so neither paint nor rim is left or copied into the gap.
+WIDEN_PX = 3
+ROAD_MARGIN_PX = 3
+# Random stretches: runs of this many label rows, kept or erased by lot.
+RANDOM_RUN_ROWS = (3, 9)
+
+
+def erase_paint(image: np.ndarray, label: np.ndarray, keep: np.ndarray, widen: int = WIDEN_PX,
+                margin: int = ROAD_MARGIN_PX) -> np.ndarray:
+    """``image`` with the paint of its lanes (label slots) removed wherever ``keep`` is False:
+    those label pixels, widened by ``widen`` px but never into a kept one, take the road's colour
+    beside the strokes in the same row (linear between the nearest pixels left and right of every
+    lane's stroke widened by ``widen + margin``; inpainting from the stretch's own border would pull
+    the paint of the dash ends along the lane into the gap). Pixels outside the erased stretches
+    are unchanged."""
+    lane = (label > 0) & (label != IGNORE)
+    gap = lane & ~keep
+    if not gap.any():
+        return image.copy()
+    kernel = np.ones((2 * widen + 1, 2 * widen + 1), np.uint8)
+    beside = np.ones((2 * (widen + margin) + 1,) * 2, np.uint8)
+    strokes = cv2.dilate(lane.astype(np.uint8), beside).astype(bool)
+    if widen:
+        gap = cv2.dilate(gap.astype(np.uint8), kernel).astype(bool) & \
+            ~cv2.dilate((lane & keep).astype(np.uint8), kernel).astype(bool)
+    out = image.copy()
+    columns = np.arange(image.shape[1])
+    for y in np.flatnonzero(gap.any(axis=1)):
+        road = ~strokes[y]
+        if road.sum() < 2:
+            continue
+        for c in range(image.shape[2]):
+            out[y, gap[y], c] = np.round(np.interp(columns[gap[y]], columns[road], image[y, road, c]))
+    return out
+
+
+def random_keep(label: np.ndarray, keep: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """A keep mask that erases, per lane slot, the same share of the slot's label rows as ``keep``
+    does, in random stretches of 3-9 rows."""
+    out = np.zeros_like(keep, dtype=bool)
+    for slot in SLOTS.ids:
+        on = label == slot
+        rows = np.flatnonzero(on.any(axis=1))
+        if len(rows) == 0:
+            continue
+        kept_rows = np.flatnonzero((on & keep).any(axis=1))
+        target = len(kept_rows) / len(rows)
+        keep_row = np.zeros(len(rows), bool)
+        start = 0
+        while start < len(rows):  # runs in order along the lane, each kept with the slot's share
+            run = int(rng.integers(RANDOM_RUN_ROWS[0], RANDOM_RUN_ROWS[1] + 1))
+            keep_row[start:start + run] = rng.random() < target
+            start += run
+        out[rows[keep_row]] |= on[rows[keep_row]]
+    return out
+
+
+def gap_set(manifest: str | Path, variant: str, out_dir: str | Path, seed: int = 0) -> int:
+    """Write ``out_dir/train.parquet`` and its images: every image of the training ``manifest``
+    with its paint erased by ``variant`` (module docstring), the other columns as they were, paths
+    relative to the new manifest. The attribute map of each label is its ``.attributes.png``."""
+    if variant not in VARIANTS:
+        raise InputError("variant", f"'{variant}' is not one of {', '.join(VARIANTS)}")
+    manifest = Path(manifest)
+    table = read_table(manifest, {"image": "image path", "label": "label path"})
+    rows = table.to_pylist()
+    base, out_dir = manifest.parent, Path(out_dir)
+    rng = np.random.default_rng(seed)
+    with atomic_dir(out_dir) as tmp:
+        images = []
+        for k, row in enumerate(rows):
+            label_path = base / row["label"]
+            attributes_path = label_path.with_name(label_path.stem + ".attributes.png")
+            if not attributes_path.is_file():
+                raise InputError(attributes_path, "no attribute map beside the label (the masks need "
+                                                  "masks.attributes: true)")
+            label = read_image(label_path, cv2.IMREAD_UNCHANGED)
+            keep = read_image(attributes_path, cv2.IMREAD_UNCHANGED) > 0
+            if variant == "random_gaps":
+                keep = random_keep(label, keep, rng)
+            image = read_image(base / row["image"], cv2.IMREAD_COLOR)
+            if image.shape[:2] != label.shape:
+                raise InputError(base / row["image"], f"is {image.shape[1]} x {image.shape[0]} px, its label "
+                                                      f"{label.shape[1]} x {label.shape[0]}")
+            name = f"images/{k:06d}.png"
+            (tmp / "images").mkdir(exist_ok=True)
+            write_png(tmp / name, erase_paint(image, label, keep))
+            images.append(name)
+        out_base = out_dir.resolve()
+        labels = [os.path.relpath((base / r["label"]).resolve(), out_base) for r in rows]
+        table = table.set_column(table.column_names.index("image"), "image", pa.array(images, pa.string()))
+        table = table.set_column(table.column_names.index("label"), "label", pa.array(labels, pa.string()))
+        write_table(tmp / "train.parquet", table)
+    return len(rows)
