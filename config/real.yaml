@@ -2,8 +2,8 @@
 # dataset roots just below, then run it on top of config/config.yaml and the paper's sizes:
 #   snakemake --cores N results/metrics.json --configfile config/gpu.yaml config/real.yaml
 # (--configfile config/paper.yaml config/gpu.yaml config/real.yaml adds three seeds per row and the
-# ablations). The README's "Using real
-# data" walks through it: what each root must hold, and the disk, memory and time a run takes.
+# ablations). The README's "Using real data" walks through it: what each root must hold, and the
+# disk, memory and time a run takes.
 #
 # Table III as the paper ran it: TuSimple's train split is the source (its photos train the
 # generators, its labels are the scenes), CULane's test set with its nine categories scores it.
