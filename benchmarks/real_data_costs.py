@@ -61,7 +61,7 @@ def main() -> None:
 
     from hdlane.config import load_config
     from hdlane.datasets.tusimple_official import convert_official_root
-    from hdlane.detector.data import prepare_image
+    from hdlane.detector.data import prepare_image, prepare_label
     from hdlane.masks.from_benchmark import convert_train_split
     from hdlane.metrics.culane import evaluate_culane
 
@@ -91,8 +91,8 @@ def main() -> None:
         decoded, seconds = _timed(decode)
         rows.append(("decode + cut + resize to 768 x 192 (one loader image; memory: image + label)",
                      seconds / len(images), decoded[0].nbytes + 768 * 192, "culane_train"))
-        labels = [cv2.resize(cv2.imread(str(p), cv2.IMREAD_UNCHANGED)[240:], (768, 192),
-                             interpolation=cv2.INTER_NEAREST) for p in sorted(culane.rglob("laneseg_label_w16/**/*.png"))]
+        labels = [prepare_label(cv2.imread(str(p), cv2.IMREAD_UNCHANGED), (768, 192), 240 / 590, p)
+                  for p in sorted(culane.rglob("laneseg_label_w16/**/*.png"))]
         with open(tmp / "cache.npz", "wb") as fh:  # the in-memory cache's file, as load_cached writes it
             np.savez_compressed(fh, images=np.stack(decoded), labels=np.stack(labels[:len(decoded)]))
         rows.append(("detector cache on disk (npz, image + label), a set under image_cache_gb", None,

@@ -327,10 +327,9 @@ def load_cached(manifest: str | Path, size: tuple[int, int], with_labels: bool, 
                 return {**{k: data[k] for k in data.files}, **flags}
         except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:  # a damaged cache is rebuilt
             print(f"{path}: unreadable cache ({type(exc).__name__}), rebuilding it", flush=True)
-    out = {"images": np.stack([prepare_image(read_image(p, cv2.IMREAD_COLOR), size, cut_top) for p in images])}
+    out = {"images": DecodedImages(images, size, cut_top, labels=False)[:]}
     if with_labels:
-        out["labels"] = np.stack([prepare_label(read_image(p, cv2.IMREAD_UNCHANGED), size, cut_top, p)
-                                  for p in labels])
+        out["labels"] = DecodedImages(labels, size, cut_top, labels=True)[:]
     cache_dir.mkdir(parents=True, exist_ok=True)
     for old in cache_dir.glob(f"{manifest.stem}-*.npz"):
         old.unlink()

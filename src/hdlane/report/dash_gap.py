@@ -100,6 +100,7 @@ def gap_set(manifest: str | Path, variant: str, out_dir: str | Path, seed: int =
     base, out_dir = manifest.parent, Path(out_dir)
     rng = np.random.default_rng(seed)
     with atomic_dir(out_dir) as tmp:
+        (tmp / "images").mkdir()
         images = []
         for k, row in enumerate(rows):
             label_path = base / row["label"]
@@ -116,7 +117,6 @@ def gap_set(manifest: str | Path, variant: str, out_dir: str | Path, seed: int =
                 raise InputError(base / row["image"], f"is {image.shape[1]} x {image.shape[0]} px, its label "
                                                       f"{label.shape[1]} x {label.shape[0]}")
             name = f"images/{k:06d}.png"
-            (tmp / "images").mkdir(exist_ok=True)
             write_png(tmp / name, erase_paint(image, label, keep))
             images.append(name)
         out_base = out_dir.resolve()
