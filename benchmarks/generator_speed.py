@@ -27,7 +27,7 @@ import time
 import numpy as np
 import torch
 
-from hdlane.config import with_section_defaults
+from hdlane.core.schema import with_section_defaults
 from hdlane.core.registry import adam, cpu_has_native_bf16
 from hdlane.generator import build_generator
 from hdlane.generator.inputs import one_hot

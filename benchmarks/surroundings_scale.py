@@ -47,7 +47,7 @@ def untrained_model(config: Path, out: Path) -> Path:
     """A model file of a freshly initialized generator of ``config``'s generator section."""
     import yaml
 
-    from hdlane.config import with_section_defaults
+    from hdlane.core.schema import with_section_defaults
     from hdlane.generator import build_generator, generator_kwargs
 
     section = yaml.safe_load(config.read_text()).get("generator", {})

@@ -1,8 +1,8 @@
 import pytest
 import yaml
 
-from hdlane.config import (SCHEMA_DIR, SCHEMA_PATH, SCHEMA_SECTIONS, check_section, load_config, load_schema,
-                           validate_config)
+from hdlane.config import load_config, validate_config
+from hdlane.core.schema import SCHEMA_DIR, SCHEMA_PATH, SCHEMA_SECTIONS, check_section, load_schema
 from hdlane.config_docs import reference_markdown, resolve_ref
 from hdlane.core.errors import InputError
 from hdlane.experiments import variant_generator_config
@@ -227,7 +227,7 @@ def test_parameter_dataclasses_default_to_the_schema():
     benchmarks) gets the same values, so the two cannot drift apart."""
     import dataclasses
 
-    from hdlane.config import with_section_defaults
+    from hdlane.core.schema import with_section_defaults
     from hdlane.maps.synthetic import RoadConvention
     from hdlane.masks.from_map import MaskSpec
     from hdlane.photos.style import StyleSpace

@@ -10,7 +10,7 @@ import pytest
 import torch
 from torch import nn
 
-from hdlane.config import with_section_defaults
+from hdlane.core.schema import with_section_defaults
 from hdlane.core.errors import InputError
 from hdlane.generator import build_generator, known_generators, load_generator
 from hdlane.generator.inputs import load_label, one_hot

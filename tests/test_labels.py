@@ -140,6 +140,12 @@ def test_synthesis_and_inference_do_not_hash_their_trainers():
     assert "hdlane.detector.train" not in closure("hdlane.detector.infer")
     assert "hdlane.generator.synthesize" not in closure("hdlane.generator.train")
     assert "hdlane.labels" in closure("hdlane.detector.train") & closure("hdlane.generator.train")
+    # The upstream stages read their parameter blocks through hdlane.core.schema, not hdlane.config
+    # (which imports the experiments and so the detector): an edit of the experiments or of the
+    # detector's training must not rerun the world, the masks, the photos or the GAN training.
+    for upstream in ("hdlane.world.build", "hdlane.masks.from_map", "hdlane.photos.render", "hdlane.generator.train"):
+        assert not {"hdlane.config", "hdlane.experiments", "hdlane.detector.train",
+                    "hdlane.detector.augment"} & closure(upstream), upstream
 
 
 def test_no_module_writes_the_slots_out_again():

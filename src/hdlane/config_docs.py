@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 from typing import Any, Iterator
 
-from .config import load_schema
+from .core.schema import load_schema
 
 HEADER = """# Configuration reference
 

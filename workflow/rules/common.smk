@@ -5,7 +5,8 @@ from pathlib import Path
 from snakemake.utils import validate
 
 import hdlane
-from hdlane.config import check_consistency, config_hash
+from hdlane.config import check_consistency
+from hdlane.core.schema import config_hash
 from hdlane.detector import postprocess_config as detector_postprocess_config
 from hdlane.detector import pretrained_file
 from hdlane.experiments import (benchmark_source_domains, evaluations, experiment_runs, feature_detector_run, image_k,

@@ -24,11 +24,11 @@ import shutil
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
-from ..config import config_hash
 from .errors import InputError
 from .io import atomic_path, write_json
 from .model_files import load_model_file, save_model_file
 from .preemption import stop_on_sigterm
+from .schema import config_hash
 
 # The identities of a run, in the order a stale folder's differences are told, with what each means.
 IDENTITY = {"config": "another {what} training config",
@@ -149,9 +149,9 @@ def start_training(cfg: dict[str, Any], section: str, seed: int, threads: int, s
     ``(device, precision)``."""
     import torch
 
-    from ..config import check_section
     from .checks import check_number
     from .registry import pick_device, resolve_precision
+    from .schema import check_section
 
     check_section(cfg, section)
     check_number("seed", seed, 0, integer=True)

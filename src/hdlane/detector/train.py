@@ -137,7 +137,7 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
     import torch
     from torch.nn import functional as F
 
-    from ..config import block_with_defaults
+    from ..core.schema import block_with_defaults
 
     device, precision = start_training(cfg, "detector", seed, threads, stop_after_steps, "stop_after_steps")
     check_number("loader_workers", loader_workers, 0, integer=True)

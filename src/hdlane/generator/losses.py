@@ -82,7 +82,7 @@ class PairedTerms:
     @classmethod
     def from_config(cls, cfg: dict[str, Any]) -> "PairedTerms":
         """The terms of a filled generator config (the schema owns the defaults:
-        :func:`hdlane.config.with_section_defaults` for a hand-made one)."""
+        :func:`hdlane.core.schema.with_section_defaults` for a hand-made one)."""
         return cls(cfg["lambda_reconstruction"], cfg["lambda_diversity"], cfg["diversity_cap"], cfg["diversity_scale"],
                    cfg["reconstruction_lane_margin"])
 

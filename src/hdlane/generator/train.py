@@ -166,7 +166,7 @@ def train_generator(photos_index: str | Path, cfg: dict[str, Any], seed: int, ou
     checkpoint whose encoder judges the paintings (needed when ``lambda_detector_features`` > 0)."""
     import torch
 
-    from ..config import with_section_defaults
+    from ..core.schema import with_section_defaults
 
     # The schema's defaults for what a hand-made config leaves out (they pass its range checks).
     cfg = with_section_defaults(cfg, "generator")

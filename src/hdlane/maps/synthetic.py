@@ -19,8 +19,8 @@ from typing import Any
 
 import numpy as np
 
-from ..config import from_mapping
 from ..core.errors import InputError
+from ..core.schema import from_mapping
 from .tiles import MapFeatures
 
 STEP_M = 1.0  # sampling of the reference line; markings inherit it

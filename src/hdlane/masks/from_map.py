@@ -28,9 +28,9 @@ import numpy as np
 import pyarrow as pa
 from scipy.spatial import cKDTree
 
-from ..config import from_mapping
 from ..core.errors import InputError
 from ..core.io import atomic_dir, read_table, write_table
+from ..core.schema import from_mapping
 from ..labels import culane_label_rows
 from ..maps.markings import attribute_class, painted_stretches
 from ..maps.tiles import MapFeatures

@@ -11,8 +11,8 @@ from typing import Any
 
 import numpy as np
 
-from ..config import from_mapping
 from ..core.errors import InputError
+from ..core.schema import from_mapping
 
 LIGHTINGS = ("day", "overcast", "dusk", "night")
 
