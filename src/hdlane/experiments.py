@@ -175,8 +175,17 @@ def run_training_config(config: dict[str, Any], run: dict[str, Any]) -> dict[str
     cfg["steps"] = run["steps"]
     if run.get("augment") is not None:
         cfg["augment"] = list(run["augment"])
+    # An augmentation's ranges belong to the runs that use it: editing detector.stroke_gaps must
+    # not retrain the runs without it.
+    for block in AUGMENTATION_BLOCKS:
+        if block not in (cfg.get("augment") or ()):
+            cfg.pop(block, None)
     cfg["adapt"] = run.get("adapt")
     return cfg
+
+
+# detector.<name> blocks that hold the ranges of augmentation <name>.
+AUGMENTATION_BLOCKS = ("photometric", "randconv", "stroke_gaps")
 
 
 def experiment_detectors(config: dict[str, Any], exp: dict[str, Any]) -> list[str]:

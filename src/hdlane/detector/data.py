@@ -211,14 +211,17 @@ def listed_files(manifest: str | Path, with_labels: bool) -> list[Path]:
 
 
 def training_data_digest(manifest: str | Path, val_manifest: str | Path, cut_top: float,
-                         adapt: tuple[str | Path, float] | None = None) -> str:
+                         adapt: tuple[str | Path, float] | None = None, paint_maps: bool = False) -> str:
     """Digest of everything a detector training run reads: the manifests' bytes, the content of
     every image and label they list and the cut they are read with (the validation set decides
     which step's weights are kept; an adaptation run's target images, ``adapt`` = (manifest, cut),
-    are trained on)."""
+    are trained on; with ``paint_maps`` the attribute maps beside the labels, which augment
+    map_gaps reads)."""
     parts = [file_digest(manifest, "training manifest"), file_digest(val_manifest, "validation manifest"),
              files_digest(listed_files(manifest, True), "image file"),
              files_digest(listed_files(val_manifest, False), "image file"), f"cut {float(cut_top)!r}"]
+    if paint_maps:
+        parts.append(files_digest(paint_map_paths(manifest), "attribute map"))
     if adapt is not None:
         adapt_manifest, adapt_cut = adapt
         parts += [file_digest(adapt_manifest, "adaptation manifest"),
@@ -279,6 +282,38 @@ class DecodedImages:
             return self._one(int(index))
         picks = range(len(self))[index] if isinstance(index, slice) else np.asarray(index).ravel()
         return np.stack([self._one(int(i)) for i in picks])
+
+
+class PaintMaps(DecodedImages):
+    """The HD map's paint of a training set's labels: for each label ``<frame>.png`` its attribute map
+    ``<frame>.attributes.png`` (written beside the mask with ``masks.attributes``: the lane lines drawn
+    only along their painted stretches), cut and resized as the labels are; an item is True where
+    the map has paint. Indexed as :class:`DecodedImages`."""
+
+    def __init__(self, manifest: str | Path, size: tuple[int, int], cut_top: float):
+        paths = paint_map_paths(manifest)
+        super().__init__(paths, size, cut_top, labels=True)
+
+    def _one(self, i: int) -> np.ndarray:
+        attributes = read_image(self.paths[i], cv2.IMREAD_UNCHANGED)
+        return cv2.resize(attributes[crop_rows(attributes.shape[0], self.cut_top):], self.size,
+                          interpolation=cv2.INTER_NEAREST) > 0
+
+
+def paint_map_paths(manifest: str | Path) -> list[Path]:
+    """The attribute map beside every label a training manifest lists (InputError naming the first
+    label without one: a benchmark's labels or masks made without ``masks.attributes`` have none)."""
+    rows = read_table(manifest, {"label": "label path"}).to_pandas()
+    base = Path(manifest).parent
+    paths = []
+    for label in rows["label"]:
+        path = base / label
+        paint = path.with_name(path.stem + ".attributes.png")
+        if not paint.is_file():
+            raise InputError(paint, "no attribute map beside the label: augment map_gaps needs the HD map's paint "
+                                    "(masks.attributes: true; a benchmark's labels have none)")
+        paths.append(paint)
+    return paths
 
 
 def decoded_bytes(n: int, size: tuple[int, int], with_labels: bool) -> int:

@@ -43,8 +43,8 @@ from ..labels import SLOTS
 from . import KEYPOINT_DETECTORS, build_detector, detector_kwargs, pretrained_file
 from .adapt import LOSSES as ADAPT_LOSSES
 from .adapt import adaptation_weight
-from .augment import photometric, randconv
-from .data import augment, load_cached, training_data_digest, training_set_counts
+from .augment import erase_paint, photometric, randconv, stroke_gaps
+from .data import PaintMaps, augment, load_cached, training_data_digest, training_set_counts
 from .infer import LanePredictor
 from .inputs import to_input
 from .pretrained import load_pretrained
@@ -61,9 +61,12 @@ class StepBatches:
     lane existence — computed from the step number alone, so a data-loader worker builds the batch
     the training process would (and a resumed run the batch an uninterrupted one did)."""
 
-    def __init__(self, data: dict[str, Any], batch: int, seed: int, cfg: dict[str, Any], photometric_spec=None):
+    def __init__(self, data: dict[str, Any], batch: int, seed: int, cfg: dict[str, Any], photometric_spec=None,
+                 stroke_gaps_spec=None, paint=None):
         self.data, self.batch, self.seed, self.cfg = data, batch, seed, cfg
         self.photometric_spec = photometric_spec  # None = no photometric augmentation
+        self.stroke_gaps_spec = stroke_gaps_spec  # None = strokes as painted
+        self.paint = paint  # the map's paint per image (PaintMaps: augment map_gaps), None = strokes as painted
         self.n = len(data["exists"])
 
     def __len__(self) -> int:
@@ -72,8 +75,16 @@ class StepBatches:
     def __getitem__(self, step: int) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
         data, cfg = self.data, self.cfg
         rng = np.random.default_rng([self.seed, 1, step])
-        items = [augment(data["images"][i], data["labels"][i], data["exists"][i], rng, cfg["rotation_deg"],
-                         cfg["flip_probability"]) for i in batch_indices(self.n, self.batch, step, self.seed)]
+        indices = batch_indices(self.n, self.batch, step, self.seed)
+        images = [data["images"][i] for i in indices]
+        if self.paint is not None:
+            images = [erase_paint(image, data["labels"][i], self.paint[i]) for image, i in zip(images, indices)]
+        if self.stroke_gaps_spec is not None:  # its own stream: the other draws stay those of a run without it
+            gaps_rng = np.random.default_rng([self.seed, 3, step])
+            images = [stroke_gaps(image, data["labels"][i], gaps_rng, self.stroke_gaps_spec)
+                      for image, i in zip(images, indices)]
+        items = [augment(image, data["labels"][i], data["exists"][i], rng, cfg["rotation_deg"],
+                         cfg["flip_probability"]) for image, i in zip(images, indices)]
         if self.photometric_spec is not None:
             items = [(photometric(a, rng, self.photometric_spec), b, c) for a, b, c in items]
         return (step, to_input(np.stack([a for a, _, _ in items])),
@@ -157,9 +168,11 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
     # The ranges of each augmentation, with the schema's defaults for what a hand-made config leaves out.
     photometric_spec = block_with_defaults(cfg.get("photometric"), "detector", "photometric")
     randconv_spec = block_with_defaults(cfg.get("randconv"), "detector", "randconv")
+    stroke_gaps_spec = block_with_defaults(cfg.get("stroke_gaps"), "detector", "stroke_gaps")
     t0 = time.perf_counter()
     data = load_cached(manifest, size, with_labels=True, cut_top=cut_top, max_bytes=max_bytes)
     exists = data["exists"]
+    paint = PaintMaps(manifest, size, cut_top) if "map_gaps" in augment_with else None
     val = ValidationSet(val_manifest, size, cut_top, max_bytes=max_bytes)
     target_images = load_cached(adapt_manifest, size, with_labels=False, cut_top=adapt_cut_top,
                                 max_bytes=max_bytes)["images"] \
@@ -190,7 +203,8 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
     # afresh instead of "resuming" the finished checkpoint of the old data.
     run = ResumableRun(checkpoint_dir, config_text, "detector", RESUME_KEYS,
                        data_digest=training_data_digest(manifest, val_manifest, cut_top,
-                                                        (adapt_manifest, adapt_cut_top) if adapt else None)
+                                                        (adapt_manifest, adapt_cut_top) if adapt else None,
+                                                        paint_maps=paint is not None)
                        # the file's bytes, not its path: new weights under the same name start afresh
                        + (f"/pretrained {file_digest(weights_file, 'pretrained weights')}" if weights_file else ""),
                        code_digest=source_hash("hdlane.detector.train"))
@@ -273,7 +287,8 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
 
     adapt_weight = adaptation_weight(cfg) if adapt else 0.0
     pin = device.type == "cuda"
-    source = StepBatches(data, batch, seed, cfg, photometric_spec if "photometric" in augment_with else None)
+    source = StepBatches(data, batch, seed, cfg, photometric_spec if "photometric" in augment_with else None,
+                         stroke_gaps_spec if "stroke_gaps" in augment_with else None, paint)
     last = steps if stop_after_steps is None else min(steps, start_step + stop_after_steps)
     batches = step_batches(source, start_step, last, loader_workers, pin)
     model.train()

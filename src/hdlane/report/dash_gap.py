@@ -26,66 +26,24 @@ import pyarrow as pa
 
 from ..core.errors import InputError
 from ..core.io import atomic_dir, read_image, read_table, write_png, write_table
-from ..labels import IGNORE, SLOTS
+from ..detector.augment import erase_paint, kept_stretches
+from ..labels import SLOTS
 
 VARIANTS = ("map_gaps", "random_gaps")
-# The painter's strokes are wider than the label's line and carry a dark rim beside the paint
-# (seen at 384 x 128): an erased stretch is widened this many px each side, and the road colour
-# is taken this many px further out, so neither paint nor rim is left or copied into the gap.
-WIDEN_PX = 3
-ROAD_MARGIN_PX = 3
 # Random stretches: runs of this many label rows, kept or erased by lot.
 RANDOM_RUN_ROWS = (3, 9)
-
-
-def erase_paint(image: np.ndarray, label: np.ndarray, keep: np.ndarray, widen: int = WIDEN_PX,
-                margin: int = ROAD_MARGIN_PX) -> np.ndarray:
-    """``image`` with the paint of its lanes (label slots) removed wherever ``keep`` is False:
-    those label pixels, widened by ``widen`` px but never into a kept one, take the road's colour
-    beside the strokes in the same row (linear between the nearest pixels left and right of every
-    lane's stroke widened by ``widen + margin``; inpainting from the stretch's own border would pull
-    the paint of the dash ends along the lane into the gap). Pixels outside the erased stretches
-    are unchanged."""
-    lane = (label > 0) & (label != IGNORE)
-    gap = lane & ~keep
-    if not gap.any():
-        return image.copy()
-    kernel = np.ones((2 * widen + 1, 2 * widen + 1), np.uint8)
-    beside = np.ones((2 * (widen + margin) + 1,) * 2, np.uint8)
-    strokes = cv2.dilate(lane.astype(np.uint8), beside).astype(bool)
-    if widen:
-        gap = cv2.dilate(gap.astype(np.uint8), kernel).astype(bool) & \
-            ~cv2.dilate((lane & keep).astype(np.uint8), kernel).astype(bool)
-    out = image.copy()
-    columns = np.arange(image.shape[1])
-    for y in np.flatnonzero(gap.any(axis=1)):
-        road = ~strokes[y]
-        if road.sum() < 2:
-            continue
-        for c in range(image.shape[2]):
-            out[y, gap[y], c] = np.round(np.interp(columns[gap[y]], columns[road], image[y, road, c]))
-    return out
 
 
 def random_keep(label: np.ndarray, keep: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """A keep mask that erases, per lane slot, the same share of the slot's label rows as ``keep``
     does, in random stretches of 3-9 rows."""
-    out = np.zeros_like(keep, dtype=bool)
+    share = {}
     for slot in SLOTS.ids:
         on = label == slot
         rows = np.flatnonzero(on.any(axis=1))
-        if len(rows) == 0:
-            continue
-        kept_rows = np.flatnonzero((on & keep).any(axis=1))
-        target = len(kept_rows) / len(rows)
-        keep_row = np.zeros(len(rows), bool)
-        start = 0
-        while start < len(rows):  # runs in order along the lane, each kept with the slot's share
-            run = int(rng.integers(RANDOM_RUN_ROWS[0], RANDOM_RUN_ROWS[1] + 1))
-            keep_row[start:start + run] = rng.random() < target
-            start += run
-        out[rows[keep_row]] |= on[rows[keep_row]]
-    return out
+        if len(rows):
+            share[slot] = len(np.flatnonzero((on & keep).any(axis=1))) / len(rows)
+    return kept_stretches(label, share, rng, RANDOM_RUN_ROWS)
 
 
 def gap_set(manifest: str | Path, variant: str, out_dir: str | Path, seed: int = 0) -> int:

@@ -173,11 +173,16 @@ $defs:
           enum:
           - photometric
           - randconv
+          - stroke_gaps
+          - map_gaps
         uniqueItems: true
         description: 'Single-source augmentation beyond rotation (an experiment''s augment replaces it):
-          ''photometric'' (per image: brightness, contrast, gamma, hue, blur, sensor noise) and ''randconv''
+          ''photometric'' (per image: brightness, contrast, gamma, hue, blur, sensor noise), ''randconv''
           (Xu et al. ICLR 2021: the batch passed through a random-weight convolution of random size, mixed with
-          the original by a random share). [] = the paper''s rotation only.'
+          the original by a random share), and two beyond the paper for painted sets whose strokes are solid
+          (labels unchanged): ''stroke_gaps'' (the lanes'' paint erased in random stretches) and ''map_gaps''
+          (erased where the HD map has no paint, the gaps of dashed markings; needs masks.attributes). [] =
+          the paper''s rotation only.'
         default: []
       photometric:
         type: object
@@ -251,6 +256,43 @@ $defs:
             type: boolean
             description: Blend the convolved batch with the original by a share drawn from U(0, 1) (RandConv's RC-mix).
             default: true
+      stroke_gaps:
+        type: object
+        description: 'Breaking painted strokes (augment: stroke_gaps): per image and lane slot, with probability
+          p, the lane''s label rows run in stretches of run_rows rows, each kept with a share drawn from keep
+          and else painted over with the road beside the stroke. The label stays continuous.'
+        default: {}
+        additionalProperties: false
+        properties:
+          p:
+            type: number
+            description: Probability a lane of an image is broken (else its stroke is left whole).
+            default: 0.5
+            minimum: 0
+            maximum: 1
+          keep:
+            type: array
+            items:
+              type: number
+              minimum: 0
+              maximum: 1
+            minItems: 2
+            maxItems: 2
+            description: Range of the share of a broken lane's stretches that keep their paint, drawn per lane.
+            default:
+            - 0.3
+            - 0.7
+          run_rows:
+            type: array
+            items:
+              type: integer
+              minimum: 1
+            minItems: 2
+            maxItems: 2
+            description: Lengths of the stretches, in rows of the network input (both ends included).
+            default:
+            - 4
+            - 12
       adapt:
         type:
         - string

@@ -106,6 +106,8 @@ $defs:
             enum:
             - photometric
             - randconv
+            - stroke_gaps
+            - map_gaps
           uniqueItems: true
           description: The single-source augmentation of this experiment's runs (null = detector.augment).
           default: null
