@@ -164,3 +164,39 @@ def test_map_gaps_erase_the_paint_where_the_map_has_none_and_need_the_maps(tmp_p
     out = train_detector(manifest, {**CFG, "augment": ["map_gaps"]}, 0, tmp_path / "m.pt", tmp_path / "ck", val,
                          POST, 0.0)
     assert out["augment"] == ["map_gaps"]
+
+
+def test_map_gaps_without_the_maps_paint_fails_the_dry_run_naming_the_key():
+    from hdlane.experiments import check_map_gaps
+
+    config = load_config(ROOT / "config" / "config.yaml")
+    config["experiments"]["ours"]["augment"] = ["map_gaps"]
+    check_map_gaps(config)  # the default masks carry the map's paint
+    without = {**config, "masks": {**config["masks"], "attributes": False}}
+    with pytest.raises(InputError, match=r"detector.painted_augment \(used by experiments.random\): map_gaps .*"
+                                         r"masks.attributes"):
+        check_map_gaps(without)
+    without["detector"] = {**config["detector"], "painted_augment": []}
+    with pytest.raises(InputError, match=r"experiments.ours.augment: map_gaps .*masks.attributes"):
+        check_map_gaps(without)
+    config["experiments"]["target_only"]["augment"] = ["map_gaps"]
+    with pytest.raises(InputError, match=r"experiments.target_only.augment: .*benchmark's labels"):
+        check_map_gaps(config)
+
+
+def test_painted_runs_of_the_map_break_their_strokes_by_default_and_no_other_run_does():
+    config = load_config(ROOT / "config" / "config.yaml")
+    runs = {r["id"]: run_training_config(config, r) for r in experiment_runs(config)}
+    for run in experiment_runs(config):
+        painted = run["train"] == "synthetic"
+        assert ("map_gaps" in runs[run["id"]]["augment"]) == painted, run["id"]
+    assert runs["source_augmented-source-s0"]["augment"] == ["photometric", "randconv"]  # its own list
+    # Table III's paintings are of a benchmark's labels: no map, no map gaps.
+    overlay = {"experiments": {"t3": {"train": "synthetic", "source": "tusimple_train", "scenes": "random",
+                                      "images": "random", "seeds": [0]}},
+               "domains": {"tusimple_train": {"kind": "source", "from_benchmark": "tusimple"}}}
+    table3 = load_config(ROOT / "config" / "config.yaml", overlay)
+    run = next(r for r in experiment_runs(table3) if r["experiment"] == "t3")
+    assert run_training_config(table3, run)["augment"] == []
+    off = load_config(ROOT / "config" / "config.yaml", {"detector": {"painted_augment": []}})
+    assert all(run_training_config(off, r)["augment"] == (r["augment"] or []) for r in experiment_runs(off))

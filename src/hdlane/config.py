@@ -34,7 +34,8 @@ def check_consistency(config: dict[str, Any]) -> None:
     """What the config alone decides across keys, checked before any job runs (``snakemake -n``
     fails on it), so a run does not stop hours in, after the generator has trained. Each refusal
     names the keys involved. Expects a validated config (defaults filled)."""
-    from .experiments import benchmark_source_domains, check_experiments, map_source_domains, variant_generator_config
+    from .experiments import (benchmark_source_domains, check_experiments, check_map_gaps, map_source_domains,
+                              variant_generator_config)
     from .labels import slots_from_config
 
     check_generator_variants(config)  # before anything reads a variant's keys
@@ -46,6 +47,7 @@ def check_consistency(config: dict[str, Any]) -> None:
     for variant in config.get("generator_variants", {}):
         _check_generator(variant_generator_config(config, variant), masks, f"generator_variants.{variant}",
                          config["generator_variants"][variant])
+    check_map_gaps(config)  # after the generators: masks.attributes off is first the attribute painter's error
     for name, domain in domains.items():
         where = f"domains.{name}"
         if domain.get("from_benchmark"):

@@ -173,8 +173,7 @@ def run_training_config(config: dict[str, Any], run: dict[str, Any]) -> dict[str
 
     cfg = training_config(config["detector"], run["detector"])
     cfg["steps"] = run["steps"]
-    if run.get("augment") is not None:
-        cfg["augment"] = list(run["augment"])
+    cfg["augment"] = run_augment(config, run)
     # An augmentation's ranges belong to the runs that use it: editing detector.stroke_gaps must
     # not retrain the runs without it.
     for block in AUGMENTATION_BLOCKS:
@@ -182,6 +181,42 @@ def run_training_config(config: dict[str, Any], run: dict[str, Any]) -> dict[str
             cfg.pop(block, None)
     cfg["adapt"] = run.get("adapt")
     return cfg
+
+
+def check_map_gaps(config: dict[str, Any]) -> None:
+    """Every run that erases its paint where the HD map has none (augment map_gaps) has the map's
+    paint to read: masks with attribute maps, a map source (names the key that asks for it)."""
+    det = config["detector"]
+    for name, exp in config["experiments"].items():
+        if "map_gaps" not in run_augment(config, exp):
+            continue
+        where = f"experiments.{name}.augment" if exp.get("augment") is not None else \
+            "detector.augment" if "map_gaps" in (det.get("augment") or []) else \
+            f"detector.painted_augment (used by experiments.{name})"
+        if exp["train"] not in ("source", "synthetic", "scene_photos"):
+            raise InputError(where, f"map_gaps reads the HD map's paint beside each label; a {exp['train']} "
+                                    f"run trains on a benchmark's labels, which have none")
+        if not config["masks"]["attributes"]:
+            raise InputError(where, "map_gaps reads the HD map's paint, which masks.attributes: true writes "
+                                    "(it is false)")
+        benchmark_fed = [d for d in experiment_sources(config, exp) if learned_from(config, d)]
+        if benchmark_fed:
+            raise InputError(where, f"map_gaps reads the HD map's paint, which the benchmark source "
+                                    f"{benchmark_fed[0]} has not (its labels are lane slots only)")
+
+
+def run_augment(config: dict[str, Any], exp: dict[str, Any]) -> list[str]:
+    """The augmentations a run of experiment ``exp`` (or the run itself) trains with: the
+    experiment's ``augment`` when it names one, else ``detector.augment`` — and, for paintings of an
+    HD map's masks (train: synthetic from a map source), ``detector.painted_augment`` besides."""
+    if exp.get("augment") is not None:
+        return list(exp["augment"])
+    det = config["detector"]
+    out = list(det.get("augment") or [])
+    sources = [exp["train_domain"]] if "train_domain" in exp else experiment_sources(config, exp)
+    if exp["train"] == "synthetic" and not any(learned_from(config, d) for d in sources):
+        out += [a for a in det.get("painted_augment") or [] if a not in out]
+    return out
 
 
 # detector.<name> blocks that hold the ranges of augmentation <name>.

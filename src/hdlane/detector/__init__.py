@@ -17,7 +17,8 @@ SLOT_POSTPROCESS_KEYS = ("existence_threshold", "point_threshold", "blur", "lane
 KEYPOINT_POSTPROCESS_KEYS = ("keypoint_threshold", "start_radius", "assign_radius", "min_points")
 KEYPOINT_DETECTORS = ("ganet_small",)
 # Options of the run, not of the training itself (they do not enter the checkpoint's config hash).
-NOT_TRAINING_KEYS = ("threads", "loader_workers", "image_cache_gb", "horizon_margin", "source_val_fraction", "source_val_block")
+NOT_TRAINING_KEYS = ("threads", "loader_workers", "image_cache_gb", "horizon_margin", "source_val_fraction", "source_val_block",
+                     "painted_augment")  # painted_augment: read per run (hdlane.experiments.run_augment)
 
 
 def _register_all() -> None:

@@ -184,6 +184,24 @@ $defs:
           (erased where the HD map has no paint, the gaps of dashed markings; needs masks.attributes). [] =
           the paper''s rotation only.'
         default: []
+      painted_augment:
+        type: array
+        items:
+          type: string
+          enum:
+          - photometric
+          - randconv
+          - stroke_gaps
+          - map_gaps
+        uniqueItems: true
+        description: 'Augmentation added, beside detector.augment, to the runs trained on paintings of an HD map''s
+          masks (train: synthetic from a map source) whose experiment names no augment. map_gaps (the default,
+          beyond the paper): a lanes-only label draws a dashed marking as one line, so the painter paints it
+          solid; the detector then sees each painted lane''s paint erased where the map has none, as on the
+          photos (docs/experiments.md, "Breaking the painted strokes in the pipeline"). [] = painted runs
+          train as the paper''s. A benchmark-fed painted run (Table III) has no map and gets none.'
+        default:
+        - map_gaps
       photometric:
         type: object
         description: Ranges of the photometric augmentation (each change applied to an image with probability p).
