@@ -54,6 +54,13 @@ def learned_from(config: dict[str, Any], domain: str) -> str | None:
     return config["domains"][domain].get("from_benchmark")
 
 
+def benchmark_fed_sources(config: dict[str, Any], exp: dict[str, Any]) -> list[str]:
+    """The source domains an experiment (or one of its runs: its ``train_domain``) trains on that
+    are made of a benchmark's train split, whose labels carry no HD-map attributes."""
+    sources = [exp["train_domain"]] if "train_domain" in exp else experiment_sources(config, exp)
+    return [d for d in sources if learned_from(config, d)]
+
+
 def experiment_sources(config: dict[str, Any], exp: dict[str, Any]) -> list[str]:
     """The source domains a source or synthetic experiment trains on: its ``source``, else the
     HD-map source."""
@@ -199,7 +206,7 @@ def check_map_gaps(config: dict[str, Any]) -> None:
         if not config["masks"]["attributes"]:
             raise InputError(where, "map_gaps reads the HD map's paint, which masks.attributes: true writes "
                                     "(it is false)")
-        benchmark_fed = [d for d in experiment_sources(config, exp) if learned_from(config, d)]
+        benchmark_fed = benchmark_fed_sources(config, exp)
         if benchmark_fed:
             raise InputError(where, f"map_gaps reads the HD map's paint, which the benchmark source "
                                     f"{benchmark_fed[0]} has not (its labels are lane slots only)")
@@ -213,8 +220,7 @@ def run_augment(config: dict[str, Any], exp: dict[str, Any]) -> list[str]:
         return list(exp["augment"])
     det = config["detector"]
     out = list(det.get("augment") or [])
-    sources = [exp["train_domain"]] if "train_domain" in exp else experiment_sources(config, exp)
-    if exp["train"] == "synthetic" and not any(learned_from(config, d) for d in sources):
+    if exp["train"] == "synthetic" and not benchmark_fed_sources(config, exp):
         out += [a for a in det.get("painted_augment") or [] if a not in out]
     return out
 
@@ -290,7 +296,7 @@ def check_experiments(config: dict[str, Any]) -> None:
             raise InputError(f"experiments.{name}.generator", f"a {exp['train']} experiment paints nothing; "
                                                               "generator is for train: synthetic")
         cond = variant_generator_config(config, variant)["condition"]  # an unknown variant was refused above
-        benchmark_fed = [d for d in experiment_sources(config, exp) if learned_from(config, d)]
+        benchmark_fed = benchmark_fed_sources(config, exp)
         if exp["train"] == "synthetic" and cond == "lanes_attributes" and benchmark_fed:
             where = f"experiments.{name}.generator" if variant else "generator.condition"
             raise InputError(where, f"lanes_attributes needs the HD map's marking attributes, which the benchmark "

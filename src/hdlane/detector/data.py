@@ -211,17 +211,17 @@ def listed_files(manifest: str | Path, with_labels: bool) -> list[Path]:
 
 
 def training_data_digest(manifest: str | Path, val_manifest: str | Path, cut_top: float,
-                         adapt: tuple[str | Path, float] | None = None, paint_maps: bool = False) -> str:
+                         adapt: tuple[str | Path, float] | None = None,
+                         paint_maps: list[Path] | None = None) -> str:
     """Digest of everything a detector training run reads: the manifests' bytes, the content of
     every image and label they list and the cut they are read with (the validation set decides
     which step's weights are kept; an adaptation run's target images, ``adapt`` = (manifest, cut),
-    are trained on; with ``paint_maps`` the attribute maps beside the labels, which augment
-    map_gaps reads)."""
+    are trained on; ``paint_maps``, the attribute maps augment map_gaps reads, are too)."""
     parts = [file_digest(manifest, "training manifest"), file_digest(val_manifest, "validation manifest"),
              files_digest(listed_files(manifest, True), "image file"),
              files_digest(listed_files(val_manifest, False), "image file"), f"cut {float(cut_top)!r}"]
-    if paint_maps:
-        parts.append(files_digest(paint_map_paths(manifest), "attribute map"))
+    if paint_maps is not None:
+        parts.append(files_digest(paint_maps, "attribute map"))
     if adapt is not None:
         adapt_manifest, adapt_cut = adapt
         parts += [file_digest(adapt_manifest, "adaptation manifest"),
@@ -310,8 +310,8 @@ def paint_map_paths(manifest: str | Path) -> list[Path]:
         path = base / label
         paint = path.with_name(path.stem + ".attributes.png")
         if not paint.is_file():
-            raise InputError(paint, "no attribute map beside the label: augment map_gaps needs the HD map's paint "
-                                    "(masks.attributes: true; a benchmark's labels have none)")
+            raise InputError(paint, "no attribute map beside the label: the HD map's paint, which masks.attributes: "
+                                    "true writes (a benchmark's labels have none)")
         paths.append(paint)
     return paths
 

@@ -27,6 +27,7 @@ import pyarrow as pa
 from ..core.errors import InputError
 from ..core.io import atomic_dir, read_image, read_table, write_png, write_table
 from ..detector.augment import erase_paint, kept_stretches
+from ..detector.data import paint_map_paths
 from ..labels import SLOTS
 
 VARIANTS = ("map_gaps", "random_gaps")
@@ -57,15 +58,12 @@ def gap_set(manifest: str | Path, variant: str, out_dir: str | Path, seed: int =
     rows = table.to_pylist()
     base, out_dir = manifest.parent, Path(out_dir)
     rng = np.random.default_rng(seed)
+    paint_maps = paint_map_paths(manifest)  # refuses a label without its map before anything is written
     with atomic_dir(out_dir) as tmp:
         (tmp / "images").mkdir()
         images = []
-        for k, row in enumerate(rows):
+        for k, (row, attributes_path) in enumerate(zip(rows, paint_maps)):
             label_path = base / row["label"]
-            attributes_path = label_path.with_name(label_path.stem + ".attributes.png")
-            if not attributes_path.is_file():
-                raise InputError(attributes_path, "no attribute map beside the label (the masks need "
-                                                  "masks.attributes: true)")
             label = read_image(label_path, cv2.IMREAD_UNCHANGED)
             keep = read_image(attributes_path, cv2.IMREAD_UNCHANGED) > 0
             if variant == "random_gaps":
