@@ -7,7 +7,8 @@ process itself with ``loader_workers: 0``, does beside each step.
     python benchmarks/stroke_gaps_cost.py RUN_DIR [--run ours-source-s0] [--steps 200]
 
 Prints one table (ms per batch and the share of the run's own mean step time, read from its
-``train.json``: training seconds over steps).
+``train.json``: training seconds over steps) and what a set held in memory pays instead: its map's
+gaps erased once, before the first step (hdlane.detector.train).
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ sys.path.insert(0, str(ROOT / "src"))
 
 from hdlane.config import load_config  # noqa: E402
 from hdlane.core.schema import block_with_defaults  # noqa: E402
+from hdlane.detector.augment import erase_paint  # noqa: E402
 from hdlane.detector.data import PaintMaps, load_cached  # noqa: E402
 from hdlane.detector.train import StepBatches  # noqa: E402
 from hdlane.experiments import experiment_runs, run_training_config  # noqa: E402
@@ -67,6 +69,12 @@ def main() -> None:
             passes.append(1000 * (time.perf_counter() - start) / args.steps)
         ms = float(np.median(passes))
         print(f"| {name} | {ms:.2f} | {ms / step_ms:.1%} |")
+    paint = PaintMaps(manifest, size, cut)
+    start = time.perf_counter()
+    np.stack([erase_paint(data["images"][i], data["labels"][i], paint[i]) for i in range(len(paint))])
+    once = time.perf_counter() - start
+    print(f"held in memory, map_gaps erased once for the {len(paint)} images: {once:.2f} s "
+          f"({once / (log['train_seconds']):.1%} of the run's training time)")
 
 
 if __name__ == "__main__":

@@ -6,6 +6,7 @@ only the runs that use them."""
 import cv2
 import numpy as np
 import pytest
+import torch
 
 from conftest import ROOT
 from hdlane.config import load_config
@@ -156,14 +157,20 @@ def test_map_gaps_erase_the_paint_where_the_map_has_none_and_need_the_maps(tmp_p
     assert bright1[deep_in_gaps].mean() < bright0[deep_in_gaps].mean() - 0.5  # paint gone in the gaps
     assert np.array_equal(bright1[deep_on_dashes], bright0[deep_on_dashes])  # kept on the dashes
     # The maps are part of what a run reads: another map, another run (never a resumed stale one).
-    before = training_data_digest(manifest, val, 0.0, paint_maps=True)
+    before = training_data_digest(manifest, val, 0.0, paint_maps=paint.paths)
     assert before != training_data_digest(manifest, val, 0.0)
     path = tmp_path / "train0_m.attributes.png"
     cv2.imwrite(str(path), np.zeros_like(cv2.imread(str(path), cv2.IMREAD_UNCHANGED)))
-    assert training_data_digest(manifest, val, 0.0, paint_maps=True) != before
+    assert training_data_digest(manifest, val, 0.0, paint_maps=paint.paths) != before
     out = train_detector(manifest, {**CFG, "augment": ["map_gaps"]}, 0, tmp_path / "m.pt", tmp_path / "ck", val,
                          POST, 0.0)
     assert out["augment"] == ["map_gaps"]
+    # A set held in memory is erased once; one decoded per batch, at every step: the same weights.
+    train_detector(manifest, {**CFG, "augment": ["map_gaps"]}, 0, tmp_path / "lazy.pt", tmp_path / "ck_lazy", val,
+                   POST, 0.0, image_cache_gb=0)
+    held = torch.load(tmp_path / "m.pt", weights_only=True)["model"]
+    lazy = torch.load(tmp_path / "lazy.pt", weights_only=True)["model"]
+    assert all(torch.equal(held[k], lazy[k]) for k in held)
 
 
 def test_map_gaps_without_the_maps_paint_fails_the_dry_run_naming_the_key():

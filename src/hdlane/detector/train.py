@@ -173,6 +173,12 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
     data = load_cached(manifest, size, with_labels=True, cut_top=cut_top, max_bytes=max_bytes)
     exists = data["exists"]
     paint = PaintMaps(manifest, size, cut_top) if "map_gaps" in augment_with else None
+    step_paint = paint  # erased per batch, in the loader's workers, for a set decoded per batch
+    if paint is not None and isinstance(data["images"], np.ndarray):
+        # Held in memory: the erasing has no draw, so do it once instead of at every step (the same batches).
+        data = {**data, "images": np.stack([erase_paint(data["images"][i], data["labels"][i], paint[i])
+                                            for i in range(len(paint))])}
+        step_paint = None
     val = ValidationSet(val_manifest, size, cut_top, max_bytes=max_bytes)
     target_images = load_cached(adapt_manifest, size, with_labels=False, cut_top=adapt_cut_top,
                                 max_bytes=max_bytes)["images"] \
@@ -204,7 +210,7 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
     run = ResumableRun(checkpoint_dir, config_text, "detector", RESUME_KEYS,
                        data_digest=training_data_digest(manifest, val_manifest, cut_top,
                                                         (adapt_manifest, adapt_cut_top) if adapt else None,
-                                                        paint_maps=paint is not None)
+                                                        paint_maps=paint.paths if paint is not None else None)
                        # the file's bytes, not its path: new weights under the same name start afresh
                        + (f"/pretrained {file_digest(weights_file, 'pretrained weights')}" if weights_file else ""),
                        code_digest=source_hash("hdlane.detector.train"))
@@ -288,7 +294,7 @@ def train_detector(manifest: str | Path, cfg: dict[str, Any], seed: int, out_mod
     adapt_weight = adaptation_weight(cfg) if adapt else 0.0
     pin = device.type == "cuda"
     source = StepBatches(data, batch, seed, cfg, photometric_spec if "photometric" in augment_with else None,
-                         stroke_gaps_spec if "stroke_gaps" in augment_with else None, paint)
+                         stroke_gaps_spec if "stroke_gaps" in augment_with else None, step_paint)
     last = steps if stop_after_steps is None else min(steps, start_step + stop_after_steps)
     batches = step_batches(source, start_step, last, loader_workers, pin)
     model.train()
