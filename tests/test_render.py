@@ -155,3 +155,24 @@ def test_roadside_objects_across_the_horizon_are_lit_as_a_whole():
     assert cols.sum() > 10
     ratio = np.median(image[below, cols] / np.maximum(image[above, cols], 1))
     assert 0.9 < ratio < 1.1, ratio
+
+
+def test_the_occluder_mask_is_the_vehicles_pixels_and_not_their_shadows():
+    features = _road("solid")
+    renderer = SceneRenderer(features, CAM, CAM.width, CAM.height, seed=1)
+    empty = renderer.render(np.eye(3), np.zeros(3), CLEAN)
+    assert renderer.occluders.shape == (CAM.height, CAM.width) and renderer.occluders.dtype == np.uint8
+    assert renderer.occluders.max() == 0
+    crowded = renderer.render(np.eye(3), np.zeros(3), Style(**{**CLEAN.record(), "n_vehicles": 6}))
+    occluded = renderer.occluders.astype(bool)
+    difference = np.abs(crowded.astype(int) - empty.astype(int)).max(axis=2)
+    assert occluded.mean() > 0.01
+    # the mask is where vehicles were painted over the road (a grey car is close to the asphalt) ...
+    assert (difference[occluded] > 12).mean() > 0.9
+    # ... and not their shadows, which darken the road but hide no paint
+    assert ((difference > 30) & ~occluded).sum() > 0.05 * occluded.sum()
+    # rendered larger and downsampled, the mask has the photo's size
+    big = SceneRenderer(features, CAM, CAM.width // 2, CAM.height // 2, supersample=2, seed=1)
+    big.render(np.eye(3), np.zeros(3), Style(**{**CLEAN.record(), "n_vehicles": 6}))
+    assert big.occluders.shape == (CAM.height // 2, CAM.width // 2)
+    assert abs(big.occluders.mean() - occluded.mean()) < 0.3 * occluded.mean()

@@ -54,6 +54,7 @@ CATEGORY_STYLE = {
     "night": {"lighting": {"night": 1.0}},
 }
 STYLE_FIELDS = [f.name for f in fields(Style)]
+OCCLUDERS_SUFFIX = ".occluders.png"  # beside each rendered source photo: where vehicles hide the road
 
 
 def _space(base: dict[str, Any], category: str | None) -> StyleSpace:
@@ -191,7 +192,9 @@ def style_of(row: dict[str, Any]) -> Style:
 def render_chunk(domain: dict[str, Any], tiles_dir: str | Path, poses_path: str | Path, camera_path: str | Path,
                  plan_path: str | Path, n_chunks: int, chunk: int, out_dir: str | Path, width: int | None = None,
                  height: int | None = None) -> int:
-    """Render one shard of a plan: ``<frame_id>.png`` (source) or ``.jpg`` (targets) into ``out_dir``."""
+    """Render one shard of a plan: ``<frame_id>.png`` (source) or ``.jpg`` (targets) into ``out_dir``;
+    a source photo has its occluder mask beside it, ``<frame_id>.occluders.png`` (255 where another
+    vehicle hides the road, 0 elsewhere), which an occluder-conditioned painter learns from."""
     plan = read_table(plan_path, {"frame_id": "frame", "pose_index": "pose"}).to_pandas()
     part = plan.iloc[chunk_slice(len(plan), n_chunks, chunk)]
     poses = load_poses(poses_path)
@@ -210,6 +213,7 @@ def render_chunk(domain: dict[str, Any], tiles_dir: str | Path, poses_path: str 
                 image = renderer.render(rotations[i], poses.translation[i], style_of(row))
                 if domain["kind"] == "source":
                     write_png(tmp / f"{row['frame_id']}.png", image)
+                    write_png(tmp / f"{row['frame_id']}{OCCLUDERS_SUFFIX}", renderer.occluders * 255)
                 else:
                     write_jpeg(tmp / f"{row['frame_id']}.jpg", image, quality=92)
                 if (n + 1) % 50 == 0:
@@ -358,16 +362,19 @@ def _mask_of(masks: pd.DataFrame, frames_path: str | Path, frame_id: str, base: 
 
 def assemble_source(plan_path: str | Path, chunk_dirs: list[str | Path], frames_path: str | Path,
                     out_index: str | Path) -> int:
-    """The source photo index: frame id, photo path, mask path and the frame's style record."""
+    """The source photo index: frame id, photo path, mask path, occluder mask path and the frame's
+    style record."""
     plan = read_table(plan_path).to_pandas()
     masks = read_table(frames_path, {"mask": "mask path"}).to_pandas().set_index("frame_id")
     base = Path(out_index).parent.resolve()
-    photo, mask = [], []
+    photo, mask, occluders = [], [], []
+    chunks = [Path(c) for c in chunk_dirs]
     for fid in plan["frame_id"]:
-        p = _chunk_file([Path(c) for c in chunk_dirs], fid, ".png")
-        photo.append(os.path.relpath(p.resolve(), base))
+        photo.append(os.path.relpath(_chunk_file(chunks, fid, ".png").resolve(), base))
+        occluders.append(os.path.relpath(_chunk_file(chunks, fid, OCCLUDERS_SUFFIX).resolve(), base))
         mask.append(_mask_of(masks, frames_path, fid, base))
-    index = _with_attributes(plan.drop(columns=["gt"]).assign(photo=photo, mask=mask), masks, frames_path, base)
+    index = _with_attributes(plan.drop(columns=["gt"]).assign(photo=photo, mask=mask, occluders=occluders), masks,
+                             frames_path, base)
     write_table(out_index, pa.Table.from_pandas(index, preserve_index=False))
     return len(index)
 

@@ -92,6 +92,8 @@ class SceneRenderer:
         self.camera = camera.scaled(width * supersample, height * supersample)
         self.max_range = max_range_m
         self._canvas, self._object_light, self._object_light_value = None, None, None  # see _cover
+        self._occluders, self._drawing_vehicle = None, False
+        self.occluders: np.ndarray | None = None  # the last frame's vehicle pixels (see render)
         self.planes = self.camera.clip_planes(0.5, max_range_m, margin=0.3)
         self.seed = seed
         self._index_features(features)
@@ -229,6 +231,8 @@ class SceneRenderer:
         horizon across every building and tree at night, dusk and overcast)."""
         if self._object_light_value is not None and img is self._canvas:
             draw(self._object_light, float(self._object_light_value))
+            # Vehicles claim their pixels in the occluder mask; a nearer roadside object gives them back.
+            draw(self._occluders, 1.0 if self._drawing_vehicle else 0.0)
 
     def _alpha(self, poly: np.ndarray) -> tuple[int, int, np.ndarray] | None:
         """Anti-aliased coverage (0..1) of a polygon on a crop around it: (x0, y0, alpha)."""
@@ -269,6 +273,8 @@ class SceneRenderer:
 
     # --- the frame ---------------------------------------------------------------------------
     def render(self, rotation: np.ndarray, translation: np.ndarray, style: Style) -> np.ndarray:
+        """The frame's photo (BGR uint8). Its occluder mask — the pixels where another vehicle hides
+        the road, 1 there and 0 elsewhere (uint8, at the photo's size) — is left in ``occluders``."""
         rng = np.random.default_rng(style.seed)
         self.pose_R, self.pose_t = np.asarray(rotation), np.asarray(translation)
         self.R, self.t = self.camera.world_to_camera_transform(self.pose_R, self.pose_t)
@@ -277,6 +283,7 @@ class SceneRenderer:
         light_layer = np.zeros((h, w, 3), np.uint8)  # emissive, added after lighting
         self._canvas = img
         self._object_light = np.full((h, w), -1.0, np.float32)  # light of the object covering a pixel; -1: none
+        self._occluders = np.zeros((h, w), np.float32)
         self._road(img, style, rng)
         if style.crossroad:
             self._crossroad(img, style, rng)
@@ -300,6 +307,10 @@ class SceneRenderer:
         covered = self._object_light >= 0
         factor[covered] = self._object_light[covered]
         self._canvas = None
+        occluders = self._occluders
+        if self.ss > 1:
+            occluders = cv2.resize(occluders, self.out_size, interpolation=cv2.INTER_AREA)
+        self.occluders = (occluders >= 0.5).astype(np.uint8)
         out = img.astype(np.float32) * factor[..., None]
         glow = light_layer.astype(np.float32)
         if style.glare > 0:
@@ -478,7 +489,9 @@ class SceneRenderer:
             if kind == "object":
                 self._draw_object(img, light_layer, item, night)
             else:
+                self._drawing_vehicle = True
                 self._draw_vehicle(img, light_layer, item, night)
+                self._drawing_vehicle = False
         self._object_light_value = None
 
     def _box_faces(self, centre: np.ndarray, heading: float, size: tuple[float, float, float], z0: float = 0.0):
