@@ -51,7 +51,7 @@ def probe_discriminator(photos: Path, cfg: dict, iterations: int) -> None:
     from hdlane.generator.losses import class_balanced_ce
     from hdlane.generator.train import load_training_pairs, training_batch
 
-    images, labels, _ = load_training_pairs(photos, cfg["width"], cfg["height"])
+    images, labels, _, _ = load_training_pairs(photos, cfg["width"], cfg["height"])
     print(f"discriminator alone as a segmenter of {len(images)} source photos, {iterations} iterations\n")
     print("| spectral norm on D | D learning rate | Adam beta1 | loss (last 50 iterations) | "
           "lane pixels in the right slot |")

@@ -176,6 +176,7 @@ generator:              # lane labels -> photo. CPU default: pix2pixHD + the div
   name: pix2pixhd       # the paper's is oasis (generator_variants.oasis in config/table3.yaml and config/paper.yaml)
   width: 384            # the detector's input width and the masks' resolution
   height: 128
+  occluders: false      # true: paint the source drive's vehicles too, each painting borrowing one photo's (docs/stages.md)
   channels: 8
   n_blocks: 4           # pix2pixhd: residual blocks at its bottleneck (oasis: SPADE blocks)
   n_downsample: 3       # pix2pixhd: a 48 x 16 bottleneck

@@ -404,3 +404,18 @@ def test_default_paints_at_the_detectors_input_and_the_gpu_config_at_the_papers_
         gen = variant_generator_config(big, painting_parts(painting)[1])
         assert (gen["width"], gen["height"]) == (768, 256) == (big["masks"]["width"], big["masks"]["height"])
     assert big["generator"]["name"] == "oasis" and big["detector"]["input_width"] == 768
+
+
+def test_an_occluder_conditioned_painter_needs_rendered_source_photos_naming_the_key(tmp_path):
+    variants = {"generator_variants": {"occluders": {"occluders": True}},
+                "experiments": {"ours_occluders": {"train": "synthetic", "scenes": "diverse", "images": "diverse",
+                                                   "generator": "occluders", "seeds": [0]}}}
+    assert _config(**variants)["generator_variants"]["occluders"] == {"occluders": True}  # rendered photos: fine
+    (tmp_path / "photos").mkdir()
+    own = {"domains": {"source": {"photos": {"kind": "folder", "path": str(tmp_path / "photos")}}}}
+    with pytest.raises(InputError, match=r"experiments.ours_occluders.generator.*occluder masks.*"
+                                         r"domains.source.photos is a folder"):
+        _config(**deep_update(variants, own))
+    with pytest.raises(InputError, match=r"experiments.table3_oasis.generator.*occluder masks.*tusimple_train"):
+        _table3_config(generator_variants={"occluders": {"occluders": True}},
+                       experiments={"table3_oasis": {"generator": "occluders"}})

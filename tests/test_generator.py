@@ -761,3 +761,81 @@ def test_pix2pixhd_trains_with_diffaugment_seeded_and_oasis_refuses_it(source_pa
     assert all(torch.equal(a[k], b[k]) for k in a) and not all(torch.equal(a[k], c[k]) for k in a)
     with pytest.raises(InputError, match="generator.diffaugment.*pix2pixhd"):
         train_generator(source_pairs, {**TINY, "diffaugment": ["color"]}, 0, tmp_path / "o.pt", tmp_path / "ck_o")
+
+
+# --- conditioning on other vehicles (occluders) ---------------------------------------------------
+
+@pytest.fixture()
+def source_pairs_with_occluders(source_pairs):
+    """The six pairs with an occluder mask each: a vehicle-sized block over slot 2 on even frames,
+    none on odd ones."""
+    table = pd.read_parquet(source_pairs)
+    base = source_pairs.parent
+    paths = []
+    for i, r in enumerate(table.itertuples()):
+        mask = np.zeros((64, 128), np.uint8)
+        if i % 2 == 0:
+            mask[36:52, 36 + 4 * i:60 + 4 * i] = 255
+        write_png(base / f"o{i}.png", mask)
+        paths.append(f"o{i}.png")
+    table["occluders"] = paths
+    write_table(base / "photos_occ.parquet", pa.Table.from_pandas(table, preserve_index=False))
+    return base / "photos_occ.parquet"
+
+
+def test_occluders_take_the_label_and_the_attributes_where_they_stand():
+    from hdlane.generator.inputs import OCCLUDER, with_occluders
+
+    label = _label(32, 64)
+    hidden = np.zeros_like(label, bool)
+    hidden[20:28, 10:30] = True
+    drawn = with_occluders(label, hidden)
+    assert (drawn[hidden] == OCCLUDER).all() and np.array_equal(drawn[~hidden], label[~hidden])
+    assert (label[hidden] > 0).any() and OCCLUDER not in label  # the input is not changed
+    stacked = with_occluders(np.stack([label, (label > 0).astype(np.uint8) * 3]), hidden)
+    assert (stacked[0][hidden] == OCCLUDER).all() and (stacked[1][hidden] == 0).all()
+    assert (stacked[1][~hidden] == 3 * (label[~hidden] > 0)).all()
+
+
+def test_an_occluder_conditioned_painter_keeps_its_training_traffic_and_lends_it_to_each_painting(
+        source_pairs_with_occluders, tmp_path):
+    from hdlane.generator.inputs import OCCLUDER, load_occluders
+    from hdlane.generator.synthesize import borrowed_occluders
+    from hdlane.generator.train import load_training_pairs
+    from hdlane.labels import SLOTS
+
+    base = source_pairs_with_occluders.parent
+    _, labels, ids, masks = load_training_pairs(source_pairs_with_occluders, 128, 64, occluders=True)
+    assert masks[0].sum() == 16 * 24 and masks[1].sum() == 0
+    assert (labels[0][masks[0]] == OCCLUDER).all() and OCCLUDER not in labels[1]
+    cfg = {**TINY_P2P, "width": 128, "height": 64, "occluders": True}
+    train_generator(source_pairs_with_occluders, cfg, 0, tmp_path / "g.pt", tmp_path / "ck")
+    g, loaded = load_generator(tmp_path / "g.pt")
+    assert g.n_classes == SLOTS.n_classes + 1 and loaded["occluders"] is True
+    bank_ids, bank = g.occluder_bank
+    assert bank_ids == ids and np.array_equal(bank, masks)
+    # each painting borrows one training photo's vehicles, by its seed alone
+    seeds = [candidate_seed(0, "src000000", i) for i in range(12)]
+    picks = borrowed_occluders(g, seeds)
+    assert picks == borrowed_occluders(g, seeds[::-1])[::-1] and len(set(picks)) > 2
+    scenes = pd.DataFrame({"frame_id": ["src000000"], "mask": ["m0.png"], "chunk": [0]})
+    write_table(base / "scenes.parquet", pa.Table.from_pandas(scenes))
+    synthesize_chunk(tmp_path / "g.pt", base / "scenes.parquet", 0, 12, 0, tmp_path / "out")
+    index = pd.read_parquet(tmp_path / "out" / "index.parquet")
+    assert list(index["occluders_from"]) == [ids[k] for k in picks]
+    # the vehicles are part of the condition: the same noise paints otherwise without them
+    label = load_label(base / "m0.png", 128, 64)
+    busy = [s for s, k in zip(seeds, picks) if masks[k].any()][:1]  # a painting that borrowed a vehicle
+    with_traffic = synthesize_images(g, label, busy)
+    g.occluder_bank = (bank_ids, np.zeros_like(bank))
+    assert len(busy) == 1 and np.abs(with_traffic.astype(int) - synthesize_images(g, label, busy).astype(int)).max() > 0
+    assert load_occluders(base / "o0.png", 64, 32).sum() == 8 * 12
+    # a photo index without occluder masks cannot train it; a checkpoint without its bank is refused
+    with pytest.raises(InputError, match="missing column 'occluders'"):
+        train_generator(base / "photos.parquet", cfg, 0, tmp_path / "h.pt", tmp_path / "ck2")
+    state = torch.load(tmp_path / "g.pt", weights_only=True)
+    del state["occluder_bank"]
+    torch.save(state, tmp_path / "no_bank.pt")
+    with pytest.raises(InputError, match="holds no occluder masks") as err:
+        load_generator(tmp_path / "no_bank.pt")
+    assert "no_bank.pt" in str(err.value)

@@ -126,6 +126,19 @@ def _check_feature_detector(config: dict[str, Any], variant: str | None) -> None
                                 f"primary detector (detector.name {config['detector']['name']})")
 
 
+def _check_occluders(config: dict[str, Any], exp: dict[str, Any], where: str) -> None:
+    """An occluder-conditioned painter learns from the source photos' occluder masks, which only
+    rendered photos of an HD-map source have."""
+    for domain in experiment_sources(config, exp):
+        if learned_from(config, domain):
+            raise InputError(where, f"generator.occluders needs the source photos' occluder masks; the benchmark "
+                                    f"source {domain} has none (its photos are the benchmark's)")
+        kind = config["domains"][domain].get("photos", {}).get("kind", "render")
+        if kind != "render":
+            raise InputError(where, f"generator.occluders needs the source photos' occluder masks, which rendered "
+                                    f"photos have; domains.{domain}.photos is a {kind} of photos without them")
+
+
 def paintings(config: dict[str, Any]) -> list[str]:
     """Every painting a synthetic experiment trains on, in a fixed order (the domain's own first)."""
     pairs = {(d, exp.get("generator") or "") for exp in config["experiments"].values()
@@ -301,6 +314,8 @@ def check_experiments(config: dict[str, Any]) -> None:
             where = f"experiments.{name}.generator" if variant else "generator.condition"
             raise InputError(where, f"lanes_attributes needs the HD map's marking attributes, which the benchmark "
                                     f"source {benchmark_fed[0]} has not (its labels are lane slots only)")
+        if exp["train"] == "synthetic" and variant_generator_config(config, variant).get("occluders"):
+            _check_occluders(config, exp, f"experiments.{name}.generator" if variant else "generator.occluders")
         if exp["train"] == "synthetic":
             _check_feature_detector(config, variant)
         if exp["train"] == "synthetic" and image_k(config, exp) > n_cand:

@@ -14,6 +14,9 @@ from ..labels import SLOTS, label_colours
 
 # Background of a label drawn beside painted images (dark grey, so black paint stays visible).
 LABEL_TILE_BACKGROUND = (40, 40, 40)
+# The class an occluder-conditioned painter's label gives a vehicle's pixels (``generator.occluders``):
+# one past the lane slots, drawn over them, since the photo shows the vehicle there and not the paint.
+OCCLUDER = SLOTS.n_classes
 
 
 def load_label(path: str | Path, width: int, height: int) -> np.ndarray:
@@ -45,17 +48,44 @@ def load_attributes(path: str | Path, width: int, height: int) -> np.ndarray:
     return _resize_classes(attributes, N_ATTRIBUTES, width, height)
 
 
-def condition_planes(labels):
+def load_occluders(path: str | Path, width: int, height: int) -> np.ndarray:
+    """An occluder mask (a source photo's ``.occluders.png``: > 127 where a vehicle hides the road)
+    as a boolean map at ``width`` x ``height``; a pixel is occluded when most of it is."""
+    from ..core.errors import InputError
+
+    mask = read_image(path, cv2.IMREAD_UNCHANGED)
+    if mask.ndim != 2:
+        raise InputError(path, "not an occluder mask (one channel, 255 where a vehicle hides the road)")
+    planes = (mask > 127).astype(np.float32)
+    if planes.shape != (height, width):
+        planes = cv2.resize(planes, (width, height), interpolation=cv2.INTER_AREA)
+    return planes >= 0.5
+
+
+def with_occluders(label: np.ndarray, occluders: np.ndarray) -> np.ndarray:
+    """A painter's label (H x W slots, or 2 x H x W slots and attributes) with the occluded pixels
+    taken by :data:`OCCLUDER` (and no marking attribute): what an occluder-conditioned painter paints."""
+    out = label.copy()
+    if out.ndim == 2:
+        out[occluders] = OCCLUDER
+    else:
+        out[0][occluders] = OCCLUDER
+        out[1][occluders] = 0
+    return out
+
+
+def condition_planes(labels, n_classes: int = SLOTS.n_classes):
     """What a generator is conditioned on, from its labels: (N, H, W) lane slots -> their one-hot
     planes; (N, 2, H, W) slots stacked with marking attributes (``generator.condition:
-    lanes_attributes``) -> the slot planes followed by the attribute planes."""
+    lanes_attributes``) -> the slot planes followed by the attribute planes. ``n_classes`` is the
+    generator's (``SLOTS.n_classes`` + 1 with the :data:`OCCLUDER` class)."""
     import torch
 
     from ..maps.markings import N_ATTRIBUTES
 
     if labels.dim() == 3:
-        return one_hot(labels)
-    return torch.cat([one_hot(labels[:, 0]), one_hot(labels[:, 1], N_ATTRIBUTES)], dim=1)
+        return one_hot(labels, n_classes)
+    return torch.cat([one_hot(labels[:, 0], n_classes), one_hot(labels[:, 1], N_ATTRIBUTES)], dim=1)
 
 
 def slot_labels(labels):

@@ -37,7 +37,7 @@ def gan_step(g, d, ema, opt_g, opt_d, real, labels, z, gen, iteration: int, lamb
     if diffaug is not None and not diffaug.active:
         diffaug = None
     if getattr(g, "family", "oasis") == "pix2pixhd":
-        losses = pix2pixhd_update(g, d, opt_g, opt_d, real, condition_planes(labels), z, lambda_feat, cast,
+        losses = pix2pixhd_update(g, d, opt_g, opt_d, real, condition_planes(labels, g.n_classes), z, lambda_feat, cast,
                                   paired, gen, diffaug, detector_features, scaler)
     else:
         if diffaug is not None:
@@ -135,7 +135,7 @@ def oasis_update(g, d, opt_g, opt_d, real, labels, z, gen, lambda_labelmix: floa
     import torch
 
     device = real.device
-    onehot = condition_planes(labels)
+    onehot = condition_planes(labels, g.n_classes)
     labels = slot_labels(labels)  # the segmenter's classes are the lane slots, whatever G is conditioned on
 
     # Generator step: fool the segmenter into seeing the right lane classes.

@@ -33,11 +33,11 @@ from ..core.registry import adam, grad_scaler
 from ..core.resumable import ResumableRun, history_of, load_states, start_training
 from ..labels import SLOTS
 from ..splits import held_out
-from . import build_generator, generator_kwargs
+from . import build_generator, generator_kwargs, pack_occluder_bank
 from .detector_features import DetectorFeatureTerm
 from .diffaugment import DiffAugment
-from .inputs import (condition_planes, label_tile, load_attributes, load_label, noise_for_seed, slot_labels,
-                     to_tensor_images, to_uint8)
+from .inputs import (condition_planes, label_tile, load_attributes, load_label, load_occluders, noise_for_seed,
+                     slot_labels, to_tensor_images, to_uint8, with_occluders)
 from .losses import PairedTerms
 from .steps import gan_step
 
@@ -46,12 +46,17 @@ RESUME_KEYS = ("g", "d", "ema", "opt_g", "opt_d", "iteration", "history")
 MIRROR = SLOTS.mirror_lookup()  # label lookup of a horizontally flipped image
 
 
-def training_rows(photos_index: str | Path, attributes: bool = False, holdout: dict[str, Any] | None = None):
-    """The rows of the photo index the generator learns from: every photo + mask (+ attribute map)
-    but the held-out source frames (:func:`hdlane.splits.held_out`), which validate the detectors."""
+def training_rows(photos_index: str | Path, attributes: bool = False, holdout: dict[str, Any] | None = None,
+                  occluders: bool = False):
+    """The rows of the photo index the generator learns from: every photo + mask (+ attribute map,
+    + occluder mask) but the held-out source frames (:func:`hdlane.splits.held_out`), which
+    validate the detectors."""
     columns = {"photo": "photo path", "mask": "mask path"}
     if attributes:
         columns["attributes"] = "attribute map path (generator.condition lanes_attributes needs masks.attributes)"
+    if occluders:
+        columns["occluders"] = ("occluder mask path (generator.occluders needs the source photos' occluder masks, "
+                                "which rendered source photos have and a folder or table of photos has not)")
     table = read_table(photos_index, columns).to_pandas()
     held = held_out(table["frame_id"], holdout)
     table = table[~table["frame_id"].isin(held)].reset_index(drop=True)
@@ -61,29 +66,34 @@ def training_rows(photos_index: str | Path, attributes: bool = False, holdout: d
 
 
 def load_training_pairs(photos_index: str | Path, width: int, height: int, attributes: bool = False,
-                        holdout: dict[str, Any] | None = None):
-    """(images uint8 N x H x W x 3 RGB, labels uint8 N x H x W) of every source photo + mask of
-    :func:`training_rows`; with ``attributes`` the labels are N x 2 x H x W, the slots stacked with
-    the marking attributes."""
-    table = training_rows(photos_index, attributes, holdout)
+                        holdout: dict[str, Any] | None = None, occluders: bool = False):
+    """(images uint8 N x H x W x 3 RGB, labels uint8 N x H x W, frame ids, occluder masks) of every
+    source photo + mask of :func:`training_rows`; with ``attributes`` the labels are N x 2 x H x W,
+    the slots stacked with the marking attributes; with ``occluders`` each label has its photo's
+    vehicles drawn over it (:func:`~.inputs.with_occluders`) and the masks (N x H x W bool) are
+    returned, else ``None``."""
+    table = training_rows(photos_index, attributes, holdout, occluders)
     base = Path(photos_index).parent
-    images, labels = [], []
+    images, labels, masks = [], [], []
     for r in table.itertuples():
         bgr = read_image(base / r.photo, cv2.IMREAD_COLOR)
         images.append(cv2.cvtColor(cv2.resize(bgr, (width, height), interpolation=cv2.INTER_AREA), cv2.COLOR_BGR2RGB))
         label = load_label(base / r.mask, width, height)
         if attributes:
             label = np.stack([label, load_attributes(base / r.attributes, width, height)])
+        if occluders:
+            masks.append(load_occluders(base / r.occluders, width, height))
+            label = with_occluders(label, masks[-1])
         labels.append(label)
-    return np.stack(images), np.stack(labels), list(table["frame_id"])
+    return np.stack(images), np.stack(labels), list(table["frame_id"]), (np.stack(masks) if occluders else None)
 
 
 def training_pairs_digest(photos_index: str | Path, attributes: bool = False,
-                          holdout: dict[str, Any] | None = None) -> str:
+                          holdout: dict[str, Any] | None = None, occluders: bool = False) -> str:
     """Digest of what :func:`load_training_pairs` reads: the index's bytes, the frames it keeps and
-    the content of every photo and mask (and attribute map) of those."""
-    table = training_rows(photos_index, attributes, holdout)
-    columns = ["photo", "mask"] + (["attributes"] if attributes else [])
+    the content of every photo and mask (and attribute map, occluder mask) of those."""
+    table = training_rows(photos_index, attributes, holdout, occluders)
+    columns = ["photo", "mask"] + (["attributes"] if attributes else []) + (["occluders"] if occluders else [])
     base = Path(photos_index).parent
     files = [base / p for c in columns for p in table[c]]
     kept = hashlib.sha256(" ".join(table["frame_id"]).encode()).hexdigest()
@@ -119,7 +129,7 @@ def sample_grid(ema, labels: np.ndarray, seeds: list[int], device) -> np.ndarray
     rows = []
     with torch.no_grad():
         for label in labels:
-            onehot = condition_planes(torch.from_numpy(label)[None]).to(device)
+            onehot = condition_planes(torch.from_numpy(label)[None], ema.n_classes).to(device)
             tiles = [label_tile(slot_labels(label[None])[0])[..., ::-1]]
             for s in seeds:
                 z = noise_for_seed(s, ema.noise_shape())[None].to(device)
@@ -172,8 +182,9 @@ def train_generator(photos_index: str | Path, cfg: dict[str, Any], seed: int, ou
     cfg = with_section_defaults(cfg, "generator")
     device, precision = start_training(cfg, "generator", seed, threads, stop_after_iterations, "stop_after_iterations")
     width, height = cfg["width"], cfg["height"]
-    attributes = cfg["condition"] == "lanes_attributes"
-    images, labels, _ = load_training_pairs(photos_index, width, height, attributes=attributes, holdout=holdout)
+    attributes, occluders = cfg["condition"] == "lanes_attributes", bool(cfg["occluders"])
+    images, labels, frame_ids, occluder_masks = load_training_pairs(photos_index, width, height, attributes, holdout,
+                                                                    occluders)
     g, d = build_generator(cfg["name"], **generator_kwargs(cfg))
     g, d = g.to(device), d.to(device)
     ema = copy.deepcopy(g).eval()
@@ -181,7 +192,7 @@ def train_generator(photos_index: str | Path, cfg: dict[str, Any], seed: int, ou
     opt_g = adam(g.parameters(), device, lr=cfg["lr_g"], betas=betas)
     opt_d = adam(d.parameters(), device, lr=cfg["lr_d_factor"] * cfg["lr_g"], betas=betas)
     config_text = json.dumps({**cfg, "seed": seed}, sort_keys=True)
-    detector_features, data_digest = None, training_pairs_digest(photos_index, attributes, holdout)
+    detector_features, data_digest = None, training_pairs_digest(photos_index, attributes, holdout, occluders)
     if cfg["lambda_detector_features"] > 0:
         if feature_detector is None:
             raise InputError("generator.lambda_detector_features", "is > 0 but no detector checkpoint was given "
@@ -213,7 +224,7 @@ def train_generator(photos_index: str | Path, cfg: dict[str, Any], seed: int, ou
         picks = np.random.default_rng(seed).choice(len(labels), size=min(len(labels), cfg["bn_refresh_batches"]
                                                                          * cfg["batch_size"]), replace=False)
         for chunk in np.array_split(picks, max(1, len(picks) // cfg["batch_size"])):
-            yield condition_planes(torch.from_numpy(labels[chunk])).to(device)
+            yield condition_planes(torch.from_numpy(labels[chunk]), g.n_classes).to(device)
 
     def save_checkpoint(iteration: int):
         # The resumable state holds what decides the result, not how fast this attempt went: a
@@ -256,7 +267,9 @@ def train_generator(photos_index: str | Path, cfg: dict[str, Any], seed: int, ou
     sampler = copy.deepcopy(ema)
     refresh_batch_norm(sampler, bn_batches())
     final = {"ema": sampler.state_dict(), "config": config_text, "name": cfg["name"],
-             "kwargs": json.dumps(generator_kwargs(cfg)), "iterations": total}
+             "kwargs": json.dumps(generator_kwargs(cfg)), "iterations": total,
+             # What an occluder-conditioned painter's paintings borrow their traffic from (synthesis).
+             **({"occluder_bank": pack_occluder_bank(frame_ids, occluder_masks)} if occluders else {})}
     save_model_file(out_model, final)
     summary = {"iterations": total, "seed": seed, "config": json.loads(config_text), "history": history,
                "n_training_pairs": int(len(images)), "holdout": holdout, "device": str(device), "precision": precision}

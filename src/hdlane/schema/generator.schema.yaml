@@ -26,6 +26,14 @@ $defs:
           map's marking attributes (white / yellow x solid / dashed / double, dashes where the map puts them; needs
           masks.attributes). The detector's labels are the slots either way.
         default: lanes
+      occluders:
+        type: boolean
+        description: Beyond the paper - condition the painter on other vehicles too. It learns from each source
+          photo's occluder mask (the rendered photos' .occluders.png; photos of a folder or table have none) drawn
+          over the lane label as one more class, and each painting borrows the vehicles of a training photo picked
+          by its seed, so painted sets show lanes hidden behind traffic as photos do. The detector's label keeps
+          the whole lanes.
+        default: false
       width:
         type: integer
         description: Width of the painted images (a multiple of 2^(n_blocks-1) for oasis, 2^n_downsample for pix2pixhd;

@@ -37,7 +37,7 @@ from ..core.io import atomic_dir, read_table, write_png, write_table
 from ..core.registry import pick_device
 from ..generator import load_generator
 from ..generator.inputs import load_attributes, load_label
-from ..generator.synthesize import candidate_seed, synthesize_images
+from ..generator.synthesize import borrowed_occluders, candidate_seed, synthesize_images, traffic_of
 from .diversity import (analysis_images, fully_kept_scenes, random_images, scene_matrix, scene_similarity, select_scene,
                         write_similarity)
 
@@ -112,6 +112,7 @@ def paint_and_select_chunk(model: str | Path, scenes: str | Path, chunk: int, n_
             if with_attributes:
                 label = np.stack([label, load_attributes(base / r.attributes, cfg["width"], cfg["height"])])
             images = synthesize_images(generator, label, seeds, device)  # RGB uint8, n x H x W x 3
+            picks = borrowed_occluders(generator, seeds)
             t1 = time.perf_counter()
             x = analysis_images(images, analysis_height)
             shape = x.shape[2:]
@@ -138,7 +139,8 @@ def paint_and_select_chunk(model: str | Path, scenes: str | Path, chunk: int, n_
                 if i in keep:
                     write_png(Path(tmp) / path, cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
                 index_rows.append({"scene_id": r.frame_id, "candidate": i, "seed": s,
-                                   "path": path if i in keep else None, "kept": i in keep})
+                                   "path": path if i in keep else None, "kept": i in keep,
+                                   **traffic_of(generator, picks, i)})
             kept_total += len(keep)
             t4 = time.perf_counter()
             for key, dt in zip(seconds, (t1 - t0, t2 - t1, t3 - t2, t4 - t3)):
