@@ -839,3 +839,24 @@ def test_an_occluder_conditioned_painter_keeps_its_training_traffic_and_lends_it
     with pytest.raises(InputError, match="holds no occluder masks") as err:
         load_generator(tmp_path / "no_bank.pt")
     assert "no_bank.pt" in str(err.value)
+
+
+def test_borrowed_vehicles_slide_sideways_into_the_nearest_lane_of_the_painted_mask():
+    from hdlane.generator.synthesize import on_the_lanes
+
+    slots = np.zeros((40, 100), np.uint8)
+    for slot, x in zip((1, 2, 3, 4), (20, 40, 60, 80)):
+        slots[20:, x:x + 2] = slot  # four lines 2 px wide below row 20: lanes centred at x 30.5, 50.5, 70.5
+    occluders = np.zeros_like(slots, bool)
+    occluders[28:36, 2:12] = True  # on the roadside, bottom row 35: moves into the lane centred at 30.5
+    occluders[5:10, 44:50] = True  # above the lines (no lane on its bottom row): stays
+    placed = on_the_lanes(occluders, slots)
+    assert placed.sum() == occluders.sum()
+    ys, xs = np.nonzero(placed[20:])
+    assert ys.min() + 20 == 28 and ys.max() + 20 == 35 and 0.5 * (xs.min() + xs.max()) == 30.5
+    assert np.array_equal(placed[:20], occluders[:20])
+    # a vehicle pushed past the edge keeps what stays in the image
+    edge = np.zeros_like(occluders)
+    edge[30:34, 90:100] = True
+    moved = on_the_lanes(edge, slots)
+    assert moved[30:34].any(axis=0).nonzero()[0].tolist() == list(range(66, 76))

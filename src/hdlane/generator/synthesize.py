@@ -24,7 +24,7 @@ from ..core.io import atomic_dir, file_digest, files_digest, read_table, write_p
 from ..core.preemption import stop_on_sigterm
 from ..core.registry import pick_device
 from . import load_generator
-from .inputs import condition_planes, load_attributes, load_label, noise_for_seed, to_uint8, with_occluders
+from .inputs import condition_planes, load_attributes, load_label, noise_for_seed, slot_labels, to_uint8, with_occluders
 
 
 def candidate_seed(global_seed: int, scene_id: str, index: int) -> int:
@@ -43,20 +43,50 @@ def borrowed_occluders(generator, seeds: list[int]) -> list[int] | None:
     return [int(np.random.default_rng([int(s), 4]).integers(n)) for s in seeds]
 
 
+def on_the_lanes(occluders: np.ndarray, slots: np.ndarray) -> np.ndarray:
+    """A borrowed occluder mask moved onto the painted mask's lanes: each vehicle (a connected
+    component) slides sideways, at its own image rows (so its size still fits its distance), until
+    its bottom centre is the middle of the nearest lane of ``slots`` (the mask's slot map, 0
+    background) on its bottom row — between two neighbouring lines there. A vehicle on a row
+    where the mask has fewer than two lines stays where it was. Pixels moved out of the image are
+    dropped."""
+    count, components, stats, _ = cv2.connectedComponentsWithStats(occluders.astype(np.uint8), connectivity=8)
+    out = np.zeros(occluders.shape, bool)
+    width = occluders.shape[1]
+    for c in range(1, count):
+        left, top, w, h = stats[c, :4]
+        bottom = top + h - 1
+        piece = components == c
+        xs = np.flatnonzero(piece[bottom])
+        centre = 0.5 * (xs[0] + xs[-1])
+        row = slots[bottom]
+        lines = sorted(np.flatnonzero(row == s).mean() for s in np.unique(row[row > 0]))
+        shift = 0
+        if len(lines) >= 2:
+            middles = 0.5 * (np.array(lines[:-1]) + np.array(lines[1:]))
+            shift = int(round(middles[np.argmin(np.abs(middles - centre))] - centre))
+        ys, xs = np.nonzero(piece)
+        xs = xs + shift
+        keep = (xs >= 0) & (xs < width)
+        out[ys[keep], xs[keep]] = True
+    return out
+
+
 def synthesize_images(generator, label: np.ndarray, seeds: list[int], device="cpu", batch_size: int = 8) -> np.ndarray:
     """RGB uint8 images, one per seed, painted around one label map (H x W, background and slot
     ids; 2 x H x W with the marking attributes stacked, for an attribute-conditioned generator).
     An occluder-conditioned generator paints each image with the vehicles of the training photo
-    :func:`borrowed_occluders` picks for its seed, drawn over the label."""
+    :func:`borrowed_occluders` picks for its seed, moved onto the label's lanes (:func:`on_the_lanes`)
+    and drawn over it."""
     import torch
 
     picks = borrowed_occluders(generator, seeds)
     if picks is None:
         conditions = condition_planes(torch.from_numpy(label)[None], generator.n_classes).expand(len(seeds), -1, -1, -1)
     else:
-        masks = generator.occluder_bank[1]
-        conditions = condition_planes(torch.from_numpy(np.stack([with_occluders(label, masks[k]) for k in picks])),
-                                      generator.n_classes)
+        masks, slots = generator.occluder_bank[1], slot_labels(label[None])[0]
+        drawn = [with_occluders(label, on_the_lanes(masks[k], slots)) for k in picks]
+        conditions = condition_planes(torch.from_numpy(np.stack(drawn)), generator.n_classes)
     out = []
     with torch.no_grad():
         for start in range(0, len(seeds), batch_size):
