@@ -81,18 +81,21 @@ def synthesize_images(generator, label: np.ndarray, seeds: list[int], device="cp
     import torch
 
     picks = borrowed_occluders(generator, seeds)
-    if picks is None:
-        conditions = condition_planes(torch.from_numpy(label)[None], generator.n_classes).expand(len(seeds), -1, -1, -1)
-    else:
+    onehot = condition_planes(torch.from_numpy(label)[None], generator.n_classes).to(device)
+
+    def conditions(start: int, n: int):
+        if picks is None:
+            return onehot.expand(n, -1, -1, -1)
         masks, slots = generator.occluder_bank[1], slot_labels(label[None])[0]
-        drawn = [with_occluders(label, on_the_lanes(masks[k], slots)) for k in picks]
-        conditions = condition_planes(torch.from_numpy(np.stack(drawn)), generator.n_classes)
+        drawn = [with_occluders(label, on_the_lanes(masks[k], slots)) for k in picks[start:start + n]]
+        return condition_planes(torch.from_numpy(np.stack(drawn)), generator.n_classes).to(device)
+
     out = []
     with torch.no_grad():
         for start in range(0, len(seeds), batch_size):
             chunk = seeds[start:start + batch_size]
             z = torch.stack([noise_for_seed(s, generator.noise_shape()) for s in chunk]).to(device)
-            out.append(to_uint8(generator(conditions[start:start + len(chunk)].to(device), z)))
+            out.append(to_uint8(generator(conditions(start, len(chunk)), z)))
     return np.concatenate(out)
 
 
