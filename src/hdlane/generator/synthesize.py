@@ -54,8 +54,7 @@ def on_the_lanes(occluders: np.ndarray, slots: np.ndarray) -> np.ndarray:
     out = np.zeros(occluders.shape, bool)
     width = occluders.shape[1]
     for c in range(1, count):
-        left, top, w, h = stats[c, :4]
-        bottom = top + h - 1
+        bottom = stats[c, cv2.CC_STAT_TOP] + stats[c, cv2.CC_STAT_HEIGHT] - 1
         piece = components == c
         xs = np.flatnonzero(piece[bottom])
         centre = 0.5 * (xs[0] + xs[-1])
@@ -82,11 +81,12 @@ def synthesize_images(generator, label: np.ndarray, seeds: list[int], device="cp
 
     picks = borrowed_occluders(generator, seeds)
     onehot = condition_planes(torch.from_numpy(label)[None], generator.n_classes).to(device)
+    slots = slot_labels(label[None])[0]
 
     def conditions(start: int, n: int):
         if picks is None:
             return onehot.expand(n, -1, -1, -1)
-        masks, slots = generator.occluder_bank[1], slot_labels(label[None])[0]
+        masks = generator.occluder_bank[1]
         drawn = [with_occluders(label, on_the_lanes(masks[k], slots)) for k in picks[start:start + n]]
         return condition_planes(torch.from_numpy(np.stack(drawn)), generator.n_classes).to(device)
 
