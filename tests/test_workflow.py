@@ -1050,3 +1050,31 @@ def test_a_painter_judged_by_a_detector_waits_for_that_detector_alone(tmp_path, 
     assert judge in painters["source+attributes"].files("input")
     assert judge not in painters["source"].files("input")  # the term is off for the lanes-only painter
     assert [j.wildcards["run"] for j in jobs_of(out, "train_detector")] == ["source_only-source-s0"]
+
+
+def test_a_variant_that_changes_only_the_seed_retrains_the_same_painter(tmp_path, snakemake):
+    """generator_variants.<name>.seed (and .threads) reach the training job: a painter-seed
+    replicate is the default painter drawn again, not a second copy of it."""
+    import torch
+
+    from hdlane.generator import load_generator
+
+    cfg = tmp_path / "retrain.yaml"
+    cfg.write_text(yaml.safe_dump({
+        "generator_variants": {"retrain": {"seed": 1, "threads": 2}},
+        "experiments": {"ours_retrain": {"train": "synthetic", "scenes": "diverse", "images": "diverse",
+                                         "generator": "retrain", "seeds": [0], "detectors": ["erfnet"]}}}))
+    targets = ["results/generator/source/model.pt", "results/generator/source+retrain/model.pt"]
+    args = [*_smoke_args(), str(cfg)]
+    out = snakemake(tmp_path, "-n", "--cores", "2", *targets, *args).stdout
+    painters = {j.wildcards["painting"]: j for j in jobs_of(out, "train_generator")}
+    assert painters["source+retrain"].fields.get("threads") == "2" and "threads" not in painters["source"].fields
+    snakemake(tmp_path, "--cores", "2", *targets, *args)
+    runs = {p: json.loads((tmp_path / "results" / "generator" / p / "train.json").read_text())
+            for p in ("source", "source+retrain")}
+    assert runs["source"]["seed"] == 0 and runs["source+retrain"]["seed"] == 1
+    assert {k: v for k, v in runs["source"]["config"].items() if k != "seed"} == \
+        {k: v for k, v in runs["source+retrain"]["config"].items() if k != "seed"}
+    default, retrain = (load_generator(tmp_path / t)[0].state_dict() for t in targets)
+    assert default.keys() == retrain.keys()
+    assert not all(torch.equal(default[k], retrain[k]) for k in default)

@@ -223,6 +223,17 @@ def generator_config(wildcards):
     return {k: v for k, v in gen.items() if k not in ("threads", "seed")}
 
 
+def generator_seed(wildcards):
+    """A painting's generator training seed: its variant's, else the generator section's (a variant
+    that changes only the seed is a retrain of the same painter)."""
+    return variant_generator_config(config, painting_parts(wildcards.painting)[1])["seed"]
+
+
+def generator_threads(wildcards):
+    """A painting's generator training threads: its variant's, else the generator section's."""
+    return variant_generator_config(config, painting_parts(wildcards.painting)[1])["threads"]
+
+
 def feature_detector(wildcards):
     """The detector checkpoint whose encoder judges a painting's generator, when its
     lambda_detector_features is on (hdlane.experiments.feature_detector_run); else nothing."""

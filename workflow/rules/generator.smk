@@ -13,7 +13,7 @@ rule train_generator:
     params:
         made_by=made_by,
         cfg=generator_config,
-        seed=config["generator"]["seed"],
+        seed=generator_seed,
         checkpoints="results/generator/{painting}/checkpoints",
         holdout=source_holdout(),
         lib=lib_hash("hdlane.generator.train"),
@@ -22,7 +22,7 @@ rule train_generator:
     benchmark:
         "results/benchmarks/train_generator/{painting}.tsv"
     priority: CRITICAL_PATH
-    threads: config["generator"]["threads"]
+    threads: generator_threads
     resources:
         mem_mb=1250,  # peak 808 MB in the default run, x 1.5
         gpu=0,
