@@ -5,6 +5,8 @@
 # each painting borrows one photo's vehicles, picked by its seed. The scenes, image selection, seeds
 # and detector budget are ours': only the paintings differ. Two more painters: about 20 more minutes
 # on 2 cores.
+# Trained from generator seeds 0, 1 and 2, the lanes-only occluder painters transfer what the
+# default painters do (0.65 against 0.65; docs/experiments.md, "Painter retrains").
 generator_variants:
   occluders: {occluders: true}
   attributes_occluders: {condition: lanes_attributes, occluders: true}

@@ -4,7 +4,9 @@
 # retrain alone moves a painted row: a lever measured with one painter is a lead unless it moves
 # more (docs/experiments.md, "Painter retrains"). Used on top of config/config.yaml:
 #   snakemake --cores 2 results/metrics.json --configfile config/config.yaml config/painter_seeds.yaml
-# Four more painters and ten more detectors: about 45 more minutes on 2 cores.
+# Four more painters and ten more detectors: about 45 more minutes on 2 cores, from the default
+# run's stage times (the study itself ran beside other work). Any variant retrains the same way:
+# its keys plus seed, e.g. {occluders: true, seed: 1}.
 generator_variants:
   attributes: {condition: lanes_attributes}   # the default run's, so the file also validates alone
   retrain1: {seed: 1}

@@ -272,7 +272,8 @@ $defs:
         minimum: 0
       seed:
         type: integer
-        description: Training seed.
+        description: Training seed. A generator variant that changes only this key is the same painter drawn
+          again (config/painter_seeds.yaml), the measure of what a retrain alone moves a painted row.
         default: 0
         minimum: 0
       threads:
