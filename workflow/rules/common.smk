@@ -217,21 +217,25 @@ def painting_domain(wildcards):
     return painting_parts(wildcards.painting)[0]
 
 
+def painting_generator_config(wildcards):
+    """The whole generator config of a painting: the generator section with its variant's keys."""
+    return variant_generator_config(config, painting_parts(wildcards.painting)[1])
+
+
 def generator_config(wildcards):
     """A painting's generator training config (threads and seed are passed on their own)."""
-    gen = variant_generator_config(config, painting_parts(wildcards.painting)[1])
-    return {k: v for k, v in gen.items() if k not in ("threads", "seed")}
+    return {k: v for k, v in painting_generator_config(wildcards).items() if k not in ("threads", "seed")}
 
 
 def generator_seed(wildcards):
     """A painting's generator training seed: its variant's, else the generator section's (a variant
     that changes only the seed is a retrain of the same painter)."""
-    return variant_generator_config(config, painting_parts(wildcards.painting)[1])["seed"]
+    return painting_generator_config(wildcards)["seed"]
 
 
 def generator_threads(wildcards):
     """A painting's generator training threads: its variant's, else the generator section's."""
-    return variant_generator_config(config, painting_parts(wildcards.painting)[1])["threads"]
+    return painting_generator_config(wildcards)["threads"]
 
 
 def feature_detector(wildcards):
@@ -242,7 +246,7 @@ def feature_detector(wildcards):
 
 
 def painting_generator(wildcards):
-    gen = variant_generator_config(config, painting_parts(wildcards.painting)[1])
+    gen = painting_generator_config(wildcards)
     return gen["name"] if gen["condition"] == "lanes" else f"{gen['name']} ({gen['condition']})"
 
 
