@@ -15,8 +15,9 @@ from hdlane.datasets import culane as culane_ds
 from hdlane.detector.sets import build_training_sets
 from hdlane.core.errors import InputError
 from hdlane.core.io import read_table
-from hdlane.experiments import (check_experiments, evaluations, experiment_runs, feature_detector_run, painting_parts,
-                                paintings, variant_generator_config)
+from hdlane.experiments import (check_experiments, evaluations, experiment_runs, feature_detector_run,
+                                painting_generator_config, painting_painter_seed, painting_parts, paintings,
+                                variant_generator_config)
 from hdlane.report.comparisons import paired_bootstrap
 from hdlane.report.error_analysis import analyse_errors, geometric_slots
 from hdlane.world.horizon import cut_fraction, domain_crop, read_crop, write_crop
@@ -114,6 +115,39 @@ def test_a_generator_variant_paints_the_same_scenes_with_its_own_generator():
                                           "random": {"train": "source"}, "scenes_only": {"train": "source"},
                                           "images_only": {"train": "source"},
                                           "ours_plus_photos": {"train": "source", "with_source_photos": False}})) == []
+
+
+def test_painter_seeds_retrain_the_painter_and_every_painter_is_read_by_every_detector_seed():
+    """experiments.<name>.painter_seeds: one painter per generator seed, the same generator config
+    otherwise, each read by every detector seed; the config's own seed is its painting, not a copy."""
+    config = _config(experiments={"ours": {"painter_seeds": [0, 2], "seeds": [0, 1]},
+                                  "ours_attributes": {"painter_seeds": [1]}})
+    # ours_attributes' one painter is a retrain: its config's own painter is not trained
+    assert paintings(config) == ["source", "source@p2", "source+attributes@p1"]
+    by_id = {r["id"]: r for r in experiment_runs(config)}
+    ours = {rid: r for rid, r in by_id.items() if r["experiment"] == "ours"}
+    assert sorted(ours) == ["ours-source-p0-s0", "ours-source-p0-s1", "ours-source-p2-s0", "ours-source-p2-s1"]
+    assert {r["painting"] for rid, r in ours.items() if "-p0-" in rid} == {"source"}
+    assert {r["painting"] for rid, r in ours.items() if "-p2-" in rid} == {"source@p2"}
+    assert by_id["ours_attributes-source-p1-s0"]["painting"] == "source+attributes@p1"
+    # runs without painter_seeds keep their ids and their one painter
+    assert by_id["random-source-s0"]["painting"] == "source" and by_id["random-source-s0"]["painter_seed"] is None
+    assert painting_parts("source+attributes@p1") == ("source", "attributes") and painting_parts("source@p2") == \
+        ("source", None)
+    assert painting_painter_seed("source@p12") == 12 and painting_painter_seed("source+attributes") is None
+    # a retrain is its painting's generator config with the seed changed, nothing else
+    retrain = painting_generator_config(config, "source+attributes@p1")
+    assert retrain == {**variant_generator_config(config, "attributes"), "seed": 1}
+    assert painting_generator_config(config, "source") == config["generator"]
+    # the painters of a variant that sets its own seed: that seed is the variant's painting
+    own = _config(generator_variants={"attributes": {"condition": "lanes_attributes", "seed": 5}},
+                  experiments={"ours_attributes": {"painter_seeds": [5, 0]}})
+    assert [r["painting"] for r in experiment_runs(own) if r["experiment"] == "ours_attributes"] == \
+        ["source+attributes", "source+attributes@p0"]
+    with pytest.raises(InputError, match=r"experiments.source_only.painter_seeds.*train: synthetic"):
+        _config(experiments={"source_only": {"painter_seeds": [0, 1]}})
+    with pytest.raises(InputError, match=r"painter_seeds"):
+        _config(experiments={"ours": {"painter_seeds": [1, 1]}})  # the same painter twice
 
 
 def test_a_painter_judged_by_a_detector_names_that_detector_run_and_refuses_an_unfit_one():
@@ -267,6 +301,38 @@ def test_paired_bootstrap_interval_excludes_zero_only_for_a_real_difference():
     assert paired_bootstrap([tus(0.9)], [tus(0.9)])["diff"] == 0.0
     with pytest.raises(ValueError, match="same test frames"):
         paired_bootstrap(better[:1], [{**worse[0], "frames": worse[0]["frames"][:10]}])
+
+
+def test_a_side_with_several_painters_resamples_painters_then_their_detector_seeds():
+    """Runs of one painter are not independent draws of the method: with painters that disagree, the
+    two-stage interval is wider than one that resamples the runs as if they were independent, and
+    the side is the mean of its painters' means."""
+    n = 200
+
+    def culane(tp_rate, seed):
+        r = np.random.default_rng(seed)
+        frames = [[f"f{i}", "normal", 4, 4, int(r.binomial(4, tp_rate))] for i in range(n)]
+        return {"kind": "culane", "frames": frames}
+
+    # three painters, two detector seeds each: the painters disagree, the seeds of one painter agree
+    painted = [culane(rate, 10 * k + s) for k, rate in enumerate((0.5, 0.7, 0.9)) for s in (0, 1)]
+    painters = ["source", "source", "source@p1", "source@p1", "source@p2", "source@p2"]
+    photos = [culane(0.6, 100), culane(0.6, 101)]
+    flat = paired_bootstrap(painted, photos, n_boot=1000)
+    nested = paired_bootstrap(painted, photos, n_boot=1000, groups_a=painters, groups_b=[None, None])
+    assert nested["painters"] == [3, 1] and flat["painters"] == [1, 1]
+    assert nested["diff"] == pytest.approx(flat["diff"])  # equal seeds per painter: the same mean
+    assert nested["high"] - nested["low"] > 1.2 * (flat["high"] - flat["low"])
+    # one painter (or no names) is the flat bootstrap, to the digit
+    same = paired_bootstrap(painted, photos, n_boot=300, seed=3, groups_a=["source"] * 6)
+    assert same == {**paired_bootstrap(painted, photos, n_boot=300, seed=3), "painters": [1, 1]}
+    # unequal seeds per painter: each painter weighs the same
+    uneven = paired_bootstrap(painted[:3], photos, n_boot=200, groups_a=painters[:3])
+    heads = [sum(f[4] for f in r["frames"]) / (4 * n) for r in painted[:3]]
+    photo = np.mean([sum(f[4] for f in r["frames"]) / (4 * n) for r in photos])
+    assert uneven["diff"] == pytest.approx((np.mean(heads[:2]) + heads[2]) / 2 - photo)
+    with pytest.raises(ValueError, match="one group name per run"):
+        paired_bootstrap(painted, photos, groups_a=painters[:2])
 
 
 def test_geometric_slots_number_lanes_left_to_right_from_the_centre():

@@ -1052,6 +1052,28 @@ def test_a_painter_judged_by_a_detector_waits_for_that_detector_alone(tmp_path, 
     assert [j.wildcards["run"] for j in jobs_of(out, "train_detector")] == ["source_only-source-s0"]
 
 
+def test_painter_seeds_schedule_one_painter_per_seed_and_train_it_from_that_seed(tmp_path, snakemake):
+    """experiments.<name>.painter_seeds: a retrained painter per generator seed, each painting the
+    scenes for every detector seed; the config's own seed trains no second copy."""
+    cfg = tmp_path / "painters.yaml"
+    cfg.write_text(yaml.safe_dump({"experiments": {
+        "ours": {"train": "synthetic", "scenes": "diverse", "images": "diverse", "seeds": [0, 1],
+                 "painter_seeds": [0, 1], "detectors": ["erfnet"]}}}))
+    args = [*_smoke_args(), str(cfg)]
+    out = snakemake(tmp_path, "-n", "--cores", "2", "results/metrics.json", *args).stdout
+    painters = sorted(j.wildcards["painting"] for j in jobs_of(out, "train_generator"))
+    assert painters == ["source", "source+attributes", "source@p1"]
+    ours = sorted(j.wildcards["run"] for j in jobs_of(out, "train_detector") if j.wildcards["run"].startswith("ours-"))
+    assert ours == ["ours-source-p0-s0", "ours-source-p0-s1", "ours-source-p1-s0", "ours-source-p1-s1"]
+    synthesized = {j.wildcards["painting"] for j in jobs_of(out, "paint_and_select") + jobs_of(out, "synthesize")}
+    assert "source@p1" in synthesized
+    target = "results/generator/source@p1/train.json"
+    snakemake(tmp_path, "--cores", "2", target, *args)
+    summary = json.loads((tmp_path / target).read_text())
+    default_seed = yaml.safe_load((ROOT / "config" / "smoke.yaml").read_text()).get("generator", {}).get("seed", 0)
+    assert summary["seed"] == 1 != default_seed
+
+
 def test_a_variant_that_changes_only_the_seed_retrains_the_same_painter(tmp_path, snakemake):
     """generator_variants.<name>.seed (and .threads) reach the training job: a painter-seed
     replicate is the default painter drawn again, not a second copy of it."""

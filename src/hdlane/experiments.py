@@ -25,6 +25,11 @@ running the workflow.
   ``generator`` config and ``<domain>+<variant>`` for a ``generator_variants`` entry; a synthetic
   run paints with its experiment's ``generator`` (null: the domain's own). Scenes are the domain's,
   whichever generator paints them, so ``ours`` and ``ours_attributes`` train on the same scenes.
+* An experiment's ``seeds`` are detector seeds: its runs share one painter. With ``painter_seeds``
+  each seed also names a painter, the same generator config retrained from that generator seed
+  (painting ``<painting>@p<seed>``; the config's own seed is the painting itself), and every painter
+  is read by every detector seed: runs ``<experiment>-<domain>-p<painter seed>-s<seed>``. Its rows'
+  sd and intervals then cover the painter's draw as well as the detector's.
 """
 
 from __future__ import annotations
@@ -72,16 +77,48 @@ def target_domains(config: dict[str, Any]) -> list[str]:
 
 
 PAINTING_SEPARATOR = "+"
+# Joins a painting to the generator seed of a painter retrain (an experiment's painter_seeds):
+# "source@p1", "source+attributes@p2". Neither a domain nor a variant name may hold it.
+PAINTER_SEED_SEPARATOR = "@p"
 
 
-def painting_name(domain: str, variant: str | None) -> str:
-    return domain if not variant else f"{domain}{PAINTING_SEPARATOR}{variant}"
+def painting_name(domain: str, variant: str | None, painter_seed: int | None = None) -> str:
+    name = domain if not variant else f"{domain}{PAINTING_SEPARATOR}{variant}"
+    return name if painter_seed is None else f"{name}{PAINTER_SEED_SEPARATOR}{painter_seed}"
 
 
 def painting_parts(painting: str) -> tuple[str, str | None]:
-    """``(domain, variant)`` of a painting name (variant None: the generator config's own)."""
+    """``(domain, variant)`` of a painting name (variant None: the generator config's own); a painter
+    retrain's seed is :func:`painting_painter_seed`'s."""
+    painting = painting.partition(PAINTER_SEED_SEPARATOR)[0]
     domain, _, variant = painting.partition(PAINTING_SEPARATOR)
     return domain, variant or None
+
+
+def painting_painter_seed(painting: str) -> int | None:
+    """The generator seed a painting's name sets (a painter retrain), None: its config's own."""
+    _, sep, seed = painting.partition(PAINTER_SEED_SEPARATOR)
+    return int(seed) if sep else None
+
+
+def painting_generator_config(config: dict[str, Any], painting: str) -> dict[str, Any]:
+    """The whole generator config of a painting: its variant's, with a painter retrain's seed."""
+    gen = variant_generator_config(config, painting_parts(painting)[1])
+    seed = painting_painter_seed(painting)
+    return gen if seed is None else {**gen, "seed": seed}
+
+
+def experiment_paintings(config: dict[str, Any], exp: dict[str, Any], domain: str) -> list[tuple[int | None, str]]:
+    """``(painter seed, painting)`` of each painter a synthetic experiment trains detectors on, for one
+    source domain. Without ``painter_seeds``: one, the generator config's own painter (seed None).
+    With them: one painter per generator seed, each a retrain of the same generator config; the seed
+    the config already trains with is that painting itself, not a second copy of it."""
+    variant = exp.get("generator")
+    seeds = exp.get("painter_seeds")
+    if not seeds:
+        return [(None, painting_name(domain, variant))]
+    own = variant_generator_config(config, variant)["seed"]
+    return [(p, painting_name(domain, variant, None if p == own else p)) for p in seeds]
 
 
 def variant_generator_config(config: dict[str, Any], variant: str | None) -> dict[str, Any]:
@@ -140,10 +177,17 @@ def _check_occluders(config: dict[str, Any], exp: dict[str, Any], where: str) ->
 
 
 def paintings(config: dict[str, Any]) -> list[str]:
-    """Every painting a synthetic experiment trains on, in a fixed order (the domain's own first)."""
-    pairs = {(d, exp.get("generator") or "") for exp in config["experiments"].values()
-             if exp["train"] == "synthetic" for d in experiment_sources(config, exp)}
-    return [painting_name(d, v) for d, v in sorted(pairs)]
+    """Every painting a synthetic experiment trains on, in a fixed order (the domain's own first,
+    then its variants, each variant's painter retrains after it)."""
+    names = {painting for exp in config["experiments"].values() if exp["train"] == "synthetic"
+             for d in experiment_sources(config, exp) for _, painting in experiment_paintings(config, exp, d)}
+
+    def order(painting: str) -> tuple:
+        domain, variant = painting_parts(painting)
+        seed = painting_painter_seed(painting)
+        return domain, variant or "", -1 if seed is None else seed
+
+    return sorted(names, key=order)
 
 
 def image_k(config: dict[str, Any], exp: dict[str, Any]) -> int:
@@ -168,20 +212,24 @@ def experiment_runs(config: dict[str, Any]) -> list[dict[str, Any]]:
             other = "" if detector == primary else f"-{detector}"
             for domain in domains:
                 val_domain = domain  # a source's held-out frames, a target's own val split
+                painters = (experiment_paintings(config, exp, domain) if exp["train"] == "synthetic"
+                            else [(None, None)])
                 for adapt_target in adapt_targets:
                     towards = f"-{adapt_target}" if adapt_target else ""
-                    for seed in exp["seeds"]:
-                        runs.append({
-                            "id": f"{name}{other}-{domain}{towards}-s{seed}", "experiment": name, "detector": detector,
-                            "label": name if not other else f"{name} - {detector}", "train_domain": domain,
-                            "val_domain": val_domain, "val_kind": config["domains"][val_domain]["kind"],
-                            "seed": seed, "train": exp["train"], "scenes": exp["scenes"],
-                            "images": exp["images"], "K_image": image_k(config, exp),
-                            "painting": (painting_name(domain, exp.get("generator"))
-                                         if exp["train"] == "synthetic" else None),
-                            "with_source_photos": bool(exp.get("with_source_photos")),
-                            "augment": exp.get("augment"), "adapt": adapt, "adapt_target": adapt_target,
-                            "steps": exp["steps"] or config["detector"]["steps"]})
+                    for painter_seed, painting in painters:
+                        by_painter = "" if painter_seed is None else f"-p{painter_seed}"
+                        for seed in exp["seeds"]:
+                            runs.append({
+                                "id": f"{name}{other}-{domain}{towards}{by_painter}-s{seed}", "experiment": name,
+                                "detector": detector, "label": name if not other else f"{name} - {detector}",
+                                "train_domain": domain, "val_domain": val_domain,
+                                "val_kind": config["domains"][val_domain]["kind"],
+                                "seed": seed, "painter_seed": painter_seed, "train": exp["train"],
+                                "scenes": exp["scenes"], "images": exp["images"], "K_image": image_k(config, exp),
+                                "painting": painting,
+                                "with_source_photos": bool(exp.get("with_source_photos")),
+                                "augment": exp.get("augment"), "adapt": adapt, "adapt_target": adapt_target,
+                                "steps": exp["steps"] or config["detector"]["steps"]})
     return runs
 
 
@@ -308,6 +356,9 @@ def check_experiments(config: dict[str, Any]) -> None:
         if variant is not None and exp["train"] != "synthetic":
             raise InputError(f"experiments.{name}.generator", f"a {exp['train']} experiment paints nothing; "
                                                               "generator is for train: synthetic")
+        if exp.get("painter_seeds") and exp["train"] != "synthetic":
+            raise InputError(f"experiments.{name}.painter_seeds", f"a {exp['train']} experiment paints nothing; "
+                                                                  "painter_seeds is for train: synthetic")
         cond = variant_generator_config(config, variant)["condition"]  # an unknown variant was refused above
         benchmark_fed = benchmark_fed_sources(config, exp)
         if exp["train"] == "synthetic" and cond == "lanes_attributes" and benchmark_fed:

@@ -11,7 +11,8 @@ from hdlane.detector import postprocess_config as detector_postprocess_config
 from hdlane.detector import pretrained_file
 from hdlane.experiments import (benchmark_source_domains, evaluations, experiment_runs, feature_detector_run, image_k,
                                 learned_from, map_source_domains, paintings, painting_parts, run_training_config,
-                                source_domains, target_domains, variant_generator_config)
+                                source_domains, target_domains)
+from hdlane.experiments import painting_generator_config as generator_config_of
 
 # Validate before anything reads the config; fills every default from the schema.
 validate(config, schema="../schemas/config.schema.yaml")
@@ -218,8 +219,9 @@ def painting_domain(wildcards):
 
 
 def painting_generator_config(wildcards):
-    """The whole generator config of a painting: the generator section with its variant's keys."""
-    return variant_generator_config(config, painting_parts(wildcards.painting)[1])
+    """The whole generator config of a painting: the generator section with its variant's keys, and
+    a painter retrain's seed (hdlane.experiments.painting_generator_config)."""
+    return generator_config_of(config, wildcards.painting)
 
 
 def generator_config(wildcards):
@@ -228,8 +230,8 @@ def generator_config(wildcards):
 
 
 def generator_seed(wildcards):
-    """A painting's generator training seed: its variant's, else the generator section's (a variant
-    that changes only the seed is a retrain of the same painter)."""
+    """A painting's generator training seed: a painter retrain's, else its variant's, else the
+    generator section's (a variant that changes only the seed is a retrain of the same painter)."""
     return painting_generator_config(wildcards)["seed"]
 
 
@@ -433,8 +435,8 @@ def target_kind(wildcards):
 
 def evaluation_runs():
     """Run records, in the order of evaluation_files(), passed to the report."""
-    keys = ("id", "experiment", "detector", "label", "train", "train_domain", "val_domain", "seed", "target", "adapt",
-            "adapt_target")
+    keys = ("id", "experiment", "detector", "label", "train", "train_domain", "val_domain", "seed", "painter_seed",
+            "painting", "target", "adapt", "adapt_target")
     return [{k: e[k] for k in keys} for e in EVALUATIONS]
 
 

@@ -29,7 +29,9 @@ def collect_metrics(runs: Sequence[dict[str, Any]], evaluation_paths: Sequence[s
         log = read_json(train_logs[run["id"]])
         entry = out.setdefault(run.get("label", run["experiment"]), {}).setdefault(run["target"], {"runs": {}})
         entry["runs"][run["id"]] = {
-            "experiment": run["experiment"], "detector": run.get("detector"), "seed": run["seed"], "trained_on": run["train_domain"], "validated_on": run.get("val_domain"),
+            "experiment": run["experiment"], "detector": run.get("detector"), "seed": run["seed"],
+            "painter_seed": run.get("painter_seed"), "painting": run.get("painting"),
+            "trained_on": run["train_domain"], "validated_on": run.get("val_domain"),
             "result": result, "train_seconds": log["train_seconds"], "train_images": log["images"],
             "steps": log["steps"], "batch_size": log["batch_size"], "images_seen": log["images_seen"],
             "selected_step": log["selected_step"], "selected_val_f1": log["selected_val"]["f1"],
@@ -71,13 +73,31 @@ def headline_of_samples(kind: str, table: np.ndarray, idx: np.ndarray) -> np.nda
     return table[:, 0][idx].mean(axis=1)
 
 
+def _groups(n: int, groups: Sequence[Any] | None) -> list[np.ndarray]:
+    """Run indices per group (a painter's runs), in first-seen order; None: one group of all runs."""
+    if groups is None:
+        return [np.arange(n)]
+    if len(groups) != n:
+        raise ValueError("paired_bootstrap needs one group name per run")
+    keys = list(dict.fromkeys(groups))
+    return [np.array([i for i, g in enumerate(groups) if g == k]) for k in keys]
+
+
 def paired_bootstrap(results_a: Sequence[dict[str, Any]], results_b: Sequence[dict[str, Any]], n_boot: int = 2000,
-                     seed: int = 0, level: float = 0.95) -> dict[str, Any]:
+                     seed: int = 0, level: float = 0.95, groups_a: Sequence[Any] | None = None,
+                     groups_b: Sequence[Any] | None = None) -> dict[str, Any]:
     """Difference a - b of the headline number (CULane total F1 or TuSimple accuracy), each side the
-    mean over its seeds, with a paired bootstrap interval: the same resampled test frames for every
-    run of both sides, the official totals recomputed on each resample."""
+    mean over its runs, with a paired bootstrap interval: the same resampled test frames for every
+    run of both sides, the official totals recomputed on each resample.
+
+    ``groups_a`` / ``groups_b`` name each run's painter where a side's runs come from several
+    (``painter_seeds``): a side is then the mean of its painters' means, and each resample draws its
+    painters, then each drawn painter's detector seeds (a two-stage bootstrap), so the interval
+    covers the painter's draw, not only the detector's. Runs of one painter are not independent
+    draws of the method; resampling them as if they were would narrow the interval."""
     if not results_a or not results_b:
         raise ValueError("paired_bootstrap needs at least one run on each side")
+    parts_a, parts_b = _groups(len(results_a), groups_a), _groups(len(results_b), groups_b)
     kind = results_a[0]["kind"]
     names, _ = _frame_table(results_a[0])
     order = {n: i for i, n in enumerate(names)}
@@ -95,21 +115,34 @@ def paired_bootstrap(results_a: Sequence[dict[str, Any]], results_b: Sequence[di
     full = np.arange(len(names))[None, :]
     ta, tb = tables[:len(results_a)], tables[len(results_a):]
 
-    def side(ts: list[np.ndarray]) -> np.ndarray:
-        """(B,) the side's headline on each resample: frames resampled, and where the side has
-        several seeds its runs resampled too, so the interval also covers training noise."""
-        per_run = np.stack([headline_of_samples(kind, t, idx) for t in ts])  # (runs, B)
-        if len(ts) == 1:
+    def resample_runs(per_run: np.ndarray, n_draw: int) -> np.ndarray:
+        """(B,) mean of n_draw runs drawn with replacement from per_run (runs, B) on each resample."""
+        if len(per_run) == 1:
             return per_run[0]
-        pick = rng.integers(0, len(ts), size=(len(ts), n_boot))
+        pick = rng.integers(0, len(per_run), size=(n_draw, n_boot))
         return np.take_along_axis(per_run, pick, axis=0).mean(axis=0)
 
-    boot = side(ta) - side(tb)
-    mean = lambda ts: float(np.mean([headline_of_samples(kind, t, full)[0] for t in ts]))  # noqa: E731
-    diff = mean(ta) - mean(tb)
+    def side(ts: list[np.ndarray], parts: list[np.ndarray]) -> np.ndarray:
+        """(B,) the side's headline on each resample: frames resampled, and where the side has
+        several seeds its runs resampled too, so the interval also covers training noise; with
+        several painters, painters first, then seeds within each drawn painter."""
+        per_run = np.stack([headline_of_samples(kind, t, idx) for t in ts])  # (runs, B)
+        if len(parts) == 1:
+            return resample_runs(per_run, len(ts))
+        per_painter = np.stack([resample_runs(per_run[g], len(g)) for g in parts])  # (painters, B)
+        return resample_runs(per_painter, len(parts))
+
+    boot = side(ta, parts_a) - side(tb, parts_b)
+
+    def mean(ts: list[np.ndarray], parts: list[np.ndarray]) -> float:
+        heads = np.array([headline_of_samples(kind, t, full)[0] for t in ts])
+        return float(np.mean([heads[g].mean() for g in parts]))
+
+    diff = mean(ta, parts_a) - mean(tb, parts_b)
     low, high = np.quantile(boot, [(1 - level) / 2, 1 - (1 - level) / 2])
     return {"diff": diff, "low": float(low), "high": float(high), "level": level, "n_boot": n_boot,
             "frames": len(names), "runs": [len(results_a), len(results_b)],
+            "painters": [len(parts_a), len(parts_b)],
             "runs_resampled": len(ta) > 1 or len(tb) > 1, "excludes_zero": bool(low > 0 or high < 0)}
 
 
@@ -146,11 +179,14 @@ def comparisons(runs: Sequence[dict[str, Any]], evaluation_paths: Sequence[str |
     """Every stated difference with its paired-bootstrap interval, per target and detector (both
     sides trained by the same detector; ``a`` / ``b`` are the rows' labels)."""
     by: dict[tuple[str, str], list[dict]] = {}
+    painters: dict[tuple[str, str], list[str | None]] = {}
     labels: dict[tuple[str, str | None], str] = {}
     for run, path in zip(runs, evaluation_paths):
         detector = run.get("detector")
         labels[(run["experiment"], detector)] = run.get("label", run["experiment"])
-        by.setdefault((labels[(run["experiment"], detector)], run["target"]), []).append(read_json(path))
+        key = (labels[(run["experiment"], detector)], run["target"])
+        by.setdefault(key, []).append(read_json(path))
+        painters.setdefault(key, []).append(run.get("painting"))
     detectors = list(dict.fromkeys(d for _, d in labels))
     fig4 = fig4 or {}
     pairs = list(COMPARISONS)
@@ -164,7 +200,8 @@ def comparisons(runs: Sequence[dict[str, Any]], evaluation_paths: Sequence[str |
             a, b = labels.get((a_exp, detector)), labels.get((b_exp, detector))
             for t in targets:
                 if (a, t) in by and (b, t) in by:
-                    stat = paired_bootstrap(by[(a, t)], by[(b, t)], n_boot=n_boot, seed=seed)
+                    stat = paired_bootstrap(by[(a, t)], by[(b, t)], n_boot=n_boot, seed=seed,
+                                            groups_a=painters[(a, t)], groups_b=painters[(b, t)])
                     out.append({"a": a, "b": b, "target": t, "kind": by[(a, t)][0]["kind"], "claim": claim,
                                 "detector": detector, **stat})
     return out

@@ -75,7 +75,8 @@ def tables_markdown(experiments: dict[str, Any]) -> str:
             s = d["summary"]
             lines.append(f"| {_marked(e, d)} | {t} | {_fmt(s['accuracy'])} | {_fmt(s['fp'])} | {_fmt(s['fn'])} |")
         lines.append("")
-    lines.append("Mean ± sd over seeds where an experiment has several. Model selection never used a test split. "
+    lines.append("Mean ± sd over an experiment's runs where it has several: its detector seeds, and its painters "
+                 "where it retrains them (painter_seeds). Model selection never used a test split. "
                  + TARGET_IMAGES_NOTE)
     return "\n".join(lines) + "\n"
 
@@ -198,11 +199,15 @@ def claims_paragraph(experiments: dict[str, Any], stated: Sequence[dict[str, Any
     fig4 = fig4 or {}
     metric = {"culane": "CULane-like total F1", "tusimple": "TuSimple-like accuracy"}
     checks = []
+    painted = {label for label, targets in experiments.items()
+               if any(r.get("painting") for entry in targets.values() for r in entry["runs"].values())}
     for c in stated:
+        painters = c.get("painters", [1, 1])
+        by_painter = f", {painters[0]} + {painters[1]} painters" if max(painters) > 1 else ""
         checks.append(f"- {metric[c['kind']]} ({c['target']}): {c['claim']} ({c['a']} − {c['b']}): "
                       f"**{_verdict(c)}**: {100 * c['diff']:+.1f} points, 95 % CI [{100 * c['low']:+.1f}, "
-                      f"{100 * c['high']:+.1f}] ({c['frames']} frames, {c['runs'][0]} + {c['runs'][1]} runs)."
-                      + _false_lane_note(experiments, c))
+                      f"{100 * c['high']:+.1f}] ({c['frames']} frames, {c['runs'][0]} + {c['runs'][1]} runs"
+                      f"{by_painter})." + _false_lane_note(experiments, c))
     for kind in ("culane", "tusimple"):
         d2, d5, d10 = (headline(experiments, fig4.get(k) or "", kind) for k in ("diverse_2", "diverse_5", "diverse_10"))
         if d2 and d5 and d10:
@@ -220,12 +225,19 @@ def claims_paragraph(experiments: dict[str, Any], stated: Sequence[dict[str, Any
         return ""
     lines += checks
     single = any(c["runs"] == [1, 1] for c in stated)
+    one_painter = any(side in painted and n == 1 for c in stated
+                      for side, n in zip((c["a"], c["b"]), c.get("painters", [1, 1])))
     lines += ["", "Each difference is the mean over its runs' seeds; its interval comes from a paired bootstrap over "
               "the test frames (2,000 resamples of the frames, the official totals recomputed on each, the same "
-              "frames for every run of both sides; where a side has several seeds its runs are resampled too)."
+              "frames for every run of both sides; where a side has several seeds its runs are resampled too, "
+              "and where it has several painters, its painters first, then each drawn painter's seeds)."
               + (" With one run per side an interval covers the test frames only, not the seed-to-seed spread of "
                  "training: a difference that holds with one seed may not hold with another "
                  "(`config/paper.yaml` runs three)." if single else "")
+              + (" A painted row with one painter has an interval that leaves out the painter's draw: a "
+                 "retrained painter can move a painted row as much as another detector seed "
+                 "(docs/experiments.md, \"Painter retrains\"; an experiment's painter_seeds retrains it)."
+                 if one_painter else "")
               + " The embedded world is a stylised renderer and the generators are CPU-sized, so these numbers "
               "test the framework, not the paper's absolute figures.", ""]
     return "\n".join(lines)

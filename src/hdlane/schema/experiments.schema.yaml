@@ -54,9 +54,25 @@ $defs:
             type: integer
             minimum: 0
           minItems: 1
-          description: "Training seeds; results are reported as mean \xB1 sd."
+          description: "Detector training seeds; results are reported as mean \xB1 sd over the runs. A synthetic\
+            \ experiment's runs share one painter unless painter_seeds is set."
           default:
           - 0
+        painter_seeds:
+          type:
+          - array
+          - 'null'
+          items:
+            type: integer
+            minimum: 0
+          minItems: 1
+          uniqueItems: true
+          description: 'Synthetic only: generator seeds, one painter each (its generator config retrained from that
+            seed; the seed the config already has is that painter), every painter read by every seed of seeds, so
+            the row''s sd and intervals cover the painter''s draw too (null = one painter, the config''s: an
+            interval over seeds then covers the detector''s draw only). Paths
+            results/generator/<painting>@p<seed>/, runs <experiment>-<domain>-p<seed>-s<seed>.'
+          default: null
         steps:
           type:
           - integer
