@@ -2,9 +2,14 @@
 #   snakemake --cores N results/metrics.json --configfile config/paper.yaml
 # Adds Fig. 4's K_image ablation and runs every experiment with 3 seeds, so each difference in the
 # report carries a paired-bootstrap interval combined over seeds, and trains ERFNet and GANet-small
-# for every experiment of Tables I and II (Fig. 4: ERFNet). On 2 CPU cores this is about 60 detector
-# runs (3–6 min each, by CPU, at batch 4); with a GPU, also raise the sizes below towards the paper's
-# (commented values: 768 x 256 masks and painted images, ERFNet width 1.0, 100 candidates).
+# for every experiment of Tables I and II (Fig. 4: ERFNet). The headline painted rows (ours,
+# ours_attributes) also retrain their painter from 3 generator seeds, each read by the 3 detector
+# seeds, so their intervals cover the painter's draw, which moves a painted row as much as the
+# detector's (docs/experiments.md, "Painter retrains"); the other painted rows share the seed-0
+# painters and their intervals cover the detector's draw only. On 2 CPU cores this is 123
+# detector runs (3–6 min each, by CPU, at batch 4) and 8 painters; with a GPU, also raise the sizes
+# below towards the paper's (commented values: 768 x 256 masks and painted images, ERFNet width
+# 1.0, 100 candidates).
 masks:
   attributes: true      # for generator_variants.attributes (ours_attributes)
   width: 384            # paper: 768
@@ -38,8 +43,9 @@ experiments:
   random:      {train: synthetic, scenes: random,  images: random,  seeds: [0, 1, 2]}
   scenes_only: {train: synthetic, scenes: diverse, images: random,  seeds: [0, 1, 2]}
   images_only: {train: synthetic, scenes: random,  images: diverse, seeds: [0, 1, 2]}
-  ours:        {train: synthetic, scenes: diverse, images: diverse, seeds: [0, 1, 2]}
-  ours_attributes: {train: synthetic, scenes: diverse, images: diverse, generator: attributes, seeds: [0, 1, 2]}
+  ours:        {train: synthetic, scenes: diverse, images: diverse, painter_seeds: [0, 1, 2], seeds: [0, 1, 2]}
+  ours_attributes: {train: synthetic, scenes: diverse, images: diverse, generator: attributes,
+                    painter_seeds: [0, 1, 2], seeds: [0, 1, 2]}
   # The controls and reference rows of the default config, with three seeds (ERFNet: the adaptation
   # losses act on slot probabilities, which GANet-small has not)
   photos_of_scenes: {train: scene_photos, scenes: diverse, seeds: [0, 1, 2]}

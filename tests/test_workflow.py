@@ -44,9 +44,18 @@ def test_dry_run_shows_the_dag_so_far(tmp_path, snakemake):
 def test_paper_config_trains_both_detectors_in_every_table_experiment(tmp_path, snakemake):
     out = snakemake(tmp_path, "-n", "results/metrics.json", "--configfile", str(ROOT / "config" / "paper.yaml")).stdout
     trained = {j.wildcards["run"] for j in jobs_of(out, "train_detector")}
-    for experiment in ("source_only", "random", "scenes_only", "images_only", "ours", "ours_attributes"):
+    for experiment in ("source_only", "random", "scenes_only", "images_only"):
         for seed in (0, 1, 2):
             assert {f"{experiment}-source-s{seed}", f"{experiment}-ganet_small-source-s{seed}"} <= trained
+    # the headline painted rows: three painters, each read by the three detector seeds of both detectors
+    for experiment in ("ours", "ours_attributes"):
+        for painter in (0, 1, 2):
+            for seed in (0, 1, 2):
+                assert {f"{experiment}-source-p{painter}-s{seed}",
+                        f"{experiment}-ganet_small-source-p{painter}-s{seed}"} <= trained
+    painters = {j.wildcards["painting"] for j in jobs_of(out, "train_generator")}
+    assert {"source", "source@p1", "source@p2", "source+attributes", "source+attributes@p1",
+            "source+attributes@p2"} <= painters
     for target in ("culane", "tusimple"):
         assert {f"target_only-{target}-s0", f"target_only-ganet_small-{target}-s0"} <= trained
     assert not any(r.startswith("fig4_") and "ganet" in r for r in trained)

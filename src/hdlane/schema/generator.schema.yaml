@@ -273,11 +273,13 @@ $defs:
       seed:
         type: integer
         description: Training seed. A generator variant that changes only this key is the same painter drawn
-          again (config/painter_seeds.yaml), the measure of what a retrain alone moves a painted row.
+          again; an experiment's painter_seeds retrains its painter from several (config/painter_seeds.yaml), the
+          measure of what a retrain alone moves a painted row.
         default: 0
         minimum: 0
       threads:
         type: integer
-        description: CPU threads of the training and synthesis jobs.
+        description: CPU threads of the training job. Synthesis runs one thread per scene chunk, the chunks
+          side by side (surroundings.n_chunks).
         default: 1
         minimum: 1
