@@ -453,6 +453,25 @@ def test_table3_is_its_own_table_and_a_tusimple_gain_with_more_false_lanes_says_
     assert "FP rate rose" not in claims_paragraph(experiments, [claim])
 
 
+def test_a_claim_says_how_many_painters_its_painted_side_drew_and_when_it_drew_one():
+    from hdlane.report.tables import claims_paragraph
+
+    def entry(painting):
+        return {"runs": {"x": {"trained_on": "source", "painting": painting}}, "summary": _summary("culane")}
+
+    experiments = {"ours": {"culane": entry("source")}, "source_only": {"culane": entry(None)}}
+    claim = {"a": "ours", "b": "source_only", "target": "culane", "kind": "culane", "claim": "c", "diff": -0.3,
+             "low": -0.4, "high": -0.2, "excludes_zero": True, "frames": 180, "runs": [6, 3], "painters": [3, 1]}
+    text = claims_paragraph(experiments, [claim])
+    assert "(180 frames, 6 + 3 runs; 3 painters of ours)" in text and "leaves out the painter's draw" not in text
+    text = claims_paragraph(experiments, [{**claim, "runs": [3, 3], "painters": [1, 1]}])
+    assert "painters of" not in text and "leaves out the painter's draw" in text
+    # no painted side, no word on painters
+    experiments["ours"]["culane"] = entry(None)
+    text = claims_paragraph(experiments, [{**claim, "painters": [1, 1]}])
+    assert "painters of" not in text and "leaves out the painter's draw" not in text
+
+
 def test_default_paints_at_the_detectors_input_and_the_gpu_config_at_the_papers_size():
     """The default config paints every painting at the masks' resolution, the detector's input width
     (not half of it); config/gpu.yaml on top of config/paper.yaml paints every painting — Table III's

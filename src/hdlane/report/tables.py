@@ -202,8 +202,8 @@ def claims_paragraph(experiments: dict[str, Any], stated: Sequence[dict[str, Any
     painted = {label for label, targets in experiments.items()
                if any(r.get("painting") for entry in targets.values() for r in entry["runs"].values())}
     for c in stated:
-        painters = c.get("painters", [1, 1])
-        by_painter = f", {painters[0]} + {painters[1]} painters" if max(painters) > 1 else ""
+        by_painter = "".join(f"; {n} painters of {side}" for side, n in zip((c["a"], c["b"]), c.get("painters", [1, 1]))
+                             if side in painted and n > 1)
         checks.append(f"- {metric[c['kind']]} ({c['target']}): {c['claim']} ({c['a']} − {c['b']}): "
                       f"**{_verdict(c)}**: {100 * c['diff']:+.1f} points, 95 % CI [{100 * c['low']:+.1f}, "
                       f"{100 * c['high']:+.1f}] ({c['frames']} frames, {c['runs'][0]} + {c['runs'][1]} runs"
