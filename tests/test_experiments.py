@@ -335,6 +335,41 @@ def test_a_side_with_several_painters_resamples_painters_then_their_detector_see
         paired_bootstrap(painted, photos, groups_a=painters[:2])
 
 
+def test_painter_spread_splits_a_rows_sd_into_the_detector_seeds_and_the_painters():
+    from hdlane.report.comparisons import painter_spread
+    from hdlane.report.tables import painters_markdown
+
+    # two painters, two detector seeds each: painter means 0.50 and 0.70, seed spread +-0.02
+    values = {("source", 0): [0.48, 0.52], ("source@p1", 1): [0.68, 0.72]}
+    runs = {f"ours-source-p{seed}-s{i}": {"painting": painting, "painter_seed": seed, "selected_val_f1": 0.9 * v,
+                                          "result": {"kind": "culane", "total": {"f1": v}}}
+            for (painting, seed), vs in values.items() for i, v in enumerate(vs)}
+    one = {"ours_attributes-source-s0": {"painting": "source+attributes", "painter_seed": None,
+                                         "selected_val_f1": 0.8, "result": {"kind": "culane", "total": {"f1": 0.6}}}}
+    experiments = {"ours": {"culane": {"runs": runs}}, "ours_attributes": {"culane": {"runs": one}}}
+    spread = painter_spread(experiments, {"ours": {"reference_val_f1": 0.9}})
+    assert list(spread) == ["ours"]  # one painter: nothing to split
+    row = spread["ours"]
+    assert [(p["painting"], p["painter_seed"], p["runs"]) for p in row["painters"]] == \
+        [("source", 0, 2), ("source@p1", 1, 2)]
+    assert [p["culane_total_f1"] for p in row["painters"]] == pytest.approx([0.5, 0.7])
+    assert [p["transfer"] for p in row["painters"]] == pytest.approx([0.5, 0.7])
+    split = row["split"]["culane_total_f1"]
+    within = np.var([0.48, 0.52], ddof=1)  # the same in both painters
+    assert split["detector_seed_sd"] == pytest.approx(np.sqrt(within))
+    assert split["painter_sd"] == pytest.approx(np.sqrt(np.var([0.5, 0.7], ddof=1) - within / 2))
+    assert "tusimple_accuracy" not in row["split"]  # no such target
+    text = painters_markdown(spread)
+    assert "| ours | source@p1 (seed 1) | 2 | 0.70 | 70.0 | – |" in text
+    assert painters_markdown({}) == ""
+    # painters that differ by less than their seeds' noise: the painter's share is 0, not negative
+    noisy = {f"r{p}{i}": {"painting": f"source@p{p}", "painter_seed": p, "selected_val_f1": 0.5,
+                          "result": {"kind": "culane", "total": {"f1": v}}}
+             for p, vs in enumerate(([0.4, 0.6], [0.6, 0.4])) for i, v in enumerate(vs)}
+    split = painter_spread({"ours": {"culane": {"runs": noisy}}}, {})["ours"]["split"]
+    assert split["culane_total_f1"]["painter_sd"] == 0.0 and "transfer" not in split
+
+
 def test_geometric_slots_number_lanes_left_to_right_from_the_centre():
     lanes = [np.array([[x, 580.0], [800, 300]]) for x in (100, 600, 1000, 1500, 1630)]
     assert geometric_slots(lanes, 1640) == ["1", "2", "3", "4", "outer"]

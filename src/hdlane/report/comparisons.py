@@ -236,6 +236,53 @@ def transfer(experiments: dict[str, Any], reference: str = "source_only") -> dic
     return out
 
 
+def _variance_split(values: dict[str, list[float]]) -> dict[str, float | None]:
+    """Per painter the values of its runs (one per detector seed) -> the detector seed's sd within
+    a painter (pooled over painters with two runs or more; None with one run each) and the painter's
+    sd beyond it: the sd of the painters' means less the detector noise those means still carry
+    (variance components of a balanced one-way layout, floored at 0)."""
+    means = np.array([np.mean(v) for v in values.values()])
+    between = float(means.var(ddof=1))
+    several = [v for v in values.values() if len(v) > 1]
+    if not several:
+        return {"detector_seed_sd": None, "painter_sd": None, "painter_means_sd": float(np.sqrt(between))}
+    within = float(np.mean([np.var(v, ddof=1) for v in several]))
+    per_painter = float(np.mean([len(v) for v in values.values()]))
+    return {"detector_seed_sd": float(np.sqrt(within)),
+            "painter_sd": float(np.sqrt(max(between - within / per_painter, 0.0))),
+            "painter_means_sd": float(np.sqrt(between))}
+
+
+def painter_spread(experiments: dict[str, Any], transfer_rows: dict[str, Any]) -> dict[str, Any]:
+    """For every row whose runs come from several painters (an experiment's ``painter_seeds``): each
+    painter's mean over its detector seeds, and how far the row moves with the painter against
+    with the detector seed (:func:`_variance_split`) — for transfer (where ``transfer_rows`` has
+    the row), CULane total F1 and TuSimple accuracy on the first target of each kind."""
+    out: dict[str, Any] = {}
+    for label, targets in experiments.items():
+        runs = {rid: r for entry in targets.values() for rid, r in entry["runs"].items()}
+        if len({r.get("painting") for r in runs.values()}) < 2:
+            continue
+        measures: dict[str, dict[str, list[float]]] = {}
+        ref = (transfer_rows.get(label) or {}).get("reference_val_f1")
+        if ref:
+            for r in runs.values():
+                measures.setdefault("transfer", {}).setdefault(r["painting"], []).append(r["selected_val_f1"] / ref)
+        for key, kind in (("culane_total_f1", "culane"), ("tusimple_accuracy", "tusimple")):
+            target = next((t for t, e in targets.items() if next(iter(e["runs"].values()))["result"]["kind"] == kind),
+                          None)
+            for r in (targets[target]["runs"].values() if target else ()):
+                value = r["result"]["total"]["f1"] if kind == "culane" else r["result"]["accuracy"]
+                measures.setdefault(key, {}).setdefault(r["painting"], []).append(value)
+        seeds = {r["painting"]: r.get("painter_seed") for r in runs.values()}
+        painters = [{"painting": p, "painter_seed": seeds[p],
+                     "runs": max(len(m.get(p, [])) for m in measures.values()),
+                     **{k: float(np.mean(m[p])) for k, m in measures.items() if p in m}}
+                    for p in sorted(seeds, key=lambda p: (seeds[p] is not None, seeds[p] or 0))]
+        out[label] = {"painters": painters, "split": {k: _variance_split(m) for k, m in measures.items()}}
+    return out
+
+
 def headline(experiments: dict[str, Any], experiment: str, kind: str) -> dict[str, float] | None:
     """The headline number of an experiment on the first target of a kind: CULane total F1 or
     TuSimple accuracy (mean/sd/n), None when it was not run."""

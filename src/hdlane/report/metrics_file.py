@@ -23,12 +23,14 @@ def run_metadata(config_hash: str, seed: int) -> dict[str, Any]:
 
 def write_metrics(out: str | Path, statistics: dict[str, dict[str, Any]], experiments: dict[str, Any],
                   metadata: dict[str, Any], comparisons: list[dict[str, Any]] | None = None,
-                  transfer: dict[str, Any] | None = None) -> None:
+                  transfer: dict[str, Any] | None = None, painters: dict[str, Any] | None = None) -> None:
     """``results/metrics.json``: run metadata, the data each domain produced, one entry per
-    experiment x target, every stated comparison with its paired-bootstrap interval, and each
-    experiment's painting → photo transfer (:func:`hdlane.report.comparisons.transfer`)."""
+    experiment x target, every stated comparison with its paired-bootstrap interval, each
+    experiment's painting → photo transfer (:func:`hdlane.report.comparisons.transfer`), and for
+    rows that retrain their painter the painters' means and the spread split
+    (:func:`hdlane.report.comparisons.painter_spread`)."""
     write_json(out, {"run": metadata, "data": statistics, "experiments": experiments,
-                     "comparisons": comparisons or [], "transfer": transfer or {}})
+                     "comparisons": comparisons or [], "transfer": transfer or {}, "painters": painters or {}})
 
 
 def write_run_metrics(out_metrics: str | Path, out_tables: str | Path, out_fig4: str | Path, *,
@@ -57,9 +59,9 @@ def write_run_metrics(out_metrics: str | Path, out_tables: str | Path, out_fig4:
         statistics.setdefault(painting_parts(painting)[0], {}).setdefault("generators", {})[painting] = {
             "iterations": summary["iterations"], "history": summary["history"][-1:],
             "quality": surroundings[painting]}
-    experiments, stated, transfer = write_report(runs, list(evaluation_files), train_logs, out_tables,
+    experiments, stated, transfer, painters = write_report(runs, list(evaluation_files), train_logs, out_tables,
                                                  selection_ablation, fig4, out_fig4, seed=seed,
                                                  surroundings=surroundings, table3=table3,
                                                  scene_sets={d: statistics[d]["scene_set"] for d in domains})
     write_metrics(out_metrics, statistics, experiments=experiments, comparisons=stated, transfer=transfer,
-                  metadata=run_metadata(config_hash, seed))
+                  painters=painters, metadata=run_metadata(config_hash, seed))

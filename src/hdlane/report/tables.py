@@ -13,7 +13,7 @@ import numpy as np
 
 from ..core.io import write_text
 from ..datasets.culane import CATEGORIES, CATEGORY_TITLES
-from .comparisons import collect_metrics, comparisons, headline, transfer
+from .comparisons import collect_metrics, comparisons, headline, painter_spread, transfer
 from .figures import pyplot, save_figure
 
 
@@ -35,6 +35,35 @@ def transfer_markdown(rows: dict[str, Any], scene_sets: dict[str, dict[str, Any]
         lines.append(f"| {_marked(label, r)} | {r['train_images']} | {masks} | {sessions} | "
                      f"{_fmt(r['val_f1'], 1.0, 3)} | {ratio} |")
     return "\n".join(lines + ["", TARGET_IMAGES_NOTE, ""]) + "\n"
+
+
+def painters_markdown(spread: dict[str, Any]) -> str:
+    """Rows that retrain their painter (painter_seeds): each painter's mean over its detector seeds,
+    and the row's sd split into the detector seed's and the painter's."""
+    if not spread:
+        return ""
+    keys = [("transfer", "transfer", 2, 1.0), ("culane_total_f1", "CULane-like F1", 1, 100.0),
+            ("tusimple_accuracy", "TuSimple-like Acc", 1, 100.0)]
+
+    def cell(value, digits, scale):
+        return "–" if value is None else f"{scale * value:.{digits}f}"
+
+    lines = ["## Painters: what a retrained painter moves a row", "",
+             "Rows whose experiment retrains its painter (painter_seeds): each painter's mean over its detector "
+             "seeds, then the row's spread split into the detector seed's (sd within a painter, pooled) and the "
+             "painter's beyond it (sd of the painters' means less the detector noise they carry). A lever "
+             "measured as one painted row against another, one painter each, moves by both.", "",
+             "| experiment | painter | runs | " + " | ".join(k[1] for k in keys) + " |", "|---|---|---|---|---|---|"]
+    for label, row in spread.items():
+        for painter in row["painters"]:
+            seed = "-" if painter["painter_seed"] is None else painter["painter_seed"]
+            lines.append(f"| {label} | {painter['painting']} (seed {seed}) | {painter['runs']} | "
+                         + " | ".join(cell(painter.get(k), d, sc) for k, _, d, sc in keys) + " |")
+        for name, what in (("detector_seed_sd", "sd: detector seed"), ("painter_sd", "sd: painter, beyond it")):
+            lines.append(f"| {label} | {what} | | "
+                         + " | ".join(cell((row["split"].get(k) or {}).get(name), d, sc) for k, _, d, sc in keys)
+                         + " |")
+    return "\n".join(lines) + "\n"
 
 
 TARGET_IMAGES_NOTE = ("‡ a reference row that saw the target's unlabelled train images (domain adaptation); never "
@@ -248,12 +277,13 @@ def write_report(runs: Sequence[dict[str, Any]], evaluation_paths: Sequence[str 
                  out_fig4: str | Path | None = None, seed: int = 0,
                  surroundings: dict[str, dict[str, Any]] | None = None,
                  table3: Sequence[str] = (), scene_sets: dict[str, dict[str, Any]] | None = None
-                 ) -> tuple[dict[str, Any], list[dict[str, Any]], dict[str, Any]]:
+                 ) -> tuple[dict[str, Any], list[dict[str, Any]], dict[str, Any], dict[str, Any]]:
     experiments = collect_metrics(runs, evaluation_paths, train_logs)
     stated = comparisons(runs, evaluation_paths, fig4, seed=seed)
     transfer_rows = transfer(experiments)
+    spread = painter_spread(experiments, transfer_rows)
     text = tables_markdown(experiments) + "\n" + transfer_markdown(transfer_rows, scene_sets) + "\n" \
-        + training_markdown(experiments)
+        + (painters_markdown(spread) + "\n" if spread else "") + training_markdown(experiments)
     if surroundings:
         text += "\n" + surroundings_markdown(surroundings)
     text += ("\n" + ablation_markdown(experiments, selection_ablation, fig4 or {}, table3) + "\n"
@@ -261,7 +291,7 @@ def write_report(runs: Sequence[dict[str, Any]], evaluation_paths: Sequence[str 
     write_text(out_tables, text)
     if out_fig4 is not None:
         fig4_plot(experiments, fig4 or {}, out_fig4)
-    return experiments, stated, transfer_rows
+    return experiments, stated, transfer_rows, spread
 
 
 def _consistency_rows(stats: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
