@@ -2,11 +2,12 @@
 
 import base64
 import json
+from datetime import datetime
 
 import pytest
 
 from hdlane.core.errors import InputError
-from hdlane.report.timing import critical_path, idle_core_seconds, latest_run, read_jobs, time_table
+from hdlane.report.timing import critical_path, idle_core_seconds, latest_run, read_jobs, run_cores, time_table
 
 
 def _record(root, output, rule, start, end, inputs=(), log=None, cpu=None, rss=None, extra_outputs=()):
@@ -97,6 +98,33 @@ def test_time_table_sums_shards_and_reports_memory_and_idle_time(run, tmp_path):
     assert summary["idle_core_s_measured"] == pytest.approx(2 * 60 - (10 + 25 + 20 + 5 + 45))
     assert "| b | 2 | 1 | 56 |" in (out / "t.md").read_text()
     assert (out / "t.png").stat().st_size > 1000
+
+
+def _snakemake_log(root, started, text):
+    logs = root / ".snakemake" / "log"
+    logs.mkdir(parents=True, exist_ok=True)
+    (logs / (datetime.fromtimestamp(started).strftime("%Y-%m-%dT%H%M%S.%f") + ".snakemake.log")).write_text(text)
+
+
+def test_the_cores_are_the_runs_own_not_the_table_commands(run, tmp_path):
+    """A table built with --cores 1 after a 2-core run describes the 2-core run: its cores come
+    from the Snakemake log that started the run's first job, not from a later log."""
+    _snakemake_log(run, -7200, "Provided cores: 8\n")  # an earlier run's
+    _snakemake_log(run, -3, "Building DAG of jobs...\nProvided cores: 2\nRules claiming more threads...\n")
+    _snakemake_log(run, 100, "Provided cores: 1 (use --cores to define parallelism)\n")  # the table's own
+    assert run_cores(run / ".snakemake" / "log", 0.0) == 2
+    out = tmp_path / "out"
+    summary = time_table(run, {}, {}, 1, out / "t.tsv", out / "t.md", out / "t.json")
+    assert summary["cores"] == 2 and summary["cores_from"] == "the run's Snakemake log"
+    assert summary["core_s_available"] == pytest.approx(2 * 60)
+    assert (out / "t.md").read_text().startswith("Run of 4 jobs on 2 cores (the run's Snakemake log)")
+    # no log (or none that states its cores, as a cluster executor's): the command's cores
+    assert run_cores(tmp_path / "nowhere", 0.0) is None
+    (run / ".snakemake" / "log" / "notes.snakemake.log").write_text("Provided cores: 64\n")  # not Snakemake's name
+    for log in (run / ".snakemake" / "log").glob("*T*.snakemake.log"):
+        log.write_text("Provided remote nodes: 4\n")
+    summary = time_table(run, {}, {}, 3, out / "t.tsv", out / "t.md", out / "t.json")
+    assert summary["cores"] == 3 and summary["cores_from"] == "the command that built this table"
 
 
 def test_no_records_is_a_clear_error(tmp_path):

@@ -21,6 +21,9 @@ the workflow's naming rule). From them:
 
 Only the jobs of the latest run are timed: records whose start lies within the span of the most
 recent chain of overlapping or back-to-back jobs (a gap over ``session_gap_s`` starts a new run).
+Its cores are the run's own (``Provided cores`` in the Snakemake log that started it,
+``.snakemake/log/<start time>.snakemake.log``), not those of the command that builds the table: a
+table built with ``--cores 1`` after a 2-core run describes the 2-core run.
 """
 
 from __future__ import annotations
@@ -28,7 +31,9 @@ from __future__ import annotations
 import base64
 import csv
 import json
+import re
 from dataclasses import dataclass, field
+from datetime import datetime
 from pathlib import Path
 from typing import Any
 
@@ -83,6 +88,34 @@ def read_jobs(metadata_dir: str | Path) -> list[Job]:
         job.end = max(job.end, end)
         job.outputs.append(output)
     return sorted((j for same in jobs.values() for j in same), key=lambda j: (j.start, j.rule))
+
+
+# Snakemake names each run's log after its start (local time) and states the cores it was given.
+SNAKEMAKE_LOG_SUFFIX = ".snakemake.log"
+SNAKEMAKE_LOG_TIME = "%Y-%m-%dT%H%M%S.%f"
+PROVIDED_CORES = re.compile(r"^Provided cores: (\d+)", re.MULTILINE)
+
+
+def run_cores(log_dir: str | Path, first_start: float, tolerance_s: float = 5.0) -> int | None:
+    """The cores a run was given: ``Provided cores`` of the latest Snakemake log started at or
+    before the run's first job (``first_start``, seconds since the epoch). None when there is no
+    such log or it states no cores (a cluster executor's)."""
+    log_dir = Path(log_dir)
+    started = []
+    for path in (log_dir.glob(f"*{SNAKEMAKE_LOG_SUFFIX}") if log_dir.is_dir() else ()):
+        try:
+            at = datetime.strptime(path.name[:-len(SNAKEMAKE_LOG_SUFFIX)], SNAKEMAKE_LOG_TIME).timestamp()
+        except ValueError:
+            continue  # not a run log of Snakemake's naming
+        if at <= first_start + tolerance_s:
+            started.append((at, path))
+    if not started:
+        return None
+    try:
+        found = PROVIDED_CORES.search(max(started)[1].read_text(errors="replace"))
+    except OSError:
+        return None
+    return int(found.group(1)) if found else None
 
 
 def latest_run(jobs: list[Job], session_gap_s: float = 120.0) -> list[Job]:
@@ -178,6 +211,8 @@ def time_table(root: str | Path, threads_by_rule: dict[str, int], mem_mb_by_rule
                        if j.rule not in exclude_rules])
     if not jobs:
         raise InputError(metadata_dir or root / ".snakemake" / "metadata", "no finished jobs recorded")
+    own = run_cores(root / ".snakemake" / "log", min(j.start for j in jobs))
+    cores, cores_from = (own, "the run's Snakemake log") if own else (cores, "the command that built this table")
     for job in jobs:
         job.threads = int(threads_by_rule.get(job.rule, 1))
         bench_path = benchmark_path_for(job.log, root)
@@ -201,7 +236,8 @@ def time_table(root: str | Path, threads_by_rule: dict[str, int], mem_mb_by_rule
     table = sorted(rules.values(), key=lambda r: -r["wall_s"])
     cpu_total = sum(j.cpu_s or 0.0 for j in jobs)
     summary = {
-        "jobs": len(jobs), "cores": cores, "makespan_s": makespan, "critical_path_s": path_s,
+        "jobs": len(jobs), "cores": cores, "cores_from": cores_from, "makespan_s": makespan,
+        "critical_path_s": path_s,
         "critical_path": [{"rule": j.rule, "wall_s": j.wall_s, "output": j.outputs[0]} for j in chain],
         "idle_core_s_allocated": idle_core_seconds(jobs, cores),
         "idle_core_s_measured": max(0.0, cores * makespan - cpu_total),
@@ -214,7 +250,7 @@ def time_table(root: str | Path, threads_by_rule: dict[str, int], mem_mb_by_rule
             for r in table:
                 w.writerow([r["rule"], r["jobs"], r["threads"], f"{r['wall_s']:.1f}", f"{r['cpu_s']:.1f}",
                             f"{r['peak_rss_mb']:.0f}", r["mem_mb_asked"], int(r["on_critical_path"])])
-    lines = [f"Run of {len(jobs)} jobs on {cores} cores: makespan {makespan / 60:.1f} min, critical path "
+    lines = [f"Run of {len(jobs)} jobs on {cores} cores ({cores_from}): makespan {makespan / 60:.1f} min, critical path "
              f"{path_s / 60:.1f} min, CPU {cpu_total / 60:.1f} min of {cores * makespan / 60:.1f} core-min "
              f"(idle: {summary['idle_core_s_measured'] / 60:.1f} core-min measured, "
              f"{summary['idle_core_s_allocated'] / 60:.1f} core-min unreserved).", "",
