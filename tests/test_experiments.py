@@ -346,7 +346,9 @@ def test_painter_spread_splits_a_rows_sd_into_the_detector_seeds_and_the_painter
             for (painting, seed), vs in values.items() for i, v in enumerate(vs)}
     one = {"ours_attributes-source-s0": {"painting": "source+attributes", "painter_seed": None,
                                          "selected_val_f1": 0.8, "result": {"kind": "culane", "total": {"f1": 0.6}}}}
-    experiments = {"ours": {"culane": {"runs": runs}}, "ours_attributes": {"culane": {"runs": one}}}
+    culane = {"total_f1": {}}  # the summary key that makes an entry a CULane target's (collect_metrics)
+    experiments = {"ours": {"culane": {"runs": runs, "summary": culane}},
+                   "ours_attributes": {"culane": {"runs": one, "summary": culane}}}
     spread = painter_spread(experiments, {"ours": {"reference_val_f1": 0.9}})
     assert list(spread) == ["ours"]  # one painter: nothing to split
     row = spread["ours"]
@@ -366,7 +368,7 @@ def test_painter_spread_splits_a_rows_sd_into_the_detector_seeds_and_the_painter
     noisy = {f"r{p}{i}": {"painting": f"source@p{p}", "painter_seed": p, "selected_val_f1": 0.5,
                           "result": {"kind": "culane", "total": {"f1": v}}}
              for p, vs in enumerate(([0.4, 0.6], [0.6, 0.4])) for i, v in enumerate(vs)}
-    split = painter_spread({"ours": {"culane": {"runs": noisy}}}, {})["ours"]["split"]
+    split = painter_spread({"ours": {"culane": {"runs": noisy, "summary": culane}}}, {})["ours"]["split"]
     assert split["culane_total_f1"]["painter_sd"] == 0.0 and "transfer" not in split
 
 

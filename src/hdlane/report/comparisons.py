@@ -269,8 +269,7 @@ def painter_spread(experiments: dict[str, Any], transfer_rows: dict[str, Any]) -
             for r in runs.values():
                 measures.setdefault("transfer", {}).setdefault(r["painting"], []).append(r["selected_val_f1"] / ref)
         for key, kind in (("culane_total_f1", "culane"), ("tusimple_accuracy", "tusimple")):
-            target = next((t for t, e in targets.items() if next(iter(e["runs"].values()))["result"]["kind"] == kind),
-                          None)
+            target = first_target_of(targets, kind)
             for r in (targets[target]["runs"].values() if target else ()):
                 value = r["result"]["total"]["f1"] if kind == "culane" else r["result"]["accuracy"]
                 measures.setdefault(key, {}).setdefault(r["painting"], []).append(value)
@@ -283,11 +282,17 @@ def painter_spread(experiments: dict[str, Any], transfer_rows: dict[str, Any]) -
     return out
 
 
+HEADLINE_KEYS = {"culane": "total_f1", "tusimple": "accuracy"}
+
+
+def first_target_of(targets: dict[str, Any], kind: str) -> str | None:
+    """The first target of a kind (culane / tusimple) an experiment was scored on, None: none."""
+    return next((t for t, entry in targets.items() if HEADLINE_KEYS[kind] in entry["summary"]), None)
+
+
 def headline(experiments: dict[str, Any], experiment: str, kind: str) -> dict[str, float] | None:
     """The headline number of an experiment on the first target of a kind: CULane total F1 or
     TuSimple accuracy (mean/sd/n), None when it was not run."""
-    key = "total_f1" if kind == "culane" else "accuracy"
-    for target, entry in experiments.get(experiment, {}).items():
-        if key in entry["summary"]:
-            return entry["summary"][key]
-    return None
+    targets = experiments.get(experiment, {})
+    target = first_target_of(targets, kind)
+    return None if target is None else targets[target]["summary"][HEADLINE_KEYS[kind]]
