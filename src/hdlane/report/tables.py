@@ -230,9 +230,13 @@ def claims_paragraph(experiments: dict[str, Any], stated: Sequence[dict[str, Any
     checks = []
     painted = {label for label, targets in experiments.items()
                if any(r.get("painting") for entry in targets.values() for r in entry["runs"].values())}
+
+    def painted_sides(c: dict[str, Any]) -> list[tuple[str, int]]:
+        """(row, painters) of each side of a claim that is a painted row."""
+        return [(side, n) for side, n in zip((c["a"], c["b"]), c.get("painters", [1, 1])) if side in painted]
+
     for c in stated:
-        by_painter = "".join(f"; {n} painters of {side}" for side, n in zip((c["a"], c["b"]), c.get("painters", [1, 1]))
-                             if side in painted and n > 1)
+        by_painter = "".join(f"; {n} painters of {side}" for side, n in painted_sides(c) if n > 1)
         checks.append(f"- {metric[c['kind']]} ({c['target']}): {c['claim']} ({c['a']} − {c['b']}): "
                       f"**{_verdict(c)}**: {100 * c['diff']:+.1f} points, 95 % CI [{100 * c['low']:+.1f}, "
                       f"{100 * c['high']:+.1f}] ({c['frames']} frames, {c['runs'][0]} + {c['runs'][1]} runs"
@@ -254,8 +258,7 @@ def claims_paragraph(experiments: dict[str, Any], stated: Sequence[dict[str, Any
         return ""
     lines += checks
     single = any(c["runs"] == [1, 1] for c in stated)
-    one_painter = any(side in painted and n == 1 for c in stated
-                      for side, n in zip((c["a"], c["b"]), c.get("painters", [1, 1])))
+    one_painter = any(n == 1 for c in stated for _, n in painted_sides(c))
     lines += ["", "Each difference is the mean over its runs' seeds; its interval comes from a paired bootstrap over "
               "the test frames (2,000 resamples of the frames, the official totals recomputed on each, the same "
               "frames for every run of both sides; where a side has several seeds its runs are resampled too, "
